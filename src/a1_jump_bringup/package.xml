@@ -1,0 +1,25 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>a1_jump_bringup</name>
+  <version>0.1.0</version>
+  <description>Launch files, the venv process runner, the headless lockstep harness, MCAP recording and replay, and the a1-jump command.</description>
+  <maintainer email="dev@a1-jump.invalid">a1-jump developers</maintainer>
+  <license>BSD-3-Clause</license>
+
+  <exec_depend>a1_robot</exec_depend>
+  <exec_depend>jump_planner</exec_depend>
+  <exec_depend>jump_mpc</exec_depend>
+  <exec_depend>joint_pd_bridge</exec_depend>
+  <exec_depend>a1_sim_bridge</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>python3-mcap-pip</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,1 @@
+"""rclpy adapters shared by the nodes: QoS objects, node lifecycle, message conversions."""

@@ -1,0 +1,38 @@
+"""The one ``main()`` lifecycle every node of this project uses (Jazzy shutdown idiom)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, Executor, SingleThreadedExecutor
+from rclpy.node import Node
+
+
+def run_node(
+    make_node: Callable[[], Node],
+    args: list[str] | None = None,
+    make_executor: Callable[[], Executor] = SingleThreadedExecutor,
+) -> None:
+    """Init rclpy, build the node, spin it until Ctrl-C or external shutdown, clean up.
+
+    Args:
+        make_node: builds the node (after ``rclpy.init``); its ``destroy_node`` must stop any
+            thread it owns.
+        args: command-line arguments (ROS ``--ros-args`` included); ``None`` uses ``sys.argv``.
+        make_executor: executor factory; nodes with their own real-time thread still spin
+            their ROS callbacks on this executor.
+    """
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = make_node()
+        executor = make_executor()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()

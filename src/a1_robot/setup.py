@@ -1,0 +1,23 @@
+from setuptools import find_packages, setup
+
+PACKAGE = "a1_robot"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
+        ("share/" + PACKAGE, ["package.xml"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="a1-jump developers",
+    maintainer_email="dev@a1-jump.invalid",
+    description="Shared A1 facts: robot model from the URDF (Pinocchio, planar), joint orders, courses, the low-level wire codec and the ROS message layouts.",
+    license="BSD-3-Clause",
+    entry_points={
+        "console_scripts": [
+        ],
+    },
+)

@@ -1,0 +1,24 @@
+from setuptools import find_packages, setup
+
+PACKAGE = "a1_sim_bridge"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
+        ("share/" + PACKAGE, ["package.xml"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="a1-jump developers",
+    maintainer_email="dev@a1-jump.invalid",
+    description="MuJoCo A1 on stepping stones that serves the A1 low-level UDP protocol in lockstep.",
+    license="BSD-3-Clause",
+    entry_points={
+        "console_scripts": [
+            "sim_node = a1_sim_bridge.sim_node:main",
+        ],
+    },
+)

@@ -1,0 +1,24 @@
+from setuptools import find_packages, setup
+
+PACKAGE = "jump_mpc"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
+        ("share/" + PACKAGE, ["package.xml"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="a1-jump developers",
+    maintainer_email="dev@a1-jump.invalid",
+    description="Single-rigid-body MPC of the jump (OSQP) and the 30 Hz MPC node publishing force-compensation torques.",
+    license="BSD-3-Clause",
+    entry_points={
+        "console_scripts": [
+            "mpc_node = jump_mpc.mpc_node:main",
+        ],
+    },
+)

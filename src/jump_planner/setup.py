@@ -1,0 +1,24 @@
+from setuptools import find_packages, setup
+
+PACKAGE = "jump_planner"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
+        ("share/" + PACKAGE, ["package.xml"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="a1-jump developers",
+    maintainer_email="dev@a1-jump.invalid",
+    description="Offline trajectory optimization of periodic jumps, the gait library and its interpolation, and the gait-library node.",
+    license="BSD-3-Clause",
+    entry_points={
+        "console_scripts": [
+            "gait_library_node = jump_planner.gait_library_node:main",
+        ],
+    },
+)
