@@ -23,5 +23,12 @@ editable=()
 for p in "${PACKAGES[@]}"; do editable+=(-e "src/$p"); done
 .venv/bin/python -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation \
   "${editable[@]}"
+# setup.cfg's [develop] script_dir puts each node in .venv/lib/<pkg>/ (the ROS layout that
+# `ros2 run` expects); expose them on the venv's PATH as well.
+for p in "${PACKAGES[@]}"; do
+  for exe in .venv/lib/"$p"/*; do
+    [[ -f $exe ]] && ln -sf "../lib/$p/$(basename "$exe")" ".venv/bin/$(basename "$exe")"
+  done
+done
 echo "$want" > "$STAMP"
 echo "[setup] done" >&2
