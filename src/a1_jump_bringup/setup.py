@@ -14,7 +14,9 @@ setup(
     zip_safe=True,
     maintainer="a1-jump developers",
     maintainer_email="dev@a1-jump.invalid",
-    description="Launch files, the venv process runner, the headless lockstep harness, MCAP recording and replay, and the a1-jump command.",
+    description=(
+        "Launch files, venv runner, lockstep harness, MCAP recording and replay, a1-jump CLI."
+    ),
     license="BSD-3-Clause",
     entry_points={
         "console_scripts": [

@@ -14,7 +14,7 @@ setup(
     zip_safe=True,
     maintainer="a1-jump developers",
     maintainer_email="dev@a1-jump.invalid",
-    description="Shared A1 facts: robot model from the URDF (Pinocchio, planar), joint orders, courses, the low-level wire codec and the ROS message layouts.",
+    description="Shared A1 robot model, joint orders, courses, wire codec and message layouts.",
     license="BSD-3-Clause",
     entry_points={
         "console_scripts": [

@@ -14,7 +14,7 @@ setup(
     zip_safe=True,
     maintainer="a1-jump developers",
     maintainer_email="dev@a1-jump.invalid",
-    description="MuJoCo A1 on stepping stones that serves the A1 low-level UDP protocol in lockstep.",
+    description="MuJoCo A1 on stepping stones serving the A1 low-level UDP protocol.",
     license="BSD-3-Clause",
     entry_points={
         "console_scripts": [

@@ -14,7 +14,7 @@ setup(
     zip_safe=True,
     maintainer="a1-jump developers",
     maintainer_email="dev@a1-jump.invalid",
-    description="1 kHz joint PD + feed-forward and swing-foot Cartesian PD over the A1 low-level UDP protocol.",
+    description="1 kHz joint PD + feed-forward and swing-foot Cartesian PD over A1 UDP.",
     license="BSD-3-Clause",
     entry_points={
         "console_scripts": [

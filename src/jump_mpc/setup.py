@@ -14,7 +14,7 @@ setup(
     zip_safe=True,
     maintainer="a1-jump developers",
     maintainer_email="dev@a1-jump.invalid",
-    description="Single-rigid-body MPC of the jump (OSQP) and the 30 Hz MPC node publishing force-compensation torques.",
+    description="Single-rigid-body jump MPC (OSQP) and the 30 Hz MPC node.",
     license="BSD-3-Clause",
     entry_points={
         "console_scripts": [

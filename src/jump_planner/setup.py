@@ -14,7 +14,7 @@ setup(
     zip_safe=True,
     maintainer="a1-jump developers",
     maintainer_email="dev@a1-jump.invalid",
-    description="Offline trajectory optimization of periodic jumps, the gait library and its interpolation, and the gait-library node.",
+    description="Periodic-jump trajectory optimization, gait library and gait-library node.",
     license="BSD-3-Clause",
     entry_points={
         "console_scripts": [

@@ -1,1 +1,1 @@
-"""Launch files, the venv process runner, the headless lockstep harness, MCAP recording and replay, and the a1-jump command."""
+"""Launch files, the venv runner, the lockstep harness, MCAP record/replay and the a1-jump CLI."""

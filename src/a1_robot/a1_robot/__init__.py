@@ -1,1 +1,1 @@
-"""Shared A1 facts: robot model from the URDF (Pinocchio, planar), joint orders, courses, the low-level wire codec and the ROS message layouts."""
+"""Shared A1 robot model, joint orders, courses, wire codec and message layouts."""

@@ -1,1 +1,1 @@
-"""MuJoCo A1 on stepping stones that serves the A1 low-level UDP protocol in lockstep."""
+"""MuJoCo A1 on stepping stones serving the A1 low-level UDP protocol."""

@@ -1,1 +1,1 @@
-"""Single-rigid-body MPC of the jump (OSQP) and the 30 Hz MPC node publishing force-compensation torques."""
+"""Single-rigid-body jump MPC (OSQP) and the 30 Hz MPC node."""

@@ -1,1 +1,1 @@
-"""Offline trajectory optimization of periodic jumps, the gait library and its interpolation, and the gait-library node."""
+"""Periodic-jump trajectory optimization, gait library and gait-library node."""
