@@ -1,0 +1,40 @@
+"""The placeholder main job: `a1-jump sim-course` builds a course and reports the stance hold."""
+
+import yaml
+
+from a1_jump_bringup.cli import main
+from a1_robot.config_paths import config_dir
+
+
+def test_sim_course_holds_on_case1(capsys):
+    case1 = str(config_dir() / "courses" / "case1.yaml")
+    assert main(["sim-course", "--course", case1, "--seconds", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "course case1" in out and "10 jumps" in out
+    assert "     10       7.380    0.000" in out  # the last stone: sum of Case I's distances
+    assert "FR yes, FL yes, RR yes, RL yes" in out
+    assert out.rstrip().endswith("HELD")
+
+
+def test_sim_course_by_name_with_box(capsys):
+    assert main(["sim-course", "--course", "experiment_box", "--seconds", "0.5"]) == 0
+    assert "front box 0.05 m" in capsys.readouterr().out
+
+
+def test_sim_course_fails_when_the_stance_is_not_held(tmp_path, capsys):
+    raw = yaml.safe_load((config_dir() / "robot.yaml").read_text())
+    raw["standing_pd"]["kp_nm_per_rad"] = [0.01, 0.01, 0.01]
+    weak = tmp_path / "weak_robot.yaml"
+    weak.write_text(yaml.safe_dump(raw))
+    argv = ["sim-course", "--course", "case1", "--seconds", "1", "--robot-config", str(weak)]
+    assert main(argv) == 1
+    assert capsys.readouterr().out.rstrip().endswith("FAILED")
+
+
+def test_sim_course_bad_inputs_exit_2(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("distances_m: [0.7, -1]\n")
+    assert main(["sim-course", "--course", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert str(bad) in err and "distances_m[1]" in err and "non-positive distance" in err
+    assert main(["sim-course", "--course", "case1", "--seconds", "-1"]) == 2

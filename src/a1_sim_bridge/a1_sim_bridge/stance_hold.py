@@ -1,0 +1,90 @@
+"""Hold the standing stance with joint PD in MuJoCo and report whether the robot held.
+
+The first brick's end-to-end check of the simulated robot: motors, joint orders, mass,
+contacts and stones together. The PD runs through the motors in SDK order with the gains of
+``config/robot.yaml`` (``standing_pd``), targeting the standing pose of
+:func:`a1_sim_bridge.mujoco_model.standing_joint_angles_sdk`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from a1_sim_bridge.contact_queries import body_geoms_touching_terrain, feet_on_stone
+from a1_sim_bridge.mujoco_model import SimModel, apply_joint_pd, standing_joint_angles_sdk
+
+MAX_TRUNK_HEIGHT_DRIFT_M = 0.01
+"""A held stance keeps the trunk height within 1 cm of where the hold began."""
+
+
+@dataclass(frozen=True)
+class StanceHoldResult:
+    """Outcome of :func:`hold_stance` (SI units).
+
+    Attributes:
+        duration_s: simulated time held.
+        trunk_height_start_m: trunk origin z when the hold began.
+        trunk_height_end_m: trunk origin z when it ended.
+        max_trunk_height_drift_m: largest |z(t) - z(0)| during the hold.
+        feet_always_on_stone: (4,) bool, SDK legs: the foot stayed on the stone every step.
+        body_geoms_touched: names of non-foot robot geoms that touched terrain at some step.
+        max_abs_torque_nm: largest commanded motor torque magnitude.
+    """
+
+    duration_s: float
+    trunk_height_start_m: float
+    trunk_height_end_m: float
+    max_trunk_height_drift_m: float
+    feet_always_on_stone: np.ndarray
+    body_geoms_touched: tuple[str, ...]
+    max_abs_torque_nm: float
+
+    @property
+    def held(self) -> bool:
+        """All feet stayed on the stone, nothing else touched, trunk drift under 1 cm."""
+        return (
+            bool(np.all(self.feet_always_on_stone))
+            and not self.body_geoms_touched
+            and self.max_trunk_height_drift_m < MAX_TRUNK_HEIGHT_DRIFT_M
+        )
+
+
+def hold_stance(
+    sim: SimModel, data: mujoco.MjData, duration_s: float, stone_index: int = 0
+) -> StanceHoldResult:
+    """Step ``data`` for ``duration_s`` under the standing joint PD and measure the result.
+
+    Raises:
+        ValueError: if ``duration_s`` is negative.
+    """
+    if duration_s < 0.0:
+        raise ValueError(f"duration must be non-negative, got {duration_s} s")
+    model = sim.model
+    _, q_des = standing_joint_angles_sdk(sim, stone_index)
+    kp, kd = sim.robot.standing_gains_sdk()
+    z_adr = sim.root_qpos_adr + 2
+    z0 = float(data.qpos[z_adr])
+    max_drift = 0.0
+    max_torque = 0.0
+    feet_ok = feet_on_stone(sim, data, stone_index)
+    touched: set[str] = set(body_geoms_touching_terrain(sim, data))
+    steps = round(duration_s / model.opt.timestep)
+    for _ in range(steps):
+        tau = apply_joint_pd(sim, data, q_des, kp, kd)
+        mujoco.mj_step(model, data)
+        max_torque = max(max_torque, float(np.abs(tau).max()))
+        max_drift = max(max_drift, abs(float(data.qpos[z_adr]) - z0))
+        feet_ok &= feet_on_stone(sim, data, stone_index)
+        touched.update(body_geoms_touching_terrain(sim, data))
+    return StanceHoldResult(
+        duration_s=steps * model.opt.timestep,
+        trunk_height_start_m=z0,
+        trunk_height_end_m=float(data.qpos[z_adr]),
+        max_trunk_height_drift_m=max_drift,
+        feet_always_on_stone=feet_ok,
+        body_geoms_touched=tuple(sorted(touched)),
+        max_abs_torque_nm=max_torque,
+    )
