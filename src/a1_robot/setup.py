@@ -1,3 +1,5 @@
+from glob import glob
+
 from setuptools import find_packages, setup
 
 PACKAGE = "a1_robot"
@@ -9,6 +11,10 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
+        # The repository's config/ (paths relative to this file): node parameter files, robot
+        # facts and courses, found by a1_robot.config_paths in a colcon install.
+        ("share/" + PACKAGE + "/config", sorted(glob("../../config/*.yaml"))),
+        ("share/" + PACKAGE + "/config/courses", sorted(glob("../../config/courses/*.yaml"))),
     ],
     install_requires=["setuptools"],
     zip_safe=True,

@@ -1,3 +1,5 @@
+from glob import glob
+
 from setuptools import find_packages, setup
 
 PACKAGE = "jump_planner"
@@ -9,6 +11,15 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
+        # The committed gait library and the TO settings that produced it (paths relative to
+        # this file): share/jump_planner/gaits.
+        (
+            "share/" + PACKAGE + "/gaits",
+            sorted(
+                glob("../../gaits/*.npz") + glob("../../gaits/*.yaml")
+                + glob("../../gaits/README.md")
+            ),
+        ),
     ],
     install_requires=["setuptools"],
     zip_safe=True,

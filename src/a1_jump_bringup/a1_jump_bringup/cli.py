@@ -12,6 +12,10 @@ import sys
 
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     # name: (module, one-line help)
+    "launch": ("a1_jump_bringup.runner", "start a node graph (sim, hardware) like its launch file"),
+    "sim-course": ("a1_jump_bringup.sim_course", "simulate a course, hold the stance"),
+    "trajopt": ("jump_planner.trajopt_cli", "optimize periodic/start/stop jumps, write gait files"),
+    "plot-gait": ("jump_planner.plot_gait_cli", "PNG plots of a gait file"),
 }
 
 

@@ -8,6 +8,8 @@ import rclpy
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
+from a1_robot.param_schema import ParameterConfigError
+
 
 def run_node(
     make_node: Callable[[], Node],
@@ -22,6 +24,10 @@ def run_node(
         args: command-line arguments (ROS ``--ros-args`` included); ``None`` uses ``sys.argv``.
         make_executor: executor factory; nodes with their own real-time thread still spin
             their ROS callbacks on this executor.
+
+    Raises:
+        SystemExit: status 2 after logging the message when the node's parameters are wrong
+            (:class:`ParameterConfigError`), so a bad launch fails loudly but without a traceback.
     """
     rclpy.init(args=args)
     node = None
@@ -32,6 +38,9 @@ def run_node(
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except ParameterConfigError as error:
+        rclpy.logging.get_logger("parameters").fatal(str(error))
+        raise SystemExit(2) from None
     finally:
         if node is not None:
             node.destroy_node()

@@ -1,0 +1,77 @@
+"""Every node of the venv install (.venv/bin/<exe>) starts, joins the graph, stops cleanly on
+Ctrl-C, and refuses a wrong parameter override with exit status 2 and a message naming it.
+"""
+
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+from a1_jump_bringup.graphs import GRAPHS
+
+pytestmark = pytest.mark.integration
+
+REPO = Path(__file__).resolve().parents[1]
+NODES = [node for node in GRAPHS["sim"].nodes]
+"""The sim graph holds every node executable of the project."""
+
+
+def isolating_args(executable: str, udp_port: int) -> list[str]:
+    """Overrides that keep a node off resources another run may hold (the simulator's port)."""
+    return ["--ros-args", "-p", f"udp_port:={udp_port}"] if executable == "sim_node" else []
+
+
+def venv_executable(name: str) -> str:
+    return str(Path(sys.prefix) / "bin" / name)
+
+
+def clean_env(env: dict[str, str]) -> dict[str, str]:
+    """Without a config override: the node finds the source tree's config/ itself."""
+    return {k: v for k, v in env.items() if k != "A1_JUMP_CONFIG_DIR"}
+
+
+@pytest.mark.parametrize("node", NODES, ids=lambda n: n.executable)
+def test_node_starts_and_stops_cleanly(node_runner, tmp_path, udp_port, node):
+    started = node_runner.start(
+        [venv_executable(node.executable), *isolating_args(node.executable, udp_port)],
+        tmp_path, node.executable,
+        env=clean_env(node_runner.env),
+    )
+    node_runner.wait_for_nodes([node.name], [started])
+    status = node_runner.interrupt(started)
+    output = started.output()
+    assert status == 0, output
+    assert "Traceback" not in output, output
+
+
+@pytest.mark.parametrize(("executable", "override", "named"), [
+    ("mpc_node", "rate_hz:=-5", "'rate_hz' (override): -5.0 is below its minimum"),
+    ("mpc_node", "rate_hz:=fast", "'rate_hz' (override): expected double, got 'fast'"),
+    ("mpc_node", "ratehz:=5.0", "unknown parameter override(s) ['ratehz']"),
+    ("pd_node", "robot_port:=70000", "'robot_port' (override): 70000 is above its maximum"),
+    ("pd_node", "robot_host:=robot.local", "'robot_host' (override): 'robot.local': not a dotted"),
+])
+def test_wrong_override_exits_nonzero_naming_the_parameter(
+    node_runner, tmp_path, executable, override, named
+):
+    started = node_runner.start(
+        [venv_executable(executable), "--ros-args", "-p", override], tmp_path, executable,
+        env=clean_env(node_runner.env),
+    )
+    status = node_runner.wait_exit(started)
+    output = started.output()
+    assert status == 2, output
+    assert f"{executable}: parameter" in output or f"{executable}: unknown" in output, output
+    assert named in output, output
+    assert "Traceback" not in output, output
+
+
+def test_editable_install_reads_the_source_tree_config(node_runner, tmp_path):
+    started = node_runner.start(
+        [venv_executable("mpc_node")], tmp_path, "mpc_node", env=clean_env(node_runner.env)
+    )
+    node_runner.wait_for_nodes(["mpc_node"], [started])
+    assert node_runner.interrupt(started) == 0
+    assert f"defaults from {REPO / 'config' / 'mpc_node.yaml'}" in started.output()
+    assert os.path.isfile(REPO / "config" / "mpc_node.yaml")
