@@ -1,0 +1,353 @@
+"""sim_node: the MuJoCo A1 on a stepping-stone course, behind the A1 low-level UDP protocol.
+
+The robot end of the wire for the PD node (``udp_host``:``udp_port``, loopback by default): a
+:class:`~a1_sim_bridge.udp_server.LockstepUdpServer` steps a
+:class:`~a1_sim_bridge.sim_core.SimCore` once per valid LowCmd in its own thread, so the 1 kHz
+lockstep never waits on DDS. ROS is only for evaluation and monitoring:
+
+- ``/a1/ground_truth/odom`` (nav_msgs/Odometry): trunk pose and twist, both in the world frame
+  (``frame_id`` world; the twist is *not* in ``child_frame_id`` as nav_msgs would have it: the
+  evaluation wants world velocities). Sampled by the UDP thread every ``1 / odom_rate_hz`` of
+  simulated time, stamped with the wall clock of that step, published by a ROS timer.
+- ``/terrain/stones`` (visualization_msgs/MarkerArray, latched): one CUBE per stone column.
+- ``/terrain/true_course`` (std_msgs/String, latched): the course as built, JSON; evaluation only.
+- ``/diagnostics`` (diagnostic_msgs/DiagnosticArray): steps, dropped frames by reason, client.
+
+Parameters: ``config/sim_node.yaml`` (defaults) with the descriptions and ranges below.
+"""
+
+from __future__ import annotations
+
+import collections
+import ipaddress
+import json
+import os
+import sys
+import time
+
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from std_msgs.msg import String
+from visualization_msgs.msg import Marker, MarkerArray
+
+from a1_robot.course import CourseError, load_course, resolve_course_path
+from a1_robot.interfaces import (
+    BASE_FRAME,
+    DIAGNOSTICS,
+    GROUND_TRUTH_ODOM,
+    TERRAIN_STONES,
+    TERRAIN_TRUE_COURSE,
+    WORLD_FRAME,
+)
+from a1_robot.param_schema import ParamValue
+from a1_robot.robot_description import VARIANTS
+from a1_robot.ros.node_main import run_node
+from a1_robot.ros.params import ParameterConfigError, ParamSpec, declare_node_parameters
+from a1_robot.ros.qos import qos_profile
+from a1_sim_bridge.mujoco_model import TIMESTEP_S, build_sim_model
+from a1_sim_bridge.sim_core import GroundTruth, SimCore, StoneBox, true_course
+from a1_sim_bridge.udp_server import LockstepUdpServer, ServerCounters
+
+NODE_NAME = "sim_node"
+VIEWER_RATE_HZ = 30.0
+ODOM_BACKLOG = 1000
+"""Ground-truth samples buffered between two publishing timer ticks (oldest dropped beyond)."""
+ODOM_PUBLISH_PERIOD_S = 0.01
+"""Wall-clock period of the timer that publishes the buffered ground-truth samples."""
+STONE_RGBA = (0.45, 0.42, 0.38, 1.0)
+DIAGNOSTIC_NAME = "sim_node: A1 low-level UDP lockstep"
+DIAGNOSTIC_HARDWARE_ID = "mujoco_a1"
+GIL_SWITCH_INTERVAL_S = 0.0002
+"""Python's GIL hand-over interval in this process (default 5 ms): bounds how long the UDP
+thread can wait for the ROS thread's Python code, e.g. a burst of odometry publishing."""
+
+
+def _ipv4_address(value: ParamValue) -> str | None:
+    """A dotted IPv4 address."""
+    try:
+        ipaddress.IPv4Address(str(value))
+    except ValueError:
+        return "not a dotted IPv4 address"
+    return None
+
+
+def _known_variant(value: ParamValue) -> str | None:
+    """Empty (config/robot.yaml's) or a known robot variant."""
+    if value == "" or value in VARIANTS:
+        return None
+    return f"unknown robot variant; known: {sorted(VARIANTS)}"
+
+
+def odom_decimation(odom_rate_hz: float, timestep_s: float = TIMESTEP_S) -> int:
+    """Return the physics steps per ground-truth sample.
+
+    Raises:
+        ValueError: if ``odom_rate_hz`` does not divide the physics rate.
+    """
+    steps = 1.0 / (odom_rate_hz * timestep_s)
+    if abs(steps - round(steps)) > 1e-9 or round(steps) < 1:
+        raise ValueError(
+            f"odom rate {odom_rate_hz} Hz does not divide the physics rate {1.0 / timestep_s} Hz"
+        )
+    return round(steps)
+
+
+def _divides_physics_rate(value: ParamValue) -> str | None:
+    """Must divide the 1 kHz physics rate (1000, 500, 200, 100, ... Hz)."""
+    try:
+        odom_decimation(float(value))  # type: ignore[arg-type]
+    except (ValueError, ZeroDivisionError) as error:
+        return str(error)
+    return None
+
+
+PARAM_SPECS: dict[str, ParamSpec] = {
+    "course_file": ParamSpec(
+        "course file: a path, or a name in config/courses/ (e.g. case1)", read_only=True
+    ),
+    "robot_variant": ParamSpec(
+        "trunk mass variant of the simulated robot; empty: config/robot.yaml's",
+        read_only=True, check=_known_variant,
+    ),
+    "udp_host": ParamSpec(
+        "IPv4 address the low-level UDP endpoint binds", read_only=True, check=_ipv4_address
+    ),
+    "udp_port": ParamSpec(
+        "UDP port of the low-level endpoint (0: any free port)", read_only=True, min_value=0,
+        max_value=65535,
+    ),
+    "client_timeout_s": ParamSpec(
+        "a client silent this long [s] is released and another sender may take over",
+        read_only=True, min_value=0.001, max_value=60.0,
+    ),
+    "busy_poll_s": ParamSpec(
+        "spin this long [s] for the next command while the client keeps up (0: never spin)",
+        read_only=True, min_value=0.0, max_value=0.01,
+    ),
+    "odom_rate_hz": ParamSpec(
+        "ground-truth odometry rate [Hz] in simulated time", read_only=True, min_value=1.0,
+        max_value=1000.0, check=_divides_physics_rate,
+    ),
+    "diagnostics_rate_hz": ParamSpec(
+        "diagnostics rate [Hz], wall clock", read_only=True, min_value=0.1, max_value=100.0
+    ),
+    "viewer": ParamSpec("open MuJoCo's passive viewer (needs a display)", read_only=True),
+}
+"""Description, range and read-only flag of each parameter; defaults live in the YAML file."""
+
+
+def _stamp(time_ns: int) -> Time:
+    return Time(sec=time_ns // 1_000_000_000, nanosec=time_ns % 1_000_000_000)
+
+
+def odometry_message(truth: GroundTruth, stamp_ns: int) -> Odometry:
+    """Return the ground truth as nav_msgs/Odometry (pose and twist in the world frame)."""
+    msg = Odometry()
+    msg.header.stamp = _stamp(stamp_ns)
+    msg.header.frame_id = WORLD_FRAME
+    msg.child_frame_id = BASE_FRAME
+    pose = msg.pose.pose
+    pose.position.x, pose.position.y, pose.position.z = (float(v) for v in truth.position_m)
+    w, x, y, z = (float(v) for v in truth.quaternion_wxyz)
+    pose.orientation.w, pose.orientation.x, pose.orientation.y, pose.orientation.z = w, x, y, z
+    twist = msg.twist.twist
+    twist.linear.x, twist.linear.y, twist.linear.z = (
+        float(v) for v in truth.linear_velocity_mps
+    )
+    twist.angular.x, twist.angular.y, twist.angular.z = (
+        float(v) for v in truth.angular_velocity_radps
+    )
+    return msg
+
+
+def stone_markers(boxes: tuple[StoneBox, ...], stamp_ns: int) -> MarkerArray:
+    """Return one CUBE marker per stone solid (world frame, namespace ``stones``, id = index)."""
+    markers = MarkerArray()
+    for box in boxes:
+        marker = Marker()
+        marker.header.stamp = _stamp(stamp_ns)
+        marker.header.frame_id = WORLD_FRAME
+        marker.ns = "stones"
+        marker.id = box.index
+        marker.type = Marker.CUBE
+        marker.action = Marker.ADD
+        marker.pose.position.x, marker.pose.position.y, marker.pose.position.z = (
+            float(v) for v in box.center_m
+        )
+        marker.pose.orientation.w = 1.0
+        marker.scale.x, marker.scale.y, marker.scale.z = (float(v) for v in box.size_m)
+        marker.color.r, marker.color.g, marker.color.b, marker.color.a = STONE_RGBA
+        markers.markers.append(marker)
+    return markers
+
+
+def diagnostic_status(
+    counters: ServerCounters, previous: ServerCounters, client: tuple[str, int] | None,
+    sim_time_s: float, address: tuple[str, int],
+) -> DiagnosticStatus:
+    """Return the lockstep's health: WARN when frames were dropped since ``previous``."""
+    newly_dropped = counters.dropped - previous.dropped
+    status = DiagnosticStatus()
+    status.name = DIAGNOSTIC_NAME
+    status.hardware_id = DIAGNOSTIC_HARDWARE_ID
+    if newly_dropped > 0:
+        status.level = DiagnosticStatus.WARN
+        status.message = f"dropped {newly_dropped} frames since the last report"
+    elif client is None:
+        status.level = DiagnosticStatus.OK
+        status.message = "waiting for the first command"
+    else:
+        status.level = DiagnosticStatus.OK
+        status.message = "serving"
+    values = {
+        "address": f"{address[0]}:{address[1]}",
+        "client": "none" if client is None else f"{client[0]}:{client[1]}",
+        "sim_time_s": f"{sim_time_s:.3f}",
+        "received": counters.received,
+        "steps": counters.steps,
+        "dropped": counters.dropped,
+        "dropped_length": counters.dropped_length,
+        "dropped_level_flag": counters.dropped_level_flag,
+        "dropped_crc": counters.dropped_crc,
+        "dropped_invalid_values": counters.dropped_invalid_values,
+        "dropped_foreign": counters.dropped_foreign,
+        "send_errors": counters.send_errors,
+        "clients": counters.clients,
+    }
+    status.values = [KeyValue(key=key, value=str(value)) for key, value in values.items()]
+    return status
+
+
+class SimNode(Node):
+    """Thin ROS adapter: parameters, the UDP lockstep thread, ground-truth topics, viewer."""
+
+    def __init__(self) -> None:
+        super().__init__(NODE_NAME)
+        sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
+        self._server: LockstepUdpServer | None = None
+        self._viewer = None
+        self.params = declare_node_parameters(self, NODE_NAME, PARAM_SPECS)
+        p = self.params
+        try:
+            course_path = resolve_course_path(str(p["course_file"]))
+            course = load_course(course_path)
+            sim = build_sim_model(course, variant=str(p["robot_variant"]) or None)
+        except CourseError as error:
+            raise ParameterConfigError(f"parameter 'course_file': {error}") from None
+        self._core = SimCore(sim)
+        self._decimation = odom_decimation(float(p["odom_rate_hz"]), self._core.timestep_s)
+        self._odom_samples: collections.deque[tuple[int, GroundTruth]] = collections.deque(
+            maxlen=ODOM_BACKLOG
+        )
+
+        self._odom_pub = self.create_publisher(
+            Odometry, GROUND_TRUTH_ODOM.name, qos_profile(GROUND_TRUTH_ODOM)
+        )
+        self._diagnostics_pub = self.create_publisher(
+            DiagnosticArray, DIAGNOSTICS.name, qos_profile(DIAGNOSTICS)
+        )
+        stones_pub = self.create_publisher(
+            MarkerArray, TERRAIN_STONES.name, qos_profile(TERRAIN_STONES)
+        )
+        course_pub = self.create_publisher(
+            String, TERRAIN_TRUE_COURSE.name, qos_profile(TERRAIN_TRUE_COURSE)
+        )
+        now_ns = time.time_ns()
+        stones_pub.publish(stone_markers(self._core.stone_boxes(), now_ns))
+        course_pub.publish(String(data=json.dumps(true_course(sim))))
+        self._odom_samples.append((now_ns, self._core.ground_truth()))
+
+        try:
+            self._server = LockstepUdpServer(
+                self._core,
+                str(p["udp_host"]),
+                int(p["udp_port"]),
+                client_timeout_s=float(p["client_timeout_s"]),
+                busy_poll_s=float(p["busy_poll_s"]),
+                on_step=self._on_step,
+            )
+        except OSError as error:
+            raise ParameterConfigError(
+                f"parameters 'udp_host'/'udp_port': cannot bind {p['udp_host']}:{p['udp_port']}: "
+                f"{error}"
+            ) from None
+        self._last_counters = ServerCounters()
+        self.create_timer(ODOM_PUBLISH_PERIOD_S, self._publish_odom)
+        self.create_timer(1.0 / float(p["diagnostics_rate_hz"]), self._publish_diagnostics)
+        if p["viewer"]:
+            self._open_viewer()
+        self._server.start()
+        self._address = self._server.address
+        host, port = self._address
+        self.get_logger().info(
+            f"serving the A1 low-level UDP protocol on {host}:{port}, course {course.name} "
+            f"({course_path}), robot {sim.variant.name}; waiting for the first command "
+            f"(defaults from {p.config_file})"
+        )
+
+    def _on_step(self, core: SimCore) -> None:
+        """In the UDP thread, under the server lock: sample the ground truth every N steps."""
+        if core.steps % self._decimation == 0:
+            self._odom_samples.append((time.time_ns(), core.ground_truth()))
+
+    def _publish_odom(self) -> None:
+        while self._odom_samples:
+            stamp_ns, truth = self._odom_samples.popleft()
+            self._odom_pub.publish(odometry_message(truth, stamp_ns))
+
+    def _publish_diagnostics(self) -> None:
+        if self._server is None:
+            return
+        counters = self._server.counters()
+        with self._server.lock:
+            sim_time_s = self._core.sim_time_s
+        message = DiagnosticArray()
+        message.header.stamp = self.get_clock().now().to_msg()
+        message.status = [
+            diagnostic_status(
+                counters, self._last_counters, self._server.client, sim_time_s, self._address
+            )
+        ]
+        self._last_counters = counters
+        self._diagnostics_pub.publish(message)
+
+    def _open_viewer(self) -> None:
+        # Without a display MuJoCo's GLFW start-up ends the whole process: check first.
+        if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+            self.get_logger().error("viewer: no DISPLAY or WAYLAND_DISPLAY; running headless")
+            return
+        try:
+            import mujoco.viewer
+
+            self._viewer = mujoco.viewer.launch_passive(self._core.model, self._core.data)
+        except (ImportError, RuntimeError, OSError) as error:
+            self.get_logger().error(f"viewer unavailable, running headless: {error}")
+            return
+        self.create_timer(1.0 / VIEWER_RATE_HZ, self._sync_viewer)
+
+    def _sync_viewer(self) -> None:
+        if self._viewer is None or self._server is None:
+            return
+        with self._server.lock:
+            self._viewer.sync()
+
+    def destroy_node(self) -> None:
+        """Stop the UDP thread and the viewer, then destroy the node."""
+        if self._server is not None:
+            self._server.stop()
+            self._server = None
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> None:
+    """Console-script entry point (``ros2 run a1_sim_bridge sim_node``)."""
+    run_node(SimNode, args)
+
+
+if __name__ == "__main__":
+    main()

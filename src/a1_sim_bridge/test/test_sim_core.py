@@ -1,0 +1,242 @@
+"""The simulated robot behind the wire: motor semantics, IMU, feet, tick, lockstep."""
+
+import mujoco
+import numpy as np
+import pytest
+
+from a1_robot.course import load_course, resolve_course_path
+from a1_robot.joint_order import SDK_JOINT_NAMES
+from a1_robot.lowlevel import MODE_OFF, POS_STOP_F, VEL_STOP_F, CommandValueError, LowCmd
+from a1_robot.robot_config import load_robot_config
+from a1_sim_bridge.contact_queries import feet_on_stone
+from a1_sim_bridge.mujoco_model import build_sim_model
+from a1_sim_bridge.sim_core import (
+    FOOT_FORCE_COUNTS_PER_NEWTON,
+    SimCore,
+    motor_targets,
+    rpy_from_quaternion,
+    true_course,
+)
+
+GRAVITY_M_S2 = 9.81
+TORQUE_LIMIT_NM = 33.5
+
+
+@pytest.fixture
+def core():
+    return SimCore(build_sim_model(load_course(resolve_course_path("case1"))))
+
+
+def stance_command() -> LowCmd:
+    robot = load_robot_config()
+    kp, kd = robot.standing_gains_sdk()
+    cmd = LowCmd()
+    cmd.q[:12] = robot.stance_joint_angles_sdk()
+    cmd.dq[:12] = 0.0
+    cmd.kp[:12] = kp
+    cmd.kd[:12] = kd
+    return cmd
+
+
+def off_command() -> LowCmd:
+    cmd = stance_command()
+    cmd.mode[:] = MODE_OFF
+    return cmd
+
+
+def trunk_z(core) -> float:
+    return float(core.ground_truth().position_m[2])
+
+
+def test_joint_pd_stance_holds_the_robot_on_the_first_stone(core):
+    cmd = stance_command()
+    z0 = trunk_z(core)
+    heights, max_torque = [], 0.0
+    for _ in range(2000):
+        state = core.step(cmd)
+        heights.append(trunk_z(core))
+        max_torque = max(max_torque, float(np.abs(state.tau_est).max()))
+    assert core.sim_time_s == pytest.approx(2.0)
+    assert np.max(np.abs(np.array(heights) - z0)) < 0.01
+    assert feet_on_stone(core.sim, core.data, 0).all()
+    assert 0.0 < max_torque < TORQUE_LIMIT_NM
+
+
+def test_mode_off_applies_no_torque_and_the_robot_collapses(core):
+    z0 = trunk_z(core)
+    for _ in range(1000):
+        state = core.step(off_command())
+        assert not state.tau_est.any()
+    assert trunk_z(core) < z0 - 0.15
+
+
+def test_the_sdk_default_command_applies_no_torque(core):
+    # servo mode with q = PosStopF, dq = VelStopF and zero gains: both PD terms are disabled
+    state = core.step(LowCmd())
+    np.testing.assert_array_equal(state.tau_est, np.zeros(20))
+
+
+def test_the_motor_law_is_tau_plus_pd_at_the_step_start_clamped(core):
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        cmd = stance_command()
+        cmd.q[:12] += rng.uniform(-0.2, 0.2, 12)
+        cmd.dq[:12] = rng.uniform(-1, 1, 12)
+        cmd.tau[:12] = rng.uniform(-20, 20, 12)
+        cmd.kp[:12] = rng.uniform(0, 150, 12)
+        cmd.kd[:12] = rng.uniform(0, 5, 12)
+        q0 = core.data.qpos[core.sim.qpos_adr_sdk].copy()
+        dq0 = core.data.qvel[core.sim.dof_adr_sdk].copy()
+        state = core.step(cmd)
+        law = cmd.tau[:12] + cmd.kp[:12] * (cmd.q[:12] - q0) + cmd.kd[:12] * (cmd.dq[:12] - dq0)
+        np.testing.assert_allclose(
+            state.tau_est[:12], np.clip(law, -TORQUE_LIMIT_NM, TORQUE_LIMIT_NM), atol=1e-9
+        )
+
+
+@pytest.mark.parametrize("tau", [5.0, -7.25, 50.0, -1000.0])
+def test_feed_forward_torque_is_applied_and_clamped_to_the_motor_limit(core, tau):
+    cmd = LowCmd()
+    cmd.tau[4] = tau
+    state = core.step(cmd)
+    assert state.tau_est[4] == pytest.approx(np.clip(tau, -TORQUE_LIMIT_NM, TORQUE_LIMIT_NM))
+    assert not np.delete(state.tau_est, 4).any()
+
+
+def test_pos_stop_and_vel_stop_disable_their_terms(core):
+    cmd = LowCmd()  # q = PosStopF, dq = VelStopF
+    cmd.kp[:12] = 100.0
+    cmd.kd[:12] = 5.0
+    cmd.tau[:12] = 1.0
+    assert core.step(cmd).tau_est[:12] == pytest.approx(np.ones(12))
+    targets = motor_targets(cmd)
+    assert not targets.kp.any() and not targets.kd.any()
+    cmd.dq[:12] = 0.0  # velocity term on, position term still off
+    targets = motor_targets(cmd)
+    assert not targets.kp.any() and np.all(targets.kd == 5.0)
+    cmd.q[:12] = -POS_STOP_F  # any target at least PosStopF away disables it
+    cmd.dq[:12] = -VEL_STOP_F
+    targets = motor_targets(cmd)
+    assert not targets.kp.any() and not targets.kd.any()
+
+
+def test_unknown_modes_apply_no_torque(core):
+    cmd = stance_command()
+    cmd.tau[:12] = 3.0
+    cmd.mode[:12] = 0x05
+    assert not core.step(cmd).tau_est.any()
+
+
+def test_slots_12_to_19_are_ignored(core):
+    cmd = LowCmd()
+    cmd.tau[12:] = 30.0
+    cmd.q[12:] = np.nan
+    assert not core.step(cmd).tau_est.any()
+
+
+def test_a_nan_target_is_refused_and_nothing_steps(core):
+    cmd = stance_command()
+    cmd.q[3] = np.nan
+    with pytest.raises(CommandValueError):
+        core.step(cmd)
+    assert core.steps == 0 and core.sim_time_s == 0.0
+
+
+def test_lowstate_joints_are_in_sdk_order(core):
+    state = core.step(stance_command())
+    model = core.model
+    for i, name in enumerate(SDK_JOINT_NAMES):
+        joint = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+        assert state.q[i] == core.data.qpos[model.jnt_qposadr[joint]]
+        assert state.dq[i] == core.data.qvel[model.jnt_dofadr[joint]]
+    assert not state.q[12:].any()
+
+
+def test_tick_counts_simulated_microseconds(core):
+    cmd = stance_command()
+    ticks = [core.step(cmd).tick for _ in range(5)]
+    assert ticks == [1000, 2000, 3000, 4000, 5000]
+
+
+def test_imu_standing_at_rest_reads_gravity_up_and_no_rotation(core):
+    cmd = stance_command()
+    for _ in range(200):
+        state = core.step(cmd)
+    np.testing.assert_allclose(state.imu_accelerometer, [0.0, 0.0, GRAVITY_M_S2], atol=0.1)
+    np.testing.assert_allclose(state.imu_gyroscope, np.zeros(3), atol=1e-3)
+    np.testing.assert_allclose(np.abs(state.imu_quaternion), [1, 0, 0, 0], atol=0.01)
+    np.testing.assert_allclose(state.imu_rpy, np.zeros(3), atol=0.01)
+
+
+def test_imu_in_free_fall_reads_no_specific_force(core):
+    core.data.qpos[core.sim.root_qpos_adr + 2] += 1.0
+    mujoco.mj_forward(core.model, core.data)
+    for _ in range(100):
+        state = core.step(off_command())
+    assert np.linalg.norm(state.imu_accelerometer) < 0.05
+    assert core.ground_truth().linear_velocity_mps[2] == pytest.approx(-GRAVITY_M_S2 * 0.1, 0.02)
+
+
+def test_imu_orientation_and_gyro_agree_with_the_ground_truth(core):
+    # Knock the robot over with large torques, then compare frames while it tumbles.
+    cmd = LowCmd()
+    cmd.tau[:12] = np.tile([30.0, -30.0, 30.0], 4)
+    for _ in range(150):
+        state = core.step(cmd)
+    truth = core.ground_truth()
+    np.testing.assert_allclose(state.imu_quaternion, truth.quaternion_wxyz, atol=1e-9)
+    rotation = np.zeros(9)
+    mujoco.mju_quat2Mat(rotation, truth.quaternion_wxyz)
+    body_rate = rotation.reshape(3, 3).T @ truth.angular_velocity_radps
+    assert np.linalg.norm(truth.angular_velocity_radps) > 0.1
+    np.testing.assert_allclose(state.imu_gyroscope, body_rate, atol=1e-9)
+    np.testing.assert_allclose(state.imu_rpy, rpy_from_quaternion(truth.quaternion_wxyz))
+
+
+@pytest.mark.parametrize(("axis", "index"), [((1, 0, 0), 0), ((0, 1, 0), 1), ((0, 0, 1), 2)])
+def test_rpy_convention_z_y_x_with_positive_pitch_nose_down(axis, index):
+    angle = 0.3
+    quaternion = np.concatenate(([np.cos(angle / 2)], np.sin(angle / 2) * np.array(axis)))
+    rpy = rpy_from_quaternion(quaternion)
+    expected = np.zeros(3)
+    expected[index] = angle
+    np.testing.assert_allclose(rpy, expected, atol=1e-12)
+    if index == 1:
+        rotation = np.zeros(9)
+        mujoco.mju_quat2Mat(rotation, quaternion)
+        assert (rotation.reshape(3, 3) @ [1.0, 0.0, 0.0])[2] < 0.0  # the nose goes down
+
+
+def test_foot_forces_carry_the_robot_weight(core):
+    cmd = stance_command()
+    for _ in range(200):
+        state = core.step(cmd)
+    weight_n = mujoco.mj_getTotalmass(core.model) * GRAVITY_M_S2
+    forces_n = state.foot_force / FOOT_FORCE_COUNTS_PER_NEWTON
+    assert forces_n.sum() == pytest.approx(weight_n, rel=0.02)
+    assert np.all(forces_n > 0.15 * weight_n)
+    core.data.qpos[core.sim.root_qpos_adr + 2] += 0.5  # lift it off the stone
+    mujoco.mj_forward(core.model, core.data)
+    assert not core.step(off_command()).foot_force.any()
+
+
+def test_reset_stands_the_robot_again(core):
+    z0 = trunk_z(core)
+    for _ in range(500):
+        core.step(off_command())
+    core.reset()
+    assert core.steps == 0 and core.sim_time_s == 0.0
+    assert trunk_z(core) == pytest.approx(z0, abs=1e-6)
+
+
+def test_stone_boxes_and_true_course_describe_the_built_course(core):
+    boxes = core.stone_boxes()
+    stones = core.sim.stones
+    assert len(boxes) == len(stones) == core.sim.course.num_jumps + 1
+    for box, stone in zip(boxes, stones, strict=True):
+        assert box.center_m[0] == pytest.approx(stone.center_x_m)
+        assert box.center_m[2] + box.size_m[2] / 2 == pytest.approx(stone.top_z_m)
+        assert box.size_m[0] == pytest.approx(stone.length_m)
+    course = true_course(core.sim)
+    assert course["distances_m"] == list(core.sim.course.distances_m)
+    assert [s["top_z_m"] for s in course["stones"]] == [s.top_z_m for s in stones]

@@ -1,0 +1,155 @@
+"""The PD node's end of the wire: newest valid state kept, bad frames counted, never blocks."""
+
+import socket
+import time
+
+import numpy as np
+import pytest
+
+from a1_robot.config_paths import config_dir
+from a1_robot.lowlevel import (
+    CommandValueError,
+    LowCmd,
+    LowState,
+    decode_lowcmd,
+    encode_lowstate,
+)
+from a1_robot.param_schema import load_param_file
+from joint_pd_bridge.udp_client import MAX_DATAGRAMS_PER_RECEIVE, A1UdpClient
+
+
+@pytest.fixture
+def robot():
+    """A fake robot endpoint on loopback."""
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind(("127.0.0.1", 0))
+    sock.settimeout(2.0)
+    yield sock
+    sock.close()
+
+
+@pytest.fixture
+def client(robot):
+    with A1UdpClient(*robot.getsockname(), local_host="127.0.0.1") as client:
+        yield client
+
+
+def state_frame(tick: int) -> bytes:
+    return encode_lowstate(LowState(tick=tick))
+
+
+def settle() -> None:
+    time.sleep(0.05)  # let loopback deliver what was just sent
+
+
+def test_send_puts_the_encoded_command_on_the_wire(robot, client):
+    cmd = LowCmd()
+    cmd.q[:12] = np.linspace(-1, 1, 12)
+    cmd.kp[:12] = 50.0
+    assert client.send(cmd)
+    frame, sender = robot.recvfrom(2048)
+    assert sender == client.local_address
+    np.testing.assert_array_equal(decode_lowcmd(frame).q, cmd.q.astype(np.float32))
+    assert client.counters.sent == 1
+
+
+def test_a_garbage_command_is_refused_and_nothing_is_sent(robot, client):
+    cmd = LowCmd()
+    cmd.tau[0] = np.nan
+    with pytest.raises(CommandValueError):
+        client.send(cmd)
+    robot.settimeout(0.1)
+    with pytest.raises(TimeoutError):
+        robot.recvfrom(2048)
+    assert client.counters.sent == 0
+
+
+def test_receive_never_blocks_and_counts_a_loss(client):
+    start = time.perf_counter()
+    assert client.receive() is None
+    assert time.perf_counter() - start < 0.01
+    assert client.counters.lost == 1 and client.latest is None
+
+
+def test_receive_drains_and_keeps_the_newest_valid_state(robot, client):
+    for tick in (1000, 2000, 3000):
+        robot.sendto(state_frame(tick), client.local_address)
+    settle()
+    state = client.receive()
+    assert state.tick == 3000 and client.latest is state
+    assert client.counters.received == 3 and client.counters.superseded == 2
+    assert client.receive() is None and client.latest.tick == 3000
+
+
+def test_invalid_frames_are_counted_and_never_returned(robot, client):
+    valid = state_frame(5000)
+    flipped = bytearray(valid)
+    flipped[300] ^= 0xFF
+    for frame in (valid[:-1], b"\x00" + valid[1:], bytes(flipped), b""):
+        robot.sendto(frame, client.local_address)
+    settle()
+    assert client.receive() is None
+    counters = client.counters
+    assert (counters.recv_length_errors, counters.recv_level_flag_errors,
+            counters.recv_crc_errors) == (2, 1, 1)
+    assert counters.received == 0 and client.latest is None
+
+
+def test_an_invalid_frame_after_a_valid_one_does_not_replace_it(robot, client):
+    robot.sendto(state_frame(1000), client.local_address)
+    robot.sendto(state_frame(2000)[:-4], client.local_address)
+    settle()
+    assert client.receive().tick == 1000
+
+
+def test_datagrams_from_another_address_are_ignored(client):
+    stranger = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    stranger.bind(("127.0.0.1", 0))
+    stranger.sendto(state_frame(1000), client.local_address)
+    stranger.close()
+    settle()
+    assert client.receive() is None
+    assert client.counters.recv_foreign == 1
+
+
+def test_one_receive_handles_a_bounded_number_of_datagrams(robot, client):
+    for tick in range(1, MAX_DATAGRAMS_PER_RECEIVE + 11):
+        robot.sendto(state_frame(tick), client.local_address)
+    settle()
+    assert client.receive().tick == MAX_DATAGRAMS_PER_RECEIVE
+    assert client.receive().tick == MAX_DATAGRAMS_PER_RECEIVE + 10
+
+
+def test_wait_for_state_returns_on_arrival_or_times_out(robot, client):
+    start = time.perf_counter()
+    assert client.wait_for_state(0.05) is None
+    assert 0.04 < time.perf_counter() - start < 1.0
+    robot.sendto(state_frame(7000), client.local_address)
+    assert client.wait_for_state(2.0).tick == 7000
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"robot_host": "robot.local"}, "robot_host"),
+        ({"robot_host": "192.168.123.300"}, "robot_host"),
+        ({"local_host": "localhost"}, "local_host"),
+        ({"robot_port": 0}, "robot_port"),
+        ({"robot_port": 70000}, "robot_port"),
+        ({"local_port": -1}, "local_port"),
+    ],
+)
+def test_malformed_addresses_are_refused(kwargs, match):
+    arguments = {"robot_host": "127.0.0.1", "robot_port": 9, "local_host": "127.0.0.1"}
+    arguments.update(kwargs)
+    with pytest.raises(ValueError, match=match):
+        A1UdpClient(**arguments)
+
+
+def test_hardware_defaults_are_the_sdk_addresses():
+    # Read only: no test ever sends to these (the netns test emulates them in isolation).
+    params = load_param_file(config_dir() / "hardware.yaml", "pd_node")
+    assert params == {"robot_host": "192.168.123.10", "robot_port": 8007, "local_port": 8080}
+    sim = load_param_file(config_dir() / "pd_node.yaml", "pd_node")
+    assert sim["robot_host"] == "127.0.0.1"
+    assert set(params) <= set(sim)  # hardware.yaml only overrides what the PD node declares
