@@ -1,0 +1,209 @@
+"""The gait library: a directory of gait files, checked for mutual compatibility, and eq. (3).
+
+Interpolation (paper eq. 3): for ``D`` in ``[D_i, D_i+1]`` the reference is
+``Q(D) = (1 - gamma) Q_i + gamma Q_i+1`` with ``gamma = (D - D_i) / (D_i+1 - D_i)``, applied
+sample by sample to ``q``, ``dq``, ``tau`` and ``f`` (every gait of a kind shares its sample
+times and contact schedule, so ``t`` and ``contact`` are common). Box limits (joint ranges,
+speeds, torques, normal force) and the friction cone are convex, so an interpolated gait keeps
+them.
+
+Policy for a distance outside the library's range: :meth:`GaitLibrary.interpolate` raises
+:class:`DistanceOutOfRangeError`; the planner then publishes no reference for that jump, so the
+robot stops safely (standing) on the stone it is on. Extrapolation is never attempted.
+"""
+
+from __future__ import annotations
+
+import copy
+import itertools
+import re
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from a1_robot.planar_model import PlanarModel
+from jump_planner.gait_file import KINDS, Gait, GaitFileError, load_gait
+
+GAIT_FILE_PATTERN = re.compile(r"^(periodic|start|stop)_D(\d+\.\d{2})\.npz$")
+"""File names of a library: ``<kind>_D<distance with 2 decimals>.npz``."""
+DISTANCE_TOLERANCE_M = 1e-9
+
+
+def gait_file_name(kind: str, distance_m: float) -> str:
+    """Return the library file name of a gait, e.g. ``periodic_D0.60.npz``."""
+    return f"{kind}_D{distance_m:.2f}.npz"
+
+
+class GaitLibraryError(ValueError):
+    """The library directory is empty or its gaits are incompatible (names the files)."""
+
+
+class DistanceOutOfRangeError(ValueError):
+    """A jump distance outside the library's range: stop on the current stone."""
+
+    def __init__(self, distance_m: float, range_m: tuple[float, float], kind: str) -> None:
+        super().__init__(
+            f"D = {distance_m:.3f} m is outside the {kind} library range "
+            f"[{range_m[0]:.2f}, {range_m[1]:.2f}] m: no reference (stop on the current stone)"
+        )
+        self.distance_m = distance_m
+        self.range_m = range_m
+
+
+@dataclass
+class GaitLibrary:
+    """Gaits by kind, each list sorted by distance and mutually compatible."""
+
+    gaits: dict[str, list[Gait]]
+    directory: Path | None = None
+
+    @classmethod
+    def load(
+        cls, directory: str | Path, model: PlanarModel | None = None
+    ) -> GaitLibrary:
+        """Load every ``<kind>_D<d>.npz`` of ``directory`` and check them.
+
+        Raises:
+            GaitLibraryError: no periodic gait, a file name that does not match its content,
+                duplicate distances, or gaits of one kind that differ in sample times, contact
+                schedule, phases, model or settings; start/stop gaits for other distances than
+                the periodic ones.
+            GaitFileError: a file violating the contract (see :func:`load_gait`).
+        """
+        directory = Path(directory)
+        model = PlanarModel() if model is None else model
+        paths = sorted(directory.glob("*.npz"))
+        gaits: list[Gait] = []
+        for path in paths:
+            match = GAIT_FILE_PATTERN.match(path.name)
+            if match is None:
+                raise GaitLibraryError(
+                    f"{path}: not a gait file name (<kind>_D<distance>.npz, kind in {KINDS})"
+                )
+            gait = load_gait(path, model)
+            if gait.kind != match.group(1) or abs(gait.distance_m - float(match.group(2))) > 5e-3:
+                raise GaitLibraryError(
+                    f"{path}: holds a {gait.kind} gait of D = {gait.distance_m} m, "
+                    "not what its name says"
+                )
+            gaits.append(gait)
+        library = cls.from_gaits(gaits, directory)
+        return library
+
+    @classmethod
+    def from_gaits(cls, gaits: Iterable[Gait], directory: Path | None = None) -> GaitLibrary:
+        """Group, sort and check gaits (see :meth:`load` for what raises)."""
+        by_kind: dict[str, list[Gait]] = {}
+        for gait in gaits:
+            by_kind.setdefault(gait.kind, []).append(gait)
+        where = str(directory) if directory is not None else "<in memory>"
+        if "periodic" not in by_kind:
+            raise GaitLibraryError(f"{where}: no periodic gait")
+        for kind, items in by_kind.items():
+            items.sort(key=lambda g: g.distance_m)
+            _check_compatible(kind, items)
+        periodic = [g.distance_m for g in by_kind["periodic"]]
+        for kind in ("start", "stop"):
+            if kind in by_kind:
+                distances = [g.distance_m for g in by_kind[kind]]
+                if not np.allclose(distances, periodic, atol=DISTANCE_TOLERANCE_M):
+                    raise GaitLibraryError(
+                        f"{where}: {kind} gaits are for D = {distances}, periodic for {periodic}"
+                    )
+        return cls(gaits=by_kind, directory=directory)
+
+    def kinds(self) -> tuple[str, ...]:
+        """The kinds present (``periodic`` always)."""
+        return tuple(k for k in KINDS if k in self.gaits)
+
+    def distances_m(self, kind: str = "periodic") -> tuple[float, ...]:
+        """The library's distances of ``kind``, increasing."""
+        return tuple(g.distance_m for g in self._of_kind(kind))
+
+    def range_m(self, kind: str = "periodic") -> tuple[float, float]:
+        """``(D_min, D_max)`` of ``kind``."""
+        distances = self.distances_m(kind)
+        return distances[0], distances[-1]
+
+    def covers(self, distance_m: float, kind: str = "periodic") -> bool:
+        """Whether ``distance_m`` is within the range of ``kind``."""
+        low, high = self.range_m(kind)
+        return low - DISTANCE_TOLERANCE_M <= distance_m <= high + DISTANCE_TOLERANCE_M
+
+    def interpolate(self, distance_m: float, kind: str = "periodic") -> Gait:
+        """Return the gait of eq. (3) for ``distance_m``.
+
+        Raises:
+            DistanceOutOfRangeError: ``distance_m`` outside the library's range of ``kind``.
+            GaitLibraryError: no gait of ``kind``.
+        """
+        gaits = self._of_kind(kind)
+        if not np.isfinite(distance_m) or not self.covers(distance_m, kind):
+            raise DistanceOutOfRangeError(float(distance_m), self.range_m(kind), kind)
+        distances = np.array([g.distance_m for g in gaits])
+        if len(gaits) == 1:
+            return copy.deepcopy(gaits[0])
+        i = int(np.clip(np.searchsorted(distances, distance_m, side="right") - 1, 0,
+                        len(gaits) - 2))
+        low, high = gaits[i], gaits[i + 1]
+        gamma = float(np.clip((distance_m - low.distance_m) / (high.distance_m - low.distance_m),
+                              0.0, 1.0))
+
+        def mix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+            return (1.0 - gamma) * a + gamma * b
+
+        meta = copy.deepcopy(low.meta)
+        meta["distance_m"] = float(distance_m)
+        meta["interpolated_between_m"] = [low.distance_m, high.distance_m]
+        meta["gamma"] = gamma
+        return Gait(
+            t=low.t.copy(),
+            q=mix(low.q, high.q),
+            dq=mix(low.dq, high.dq),
+            tau=mix(low.tau, high.tau),
+            f=mix(low.f, high.f),
+            contact=low.contact.copy(),
+            distance_m=float(distance_m),
+            meta=meta,
+        )
+
+    def _of_kind(self, kind: str) -> list[Gait]:
+        if kind not in self.gaits:
+            raise GaitLibraryError(f"the library has no {kind} gaits (has {self.kinds()})")
+        return self.gaits[kind]
+
+
+def _check_compatible(kind: str, gaits: list[Gait]) -> None:
+    reference = gaits[0]
+
+    def fail(gait: Gait, problem: str) -> GaitLibraryError:
+        return GaitLibraryError(
+            f"{gait.path or '<in memory>'}: incompatible with {reference.path or '<in memory>'} "
+            f"({kind}): {problem}"
+        )
+
+    for prev, gait in itertools.pairwise(gaits):
+        if gait.distance_m - prev.distance_m < DISTANCE_TOLERANCE_M:
+            raise fail(gait, f"duplicate distance {gait.distance_m} m")
+    for gait in gaits[1:]:
+        if gait.num_samples != reference.num_samples:
+            raise fail(gait, f"{gait.num_samples} samples, not {reference.num_samples}")
+        if np.max(np.abs(gait.t - reference.t)) > 1e-9:
+            raise fail(gait, "different sample times")
+        if not np.array_equal(gait.contact, reference.contact):
+            raise fail(gait, "different contact schedule")
+        for key in ("phases", "model_digest", "settings", "knot_step_s", "sample_step_s",
+                    "foot_span_m", "friction_coefficient", "normal_force_max_n"):
+            if gait.meta.get(key) != reference.meta.get(key):
+                raise fail(gait, f"different meta '{key}'")
+
+
+__all__ = [
+    "DistanceOutOfRangeError",
+    "GaitFileError",
+    "GaitLibrary",
+    "GaitLibraryError",
+    "gait_file_name",
+]

@@ -1,0 +1,196 @@
+"""The gait library node: one interpolated reference per jump, released before each touchdown.
+
+Thin adapter around :class:`jump_planner.jump_sequencer.JumpSequencer` (the policy and timing
+are documented there). Inputs: the stones' x positions, from ``/terrain/stones`` (simulation) or a
+course file (``course_file``, hardware), and the state estimate ``/a1/odom`` (which stone the
+robot stands on when the run begins). Heights are never read. Outputs: ``/jump/reference``
+(latched, the layout of :func:`a1_robot.interfaces.encode_jump_reference`) and
+``/jump/planner_events`` (a stone it cannot serve, the run's end; also logged).
+
+One single-threaded executor: the stone and odom callbacks and the release timer never run
+concurrently, so the sequencer needs no lock.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
+from visualization_msgs.msg import Marker, MarkerArray
+
+from a1_robot import interfaces
+from a1_robot.config_paths import config_dir
+from a1_robot.course import load_course
+from a1_robot.robot_config import load_robot_config
+from a1_robot.ros.node_main import run_node
+from a1_robot.ros.params import ParameterConfigError, ParamSpec, declare_node_parameters
+from a1_robot.ros.qos import qos_profile
+from jump_planner.gait_library import GaitLibrary
+from jump_planner.jump_sequencer import (
+    JumpSequencer,
+    PlannerEvent,
+    ReferenceSegment,
+    reference_samples,
+)
+
+NODE_NAME = "gait_library_node"
+GAITS_SUBDIR = "gaits"
+PARAM_SPECS: dict[str, ParamSpec] = {
+    "gait_directory": ParamSpec("directory of the gait library; empty = the default", True),
+    "course_file": ParamSpec("course YAML for the stones' x (hardware); empty = /terrain/stones",
+                             True),
+    "start_delay_s": ParamSpec("delay from readiness to the start segment [s]", True, 0.0, 60.0),
+    "lead_time_s": ParamSpec("release a reference this long before its touchdown [s]", True,
+                             0.001, 1.0),
+    "timer_period_s": ParamSpec("release check period [s]", True, 0.001, 0.1),
+}
+
+
+def default_gait_directory() -> Path:
+    """Return the library: ``gaits/`` beside ``config/``, of the source tree, or installed.
+
+    Raises:
+        ParameterConfigError: none of them holds gait files.
+    """
+    candidates = [config_dir().parent / GAITS_SUBDIR,
+                  Path(__file__).resolve().parents[3] / GAITS_SUBDIR]
+    for candidate in candidates:
+        if any(candidate.glob("*.npz")):
+            return candidate
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        installed = Path(get_package_share_directory("jump_planner")) / GAITS_SUBDIR
+    except (ImportError, LookupError, OSError, ValueError):
+        installed = None  # no colcon install on the path: only the source tree counts
+    if installed is not None and any(installed.glob("*.npz")):
+        return installed
+    raise ParameterConfigError(
+        f"gait_directory: empty and no gait library in {[str(c) for c in candidates]}"
+    )
+
+
+def front_footholds_from_markers(
+    markers: MarkerArray, foot_span_m: float
+) -> np.ndarray:
+    """Return the stones' front-foothold x from ``/terrain/stones`` (centre x + d / 2), sorted.
+
+    Only ``pose.position.x`` is read: heights (z) and sizes are unknown to the controllers.
+    """
+    centres = sorted(
+        m.pose.position.x for m in markers.markers
+        if m.type == Marker.CUBE and m.action == Marker.ADD
+    )
+    return np.asarray(centres) + foot_span_m / 2.0
+
+
+def encode_reference_message(segment: ReferenceSegment) -> Float64MultiArray:
+    """Return the ``/jump/reference`` message of a segment."""
+    header = {
+        "jump_index": float(segment.jump_index),
+        "distance_m": segment.distance_m,
+        "start_time_s": segment.start_time_s,
+        "kind": float(interfaces.JUMP_REFERENCE_KINDS.index(segment.kind)),
+    }
+    dims, offset, data = interfaces.encode_jump_reference(header, reference_samples(segment))
+    msg = Float64MultiArray()
+    msg.layout.dim = [MultiArrayDimension(label=d.label, size=d.size, stride=d.stride)
+                      for d in dims]
+    msg.layout.data_offset = offset
+    msg.data = data.tolist()
+    return msg
+
+
+class GaitLibraryNode(Node):
+    """Publishes the next jump's reference from the library and the stones ahead."""
+
+    def __init__(self) -> None:
+        super().__init__(NODE_NAME)
+        self.params = declare_node_parameters(self, NODE_NAME, PARAM_SPECS)
+        self._foot_span_m = load_robot_config().foot_span_m
+        directory = (Path(self.params["gait_directory"]) if self.params["gait_directory"]
+                     else default_gait_directory())
+        try:
+            library = GaitLibrary.load(directory)
+        except ValueError as error:
+            raise ParameterConfigError(f"gait_directory: {error}") from error
+        self._sequencer = JumpSequencer(library, float(self.params["lead_time_s"]))
+        self._trunk_x_m: float | None = None
+        self._ref_pub = self.create_publisher(
+            Float64MultiArray, interfaces.JUMP_REFERENCE.name,
+            qos_profile(interfaces.JUMP_REFERENCE))
+        self._event_pub = self.create_publisher(
+            String, interfaces.JUMP_PLANNER_EVENTS.name,
+            qos_profile(interfaces.JUMP_PLANNER_EVENTS))
+        self.create_subscription(Odometry, interfaces.A1_ODOM.name, self._on_odom,
+                                 qos_profile(interfaces.A1_ODOM))
+        if self.params["course_file"]:
+            course = load_course(self.params["course_file"]).controller_view()
+            fronts, _ = course.footholds_x_m(self._foot_span_m)
+            self._set_stones(np.asarray(fronts))
+        else:
+            self.create_subscription(MarkerArray, interfaces.TERRAIN_STONES.name,
+                                     self._on_stones, qos_profile(interfaces.TERRAIN_STONES))
+        self.create_timer(float(self.params["timer_period_s"]), self._on_timer)
+        low, high = library.range_m()
+        self.get_logger().info(
+            f"library {directory}: D in [{low:.2f}, {high:.2f}] m, kinds {library.kinds()}"
+        )
+
+    def _set_stones(self, fronts: np.ndarray) -> None:
+        current = self._sequencer.front_footholds_x_m
+        if self._sequencer.started and len(fronts) != len(current):
+            # Stone indices of released segments must keep their meaning during a run.
+            self.get_logger().error(
+                f"ignoring stones: {len(fronts)} stones, the run started with {len(current)}")
+            return
+        try:
+            self._sequencer.set_front_footholds(fronts)
+        except ValueError as error:
+            self.get_logger().error(f"ignoring stones: {error}")
+
+    def _on_stones(self, msg: MarkerArray) -> None:
+        self._set_stones(front_footholds_from_markers(msg, self._foot_span_m))
+
+    def _on_odom(self, msg: Odometry) -> None:
+        self._trunk_x_m = float(msg.pose.pose.position.x)
+
+    def _now_s(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_timer(self) -> None:
+        sequencer = self._sequencer
+        if sequencer.done:
+            return
+        if not sequencer.started:
+            if not sequencer.has_stones or self._trunk_x_m is None:
+                return
+            stone = sequencer.nearest_stone(self._trunk_x_m, self._foot_span_m)
+            self._emit(sequencer.begin(stone, self._now_s() + float(self.params["start_delay_s"])))
+            return
+        self._emit(sequencer.step(self._now_s()))
+
+    def _emit(self, items: list[ReferenceSegment | PlannerEvent]) -> None:
+        for item in items:
+            if isinstance(item, ReferenceSegment):
+                self._ref_pub.publish(encode_reference_message(item))
+                self.get_logger().info(
+                    f"reference {item.kind} from stone {item.jump_index}: D = "
+                    f"{item.distance_m:.3f} m, start {item.start_time_s:.3f} s"
+                )
+            else:
+                (self.get_logger().warning if item.cannot_serve else self.get_logger().info)(
+                    item.message)
+                self._event_pub.publish(String(data=item.message))
+
+
+def main(args: list[str] | None = None) -> None:
+    """Console-script entry point (``ros2 run jump_planner gait_library_node``)."""
+    run_node(GaitLibraryNode, args)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,160 @@
+"""Which reference to send for each jump of a course, and when (the gait library node's core).
+
+Pure: gait library and stone x positions in, reference segments out; no rclpy.
+
+A run over stones ``s, s+1, ..., n`` (``s`` the stone the robot stands on) is a chain of segments,
+each the library's eq. (3) interpolation for the measured distance to the next stone:
+
+- segment 0: ``start`` for ``D_s`` (standing on stone ``s`` -> touchdown on ``s+1``);
+- segment ``j``: ``periodic`` for ``D_{s+j}`` (touchdown on stone ``s+j`` -> touchdown on the next);
+- last: ``stop`` for the distance of the jump that landed (touchdown -> standing).
+
+Each segment's ``start_time_s`` is the previous one's plus its duration (the nominal touchdown);
+a segment is released ``lead_time_s`` before that, i.e. during the previous jump's flight, from
+the distance measured then. Only the stones' x positions are used: their heights are unknown to
+the controllers, so the references do not depend on them.
+
+Policy for a stone it cannot serve (a distance outside the library's range): no reference for
+that jump; instead the stop for the jump that is landing, so the robot ends standing on the
+stone it reaches (or, for the first jump, nothing: it keeps standing). The event says why.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from jump_planner.gait_file import Gait
+from jump_planner.gait_library import DistanceOutOfRangeError, GaitLibrary
+
+
+@dataclass(frozen=True)
+class ReferenceSegment:
+    """One reference to publish: a gait placed on the course (world x), with its header."""
+
+    jump_index: int
+    """The stone the segment starts on (index in the course's stone list)."""
+    kind: str
+    distance_m: float
+    start_time_s: float
+    gait: Gait
+    """Samples with ``q[:, 0]`` shifted by the start stone's front foothold x."""
+
+
+@dataclass(frozen=True)
+class PlannerEvent:
+    """Something to report (log and publish): a stone that cannot be served, the run's end."""
+
+    message: str
+    cannot_serve: bool = False
+
+
+@dataclass
+class JumpSequencer:
+    """Releases the reference segments of one run over a list of stones (see module doc)."""
+
+    library: GaitLibrary
+    lead_time_s: float
+    _front_footholds_x_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    _next_index: int = -1
+    _next_start_time_s: float = 0.0
+    _previous_distance_m: float | None = None
+    _done: bool = False
+    _started: bool = False
+
+    def set_front_footholds(self, front_footholds_x_m: np.ndarray) -> None:
+        """Set the stones, as the x of their front footholds (increasing); heights never enter.
+
+        Raises:
+            ValueError: non-finite or non-increasing positions, or fewer than two stones.
+        """
+        x = np.asarray(front_footholds_x_m, dtype=np.float64).ravel()
+        if len(x) < 2 or not np.all(np.isfinite(x)) or np.any(np.diff(x) <= 0.0):
+            raise ValueError(f"need >= 2 stones with increasing finite x, got {x.tolist()}")
+        self._front_footholds_x_m = x
+
+    @property
+    def front_footholds_x_m(self) -> np.ndarray:
+        """The stones' front-foothold x (a copy); measured again before each release."""
+        return self._front_footholds_x_m.copy()
+
+    @property
+    def has_stones(self) -> bool:
+        """Whether stones are known."""
+        return len(self._front_footholds_x_m) >= 2
+
+    @property
+    def started(self) -> bool:
+        """Whether :meth:`begin` was called."""
+        return self._started
+
+    @property
+    def done(self) -> bool:
+        """Whether the run's last segment (a stop, or nothing to do) has been released."""
+        return self._done
+
+    def nearest_stone(self, trunk_x_m: float, foot_span_m: float) -> int:
+        """Return the index of the stone whose footholds centre is nearest to ``trunk_x_m``."""
+        centres = self._front_footholds_x_m - foot_span_m / 2.0
+        return int(np.argmin(np.abs(centres - trunk_x_m)))
+
+    def begin(self, stone_index: int, start_time_s: float) -> list[ReferenceSegment | PlannerEvent]:
+        """Start the run standing on ``stone_index`` at ``start_time_s``; returns what to send."""
+        if not self.has_stones:
+            raise ValueError("set_front_footholds() first")
+        self._started = True
+        self._next_index = int(stone_index)
+        self._next_start_time_s = float(start_time_s)
+        return self._release()
+
+    def step(self, now_s: float) -> list[ReferenceSegment | PlannerEvent]:
+        """Release the next segment once ``now_s`` is within ``lead_time_s`` of its start."""
+        if not self._started or self._done:
+            return []
+        if now_s < self._next_start_time_s - self.lead_time_s:
+            return []
+        return self._release()
+
+    def _release(self) -> list[ReferenceSegment | PlannerEvent]:
+        x = self._front_footholds_x_m
+        i = self._next_index
+        first = self._previous_distance_m is None
+        last_stone = i >= len(x) - 1
+        if last_stone:
+            return self._stop(i, "the course ends")
+        distance = float(x[i + 1] - x[i])
+        kind = "start" if first else "periodic"
+        try:
+            gait = self.library.interpolate(distance, kind)
+        except DistanceOutOfRangeError as error:
+            event = PlannerEvent(f"cannot serve stone {i + 1}: {error}", cannot_serve=True)
+            if first:
+                self._done = True
+                return [event, PlannerEvent(f"no jump: standing on stone {i}")]
+            return [event, *self._stop(i, f"stone {i + 1} cannot be served")]
+        segment = self._placed(i, kind, distance, gait)
+        self._previous_distance_m = distance
+        self._next_index = i + 1
+        self._next_start_time_s += gait.duration_s
+        return [segment]
+
+    def _stop(self, i: int, why: str) -> list[ReferenceSegment | PlannerEvent]:
+        self._done = True
+        if self._previous_distance_m is None:
+            return [PlannerEvent(f"no jump: standing on stone {i} ({why})")]
+        distance = self._previous_distance_m
+        gait = self.library.interpolate(distance, "stop")
+        return [self._placed(i, "stop", distance, gait),
+                PlannerEvent(f"stopping on stone {i} ({why})")]
+
+    def _placed(self, i: int, kind: str, distance: float, gait: Gait) -> ReferenceSegment:
+        gait.q = gait.q.copy()
+        gait.q[:, 0] += self._front_footholds_x_m[i]
+        return ReferenceSegment(i, kind, distance, self._next_start_time_s, gait)
+
+
+def reference_samples(segment: ReferenceSegment) -> np.ndarray:
+    """Return the (N, 25) sample matrix of ``a1_robot.interfaces.JUMP_REFERENCE_CHANNELS``."""
+    g = segment.gait
+    return np.column_stack((g.t, g.q, g.dq, g.tau, g.f, g.contact.astype(np.float64)))

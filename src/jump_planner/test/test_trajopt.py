@@ -1,0 +1,95 @@
+"""One small solve end to end (about a second), the failure path, and the settings loader."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from a1_robot.planar_model import PlanarModel
+from a1_robot.robot_config import load_robot_config
+from jump_planner.gait_file import load_gait, validate_gait
+from jump_planner.jump_problem import ballistic_guess, periodic_problem
+from jump_planner.library_builder import solve_distance
+from jump_planner.trajopt import JumpTrajectoryOptimizer, TrajoptFailedError
+from jump_planner.trajopt_settings import (
+    TrajoptSettingsError,
+    default_trajopt_config_path,
+    load_trajopt_settings,
+)
+
+MODEL = PlanarModel()
+ROBOT = load_robot_config()
+
+
+def settings_with(tmp_path, edit):
+    raw = yaml.safe_load(default_trajopt_config_path().read_text())
+    edit(raw)
+    path = tmp_path / "trajopt.yaml"
+    path.write_text(yaml.safe_dump(raw, sort_keys=False))
+    return path
+
+
+def test_periodic_solve_from_the_ballistic_guess():
+    settings = load_trajopt_settings()
+    (solved,) = solve_distance(0.65, settings, MODEL, ROBOT, ("periodic",), print_level=0)
+    assert solved.report.success
+    assert solved.report.max_constraint_violation < 1e-5
+    validate_gait(solved.gait, MODEL)
+    gait = solved.gait
+    assert gait.q[-1, 0] - gait.q[0, 0] == pytest.approx(0.65, abs=1e-6)
+    np.testing.assert_allclose(gait.dq[-1], gait.dq[0], atol=1e-6)
+    # Its cost lies between the neighbouring library gaits' (the cost grows with D).
+    costs = [load_gait(Path(__file__).resolve().parents[3] / "gaits" / f"periodic_D{d:.2f}.npz",
+                       MODEL).meta["solver"]["cost"] for d in (0.6, 0.7)]
+    assert costs[0] < solved.report.cost < costs[1]
+
+
+def test_ipopt_failure_raises_naming_the_status(tmp_path):
+    path = settings_with(tmp_path, lambda raw: raw["ipopt"].update(max_iter=3))
+    settings = load_trajopt_settings(path)
+    problem = periodic_problem(0.7, settings, ROBOT, MODEL)
+    optimizer = JumpTrajectoryOptimizer(problem, settings, MODEL)
+    q, f = ballistic_guess(problem, MODEL, ROBOT)
+    with pytest.raises(TrajoptFailedError, match="Maximum_Iterations_Exceeded") as info:
+        optimizer.solve(optimizer.pack_guess(q, None, None, f), print_level=0)
+    assert "D = 0.7 m" in str(info.value)
+    assert info.value.status == "Maximum_Iterations_Exceeded"
+
+
+def test_cli_writes_gaits_and_reports_failures(tmp_path):
+    out = tmp_path / "gaits"
+    cmd = [sys.executable, "-m", "a1_jump_bringup.cli", "trajopt", "--distance", "0.65",
+           "--kinds", "periodic", "--out", str(out)]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert "inf_pr" in done.stdout  # IPOPT's iteration table: progress is shown
+    assert "periodic D = 0.65 m: Solve_Succeeded" in done.stdout
+    load_gait(out / "periodic_D0.65.npz", MODEL)
+    bad = settings_with(tmp_path, lambda raw: raw["ipopt"].update(max_iter=2))
+    done = subprocess.run([*cmd, "--quiet", "--config", str(bad)], capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 1
+    assert "IPOPT failed on the periodic jump of D = 0.65 m" in done.stderr
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda raw: raw.pop("cost"), "'cost.joint_position_weight': missing"),
+        (lambda raw: raw.update(knot_step_s=-0.01), "knot_step_s"),
+        (lambda raw: raw["periodic_phases_s"].update(flight=0.0333), "not a multiple"),
+        (lambda raw: raw["periodic_phases_s"].update(flight=0.04), "needs more than 10 knots"),
+        (lambda raw: raw["periodic_phases_s"].pop("double_contact"), "in this order"),
+        (lambda raw: raw.update(extra=1), "'extra': unknown key"),
+        (lambda raw: raw.update(sample_step_s=0.003), "multiple of it"),
+        (lambda raw: raw["grf"].update(friction_coefficient=0.0), "friction_coefficient"),
+    ],
+)
+def test_bad_settings_name_the_key(tmp_path, edit, message):
+    path = settings_with(tmp_path, edit)
+    with pytest.raises(TrajoptSettingsError, match=message) as info:
+        load_trajopt_settings(path)
+    assert str(path) in str(info.value)

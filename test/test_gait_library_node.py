@@ -1,0 +1,158 @@
+"""The gait library node as a process: references over DDS, height-blind, and its stop policy.
+
+The test plays the simulator's part: it publishes ``/terrain/stones`` (latched CUBE markers, with
+heights) and ``/a1/odom``, and records ``/jump/reference`` and ``/jump/planner_events``.
+"""
+
+import itertools
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from a1_robot import interfaces
+from a1_robot.course import course_from_mapping
+from a1_robot.robot_config import load_robot_config
+
+pytestmark = pytest.mark.integration
+
+REPO = Path(__file__).resolve().parents[1]
+SPAN = load_robot_config().foot_span_m
+DEADLINE_S = 40.0
+
+
+class CourseClient:
+    """Publishes stones and odometry, collects references and events (own rclpy context)."""
+
+    def __init__(self, domain_id, course):
+        import rclpy
+        from nav_msgs.msg import Odometry
+        from std_msgs.msg import Float64MultiArray, String
+        from visualization_msgs.msg import Marker, MarkerArray
+
+        from a1_robot.ros.qos import qos_profile
+
+        self.rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node("gait_library_node_test", context=self.context)
+        self.references, self.events = [], []
+        markers = MarkerArray()
+        for stone in course.stones(SPAN):
+            m = Marker(type=Marker.CUBE, action=Marker.ADD, id=stone.index)
+            m.header.frame_id = "world"
+            m.pose.position.x = stone.center_x_m
+            m.pose.position.z = stone.top_z_m - 0.5  # the column's centre: heights do vary
+            m.scale.x, m.scale.y, m.scale.z = 0.5, 0.5, 1.0
+            markers.markers.append(m)
+        self.node.create_publisher(
+            MarkerArray, interfaces.TERRAIN_STONES.name, qos_profile(interfaces.TERRAIN_STONES)
+        ).publish(markers)
+        self.odom_pub = self.node.create_publisher(
+            Odometry, interfaces.A1_ODOM.name, qos_profile(interfaces.A1_ODOM))
+        self.odom = Odometry()
+        self.odom.pose.pose.position.x = course.stones(SPAN)[0].center_x_m
+        self.node.create_subscription(
+            Float64MultiArray, interfaces.JUMP_REFERENCE.name, self.references.append,
+            qos_profile(interfaces.JUMP_REFERENCE))
+        self.node.create_subscription(
+            String, interfaces.JUMP_PLANNER_EVENTS.name, lambda m: self.events.append(m.data),
+            qos_profile(interfaces.JUMP_PLANNER_EVENTS))
+
+    def spin_until(self, done, process):
+        executor = self.rclpy.executors.SingleThreadedExecutor(context=self.context)
+        executor.add_node(self.node)
+        deadline = time.monotonic() + DEADLINE_S
+        while not done() and time.monotonic() < deadline:
+            self.odom_pub.publish(self.odom)
+            executor.spin_once(timeout_sec=0.02)
+            if process.process.poll() is not None:
+                pytest.fail(f"node exited:\n{process.output()}")
+        executor.shutdown()
+
+    def decoded(self):
+        out = []
+        for msg in self.references:
+            dims = [interfaces.MultiArrayDim(d.label, d.size, d.stride) for d in msg.layout.dim]
+            out.append(interfaces.decode_jump_reference(dims, msg.layout.data_offset,
+                                                        np.asarray(msg.data)))
+        return out
+
+    def close(self):
+        self.node.destroy_node()
+        self.rclpy.try_shutdown(context=self.context)
+
+
+def run_node(node_runner, tmp_path, ros_domain_id, course, until):
+    started = node_runner.start(
+        [str(Path(sys.prefix) / "bin" / "gait_library_node"), "--ros-args",
+         "-p", "start_delay_s:=0.2"], tmp_path, "gait_library_node")
+    client = CourseClient(ros_domain_id, course)
+    try:
+        client.spin_until(lambda: until(client), started)
+        return client.decoded(), list(client.events), started
+    finally:
+        client.close()
+        node_runner.interrupt(started)
+
+
+def kinds(refs):
+    return [interfaces.JUMP_REFERENCE_KINDS[int(h["kind"])] for h, _ in refs]
+
+
+def is_stop(client):
+    return any(int(m.data[3]) == 2 for m in client.references)
+
+
+def test_references_ignore_stone_heights(node_runner, tmp_path, ros_domain_id):
+    distances = [0.67, 0.78, 0.71]
+    flat = course_from_mapping({"distances_m": distances}, "flat")
+    rough = course_from_mapping({"distances_m": distances, "heights_m": [-0.04, 0.05, 0.03]},
+                                "rough")
+    a, _, _ = run_node(node_runner, tmp_path, ros_domain_id, flat, is_stop)
+    b, _, _ = run_node(node_runner, tmp_path, ros_domain_id, rough, is_stop)
+    assert kinds(a) == kinds(b) == ["start", "periodic", "periodic", "stop"]
+    for (ha, sa), (hb, sb) in zip(a, b, strict=True):
+        for key in ("jump_index", "distance_m", "kind"):
+            assert ha[key] == hb[key]
+        np.testing.assert_array_equal(sa, sb)
+    assert [h["distance_m"] for h, _ in a] == pytest.approx([0.67, 0.78, 0.71, 0.71])
+    # Consecutive segments are chained in time (start times differ between runs: wall clock).
+    for (h0, s0), (h1, _) in itertools.pairwise(a):
+        assert h1["start_time_s"] == pytest.approx(h0["start_time_s"] + s0[-1, 0], abs=1e-6)
+
+
+def test_an_unservable_stone_gives_no_reference_and_a_report(node_runner, tmp_path,
+                                                             ros_domain_id):
+    course = course_from_mapping({"distances_m": [0.7, 1.25, 0.7]}, "far")
+    refs, events, process = run_node(
+        node_runner, tmp_path, ros_domain_id, course,
+        lambda c: is_stop(c) and any("cannot serve" in e for e in c.events))
+    assert kinds(refs) == ["start", "stop"]
+    assert refs[1][0]["jump_index"] == 1
+    assert any("cannot serve stone 2" in e and "1.250" in e for e in events)
+    assert "cannot serve stone 2" in process.output()
+
+
+def test_hardware_mode_reads_the_stones_from_a_course_file(node_runner, tmp_path, ros_domain_id):
+    from a1_robot.course import load_course
+
+    course_file = REPO / "config" / "courses" / "case1.yaml"
+    course = load_course(course_file)
+    started = node_runner.start(
+        [str(Path(sys.prefix) / "bin" / "gait_library_node"), "--ros-args",
+         "-p", "start_delay_s:=0.2", "-p", f"course_file:={course_file}"],
+        tmp_path, "gait_library_node")
+    # No stones on /terrain/stones this time: an empty course for the client's marker topic.
+    client = CourseClient(ros_domain_id, course_from_mapping({"distances_m": [0.7]}, "none"))
+    client.odom.pose.pose.position.x = 0.0
+    try:
+        client.spin_until(lambda: len(client.references) >= 3, started)
+        refs = client.decoded()
+    finally:
+        client.close()
+        node_runner.interrupt(started)
+    assert kinds(refs)[:3] == ["start", "periodic", "periodic"]
+    assert [h["distance_m"] for h, _ in refs[:3]] == pytest.approx(course.distances_m[:3])
