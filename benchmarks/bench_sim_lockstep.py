@@ -1,11 +1,16 @@
 """Lockstep throughput and round-trip latency of the simulator over loopback UDP.
 
-Usage: ``.venv/bin/python benchmarks/bench_sim_lockstep.py [--target node|core] [--steps N]
+Usage: ``.venv/bin/python benchmarks/bench_sim_lockstep.py [--target node|core|step] [--steps N]
 [--wait spin|select]``
 
 - ``--target node`` (default): starts the real ``sim_node`` executable (own ROS domain, a free
   UDP port, stopped by its process group at the end), so the figure includes its ROS side.
 - ``--target core``: the UDP server and SimCore alone in a child process, without ROS.
+- ``--target step``: no sockets: ``SimCore.step`` in this process (robot standing on 4 feet
+  under the stance command) and, within it, the foot contact forces, microseconds per call.
+
+Every run also prints the machine's load averages when it finished (the figures depend on it:
+the cores are shared).
 
 A minimal client (one socket, the codec, nothing else) sends a joint PD stance command, waits
 for the answer and decodes it, ``N`` times; each answer's tick must advance by exactly 1 ms.
@@ -31,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from a1_robot.lowlevel import LowCmd, decode_lowstate, encode_lowcmd
+from a1_robot.lowlevel import LowCmd, decode_lowcmd, decode_lowstate, encode_lowcmd
 from a1_robot.robot_config import load_robot_config
 
 TARGET_STEPS_PER_S = 3000.0
@@ -87,6 +92,31 @@ def serve_core(port_queue: multiprocessing.Queue, busy_poll_s: float) -> None:
     server = LockstepUdpServer(core, "127.0.0.1", 0, busy_poll_s=busy_poll_s)
     port_queue.put(server.address[1])
     server.serve_forever()
+
+
+def time_step(steps: int) -> None:
+    """``--target step``: print the cost of one SimCore.step and of its foot-force query."""
+    import timeit
+
+    from a1_robot.course import load_course, resolve_course_path
+    from a1_sim_bridge.contact_queries import foot_contact_forces_n
+    from a1_sim_bridge.mujoco_model import build_sim_model
+    from a1_sim_bridge.sim_core import SimCore
+
+    core = SimCore(build_sim_model(load_course(resolve_course_path("case1"))))
+    cmd = decode_lowcmd(stance_frame())
+    for _ in range(WARMUP_STEPS):
+        core.step(cmd)
+    repeat = 5
+    number = max(1, steps // repeat)
+    step_us = min(timeit.repeat(lambda: core.step(cmd), number=number, repeat=repeat))
+    forces_us = min(timeit.repeat(lambda: foot_contact_forces_n(core.sim, core.data),
+                                  number=number, repeat=repeat))
+    step_us, forces_us = 1e6 * step_us / number, 1e6 * forces_us / number
+    print(f"SimCore.step in process (standing, {core.data.ncon} contacts), best of {repeat} x "
+          f"{number}")
+    print(f"  SimCore.step:          {step_us:7.1f} us  ({1e6 / step_us:6.0f} steps/s)")
+    print(f"  foot_contact_forces_n: {forces_us:7.1f} us  (part of the step)")
 
 
 def receive(sock: socket.socket, wait: str) -> bytes:
@@ -153,13 +183,17 @@ def start_node(port: int, domain_id: int, busy_poll_s: float) -> subprocess.Pope
 def main() -> None:
     """Run the benchmark and print its figures."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--target", choices=("node", "core"), default="node")
+    parser.add_argument("--target", choices=("node", "core", "step"), default="node")
     parser.add_argument("--steps", type=int, default=5000)
     parser.add_argument("--wait", choices=("spin", "select"), default="spin")
     parser.add_argument("--busy-poll-s", type=float, default=0.0003,
                         help="the server's busy_poll_s (sim_node default 0.0003)")
     args = parser.parse_args()
 
+    if args.target == "step":
+        time_step(args.steps)
+        print_load()
+        return
     if args.target == "node":
         domain_id, lock = claim_domain()
         port = free_udp_port()
@@ -194,6 +228,14 @@ def main() -> None:
     print(f"  throughput: {steps_per_s:8.0f} steps/s "
           f"(target >= {TARGET_STEPS_PER_S:.0f}) {verdict}")
     print(f"  round trip: p50 {p50:6.0f} us   p99 {p99:6.0f} us   max {worst:6.0f} us")
+    print_load()
+
+
+def print_load() -> None:
+    """Print the load averages and core count the figures were measured under."""
+    one, five, fifteen = os.getloadavg()
+    print(f"  machine load: {one:.2f} {five:.2f} {fifteen:.2f} (1/5/15 min) on "
+          f"{os.cpu_count()} cores")
 
 
 if __name__ == "__main__":

@@ -5,7 +5,8 @@ types are named as ``"package/msg/Type"`` strings and QoS as a :class:`QosKind`;
 :mod:`a1_robot.ros.qos` turns them into rclpy objects.
 
 QoS policy (DESIGN.md): references are latched (reliable, transient_local, depth 1) so late
-joiners get them; state streams use sensor QoS (best effort, volatile, shallow).
+joiners get them; state streams use sensor QoS (best effort, volatile, shallow); a stream whose
+every sample an evaluation needs (the simulator's ground truth) is a reliable stream.
 """
 
 from __future__ import annotations
@@ -25,6 +26,9 @@ class QosKind(enum.Enum):
     """Reliable, transient_local, depth 1: references and static data for late joiners."""
     RELIABLE = "reliable"
     """Reliable, volatile, depth 10: events and diagnostics."""
+    RELIABLE_STREAM = "reliable_stream"
+    """Reliable, volatile, depth 50: a high-rate stream whose every sample matters (ground truth
+    for evaluation); the depth holds a burst of samples published at once."""
 
 
 @dataclass(frozen=True)
@@ -60,8 +64,9 @@ class ArrayLayout:
 
 
 GROUND_TRUTH_ODOM = Topic(
-    "/a1/ground_truth/odom", "nav_msgs/msg/Odometry", QosKind.SENSOR,
-    "Simulator only: trunk pose and twist in the world frame, for evaluation.",
+    "/a1/ground_truth/odom", "nav_msgs/msg/Odometry", QosKind.RELIABLE_STREAM,
+    "Simulator only, for evaluation: trunk pose in the world frame, twist in the trunk frame "
+    "(child_frame_id, the nav_msgs convention).",
 )
 TERRAIN_STONES = Topic(
     "/terrain/stones", "visualization_msgs/msg/MarkerArray", QosKind.LATCHED,

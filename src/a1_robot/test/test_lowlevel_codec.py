@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import struct
+import warnings
 
 import numpy as np
 import pytest
@@ -20,6 +21,8 @@ from a1_robot.lowlevel import (
     LevelFlagError,
     LowCmd,
     LowState,
+    MessageValueError,
+    StateValueError,
     a1_crc32,
     a1_crc32_reference,
     check_frame,
@@ -201,6 +204,97 @@ def test_lowstate_integer_fields_are_clamped():
 def test_garbage_command_values_are_refused(name, value):
     with pytest.raises(CommandValueError, match=name):
         encode_lowcmd(cmd_with(**{name: value}))
+
+
+def test_integer_byte_fields_of_any_integer_dtype_are_encoded_when_in_range():
+    rng = np.random.default_rng(4)
+    sent = random_cmd(rng)
+    wide = random_cmd(np.random.default_rng(4))
+    wide.mode = sent.mode.astype(np.int64)
+    wide.led = sent.led.astype(np.int64)
+    wide.wireless_remote = sent.wireless_remote.tolist()
+    assert encode_lowcmd(wide) == encode_lowcmd(sent)
+    state = random_state(rng)
+    wide_state = LowState(**{name: getattr(state, name) for name in LowState.__slots__})
+    wide_state.mode = state.mode.astype(np.int64)
+    wide_state.motor_temperature = state.motor_temperature.astype(np.int64)
+    wide_state.imu_temperature = np.int64(state.imu_temperature)
+    assert encode_lowstate(wide_state) == encode_lowstate(state)
+
+
+@pytest.mark.parametrize("name", ["mode", "led", "wireless_remote"])
+@pytest.mark.parametrize("bad", [-1, 256, 1000, 2.0])
+def test_byte_fields_out_of_range_or_not_integers_are_refused_naming_them(name, bad):
+    cmd = LowCmd()
+    values = np.asarray(getattr(cmd, name)).astype(np.int64 if isinstance(bad, int) else float)
+    values.flat[-1] = bad
+    setattr(cmd, name, values)
+    with pytest.raises(CommandValueError, match=name):
+        encode_lowcmd(cmd)
+
+
+@pytest.mark.parametrize(
+    ("name", "bad"),
+    [("level_flag", 256), ("level_flag", -1), ("comm_version", 2**16), ("robot_id", -5),
+     ("sn", 2**32), ("bandwidth", 300), ("bandwidth", 1.5)],
+)
+def test_header_fields_out_of_range_are_refused_naming_them(name, bad):
+    with pytest.raises(CommandValueError, match=name):
+        encode_lowcmd(LowCmd(**{name: bad}))
+    with pytest.raises(StateValueError, match=name):
+        encode_lowstate(LowState(**{name: bad}))
+
+
+@pytest.mark.parametrize(
+    ("name", "index", "value"),
+    [("tau_est", 3, np.nan), ("tau_est", 0, np.inf), ("foot_force", 2, np.nan),
+     ("ddq", 1, -np.inf), ("q", 5, np.nan), ("imu_accelerometer", 2, np.inf),
+     ("imu_quaternion", 0, 1e39)],
+)
+def test_a_state_value_the_wire_cannot_carry_is_refused_naming_it(name, index, value):
+    # a NaN tau_est used to become an arbitrary i16 (0 here) without a word
+    state = LowState()
+    values = np.asarray(getattr(state, name), dtype=np.float64).copy()
+    values[index] = value
+    setattr(state, name, values)
+    with pytest.raises(StateValueError, match=f"'{name}'"):
+        encode_lowstate(state)
+
+
+@pytest.mark.parametrize(
+    ("name", "bad"),
+    [("imu_temperature", 128), ("imu_temperature", 20.5),
+     ("motor_temperature", np.full(20, -129)), ("mode", np.full(20, 256)),
+     ("wireless_remote", np.full(40, -1)), ("tick", 1.5)],
+)
+def test_state_integer_fields_out_of_range_are_refused_naming_them(name, bad):
+    with pytest.raises(StateValueError, match=name):
+        encode_lowstate(LowState(**{name: bad}))
+
+
+def test_value_errors_are_one_family():
+    assert issubclass(CommandValueError, MessageValueError)
+    assert issubclass(StateValueError, MessageValueError)
+    assert issubclass(MessageValueError, ValueError)
+
+
+@pytest.mark.parametrize("bits", [0x7F800001, 0x7FA00000, 0xFF800001, 0x7FC00000, 0x7F800000])
+def test_frames_carrying_signalling_nans_decode_without_warnings(bits):
+    # a valid CRC over a float32 NaN/inf bit pattern: decoded as data, no RuntimeWarning
+    cmd_frame = bytearray(encode_lowcmd(LowCmd()))
+    q0 = field_byte_indices(LOWCMD_DTYPE, ("motor", "q"))[:4]
+    cmd_frame[q0[0] : q0[-1] + 1] = struct.pack("<I", bits)
+    cmd_frame[606:610] = struct.pack("<I", a1_crc32(bytes(cmd_frame[:604])))
+    state_frame = bytearray(encode_lowstate(LowState()))
+    gyro0 = field_byte_indices(LOWSTATE_DTYPE, ("imu", "gyroscope"))[:4]
+    state_frame[gyro0[0] : gyro0[-1] + 1] = struct.pack("<I", bits)
+    state_frame[767:771] = struct.pack("<I", a1_crc32(bytes(state_frame[:764])))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        q = decode_lowcmd(bytes(cmd_frame)).q[0]
+        gyro = decode_lowstate(bytes(state_frame)).imu_gyroscope[0]
+    for value in (q, gyro):
+        assert np.isinf(value) if bits == 0x7F800000 else np.isnan(value)
 
 
 def test_wrong_shapes_are_refused():

@@ -3,14 +3,61 @@
 These are the simulator's ground truth for the run criteria ("all four feet on the next stone",
 "the trunk touches nothing") and for the LowState ``footForce`` field. Call after
 ``mj_step``/``mj_forward`` so ``data.contact`` is current. Leg order is SDK (FR, FL, RR, RL).
+
+Speed: :func:`foot_contact_forces_n` runs once per simulated millisecond, so the geom roles are
+looked up in a per-geom table (:class:`GeomRoles`, built once per :class:`SimModel` and cached)
+instead of searched in the geom id lists on every call.
 """
 
 from __future__ import annotations
+
+import weakref
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
 from a1_sim_bridge.mujoco_model import SimModel
+
+TERRAIN_ROLE = -2
+"""Role of a terrain geom (floor, stone column, box) in :attr:`GeomRoles.role`."""
+OTHER_ROLE = -1
+"""Role of any geom that is neither terrain nor a foot."""
+
+
+@dataclass(frozen=True, eq=False)
+class GeomRoles:
+    """What each geom of a model is, indexed by geom id.
+
+    Attributes:
+        role: (ngeom,) the SDK leg index 0..3 of a foot geom, :data:`TERRAIN_ROLE` or
+            :data:`OTHER_ROLE`.
+        terrain: (ngeom,) bool, the geom is terrain.
+    """
+
+    role: np.ndarray
+    terrain: np.ndarray
+
+
+_ROLES: weakref.WeakKeyDictionary[SimModel, GeomRoles] = weakref.WeakKeyDictionary()
+
+
+def geom_roles(sim: SimModel) -> GeomRoles:
+    """Return the geom role table of ``sim`` (built on the first call, then cached)."""
+    roles = _ROLES.get(sim)
+    if roles is None:
+        role = np.full(sim.model.ngeom, OTHER_ROLE, dtype=np.intp)
+        role[sim.terrain_geom_ids] = TERRAIN_ROLE
+        feet = np.asarray(sim.foot_geom_ids_sdk_legs)
+        if np.any(role[feet] == TERRAIN_ROLE):
+            raise ValueError("a foot geom is also listed as terrain")
+        role[feet] = np.arange(len(feet))
+        role.flags.writeable = False
+        terrain = role == TERRAIN_ROLE
+        terrain.flags.writeable = False
+        roles = GeomRoles(role=role, terrain=terrain)
+        _ROLES[sim] = roles
+    return roles
 
 
 def _terrain_contacts(sim: SimModel, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
@@ -19,10 +66,9 @@ def _terrain_contacts(sim: SimModel, data: mujoco.MjData) -> tuple[np.ndarray, n
         empty = np.zeros(0, dtype=np.intp)
         return empty, empty
     pairs = np.asarray(data.contact.geom)[: data.ncon]
-    terrain_first = np.isin(pairs[:, 0], sim.terrain_geom_ids)
-    terrain_second = np.isin(pairs[:, 1], sim.terrain_geom_ids)
-    robot_geom = np.where(terrain_first, pairs[:, 1], pairs[:, 0])
-    keep = terrain_first ^ terrain_second
+    terrain = geom_roles(sim).terrain[pairs]
+    robot_geom = np.where(terrain[:, 0], pairs[:, 1], pairs[:, 0])
+    keep = terrain[:, 0] ^ terrain[:, 1]
     return np.flatnonzero(keep), robot_geom[keep]
 
 
@@ -57,13 +103,24 @@ def body_geoms_touching_terrain(sim: SimModel, data: mujoco.MjData) -> tuple[str
 
 
 def foot_contact_forces_n(sim: SimModel, data: mujoco.MjData) -> np.ndarray:
-    """Return the (4,) total normal contact force on each foot from the terrain, N."""
-    forces = np.zeros(len(sim.foot_geom_ids_sdk_legs))
-    indices, robot_geoms = _terrain_contacts(sim, data)
-    wrench = np.zeros(6)
-    for contact_index, robot_geom in zip(indices, robot_geoms, strict=True):
-        legs = np.flatnonzero(sim.foot_geom_ids_sdk_legs == robot_geom)
-        if legs.size:
-            mujoco.mj_contactForce(sim.model, data, int(contact_index), wrench)
-            forces[legs[0]] += wrench[0]  # the contact frame's x axis is the normal
-    return forces
+    """Return the (4,) total normal contact force on each foot from the terrain, N.
+
+    A plain loop over the (few) contacts: for 4-8 contacts it is several times faster than
+    vectorized numpy, whose per-call overhead dominates at this size.
+    """
+    forces = [0.0] * len(sim.foot_geom_ids_sdk_legs)
+    ncon = data.ncon
+    if ncon:
+        role = geom_roles(sim).role
+        model = sim.model
+        wrench = np.zeros(6)
+        for index, (first, second) in enumerate(role[data.contact.geom[:ncon]].tolist()):
+            if first == TERRAIN_ROLE and second >= 0:
+                leg = second
+            elif second == TERRAIN_ROLE and first >= 0:
+                leg = first
+            else:
+                continue
+            mujoco.mj_contactForce(model, data, index, wrench)
+            forces[leg] += wrench[0]  # the contact frame's x axis is the normal
+    return np.array(forces)

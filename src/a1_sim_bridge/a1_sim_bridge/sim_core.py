@@ -8,17 +8,32 @@ command:
 
 - mode ``MODE_SERVO`` (0x0A): ``tau + Kp (q_des - q) + Kd (dq_des - dq)``, clamped to the motor
   torque limit (33.5 N m, from the model). ``|q_des| >= POS_STOP_F`` disables the position term,
-  ``|dq_des| >= VEL_STOP_F`` the velocity term.
+  ``|dq_des| >= VEL_STOP_F`` the velocity term. Any signed Kp and Kd the wire carries is applied,
+  negative ones included (positive feedback, bounded by the clamp, as on the real motor).
 - any other mode (0 = off, and modes this simulator does not know): no torque.
 
 The drivers close that loop at tens of kHz, far above the 1 kHz command rate. To keep that
-property with 1 ms steps the law is handed to MuJoCo as an affine actuator,
-``force = ctrl - Kp q - Kd dq`` with ``ctrl = tau + Kp q_des + Kd dq_des``, integrated with
-``implicitfast``: the damping term is implicit, so any ``Kd`` is stable (an explicit 1 ms law
-goes unstable above ``Kd`` ~ 9 N m s/rad on the A1's calf with its foot in the air), and MuJoCo
-leaves a saturated motor out of the implicit term, so the clamp is exact. :class:`SimCore`
-therefore switches its own copy of the model's motors to affine bias without a control limit
-(the force limit stays) and its integrator to ``implicitfast``.
+property with 1 ms steps, :func:`motor_targets` evaluates the whole law at the step start and
+hands it to MuJoCo as an affine actuator ``force = ctrl - Kd+ dq`` with
+``ctrl = law + Kd+ dq`` and ``Kd+ = max(Kd, 0)``, integrated with ``implicitfast``:
+
+- the damping ``Kd+`` is implicit in the velocity, so any positive ``Kd`` is stable (an
+  explicit 1 ms law goes unstable above ``Kd`` ~ 9 N m s/rad on the A1's calf with its foot in
+  the air);
+- a negative ``Kd`` stays explicit, inside ``law``: in the implicit term it would make
+  ``M - dt |Kd|`` indefinite and MuJoCo's step blow up (and reset the state) instead of
+  applying the bounded torque the real motor applies;
+- the position term is explicit either way (``implicitfast`` linearizes in velocity only);
+- MuJoCo leaves a saturated motor out of the implicit term, so the clamp is exact;
+- ``law`` is clipped to twice the torque limit before it goes into ``ctrl``: a clipped motor is
+  saturated either way, so the clamped torque is the same, and ``ctrl`` stays far below
+  MuJoCo's bad-control limit (1e10, beyond which it zeroes every control) for any wire value
+  (``Kp`` 1024 with ``q_des`` just under PosStopF would be 2e12 N m): ``|ctrl| <= 67 + 2048
+  |dq|`` N m, so only a joint already spinning at millions of rad/s (a broken simulation, a
+  fault anyway) could reach it.
+
+:class:`SimCore` therefore switches its own copy of the model's motors to affine bias without a
+control limit (the force limit stays) and its integrator to ``implicitfast``.
 
 LowState, after each step (SDK order; legs FR, FL, RR, RL):
 
@@ -27,14 +42,26 @@ LowState, after each step (SDK order; legs FR, FL, RR, RL):
 - IMU from the model's IMU site sensors: ``imu_quaternion`` (w, x, y, z) and ``imu_gyroscope``
   (body frame, rad/s) after the step; ``imu_rpy`` = roll, pitch, yaw (Z-Y-X Euler angles of the
   quaternion; positive pitch lowers the nose, as in :mod:`a1_robot.planar_model`);
-  ``imu_accelerometer``: specific force in the body frame during the step (MuJoCo's
-  accelerometer: +9.81 along body z standing level at rest, 0 in free fall).
+  ``imu_accelerometer``: specific force in the body frame during the step, ``R^T (a + g z)``
+  with ``a`` the IMU site's world acceleration (MuJoCo's accelerometer: +9.81 along body z
+  standing level at rest, 0 in free fall).
 - ``foot_force``: the normal contact force of the terrain on each foot during the step, in
   counts of :data:`FOOT_FORCE_COUNTS_PER_NEWTON` (1 count = 1 N). The real A1's foot sensors
   are uncalibrated raw values that drift; only the simulator has this scale.
 - ``tick``: simulated time in microseconds (u32, wraps after ~71.6 min); ``mode``: the
   commanded modes; ``ddq``, ``ddq_raw``: 0 (raw, unscaled on the real robot); temperatures:
   :data:`SIM_TEMPERATURE_C`.
+
+Health: after every step the core checks that MuJoCo neither warned of an instability
+(:data:`FAULT_WARNINGS`: a singular or unsolvable inertia matrix, a NaN/huge position, velocity,
+acceleration or control; for the first three MuJoCo also resets the state to the model's
+origin and time 0) nor moved the time backwards, and that the state is finite. If it did, the
+core is *faulted*: the step raises :class:`SimulationFaultError`, returns no state, and every later
+step raises too until :meth:`SimCore.reset`. A faulted robot therefore stops answering, like a
+robot whose motion controller died: its tick never goes backwards and a controller never sees a
+teleported robot; it sees lost states (and ``sim_node`` reports ERROR). Every MuJoCo warning is
+counted (:meth:`SimCore.health`); the two that only mean a full contact or constraint buffer are
+counted without a fault.
 
 The robot starts standing at rest on a stone (:func:`mujoco_model.reset_standing`) and does not
 move until the first command: the simulator never steps without one.
@@ -72,42 +99,99 @@ FOOT_FORCE_COUNTS_PER_NEWTON = 1.0
 SIM_TEMPERATURE_C = 25
 """Temperature the simulated IMU and motors report [deg C]."""
 MICROSECONDS_PER_SECOND = 1_000_000
+LAW_CLIP_FACTOR = 2.0
+"""The motor law goes to MuJoCo clipped to this many torque limits (module docstring)."""
 _U32 = 2**32
+
+MUJOCO_WARNING_NAMES: tuple[str, ...] = tuple(
+    name.removeprefix("mjWARN_").lower()
+    for name, value in sorted(mujoco.mjtWarning.__members__.items(), key=lambda item: int(item[1]))
+    if name != "mjNWARNING"
+)
+"""MuJoCo's warning kinds by index (``inertia``, ``contactfull``, ..., ``badctrl``)."""
+FAULT_WARNINGS: tuple[mujoco.mjtWarning, ...] = (
+    mujoco.mjtWarning.mjWARN_INERTIA,
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADCTRL,
+)
+"""MuJoCo warnings after which the simulated state is not the robot's: the core faults."""
+_FAULT_WARNING_INDICES = np.array([int(w) for w in FAULT_WARNINGS], dtype=np.intp)
+
+
+class SimulationFaultError(RuntimeError):
+    """The simulation became invalid (unstable, reset by MuJoCo, not finite); nothing answers.
+
+    Raised by the step that detected it and by every later step until :meth:`SimCore.reset`.
+    """
+
+
+@dataclass(frozen=True)
+class SimHealth:
+    """The core's health since it was built.
+
+    Attributes:
+        fault: why the core is faulted, or ``None``.
+        faults: how many times it faulted (each one cleared by a reset).
+        mujoco_warnings: count of each MuJoCo warning kind (:data:`MUJOCO_WARNING_NAMES`).
+    """
+
+    fault: str | None
+    faults: int
+    mujoco_warnings: dict[str, int]
 
 
 @dataclass(frozen=True)
 class MotorTargets:
     """A LowCmd reduced to what MuJoCo applies per motor (SDK order, (12,) each).
 
-    ``force = ctrl_nm - kp * q - kd * dq``, clamped to the motor limit.
+    Attributes:
+        law_nm: the motor law at the step start, before the clamp.
+        ctrl_nm: the affine actuator's control: ``force = ctrl_nm - kd_implicit * dq``,
+            clamped to the motor limit by MuJoCo.
+        kd_implicit: the non-negative part of each enabled Kd (integrated implicitly).
     """
 
+    law_nm: np.ndarray
     ctrl_nm: np.ndarray
-    kp: np.ndarray
-    kd: np.ndarray
+    kd_implicit: np.ndarray
 
 
-def motor_targets(cmd: LowCmd) -> MotorTargets:
-    """Return the per-motor affine law of ``cmd`` for SDK motors 0..11 (see the module docstring).
+def motor_targets(
+    cmd: LowCmd, q: np.ndarray, dq: np.ndarray, torque_limit_nm: np.ndarray
+) -> MotorTargets:
+    """Return the per-motor law of ``cmd`` for SDK motors 0..11 (see the module docstring).
+
+    Args:
+        cmd: the command.
+        q: (12,) joint positions at the step start [rad], SDK order.
+        dq: (12,) joint velocities at the step start [rad/s], SDK order.
+        torque_limit_nm: (12,) motor torque limits [N m], SDK order.
 
     Raises:
         CommandValueError: if a q or dq of motors 0..11 is NaN (a target no motor can follow).
     """
     q_des = cmd.q[:NUM_MOTORS]
     dq_des = cmd.dq[:NUM_MOTORS]
-    if np.isnan(q_des).any() or np.isnan(dq_des).any():
-        raise CommandValueError("LowCmd q or dq of motors 0..11 is NaN")
+    for name, values in (("q", q_des), ("dq", dq_des)):
+        if np.isnan(values).any():
+            motors = np.flatnonzero(np.isnan(values)).tolist()
+            raise CommandValueError(f"LowCmd {name} of motors {motors} is NaN")
     servo = cmd.mode[:NUM_MOTORS] == MODE_SERVO
     position_on = servo & (np.abs(q_des) < POS_STOP_F)
     velocity_on = servo & (np.abs(dq_des) < VEL_STOP_F)
     kp = np.where(position_on, cmd.kp[:NUM_MOTORS], 0.0)
     kd = np.where(velocity_on, cmd.kd[:NUM_MOTORS], 0.0)
-    ctrl = (
+    law = (
         np.where(servo, cmd.tau[:NUM_MOTORS], 0.0)
-        + kp * np.where(position_on, q_des, 0.0)
-        + kd * np.where(velocity_on, dq_des, 0.0)
+        + kp * np.where(position_on, q_des - q, 0.0)
+        + kd * np.where(velocity_on, dq_des - dq, 0.0)
     )
-    return MotorTargets(ctrl_nm=ctrl, kp=kp, kd=kd)
+    kd_implicit = np.maximum(kd, 0.0)
+    bound = LAW_CLIP_FACTOR * torque_limit_nm
+    ctrl = np.minimum(np.maximum(law, -bound), bound) + kd_implicit * dq
+    return MotorTargets(law_nm=law, ctrl_nm=ctrl, kd_implicit=kd_implicit)
 
 
 def rpy_from_quaternion(quaternion_wxyz: np.ndarray) -> np.ndarray:
@@ -117,6 +201,13 @@ def rpy_from_quaternion(quaternion_wxyz: np.ndarray) -> np.ndarray:
     pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
     yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
     return np.array([roll, pitch, yaw])
+
+
+def rotation_matrix(quaternion_wxyz: np.ndarray) -> np.ndarray:
+    """Return the (3, 3) rotation (body to world) of a unit quaternion (w, x, y, z)."""
+    rotation = np.zeros(9)
+    mujoco.mju_quat2Mat(rotation, np.asarray(quaternion_wxyz, dtype=np.float64))
+    return rotation.reshape(3, 3)
 
 
 @dataclass(frozen=True)
@@ -137,6 +228,14 @@ class GroundTruth:
     linear_velocity_mps: np.ndarray
     angular_velocity_radps: np.ndarray
 
+    def body_frame_twist(self) -> tuple[np.ndarray, np.ndarray]:
+        """Return ``(linear_mps, angular_radps)``: the same twist expressed in the trunk frame.
+
+        nav_msgs/Odometry's convention (the twist is in ``child_frame_id``).
+        """
+        world_to_body = rotation_matrix(self.quaternion_wxyz).T
+        return world_to_body @ self.linear_velocity_mps, world_to_body @ self.angular_velocity_radps
+
 
 @dataclass(frozen=True)
 class StoneBox:
@@ -153,14 +252,21 @@ def _sensor_slice(model: mujoco.MjModel, name: str) -> slice:
     return slice(start, start + int(sensor.dim[0]))
 
 
-def _use_motor_driver_law(model: mujoco.MjModel, actuator_ids: np.ndarray) -> None:
-    """Turn the torque motors into affine PD actuators integrated implicitly (module docstring)."""
-    model.actuator_biastype[actuator_ids] = mujoco.mjtBias.mjBIAS_AFFINE
-    model.actuator_biasprm[actuator_ids, :] = 0.0
-    model.actuator_ctrllimited[actuator_ids] = 0  # ctrl carries Kp q_des + Kd dq_des too
+def _use_motor_driver_law(model: mujoco.MjModel, actuator_ids: np.ndarray) -> np.ndarray:
+    """Turn the torque motors into affine PD actuators integrated implicitly (module docstring).
+
+    Returns:
+        (12,) the motors' torque limits [N m].
+    """
     if not np.all(model.actuator_forcelimited[actuator_ids]):
         raise ValueError("the model's motors must be force limited (the motor torque clamp)")
+    if not np.all(model.actuator_gear[actuator_ids, 0] == 1.0):
+        raise ValueError("the model's motors must drive their joints with gear 1")
+    model.actuator_biastype[actuator_ids] = mujoco.mjtBias.mjBIAS_AFFINE
+    model.actuator_biasprm[actuator_ids, :] = 0.0
+    model.actuator_ctrllimited[actuator_ids] = 0  # ctrl carries the law plus Kd+ dq
     model.opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    return np.abs(model.actuator_forcerange[actuator_ids]).min(axis=1)
 
 
 class SimCore:
@@ -182,7 +288,7 @@ class SimCore:
         self._actuators = np.asarray(sim.actuator_id_sdk)
         self._qpos = np.asarray(sim.qpos_adr_sdk)
         self._dof = np.asarray(sim.dof_adr_sdk)
-        _use_motor_driver_law(self.model, self._actuators)
+        self._torque_limit_nm = _use_motor_driver_law(self.model, self._actuators)
         self._quat = _sensor_slice(self.model, IMU_QUAT_SENSOR)
         self._gyro = _sensor_slice(self.model, IMU_GYRO_SENSOR)
         self._accelerometer = _sensor_slice(self.model, IMU_ACCELEROMETER_SENSOR)
@@ -190,6 +296,12 @@ class SimCore:
         self.start_stone = start_stone
         self.steps = 0
         """Commands applied (= 1 ms steps) since the last reset."""
+        self.fault: str | None = None
+        """Why the core is faulted (module docstring), or ``None``."""
+        self._faults = 0
+        self._warnings_total = np.zeros(len(MUJOCO_WARNING_NAMES), dtype=np.int64)
+        self._warnings_seen = np.zeros(len(MUJOCO_WARNING_NAMES), dtype=np.int64)
+        self._warnings_seen_bytes = b""
         self.reset()
 
     @property
@@ -202,24 +314,45 @@ class SimCore:
         """Simulated time since the robot stood at rest [s]."""
         return float(self.data.time)
 
+    def health(self) -> SimHealth:
+        """Return the fault state and the MuJoCo warning counts since the core was built."""
+        return SimHealth(
+            fault=self.fault,
+            faults=self._faults,
+            mujoco_warnings=dict(zip(MUJOCO_WARNING_NAMES, self._warnings_total.tolist(),
+                                     strict=True)),
+        )
+
     def reset(self) -> None:
-        """Stand the robot at rest on the start stone, time 0, motors without torque."""
+        """Stand the robot at rest on the start stone, time 0, motors without torque.
+
+        Clears a fault. Raises :class:`SimulationFaultError` if standing up was itself unstable.
+        """
         self.model.actuator_biasprm[self._actuators, :] = 0.0
+        self._warnings_seen[:] = 0  # mj_resetData clears MuJoCo's counters
         reset_standing(self.sim, self.data, self.start_stone)
         self.data.ctrl[:] = 0.0
         self.steps = 0
+        self.fault = None
+        self._check_health(time_before_s=-math.inf, when="standing the robot up")
 
     def step(self, cmd: LowCmd) -> LowState:
         """Apply ``cmd`` for one physics step and return the robot's state after it.
 
         Raises:
             CommandValueError: if the command holds a NaN target (nothing is stepped).
+            SimulationFaultError: if the simulation is or became invalid (no state; module
+                docstring).
         """
-        targets = motor_targets(cmd)
+        if self.fault is not None:
+            raise SimulationFaultError(self.fault)
         model, data = self.model, self.data
-        model.actuator_biasprm[self._actuators, 1] = -targets.kp
-        model.actuator_biasprm[self._actuators, 2] = -targets.kd
+        targets = motor_targets(
+            cmd, data.qpos[self._qpos], data.qvel[self._dof], self._torque_limit_nm
+        )
+        model.actuator_biasprm[self._actuators, 2] = -targets.kd_implicit
         data.ctrl[self._actuators] = targets.ctrl_nm
+        time_before_s = data.time
         # The previous mj_step1 (or reset's mj_forward) computed positions, velocities and
         # contacts at time t; mj_step2 applies the command, solves contacts and integrates to
         # t + dt. Forces and accelerations of the step are read before mj_step1 moves the
@@ -229,8 +362,39 @@ class SimCore:
         accelerometer = data.sensordata[self._accelerometer].copy()
         tau_applied = data.actuator_force[self._actuators].copy()
         mujoco.mj_step1(model, data)
+        if data.time <= time_before_s or data.warning.number.tobytes() != self._warnings_seen_bytes:
+            self._check_health(time_before_s, when="a step")
+        if not (np.isfinite(data.sensordata).all() and np.isfinite(accelerometer).all()
+                and np.isfinite(foot_force_n).all()):
+            self._fail("a step produced a non-finite sensor reading")
         self.steps += 1
         return self._low_state(cmd, tau_applied, accelerometer, foot_force_n)
+
+    def _check_health(self, time_before_s: float, when: str) -> None:
+        """Count new MuJoCo warnings; fault on an instability or a reset (module docstring)."""
+        data = self.data
+        now = data.warning.number.astype(np.int64)
+        # MuJoCo's reset zeroes its counters before it counts the warning that caused it.
+        new = np.where(now >= self._warnings_seen, now - self._warnings_seen, now)
+        self._warnings_total += new
+        self._warnings_seen = now
+        self._warnings_seen_bytes = data.warning.number.tobytes()
+        reasons = []
+        for index in _FAULT_WARNING_INDICES[new[_FAULT_WARNING_INDICES] > 0]:
+            text = mujoco.mju_warningText(int(index), int(data.warning.lastinfo[index]))
+            reasons.append(f"MuJoCo {MUJOCO_WARNING_NAMES[index]}: {text}")
+        if data.time <= time_before_s:
+            reasons.append(
+                f"simulated time went back from {time_before_s:.6f} s to {data.time:.6f} s "
+                "(MuJoCo reset the state)"
+            )
+        if reasons:
+            self._fail(f"{when} at t = {max(time_before_s, 0.0):.3f} s: " + "; ".join(reasons))
+
+    def _fail(self, reason: str) -> None:
+        self.fault = reason
+        self._faults += 1
+        raise SimulationFaultError(reason)
 
     def _low_state(
         self,
@@ -260,7 +424,7 @@ class SimCore:
             q_raw=q.copy(),
             dq_raw=dq.copy(),
             motor_temperature=np.full(NUM_MOTOR_SLOTS, SIM_TEMPERATURE_C, dtype=np.int8),
-            foot_force=np.asarray(foot_force_n) * FOOT_FORCE_COUNTS_PER_NEWTON,
+            foot_force=foot_force_n * FOOT_FORCE_COUNTS_PER_NEWTON,
             tick=round(data.time * MICROSECONDS_PER_SECOND) % _U32,
         )
 
@@ -270,10 +434,8 @@ class SimCore:
         root_q = self.sim.root_qpos_adr
         root_v = self.sim.root_dof_adr
         quaternion = data.qpos[root_q + 3 : root_q + 7].copy()
-        rotation = np.zeros(9)
-        mujoco.mju_quat2Mat(rotation, quaternion)
         # A free joint's qvel: world-frame linear velocity, then body-frame angular velocity.
-        angular_world = rotation.reshape(3, 3) @ data.qvel[root_v + 3 : root_v + 6]
+        angular_world = rotation_matrix(quaternion) @ data.qvel[root_v + 3 : root_v + 6]
         return GroundTruth(
             sim_time_s=float(data.time),
             position_m=data.qpos[root_q : root_q + 3].copy(),

@@ -5,13 +5,24 @@ The robot end of the wire for the PD node (``udp_host``:``udp_port``, loopback b
 :class:`~a1_sim_bridge.sim_core.SimCore` once per valid LowCmd in its own thread, so the 1 kHz
 lockstep never waits on DDS. ROS is only for evaluation and monitoring:
 
-- ``/a1/ground_truth/odom`` (nav_msgs/Odometry): trunk pose and twist, both in the world frame
-  (``frame_id`` world; the twist is *not* in ``child_frame_id`` as nav_msgs would have it: the
-  evaluation wants world velocities). Sampled by the UDP thread every ``1 / odom_rate_hz`` of
-  simulated time, stamped with the wall clock of that step, published by a ROS timer.
+- ``/a1/ground_truth/odom`` (nav_msgs/Odometry), the nav_msgs convention: the pose of the trunk
+  (``child_frame_id`` base) in the world (``frame_id`` world), its twist in the trunk frame
+  (``child_frame_id``): the velocity of the trunk origin and the angular velocity, both
+  expressed in the trunk's axes (rotate by the pose's orientation for world-frame values).
+  Sampled by the UDP thread every ``1 / odom_rate_hz`` of simulated time, stamped with the
+  wall clock of that step, published by a ROS timer; reliable with a depth that holds a burst
+  of samples (evaluation must not lose any).
 - ``/terrain/stones`` (visualization_msgs/MarkerArray, latched): one CUBE per stone column.
 - ``/terrain/true_course`` (std_msgs/String, latched): the course as built, JSON; evaluation only.
-- ``/diagnostics`` (diagnostic_msgs/DiagnosticArray): steps, dropped frames by reason, client.
+- ``/diagnostics`` (diagnostic_msgs/DiagnosticArray): steps, dropped frames by reason, client,
+  the simulation's health (MuJoCo warning counts, fault) and the serving thread's. ERROR when the
+  simulation faulted (it then answers no command: see :mod:`a1_sim_bridge.sim_core`), when the
+  serving thread is dead, or when it caught unexpected errors since the last report; WARN when
+  frames were dropped or MuJoCo warned since the last report.
+
+MuJoCo's warnings (normally printed and appended to ``MUJOCO_LOG.TXT`` in the working
+directory) go to this node's log instead: the handler is process-wide, installed by the node
+and removed when it is destroyed.
 
 Parameters: ``config/sim_node.yaml`` (defaults) with the descriptions and ranges below.
 """
@@ -19,12 +30,12 @@ Parameters: ``config/sim_node.yaml`` (defaults) with the descriptions and ranges
 from __future__ import annotations
 
 import collections
-import ipaddress
 import json
 import os
 import sys
 import time
 
+import mujoco
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
@@ -41,13 +52,13 @@ from a1_robot.interfaces import (
     TERRAIN_TRUE_COURSE,
     WORLD_FRAME,
 )
-from a1_robot.param_schema import ParamValue
+from a1_robot.param_schema import ParamValue, ipv4_address_problem
 from a1_robot.robot_description import VARIANTS
 from a1_robot.ros.node_main import run_node
 from a1_robot.ros.params import ParameterConfigError, ParamSpec, declare_node_parameters
 from a1_robot.ros.qos import qos_profile
 from a1_sim_bridge.mujoco_model import TIMESTEP_S, build_sim_model
-from a1_sim_bridge.sim_core import GroundTruth, SimCore, StoneBox, true_course
+from a1_sim_bridge.sim_core import GroundTruth, SimCore, SimHealth, StoneBox, true_course
 from a1_sim_bridge.udp_server import LockstepUdpServer, ServerCounters
 
 NODE_NAME = "sim_node"
@@ -62,15 +73,6 @@ DIAGNOSTIC_HARDWARE_ID = "mujoco_a1"
 GIL_SWITCH_INTERVAL_S = 0.0002
 """Python's GIL hand-over interval in this process (default 5 ms): bounds how long the UDP
 thread can wait for the ROS thread's Python code, e.g. a burst of odometry publishing."""
-
-
-def _ipv4_address(value: ParamValue) -> str | None:
-    """A dotted IPv4 address."""
-    try:
-        ipaddress.IPv4Address(str(value))
-    except ValueError:
-        return "not a dotted IPv4 address"
-    return None
 
 
 def _known_variant(value: ParamValue) -> str | None:
@@ -112,7 +114,7 @@ PARAM_SPECS: dict[str, ParamSpec] = {
         read_only=True, check=_known_variant,
     ),
     "udp_host": ParamSpec(
-        "IPv4 address the low-level UDP endpoint binds", read_only=True, check=_ipv4_address
+        "IPv4 address the low-level UDP endpoint binds", read_only=True, check=ipv4_address_problem
     ),
     "udp_port": ParamSpec(
         "UDP port of the low-level endpoint (0: any free port)", read_only=True, min_value=0,
@@ -143,7 +145,10 @@ def _stamp(time_ns: int) -> Time:
 
 
 def odometry_message(truth: GroundTruth, stamp_ns: int) -> Odometry:
-    """Return the ground truth as nav_msgs/Odometry (pose and twist in the world frame)."""
+    """Return the ground truth as nav_msgs/Odometry: pose in the world, twist in the trunk frame.
+
+    The nav_msgs convention (module docstring): ``twist`` is expressed in ``child_frame_id``.
+    """
     msg = Odometry()
     msg.header.stamp = _stamp(stamp_ns)
     msg.header.frame_id = WORLD_FRAME
@@ -152,13 +157,10 @@ def odometry_message(truth: GroundTruth, stamp_ns: int) -> Odometry:
     pose.position.x, pose.position.y, pose.position.z = (float(v) for v in truth.position_m)
     w, x, y, z = (float(v) for v in truth.quaternion_wxyz)
     pose.orientation.w, pose.orientation.x, pose.orientation.y, pose.orientation.z = w, x, y, z
+    linear, angular = truth.body_frame_twist()
     twist = msg.twist.twist
-    twist.linear.x, twist.linear.y, twist.linear.z = (
-        float(v) for v in truth.linear_velocity_mps
-    )
-    twist.angular.x, twist.angular.y, twist.angular.z = (
-        float(v) for v in truth.angular_velocity_radps
-    )
+    twist.linear.x, twist.linear.y, twist.linear.z = (float(v) for v in linear)
+    twist.angular.x, twist.angular.y, twist.angular.z = (float(v) for v in angular)
     return msg
 
 
@@ -184,17 +186,39 @@ def stone_markers(boxes: tuple[StoneBox, ...], stamp_ns: int) -> MarkerArray:
 
 
 def diagnostic_status(
-    counters: ServerCounters, previous: ServerCounters, client: tuple[str, int] | None,
-    sim_time_s: float, address: tuple[str, int],
+    counters: ServerCounters,
+    previous: ServerCounters,
+    client: tuple[str, int] | None,
+    sim_time_s: float,
+    address: tuple[str, int],
+    health: SimHealth,
+    previous_health: SimHealth,
+    serving: bool,
 ) -> DiagnosticStatus:
-    """Return the lockstep's health: WARN when frames were dropped since ``previous``."""
+    """Return the lockstep's health since the previous report (levels: module docstring)."""
     newly_dropped = counters.dropped - previous.dropped
+    new_errors = counters.internal_errors - previous.internal_errors
+    new_warnings = sum(health.mujoco_warnings.values()) - sum(
+        previous_health.mujoco_warnings.values()
+    )
     status = DiagnosticStatus()
     status.name = DIAGNOSTIC_NAME
     status.hardware_id = DIAGNOSTIC_HARDWARE_ID
-    if newly_dropped > 0:
+    if not serving:
+        status.level = DiagnosticStatus.ERROR
+        status.message = "the UDP serving thread is dead: no command is answered"
+    elif health.fault is not None:
+        status.level = DiagnosticStatus.ERROR
+        status.message = f"simulation fault, no command is answered: {health.fault}"
+    elif new_errors > 0:
+        status.level = DiagnosticStatus.ERROR
+        status.message = f"{new_errors} unexpected errors in the serving thread (see the log)"
+    elif newly_dropped > 0 or new_warnings > 0:
         status.level = DiagnosticStatus.WARN
-        status.message = f"dropped {newly_dropped} frames since the last report"
+        status.message = (
+            f"dropped {newly_dropped} frames, {new_warnings} MuJoCo warnings since the last "
+            "report"
+        )
     elif client is None:
         status.level = DiagnosticStatus.OK
         status.message = "waiting for the first command"
@@ -205,6 +229,9 @@ def diagnostic_status(
         "address": f"{address[0]}:{address[1]}",
         "client": "none" if client is None else f"{client[0]}:{client[1]}",
         "sim_time_s": f"{sim_time_s:.3f}",
+        "serving_thread": "alive" if serving else "dead",
+        "sim_fault": health.fault or "none",
+        "sim_faults": health.faults,
         "received": counters.received,
         "steps": counters.steps,
         "dropped": counters.dropped,
@@ -213,8 +240,11 @@ def diagnostic_status(
         "dropped_crc": counters.dropped_crc,
         "dropped_invalid_values": counters.dropped_invalid_values,
         "dropped_foreign": counters.dropped_foreign,
+        "dropped_sim_fault": counters.dropped_sim_fault,
         "send_errors": counters.send_errors,
         "clients": counters.clients,
+        "internal_errors": counters.internal_errors,
+        **{f"mujoco_warning_{name}": count for name, count in health.mujoco_warnings.items()},
     }
     status.values = [KeyValue(key=key, value=str(value)) for key, value in values.items()]
     return status
@@ -228,6 +258,7 @@ class SimNode(Node):
         sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
         self._server: LockstepUdpServer | None = None
         self._viewer = None
+        self._mujoco_warning_handler = False
         self.params = declare_node_parameters(self, NODE_NAME, PARAM_SPECS)
         p = self.params
         try:
@@ -236,6 +267,8 @@ class SimNode(Node):
             sim = build_sim_model(course, variant=str(p["robot_variant"]) or None)
         except CourseError as error:
             raise ParameterConfigError(f"parameter 'course_file': {error}") from None
+        mujoco.set_mju_user_warning(self._log_mujoco_warning)
+        self._mujoco_warning_handler = True
         self._core = SimCore(sim)
         self._decimation = odom_decimation(float(p["odom_rate_hz"]), self._core.timestep_s)
         self._odom_samples: collections.deque[tuple[int, GroundTruth]] = collections.deque(
@@ -267,6 +300,7 @@ class SimNode(Node):
                 client_timeout_s=float(p["client_timeout_s"]),
                 busy_poll_s=float(p["busy_poll_s"]),
                 on_step=self._on_step,
+                log_error=self.get_logger().error,
             )
         except OSError as error:
             raise ParameterConfigError(
@@ -274,6 +308,7 @@ class SimNode(Node):
                 f"{error}"
             ) from None
         self._last_counters = ServerCounters()
+        self._last_health = self._core.health()
         self.create_timer(ODOM_PUBLISH_PERIOD_S, self._publish_odom)
         self.create_timer(1.0 / float(p["diagnostics_rate_hz"]), self._publish_diagnostics)
         if p["viewer"]:
@@ -286,6 +321,10 @@ class SimNode(Node):
             f"({course_path}), robot {sim.variant.name}; waiting for the first command "
             f"(defaults from {p.config_file})"
         )
+
+    def _log_mujoco_warning(self, text: str) -> None:
+        """MuJoCo's warning handler (any thread, usually the UDP one inside a step)."""
+        self.get_logger().warning(f"MuJoCo: {text}")
 
     def _on_step(self, core: SimCore) -> None:
         """In the UDP thread, under the server lock: sample the ground truth every N steps."""
@@ -303,14 +342,17 @@ class SimNode(Node):
         counters = self._server.counters()
         with self._server.lock:
             sim_time_s = self._core.sim_time_s
+            health = self._core.health()
         message = DiagnosticArray()
         message.header.stamp = self.get_clock().now().to_msg()
         message.status = [
             diagnostic_status(
-                counters, self._last_counters, self._server.client, sim_time_s, self._address
+                counters, self._last_counters, self._server.client, sim_time_s, self._address,
+                health, self._last_health, self._server.serving,
             )
         ]
         self._last_counters = counters
+        self._last_health = health
         self._diagnostics_pub.publish(message)
 
     def _open_viewer(self) -> None:
@@ -341,6 +383,9 @@ class SimNode(Node):
         if self._viewer is not None:
             self._viewer.close()
             self._viewer = None
+        if self._mujoco_warning_handler:
+            mujoco.set_mju_user_warning(None)
+            self._mujoco_warning_handler = False
         super().destroy_node()
 
 

@@ -10,12 +10,22 @@ What is dropped (counted, never applied, never answered):
 - valid LowCmds holding a NaN target (``invalid_values``);
 - anything from a second sender while a client is being served (``foreign``). The first sender
   of a valid LowCmd becomes the client; it is released after ``client_timeout_s`` without a
-  valid command from it (a restarted PD node binds a new port and takes over after that).
+  valid command from it (a restarted PD node binds a new port and takes over after that);
+- every command once the simulation has faulted (``sim_fault``; :mod:`a1_sim_bridge.sim_core`:
+  MuJoCo went unstable or reset its state). The fault is logged once and stays in
+  :attr:`LockstepUdpServer.fault`: the robot stops answering rather than send a state whose
+  tick went backwards.
 
 Pure Python sockets, no rclpy: the ROS adapter (``sim_node``) runs :meth:`serve_forever` in its
 own thread and reads :meth:`counters` and the core's state through :attr:`lock`. The
 ``on_step`` callback runs in the serving thread after every step, under the lock; it must be
 short (``sim_node`` stores a ground-truth snapshot every few steps).
+
+The serving thread is the boundary of everything it calls: an unexpected exception in one
+iteration (a bug: the expected failures above are handled where they occur) is counted in
+``internal_errors``, logged with its traceback through ``log_error`` (at most once per
+:data:`ERROR_LOG_INTERVAL_S`), and serving goes on after :data:`POLL_TIMEOUT_S`.
+:attr:`LockstepUdpServer.serving` tells whether the thread is alive.
 
 Busy polling: on a machine whose idle cores sleep (virtual machines especially) a process that
 blocks between commands runs its next step 2-3 times slower than one that stays busy (measured
@@ -29,11 +39,13 @@ answer and command), it blocks again and burns no CPU.
 from __future__ import annotations
 
 import dataclasses
+import logging
 import os
 import select
 import socket
 import threading
 import time
+import traceback
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -44,12 +56,16 @@ from a1_robot.lowlevel import (
     decode_lowcmd,
     encode_lowstate,
 )
-from a1_sim_bridge.sim_core import SimCore
+from a1_sim_bridge.sim_core import SimCore, SimulationFaultError
 
 RECEIVE_BUFFER_BYTES = 2048
 """Larger than any A1 frame: an oversized datagram is still seen as the wrong length."""
 POLL_TIMEOUT_S = 0.05
 """How long one blocking receive waits before checking for a stop request."""
+ERROR_LOG_INTERVAL_S = 1.0
+"""Unexpected errors of the serving thread are logged at most this often (all are counted)."""
+
+_LOGGER = logging.getLogger(__name__)
 
 Address = tuple[str, int]
 
@@ -66,8 +82,10 @@ class ServerCounters:
         dropped_crc: bad CRC.
         dropped_invalid_values: a valid frame with a NaN target.
         dropped_foreign: from another sender while a client was being served.
+        dropped_sim_fault: valid commands not applied because the simulation has faulted.
         send_errors: answers the socket refused to send.
         clients: how many senders became the client.
+        internal_errors: unexpected exceptions caught at the serving thread's boundary.
     """
 
     received: int = 0
@@ -77,15 +95,17 @@ class ServerCounters:
     dropped_crc: int = 0
     dropped_invalid_values: int = 0
     dropped_foreign: int = 0
+    dropped_sim_fault: int = 0
     send_errors: int = 0
     clients: int = 0
+    internal_errors: int = 0
 
     @property
     def dropped(self) -> int:
         """All dropped datagrams."""
         return (
             self.dropped_length + self.dropped_level_flag + self.dropped_crc
-            + self.dropped_invalid_values + self.dropped_foreign
+            + self.dropped_invalid_values + self.dropped_foreign + self.dropped_sim_fault
         )
 
 
@@ -107,8 +127,12 @@ class LockstepUdpServer:
         client_timeout_s: float = 1.0,
         busy_poll_s: float = 0.0,
         on_step: Callable[[SimCore], None] | None = None,
+        log_error: Callable[[str], None] = _LOGGER.error,
     ) -> None:
         """Bind the socket (``port`` 0 picks a free one, see :attr:`address`).
+
+        ``log_error`` receives the fault and unexpected-error reports (called from the serving
+        thread); by default this module's :mod:`logging` logger.
 
         Raises:
             OSError: if the address cannot be bound.
@@ -124,6 +148,12 @@ class LockstepUdpServer:
         self._hot = False
         self._answered_s = 0.0
         self.on_step = on_step
+        self.log_error = log_error
+        self.fault: str | None = None
+        """The first simulation fault this server met (logged once), or ``None``; whether the
+        core is faulted now is :meth:`SimCore.health`."""
+        self._error_logged_s = -float("inf")
+        self._errors_since_log = 0
         self.lock = threading.Lock()
         """Held while the core steps; hold it to read the core from another thread."""
         self._counters = ServerCounters()
@@ -148,6 +178,11 @@ class LockstepUdpServer:
     def client(self) -> Address | None:
         """The sender being served, or ``None``."""
         return self._client
+
+    @property
+    def serving(self) -> bool:
+        """Whether the serving thread (:meth:`start`) is alive."""
+        return self._thread is not None and self._thread.is_alive()
 
     def counters(self) -> ServerCounters:
         """Return a copy of the counters (taken under the lock, between two steps)."""
@@ -180,6 +215,14 @@ class LockstepUdpServer:
                 state = self.core.step(cmd)
             except CommandValueError:
                 counters.dropped_invalid_values += 1
+                return None
+            except SimulationFaultError as fault:
+                counters.dropped_sim_fault += 1
+                if self.fault is None:
+                    self.fault = str(fault)
+                    self.log_error(
+                        f"simulation fault, no command is answered from now on: {fault}"
+                    )
                 return None
             counters.steps += 1
             if sender != client:
@@ -234,9 +277,29 @@ class LockstepUdpServer:
         return True
 
     def serve_forever(self) -> None:
-        """Serve until :meth:`stop` is called (from another thread)."""
+        """Serve until :meth:`stop` is called (from another thread).
+
+        Unexpected exceptions are counted and logged, and serving goes on (module docstring).
+        """
         while not self._stop.is_set():
-            self.serve_once()
+            try:
+                self.serve_once()
+            except Exception:  # noqa: BLE001 - the thread boundary: count, log, keep serving
+                self._report_internal_error(traceback.format_exc())
+                self._stop.wait(POLL_TIMEOUT_S)
+
+    def _report_internal_error(self, details: str) -> None:
+        with self.lock:
+            self._counters.internal_errors += 1
+        self._errors_since_log += 1
+        now_s = time.monotonic()
+        if now_s - self._error_logged_s >= ERROR_LOG_INTERVAL_S:
+            self.log_error(
+                f"serving thread: {self._errors_since_log} unexpected error(s) since the last "
+                f"report; the latest:\n{details}"
+            )
+            self._error_logged_s = now_s
+            self._errors_since_log = 0
 
     def start(self) -> None:
         """Serve in a daemon thread."""

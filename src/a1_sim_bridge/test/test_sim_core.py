@@ -8,12 +8,17 @@ from a1_robot.course import load_course, resolve_course_path
 from a1_robot.joint_order import SDK_JOINT_NAMES
 from a1_robot.lowlevel import MODE_OFF, POS_STOP_F, VEL_STOP_F, CommandValueError, LowCmd
 from a1_robot.robot_config import load_robot_config
+from a1_robot.static_stance import static_stance
 from a1_sim_bridge.contact_queries import feet_on_stone
 from a1_sim_bridge.mujoco_model import build_sim_model
 from a1_sim_bridge.sim_core import (
     FOOT_FORCE_COUNTS_PER_NEWTON,
+    MUJOCO_WARNING_NAMES,
+    GroundTruth,
     SimCore,
+    SimulationFaultError,
     motor_targets,
+    rotation_matrix,
     rpy_from_quaternion,
     true_course,
 )
@@ -28,6 +33,7 @@ def core():
 
 
 def stance_command() -> LowCmd:
+    """The standing controller as a LowCmd: joint PD plus the nominal gravity feed-forward."""
     robot = load_robot_config()
     kp, kd = robot.standing_gains_sdk()
     cmd = LowCmd()
@@ -35,6 +41,7 @@ def stance_command() -> LowCmd:
     cmd.dq[:12] = 0.0
     cmd.kp[:12] = kp
     cmd.kd[:12] = kd
+    cmd.tau[:12] = static_stance(cmd.q[:12], robot.variant).joint_torques_nm_sdk
     return cmd
 
 
@@ -109,15 +116,100 @@ def test_pos_stop_and_vel_stop_disable_their_terms(core):
     cmd.kd[:12] = 5.0
     cmd.tau[:12] = 1.0
     assert core.step(cmd).tau_est[:12] == pytest.approx(np.ones(12))
-    targets = motor_targets(cmd)
-    assert not targets.kp.any() and not targets.kd.any()
+    q, dq = np.full(12, 0.5), np.full(12, 2.0)
+
+    def law(cmd):
+        return motor_targets(cmd, q, dq, np.full(12, TORQUE_LIMIT_NM)).law_nm
+
+    np.testing.assert_array_equal(law(cmd), np.ones(12))
     cmd.dq[:12] = 0.0  # velocity term on, position term still off
-    targets = motor_targets(cmd)
-    assert not targets.kp.any() and np.all(targets.kd == 5.0)
+    np.testing.assert_array_equal(law(cmd), 1.0 + 5.0 * (0.0 - dq))
     cmd.q[:12] = -POS_STOP_F  # any target at least PosStopF away disables it
     cmd.dq[:12] = -VEL_STOP_F
-    targets = motor_targets(cmd)
-    assert not targets.kp.any() and not targets.kd.any()
+    np.testing.assert_array_equal(law(cmd), np.ones(12))
+    cmd.q[:12] = POS_STOP_F * 0.999  # just inside: the position term is on, however large
+    np.testing.assert_allclose(law(cmd), 1.0 + 100.0 * (POS_STOP_F * 0.999 - q))
+
+
+def test_negative_gains_are_applied_like_the_motor_and_stay_stable(core, tmp_path, monkeypatch):
+    # Kd = -2048 and Kp = -1024 are the most negative values the wire carries: positive
+    # feedback, bounded by the torque clamp on the real motor. In MuJoCo's implicit damping
+    # term such a Kd blows the step up; here it must only ever apply the clamped law.
+    monkeypatch.chdir(tmp_path)  # a MuJoCo warning would write MUJOCO_LOG.TXT into the cwd
+    rng = np.random.default_rng(5)
+    ticks = []
+    for i in range(600):
+        cmd = stance_command()
+        cmd.kd[:12] = -2048.0 if i < 300 else rng.uniform(-2048, 0, 12)
+        cmd.kp[:12] = rng.uniform(-1024, 150, 12)
+        cmd.dq[:12] = rng.uniform(-5, 5, 12)
+        q0 = core.data.qpos[core.sim.qpos_adr_sdk].copy()
+        dq0 = core.data.qvel[core.sim.dof_adr_sdk].copy()
+        state = core.step(cmd)
+        ticks.append(state.tick)
+        law = cmd.tau[:12] + cmd.kp[:12] * (cmd.q[:12] - q0) + cmd.kd[:12] * (cmd.dq[:12] - dq0)
+        np.testing.assert_allclose(
+            state.tau_est[:12], np.clip(law, -TORQUE_LIMIT_NM, TORQUE_LIMIT_NM), atol=1e-9
+        )
+    assert ticks == [1000 * (i + 1) for i in range(600)]
+    health = core.health()
+    assert health.fault is None and not any(health.mujoco_warnings.values()), health
+
+
+@pytest.mark.parametrize("q_des", [1e5, -3e8, 2.1e9])
+def test_huge_position_targets_below_pos_stop_saturate_like_the_motor(core, q_des, tmp_path,
+                                                                      monkeypatch):
+    # Kp 1024 x q_des 2.1e9 = 2e12 N m: beyond MuJoCo's control limit (1e10), which would zero
+    # every motor's control. The motor applies its clamped law: full torque towards q_des.
+    monkeypatch.chdir(tmp_path)
+    cmd = stance_command()
+    cmd.q[4] = q_des
+    cmd.kp[4] = 1024.0
+    state = core.step(cmd)
+    assert state.tau_est[4] == np.sign(q_des) * TORQUE_LIMIT_NM
+    others = np.delete(np.arange(12), 4)
+    assert np.all(np.abs(state.tau_est[others]) < TORQUE_LIMIT_NM)  # still the stance PD
+    assert np.abs(state.tau_est[others]).max() > 0.1
+    assert not any(core.health().mujoco_warnings.values())
+
+
+def test_the_clamp_is_exact_in_the_integrated_motion_too(core):
+    # A motor saturated by a large Kd must move the robot exactly like a pure feed-forward
+    # torque at the limit: MuJoCo leaves saturated motors out of the implicit damping term.
+    start = core.data.__copy__()
+    saturated = LowCmd()
+    saturated.dq[:12] = 0.0
+    saturated.kd[:12] = 100.0
+    saturated.tau[:12] = 1000.0
+    plain = LowCmd()
+    plain.tau[:12] = TORQUE_LIMIT_NM
+    after_saturated = core.step(saturated)
+    core.data = start
+    after_plain = core.step(plain)
+    np.testing.assert_array_equal(after_saturated.tau_est, after_plain.tau_est)
+    np.testing.assert_array_equal(after_saturated.dq, after_plain.dq)
+
+
+def test_an_unstable_simulation_faults_and_never_answers_again(core, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes MUJOCO_LOG.TXT into the cwd on a warning
+    cmd = stance_command()
+    ticks = [core.step(cmd).tick for _ in range(10)]
+    core.data.qvel[core.sim.dof_adr_sdk[2]] = np.nan  # what an unstable integration leaves
+    with pytest.raises(SimulationFaultError, match="unstable") as fault:
+        core.step(cmd)
+    assert "time went back" in str(fault.value)  # MuJoCo reset the state to its origin
+    health = core.health()
+    assert health.fault == str(fault.value) and health.faults == 1
+    assert set(health.mujoco_warnings) == set(MUJOCO_WARNING_NAMES)
+    unstable = sum(health.mujoco_warnings[name] for name in ("badqpos", "badqvel", "badqacc"))
+    assert unstable == 1
+    for _ in range(3):  # no later command is answered, so no tick ever goes backwards
+        with pytest.raises(SimulationFaultError):
+            core.step(cmd)
+    assert core.steps == 10 and ticks[-1] == 10_000
+    core.reset()
+    assert core.health().fault is None and core.step(cmd).tick == 1000
+    assert core.health().mujoco_warnings == health.mujoco_warnings  # counts survive the reset
 
 
 def test_unknown_modes_apply_no_torque(core):
@@ -175,6 +267,51 @@ def test_imu_in_free_fall_reads_no_specific_force(core):
         state = core.step(off_command())
     assert np.linalg.norm(state.imu_accelerometer) < 0.05
     assert core.ground_truth().linear_velocity_mps[2] == pytest.approx(-GRAVITY_M_S2 * 0.1, 0.02)
+
+
+def test_accelerometer_reads_the_specific_force_while_tilted_and_accelerating(core):
+    # In the air, tilted, spinning and pushed by an external wrench: the reading must be
+    # R^T (a + g z) with a the IMU site's acceleration, here from the site's own trajectory
+    # (second differences; exact for MuJoCo's semi-implicit Euler without implicit damping).
+    sim, data, model = core.sim, core.data, core.model
+    root_q, root_v = sim.root_qpos_adr, sim.root_dof_adr
+    data.qpos[root_q + 2] += 1.0
+    axis = np.array([0.5, -0.4, 0.3])
+    quaternion = np.zeros(4)
+    mujoco.mju_axisAngle2Quat(quaternion, axis / np.linalg.norm(axis), np.linalg.norm(axis))
+    data.qpos[root_q + 3 : root_q + 7] = quaternion
+    data.qvel[root_v + 3 : root_v + 6] = [1.0, -2.0, 0.5]
+    data.xfrc_applied[sim.trunk_body_id] = [60.0, -30.0, 200.0, 0.5, 1.0, -0.3]
+    mujoco.mj_forward(model, data)
+    cmd = stance_command()
+    cmd.kd[:12] = 0.0  # explicit PD only: the integrator's acceleration is the sensor's
+    site = sim.imu_site_id
+    positions = [data.site_xpos[site].copy()]
+    rotations = [data.site_xmat[site].reshape(3, 3).copy()]
+    readings = []
+    for _ in range(30):
+        readings.append(core.step(cmd).imu_accelerometer)
+        positions.append(data.site_xpos[site].copy())
+        rotations.append(data.site_xmat[site].reshape(3, 3).copy())
+    assert data.ncon == 0
+    gravity_up = np.array([0.0, 0.0, GRAVITY_M_S2])
+    dt = core.timestep_s
+    for k in range(1, 30):  # reading k is taken at the start of step k + 1, time t_k
+        acceleration = (positions[k + 1] - 2.0 * positions[k] + positions[k - 1]) / dt**2
+        expected = rotations[k].T @ (acceleration + gravity_up)
+        np.testing.assert_allclose(readings[k], expected, atol=1e-3)
+        assert np.linalg.norm(readings[k] - rotations[k].T @ gravity_up) > 5.0  # accelerating
+    assert rotations[-1][2, 2] < 0.95  # tilted: body z is well away from world z
+
+
+def test_ground_truth_twist_in_the_body_frame_follows_nav_msgs():
+    quaternion = np.array([np.cos(0.25), 0.0, 0.0, np.sin(0.25)])  # yaw 0.5 rad
+    truth = GroundTruth(0.0, np.zeros(3), quaternion, np.array([1.0, 0.0, 0.0]),
+                        np.array([0.0, 0.0, 2.0]))
+    linear, angular = truth.body_frame_twist()
+    np.testing.assert_allclose(linear, [np.cos(0.5), -np.sin(0.5), 0.0], atol=1e-12)
+    np.testing.assert_allclose(angular, [0.0, 0.0, 2.0], atol=1e-12)
+    np.testing.assert_allclose(rotation_matrix(quaternion) @ linear, [1.0, 0.0, 0.0], atol=1e-12)
 
 
 def test_imu_orientation_and_gyro_agree_with_the_ground_truth(core):

@@ -1,12 +1,25 @@
 """The lockstep server: one valid LowCmd = one step = one answer; everything else dropped."""
 
 import socket
+import time
 
 import numpy as np
 import pytest
 
 from a1_robot.course import load_course, resolve_course_path
-from a1_robot.lowlevel import LowCmd, a1_crc32, decode_lowcmd, decode_lowstate, encode_lowcmd
+from a1_robot.lowlevel import (
+    LOWCMD_LENGTH,
+    MODE_OFF,
+    MODE_SERVO,
+    POS_STOP_F,
+    VEL_STOP_F,
+    LowCmd,
+    a1_crc32,
+    decode_lowcmd,
+    decode_lowstate,
+    encode_lowcmd,
+)
+from a1_robot.lowlevel.layout import LOWCMD_DTYPE, field_byte_indices
 from a1_sim_bridge.mujoco_model import build_sim_model
 from a1_sim_bridge.sim_core import SimCore
 from a1_sim_bridge.udp_server import LockstepUdpServer
@@ -93,6 +106,139 @@ def test_ten_thousand_random_and_truncated_frames_change_nothing(server):
     assert counters.received == 10_000 and counters.dropped == 10_000
     assert server.core.steps == 0 and server.core.sim_time_s == 0.0
     assert decode_lowstate(server.handle(valid, CLIENT, now_s=0.0)).tick == 1000
+
+
+_SPECIAL_TARGETS = np.array(
+    [np.inf, -np.inf, 3.4e38, -1e20, 2.1e9, -2.1e9, 1e5, -3e3, POS_STOP_F, VEL_STOP_F, 0.0],
+    dtype=np.float32,
+)
+
+
+def crc_valid_random_frame(rng: np.random.Generator) -> bytes:
+    """A LowCmd frame that passes length, levelFlag and CRC, with garbage a sender could put in.
+
+    q and dq: normal angles, random float32 bit patterns (NaN, inf, denormals, huge) or special
+    values (inf, huge below and beyond PosStopF/VelStopF); 5 % of frames get a NaN in a random
+    slot. tau, Kp, Kd: any i16, negative gains included. Modes: mostly servo, else off or any
+    byte. Header, LEDs and remote: random.
+    """
+    frame = bytearray(rng.bytes(LOWCMD_LENGTH))
+    frame[0] = 0xFF
+    wire = np.frombuffer(frame, dtype=np.uint8)
+    targets = rng.uniform(-3.0, 3.0, 40).astype(np.float32)
+    kind = rng.integers(0, 4, 40)
+    targets[kind == 1] = rng.integers(0, 2**32, int(np.sum(kind == 1)), dtype=np.uint32).view(
+        np.float32
+    )
+    targets[kind == 2] = rng.choice(_SPECIAL_TARGETS, int(np.sum(kind == 2)))
+    if rng.random() < 0.05:
+        targets[int(rng.integers(0, 40))] = np.nan
+    wire[field_byte_indices(LOWCMD_DTYPE, ("motor", "q"))] = targets[:20].view(np.uint8)
+    wire[field_byte_indices(LOWCMD_DTYPE, ("motor", "dq"))] = targets[20:].view(np.uint8)
+    modes = rng.choice(np.array([MODE_SERVO, MODE_SERVO, MODE_SERVO, MODE_OFF, 0x05],
+                                dtype=np.uint8), 20)
+    modes[rng.random(20) < 0.05] = rng.integers(0, 256)
+    wire[field_byte_indices(LOWCMD_DTYPE, ("motor", "mode"))] = modes
+    frame[606:610] = a1_crc32(bytes(frame[:604])).to_bytes(4, "little")
+    return bytes(frame)
+
+
+def answerable(cmd: LowCmd) -> bool:
+    """A command the robot applies: no NaN target on motors 0..11."""
+    return not (np.isnan(cmd.q[:12]).any() or np.isnan(cmd.dq[:12]).any())
+
+
+def test_fuzzed_frames_that_pass_the_crc_are_applied_safely_or_dropped(server, tmp_path,
+                                                                      monkeypatch):
+    monkeypatch.chdir(tmp_path)  # a MuJoCo warning would write MUJOCO_LOG.TXT into the cwd
+    rng = np.random.default_rng(21)
+    tick, answered, refused, negative_gains = 0, 0, 0, 0
+    for _ in range(3000):
+        frame = crc_valid_random_frame(rng)
+        cmd = decode_lowcmd(frame)  # passes the checks: only its values are garbage
+        negative_gains += bool((cmd.kd[:12] < 0).any() or (cmd.kp[:12] < 0).any())
+        reply = server.handle(frame, CLIENT, now_s=0.0)
+        if not answerable(cmd):
+            assert reply is None
+            refused += 1
+            continue
+        state = decode_lowstate(reply)
+        assert state.tick == tick + 1000
+        tick = state.tick
+        for name in ("imu_quaternion", "imu_gyroscope", "imu_accelerometer", "imu_rpy", "q",
+                     "dq", "tau_est"):
+            assert np.isfinite(getattr(state, name)).all(), name
+        assert np.all(np.abs(state.tau_est) <= 33.5)
+        answered += 1
+    assert answered > 2500 and refused > 50 and negative_gains > 2500
+    counters = server.counters()
+    assert counters.steps == answered and counters.dropped_invalid_values == refused
+    health = server.core.health()
+    assert health.fault is None and not any(health.mujoco_warnings.values()), health
+
+
+def test_a_simulation_fault_is_counted_logged_once_and_nothing_is_answered(tmp_path,
+                                                                           monkeypatch):
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes MUJOCO_LOG.TXT into the cwd on a warning
+    core = SimCore(build_sim_model(load_course(resolve_course_path("case1"))))
+    errors = []
+    with LockstepUdpServer(core, "127.0.0.1", 0, log_error=errors.append) as server:
+        assert decode_lowstate(server.handle(valid_frame(), CLIENT, now_s=0.0)).tick == 1000
+        core.data.qvel[core.sim.dof_adr_sdk[0]] = np.nan  # the state an instability leaves
+        for _ in range(5):
+            assert server.handle(valid_frame(), CLIENT, now_s=0.0) is None
+        counters = server.counters()
+        assert counters.dropped_sim_fault == 5 and counters.steps == 1
+        assert server.fault is not None and server.fault == core.health().fault
+        assert len(errors) == 1 and "simulation fault" in errors[0]
+
+
+def test_unexpected_errors_in_the_serving_thread_are_counted_logged_and_survived():
+    core = SimCore(build_sim_model(load_course(resolve_course_path("case1"))))
+    errors = []
+    failures = iter([RuntimeError("a bug in a callback")])
+
+    def on_step(_core):
+        failure = next(failures, None)
+        if failure is not None:
+            raise failure
+
+    server = LockstepUdpServer(core, "127.0.0.1", 0, on_step=on_step, log_error=errors.append)
+    server.start()
+    try:
+        with A1UdpClient(*server.address, local_host="127.0.0.1") as client:
+            assert client.send(LowCmd())
+            assert client.wait_for_state(0.3) is None  # that iteration died in on_step
+            assert client.send(LowCmd())
+            assert client.wait_for_state(2.0).tick == 2000  # the thread lives on
+        assert server.serving
+        assert server.counters().internal_errors == 1
+        assert len(errors) == 1 and "a bug in a callback" in errors[0]
+        assert "Traceback" in errors[0]
+    finally:
+        server.stop()
+    assert not server.serving
+
+
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnhandledThreadExceptionWarning")
+def test_a_dead_serving_thread_is_reported():
+    core = SimCore(build_sim_model(load_course(resolve_course_path("case1"))))
+
+    def on_step(_core):
+        raise SystemExit  # not an Exception: ends the thread, as only a fatal error would
+
+    server = LockstepUdpServer(core, "127.0.0.1", 0, on_step=on_step)
+    server.start()
+    try:
+        assert server.serving
+        with A1UdpClient(*server.address, local_host="127.0.0.1") as client:
+            assert client.send(LowCmd())
+            deadline = time.monotonic() + 5.0
+            while server.serving and time.monotonic() < deadline:
+                time.sleep(0.01)
+        assert not server.serving
+    finally:
+        server.stop()
 
 
 @pytest.mark.parametrize("busy_poll_s", [0.0, 0.001])

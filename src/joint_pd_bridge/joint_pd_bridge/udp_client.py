@@ -8,14 +8,16 @@ valid state counts as a loss (``RecvLoseError``). Whether the other end is the s
 robot is only the address: ``config/pd_node.yaml`` (loopback) vs ``config/hardware.yaml``.
 
 Beyond the SDK: only datagrams from the robot's address are accepted (others are counted as
-``recv_foreign``), and one receive handles at most :data:`MAX_DATAGRAMS_PER_RECEIVE` datagrams
-so a flood cannot stall the caller's loop. No call blocks except :meth:`A1UdpClient.wait_for_state`,
-and none raises on network errors: they are counted.
+``recv_foreign``). A receive first drains the socket without decoding anything (at most
+:data:`MAX_DATAGRAMS_PER_RECEIVE` datagrams, far more than a socket buffer holds, so a flood
+cannot stall the caller's loop), then decodes from the newest datagram backwards until one is
+a valid state: the state returned is the newest valid one that arrived, and the older
+datagrams are dropped undecoded (``superseded``). No call blocks except
+:meth:`A1UdpClient.wait_for_state`, and none raises on network errors: they are counted.
 """
 
 from __future__ import annotations
 
-import ipaddress
 import select
 import socket
 import time
@@ -29,8 +31,10 @@ from a1_robot.lowlevel import (
     decode_lowstate,
     encode_lowcmd,
 )
+from a1_robot.param_schema import ipv4_address_problem
 
-MAX_DATAGRAMS_PER_RECEIVE = 64
+MAX_DATAGRAMS_PER_RECEIVE = 4096
+"""Datagrams one receive drains at most (a default Linux socket buffer holds ~90 LowStates)."""
 RECEIVE_BUFFER_BYTES = 2048
 """Larger than any A1 frame: an oversized datagram is still seen as the wrong length."""
 ANY_HOST = "0.0.0.0"
@@ -45,8 +49,10 @@ class LinkCounters:
     Attributes:
         sent: commands handed to the socket (``SendCount``).
         send_errors: commands the socket refused (``SendError``).
-        received: valid LowStates received (``RecvCount``).
-        superseded: valid LowStates replaced by a newer one within the same receive.
+        received: valid LowStates received and returned (``RecvCount``; one per receive at
+            most).
+        superseded: datagrams from the robot dropped undecoded because a newer valid state
+            arrived with them (in the same receive).
         recv_crc_errors: bad CRC (``RecvCRCError``).
         recv_length_errors: wrong size for a LowState.
         recv_level_flag_errors: levelFlag not 0xFF (``FlagError``).
@@ -88,6 +94,7 @@ class A1UdpClient:
         robot_port: int,
         local_port: int = 0,
         local_host: str = ANY_HOST,
+        max_datagrams_per_receive: int = MAX_DATAGRAMS_PER_RECEIVE,
     ) -> None:
         """Bind the local socket.
 
@@ -97,18 +104,23 @@ class A1UdpClient:
             robot_port: its UDP port.
             local_port: local UDP port to bind; 0 picks a free one.
             local_host: local address to bind (the SDK binds all interfaces).
+            max_datagrams_per_receive: bound of one receive's drain (module docstring).
 
         Raises:
-            ValueError: a malformed address or port.
+            ValueError: a malformed address or port, or a bound below 1.
             OSError: the local address cannot be bound.
         """
         for name, host in (("robot_host", robot_host), ("local_host", local_host)):
-            try:
-                ipaddress.IPv4Address(host)
-            except ValueError:
-                raise ValueError(f"{name} {host!r} is not a dotted IPv4 address") from None
+            problem = ipv4_address_problem(host)
+            if problem is not None:
+                raise ValueError(f"{name} {host!r}: {problem}")
         _check_port("robot_port", robot_port, allow_zero=False)
         _check_port("local_port", local_port, allow_zero=True)
+        if max_datagrams_per_receive < 1:
+            raise ValueError(
+                f"max_datagrams_per_receive must be at least 1, got {max_datagrams_per_receive}"
+            )
+        self.max_datagrams_per_receive = max_datagrams_per_receive
         self.robot_address: Address = (robot_host, robot_port)
         self.counters = LinkCounters()
         self.latest: LowState | None = None
@@ -154,8 +166,8 @@ class A1UdpClient:
         :attr:`latest` still holds the last one.
         """
         counters = self.counters
-        newest: LowState | None = None
-        for _ in range(MAX_DATAGRAMS_PER_RECEIVE):
+        frames: list[bytes] = []
+        for _ in range(self.max_datagrams_per_receive):
             try:
                 frame, sender = self._socket.recvfrom(RECEIVE_BUFFER_BYTES)
             except BlockingIOError:
@@ -166,16 +178,18 @@ class A1UdpClient:
             if sender != self.robot_address:
                 counters.recv_foreign += 1
                 continue
+            frames.append(frame)
+        newest: LowState | None = None
+        for position in range(len(frames) - 1, -1, -1):
             try:
-                state = decode_lowstate(frame)
+                newest = decode_lowstate(frames[position])
             except FrameError as error:
                 name = _FRAME_ERROR_COUNTER[error.kind]
                 setattr(counters, name, getattr(counters, name) + 1)
                 continue
             counters.received += 1
-            if newest is not None:
-                counters.superseded += 1
-            newest = state
+            counters.superseded += position
+            break
         if newest is None:
             counters.lost += 1
             return None

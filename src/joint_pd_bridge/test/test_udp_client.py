@@ -77,7 +77,7 @@ def test_receive_drains_and_keeps_the_newest_valid_state(robot, client):
     settle()
     state = client.receive()
     assert state.tick == 3000 and client.latest is state
-    assert client.counters.received == 3 and client.counters.superseded == 2
+    assert client.counters.received == 1 and client.counters.superseded == 2
     assert client.receive() is None and client.latest.tick == 3000
 
 
@@ -112,12 +112,44 @@ def test_datagrams_from_another_address_are_ignored(client):
     assert client.counters.recv_foreign == 1
 
 
-def test_one_receive_handles_a_bounded_number_of_datagrams(robot, client):
-    for tick in range(1, MAX_DATAGRAMS_PER_RECEIVE + 11):
+def test_a_backlog_returns_the_newest_state_overall(robot, client):
+    # More than the old per-receive limit (64) queued: the newest of all, not of the first 64.
+    # A full socket buffer drops the latest arrivals, so "newest" is the last one it kept.
+    for tick in range(1, 101):
         robot.sendto(state_frame(tick), client.local_address)
     settle()
-    assert client.receive().tick == MAX_DATAGRAMS_PER_RECEIVE
-    assert client.receive().tick == MAX_DATAGRAMS_PER_RECEIVE + 10
+    state = client.receive()
+    arrived = client.counters.received + client.counters.superseded
+    assert arrived > 64, f"only {arrived} datagrams fit the socket buffer"
+    assert state.tick == arrived and client.counters.received == 1
+    assert client.receive() is None
+
+
+def test_invalid_newest_frames_fall_back_to_the_newest_valid_one(robot, client):
+    robot.sendto(state_frame(1000), client.local_address)
+    robot.sendto(state_frame(2000), client.local_address)
+    flipped = bytearray(state_frame(3000))
+    flipped[50] ^= 0x01
+    robot.sendto(bytes(flipped), client.local_address)
+    robot.sendto(state_frame(4000)[:-1], client.local_address)
+    settle()
+    assert client.receive().tick == 2000
+    counters = client.counters
+    assert (counters.recv_crc_errors, counters.recv_length_errors) == (1, 1)
+    assert counters.superseded == 1 and counters.received == 1
+
+
+def test_one_receive_drains_a_bounded_number_of_datagrams(robot):
+    assert MAX_DATAGRAMS_PER_RECEIVE >= 1000  # far more than a socket buffer holds
+    with A1UdpClient(*robot.getsockname(), local_host="127.0.0.1",
+                     max_datagrams_per_receive=8) as client:
+        for tick in range(1, 13):
+            robot.sendto(state_frame(tick), client.local_address)
+        settle()
+        assert client.receive().tick == 8
+        assert client.receive().tick == 12
+    with pytest.raises(ValueError, match="max_datagrams_per_receive"):
+        A1UdpClient(*robot.getsockname(), local_host="127.0.0.1", max_datagrams_per_receive=0)
 
 
 def test_wait_for_state_returns_on_arrival_or_times_out(robot, client):

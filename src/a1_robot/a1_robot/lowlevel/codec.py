@@ -13,16 +13,24 @@ Where the SDK is unsafe, this codec is stricter:
 
 - A scaled value outside the i16 range is clamped to it, never wrapped (the SDK keeps the low 16
   bits, so ``tau = 130`` would become about -126 N m).
-- A non-finite or float32-overflowing ``q``, ``dq``, ``tau``, ``Kp`` or ``Kd`` raises
-  :class:`CommandValueError` instead of being sent.
+- A value its field cannot carry raises instead of being sent, naming the field:
+  :class:`CommandValueError` for a LowCmd, :class:`StateValueError` for a LowState. That is a
+  non-finite or float32-overflowing float (``q``, ``dq``, ``tau``, ``Kp``, ``Kd``; every float
+  and scaled field of a LowState, ``tauEst`` included: a NaN would otherwise become an arbitrary
+  i16), a non-integer or out-of-range byte field (``mode``, ``led``, ``wireless_remote``,
+  temperatures) or header field (``levelFlag`` u8, ``commVersion`` u16, ``robotID`` u16, ``SN``
+  u32, ``bandWidth`` u8). Only ``tick`` wraps, modulo 2**32, as the robot's counter does.
 - Decoding checks length, levelFlag and CRC, in that order, and raises a :class:`FrameError`
-  subclass; a rejected frame never yields a command or a state.
+  subclass; a rejected frame never yields a command or a state. A frame that passes carries
+  whatever float32 bit patterns its sender put in it (NaN, signalling NaN, inf): they are
+  decoded as they are, without floating-point warnings; judging them is the receiver's job.
 """
 
 from __future__ import annotations
 
 import enum
 import struct
+from typing import NoReturn
 
 import numpy as np
 
@@ -88,8 +96,85 @@ class CrcError(FrameError):
     kind = FrameErrorKind.CRC
 
 
-class CommandValueError(ValueError):
-    """A LowCmd holds a value that must not be put on the wire (NaN, inf, float32 overflow)."""
+class MessageValueError(ValueError):
+    """A message holds a value its wire field cannot carry; the message names the field."""
+
+
+class CommandValueError(MessageValueError):
+    """A LowCmd holds a value that must not be put on the wire (NaN, inf, out of range)."""
+
+
+class StateValueError(MessageValueError):
+    """A LowState holds a value that must not be put on the wire (NaN, inf, out of range)."""
+
+
+_HEADER_FIELDS = ("level_flag", "comm_version", "robot_id", "sn", "bandwidth")
+_HEADER_BITS = (8, 16, 16, 32, 8)
+
+
+def _pack_header(
+    buffer: bytearray, message: LowCmd | LowState, error: type[MessageValueError]
+) -> None:
+    """Write the header of ``message``; raise ``error`` naming a field out of its range."""
+    values = [getattr(message, name) for name in _HEADER_FIELDS]
+    try:
+        _HEADER.pack_into(buffer, 0, *values)
+    except struct.error:
+        for name, bits, value in zip(_HEADER_FIELDS, _HEADER_BITS, values, strict=True):
+            if not isinstance(value, int | np.integer) or not 0 <= value < 2**bits:
+                raise error(
+                    f"{type(message).__name__} {name} {value!r} is not an integer in "
+                    f"0..{2**bits - 1}"
+                ) from None
+        raise
+
+
+def _byte_field(
+    message: LowCmd | LowState, name: str, dtype: type[np.integer], error: type[MessageValueError]
+) -> np.ndarray:
+    """Return the field ``name`` of ``message`` as a flat ``dtype`` array (see _byte_fields)."""
+    values = getattr(message, name)
+    if type(values) is np.ndarray and values.dtype == dtype:
+        return values.ravel()
+    return _byte_fields(message, (name,), dtype, error)
+
+
+def _byte_fields(
+    message: LowCmd | LowState,
+    names: tuple[str, ...],
+    dtype: type[np.integer],
+    error: type[MessageValueError],
+) -> np.ndarray:
+    """Return the fields ``names`` of ``message`` as one flat array of ``dtype`` (u8 or i8).
+
+    Raises:
+        error: naming a field that is not integral or not within ``dtype``'s range.
+    """
+    arrays = [np.asarray(getattr(message, name)) for name in names]
+    if all(a.dtype == dtype for a in arrays):
+        return np.concatenate(arrays, axis=None)
+    info = np.iinfo(dtype)
+    for name, values in zip(names, arrays, strict=True):
+        if values.dtype.kind not in "iub":
+            raise error(f"{type(message).__name__} {name} must hold integers, got {values.dtype}")
+        if values.size and not (info.min <= values.min() and values.max() <= info.max):
+            raise error(
+                f"{type(message).__name__} {name} holds values outside {info.min}..{info.max}"
+            )
+    return np.concatenate([a.astype(dtype) for a in arrays], axis=None)
+
+
+def _raise_for_floats(
+    message: LowCmd | LowState,
+    names: tuple[str, ...],
+    rows: list[np.ndarray] | np.ndarray,
+    error: type[MessageValueError],
+) -> NoReturn:
+    """Raise ``error`` naming the fields whose ``rows`` are not float32-finite."""
+    with np.errstate(invalid="ignore"):
+        bad = [name for name, row in zip(names, rows, strict=True)
+               if not np.abs(row).max(initial=0.0) <= _F32_MAX]  # also False for NaN
+    raise error(f"{type(message).__name__} {bad} hold non-finite or float32-overflowing values")
 
 
 def check_frame(frame: bytes | bytearray | memoryview, length: int) -> None:
@@ -153,40 +238,50 @@ _STATE_BYTES = _indices(
 )
 _CMD_SCALES = np.array([[TAU_SCALE], [KP_SCALE], [KD_SCALE]])
 _CMD_FIELDS = ("q", "dq", "tau", "kp", "kd")
+_CMD_BYTE_FIELDS = ("mode", "led", "wireless_remote")
+_STATE_FLOAT_FIELDS = (
+    "imu_quaternion", "imu_gyroscope", "imu_accelerometer", "imu_rpy", "q", "dq", "q_raw",
+    "dq_raw",
+)
+_STATE_SCALED_FIELDS = ("ddq", "tau_est", "ddq_raw", "foot_force")
 _NUM_STATE_FLOATS = 13 + 4 * NUM_MOTOR_SLOTS
+_NUM_STATE_SCALED = 3 * NUM_MOTOR_SLOTS + NUM_LEGS
+_TICK_OFFSET = LOWSTATE_DTYPE.fields["tick"][1]
 
 
 def encode_lowcmd(cmd: LowCmd) -> bytes:
     """Return the 610-byte wire frame of ``cmd``, CRC included.
 
     Raises:
-        CommandValueError: if a q, dq, tau, Kp or Kd value is not finite or exceeds float32.
+        CommandValueError: naming the field, if a q, dq, tau, Kp or Kd value is not finite or
+            exceeds float32, a mode, LED or remote byte is not an integer in 0..255, or a
+            header field is not an integer within its range.
         ValueError: if an array does not have one element per motor slot (20), LED (4 x 3) or
             remote byte (40).
     """
-    values = np.array((cmd.q, cmd.dq, cmd.tau, cmd.kp, cmd.kd), dtype=np.float64)
-    if values.shape != (len(_CMD_FIELDS), NUM_MOTOR_SLOTS):
-        raise ValueError(f"LowCmd q, dq, tau, kp, kd must be (20,) each, got {values.shape}")
+    try:
+        values = np.array((cmd.q, cmd.dq, cmd.tau, cmd.kp, cmd.kd), dtype=np.float64)
+    except (TypeError, ValueError):
+        values = None
+    if values is None or values.shape != (len(_CMD_FIELDS), NUM_MOTOR_SLOTS):
+        shapes = [np.shape(getattr(cmd, name)) for name in _CMD_FIELDS]
+        raise ValueError(f"LowCmd q, dq, tau, kp, kd must be (20,) each, got shapes {shapes}")
     if not np.abs(values).max() <= _F32_MAX:  # also False for NaN
-        bad = [n for n, row in zip(_CMD_FIELDS, values, strict=True)
-               if not np.abs(row).max() <= _F32_MAX]
-        raise CommandValueError(f"LowCmd {bad} hold non-finite or float32-overflowing values")
+        _raise_for_floats(cmd, _CMD_FIELDS, values, CommandValueError)
     # Scaling by a power of two commutes with rounding to float32, and so does clamping to
     # bounds that float32 holds exactly: this is the SDK's int16(float32(x) * scale), clamped.
     _clamp_i16(np.multiply(values[2:], _CMD_SCALES, out=values[2:]))
     values32 = values.astype("<f4")
-    small = np.concatenate((cmd.mode, cmd.led, cmd.wireless_remote), axis=None, dtype=np.uint8)
-    if small.size != NUM_MOTOR_SLOTS + 12 + 40:
+    small = [_byte_field(cmd, name, np.uint8, CommandValueError) for name in _CMD_BYTE_FIELDS]
+    if [a.size for a in small] != [NUM_MOTOR_SLOTS, 12, 40]:
         raise ValueError("LowCmd mode, led, wireless_remote must have 20, 4 x 3 and 40 elements")
     payload = np.concatenate((
         values32[:2].view(np.uint8).ravel(), values32[2:].astype("<i2").view(np.uint8).ravel(),
-        small,
+        *small,
     ))
     buffer = bytearray(LOWCMD_LENGTH)
     np.frombuffer(buffer, dtype=np.uint8)[_CMD_BYTES] = payload
-    _HEADER.pack_into(
-        buffer, 0, cmd.level_flag, cmd.comm_version, cmd.robot_id, cmd.sn, cmd.bandwidth
-    )
+    _pack_header(buffer, cmd, CommandValueError)
     return _seal(buffer, LOWCMD_CRC_WORDS, LOWCMD_CRC_OFFSET)
 
 
@@ -199,7 +294,8 @@ def decode_lowcmd(frame: bytes | bytearray | memoryview) -> LowCmd:
     check_frame(frame, LOWCMD_LENGTH)
     level_flag, comm_version, robot_id, sn, bandwidth = _HEADER.unpack_from(frame, 0)
     payload = np.frombuffer(frame, dtype=np.uint8)[_CMD_BYTES]
-    floats = payload[0:160].view("<f4").reshape(2, NUM_MOTOR_SLOTS).astype(np.float64)
+    with np.errstate(invalid="ignore"):  # a signalling NaN is data here (module docstring)
+        floats = payload[0:160].view("<f4").reshape(2, NUM_MOTOR_SLOTS).astype(np.float64)
     scaled = payload[160:280].view("<i2").reshape(3, NUM_MOTOR_SLOTS) / _CMD_SCALES
     return LowCmd(
         q=floats[0],
@@ -226,36 +322,52 @@ def encode_lowstate(state: LowState) -> bytes:
     is sent as zeros and ``tick`` modulo 2**32.
 
     Raises:
+        StateValueError: naming the field, if a float or scaled field (``tau_est``, ``ddq``,
+            ``foot_force`` too) holds a non-finite or float32-overflowing value, a temperature
+            is not an integer in -128..127, a mode or remote byte not an integer in 0..255, a
+            header field not an integer within its range, or ``tick`` not an integer.
         ValueError: if a group of arrays has the wrong number of elements.
     """
-    floats = np.concatenate((
-        state.imu_quaternion, state.imu_gyroscope, state.imu_accelerometer, state.imu_rpy,
-        state.q, state.dq, state.q_raw, state.dq_raw,
-    ), dtype="<f4")
-    scaled = np.concatenate(
-        (state.ddq, state.tau_est * TAU_SCALE, state.ddq_raw, state.foot_force), dtype=np.float64
-    )
-    temperatures = np.concatenate(
-        ([state.imu_temperature], state.motor_temperature), dtype=np.int8
-    )
-    small = np.concatenate((state.mode, state.wireless_remote), dtype=np.uint8)
-    if (floats.size, scaled.size, temperatures.size, small.size) != (
-        _NUM_STATE_FLOATS, 3 * NUM_MOTOR_SLOTS + NUM_LEGS, 1 + NUM_MOTOR_SLOTS, NUM_MOTOR_SLOTS + 40
-    ):
+    try:
+        values = np.concatenate((
+            state.imu_quaternion, state.imu_gyroscope, state.imu_accelerometer, state.imu_rpy,
+            state.q, state.dq, state.q_raw, state.dq_raw,
+            state.ddq, np.multiply(state.tau_est, TAU_SCALE), state.ddq_raw, state.foot_force,
+        ), dtype=np.float64)
+    except ValueError:
+        values = np.zeros(0)
+    if values.size != _NUM_STATE_FLOATS + _NUM_STATE_SCALED:
         raise ValueError("LowState arrays must be IMU 4 + 3 + 3 + 3, motors (20,), feet (4,)")
+    if not np.abs(values).max() <= _F32_MAX:  # also False for NaN
+        names = _STATE_FLOAT_FIELDS + _STATE_SCALED_FIELDS
+        rows = [np.asarray(getattr(state, n), dtype=np.float64) for n in names]
+        rows[names.index("tau_est")] *= TAU_SCALE  # as it was checked
+        _raise_for_floats(state, names, rows, StateValueError)
+    imu_temperature = state.imu_temperature
+    if not isinstance(imu_temperature, int | np.integer) or not -128 <= imu_temperature <= 127:
+        raise StateValueError(
+            f"LowState imu_temperature {imu_temperature!r} is not an integer in -128..127"
+        )
+    small = (
+        np.array((imu_temperature & 0xFF,), dtype=np.uint8),
+        _byte_field(state, "motor_temperature", np.int8, StateValueError).view(np.uint8),
+        _byte_field(state, "mode", np.uint8, StateValueError),
+        _byte_field(state, "wireless_remote", np.uint8, StateValueError),
+    )
+    if tuple(a.size for a in small) != (1, NUM_MOTOR_SLOTS, NUM_MOTOR_SLOTS, 40):
+        raise ValueError("LowState motor_temperature, mode, wireless_remote must be 20, 20, 40")
+    if not isinstance(state.tick, int | np.integer):
+        raise StateValueError(f"LowState tick {state.tick!r} is not an integer")
+    floats, scaled = values[:_NUM_STATE_FLOATS], values[_NUM_STATE_FLOATS:]
     payload = np.concatenate((
-        floats.view(np.uint8),
+        floats.astype("<f4").view(np.uint8),
         _clamp_i16(scaled).astype("<f4").astype("<i2").view(np.uint8),
-        temperatures.view(np.uint8),
-        small,
+        *small,
     ))
     buffer = bytearray(LOWSTATE_LENGTH)
     np.frombuffer(buffer, dtype=np.uint8)[_STATE_BYTES[: payload.size]] = payload
-    _HEADER.pack_into(
-        buffer, 0, state.level_flag, state.comm_version, state.robot_id, state.sn,
-        state.bandwidth,
-    )
-    _U32.pack_into(buffer, LOWSTATE_DTYPE.fields["tick"][1], state.tick & 0xFFFFFFFF)
+    _pack_header(buffer, state, StateValueError)
+    _U32.pack_into(buffer, _TICK_OFFSET, int(state.tick) & 0xFFFFFFFF)
     return _seal(buffer, LOWSTATE_CRC_WORDS, LOWSTATE_CRC_OFFSET)
 
 
@@ -268,7 +380,8 @@ def decode_lowstate(frame: bytes | bytearray | memoryview) -> LowState:
     check_frame(frame, LOWSTATE_LENGTH)
     level_flag, comm_version, robot_id, sn, bandwidth = _HEADER.unpack_from(frame, 0)
     payload = np.frombuffer(frame, dtype=np.uint8)[_STATE_BYTES]
-    floats = payload[0:372].view("<f4").astype(np.float64)
+    with np.errstate(invalid="ignore"):  # a signalling NaN is data here (module docstring)
+        floats = payload[0:372].view("<f4").astype(np.float64)
     i16 = payload[372:500].view("<i2")
     temperatures = payload[500:521].view(np.int8)
     return LowState(

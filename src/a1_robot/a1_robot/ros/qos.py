@@ -24,6 +24,10 @@ _PROFILES = {
         history=HistoryPolicy.KEEP_LAST, depth=10,
         reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
     ),
+    QosKind.RELIABLE_STREAM: QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=50,
+        reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
+    ),
 }
 
 
