@@ -25,7 +25,8 @@ start_phases_s:
 stop_phases_s:
   front_contact: 0.08
   double_contact: 0.42
-# Knots at the end of a stop (and the start of a start) held at rest (zero velocity).
+# Knots at the end of a stop held at rest (zero velocity; the last is the standing state).
+# A start is at rest at its first knot only (its initial state), then pushes off.
 rest_knots: 5
 
 # Pre-landing configuration: joint velocities are zero over the last prelanding_knots knots of a

@@ -4,6 +4,7 @@ The checks use only the samples of each file and the planar model's numeric kine
 dynamics; none of the optimizer's code (its constraint functions or residuals) is used.
 """
 
+import functools
 import itertools
 from pathlib import Path
 
@@ -13,10 +14,23 @@ import pytest
 from a1_robot.planar_model import PlanarModel
 from a1_robot.robot_config import load_robot_config
 from jump_planner.gait_file import load_gait
+from jump_planner.trajopt import solve_accepted
 
 GAITS_DIR = Path(__file__).resolve().parents[1] / "gaits"
 GAIT_FILES = sorted(GAITS_DIR.glob("*.npz"))
 LIBRARY_DISTANCES_M = (0.6, 0.7, 0.8, 0.9)
+PHASE_ORDER = {
+    "periodic": ("front_contact", "double_contact", "rear_contact", "flight"),
+    "start": ("double_contact", "rear_contact", "flight"),
+    "stop": ("front_contact", "double_contact"),
+}
+"""The documented phase sequences (gaits/README.md; paper section III for the periodic one)."""
+CONTACTS_OF_PHASE = {
+    (True, False): "front_contact",
+    (True, True): "double_contact",
+    (False, True): "rear_contact",
+    (False, False): "flight",
+}
 
 POSITION_TOL_M = 1e-5
 """Solver tolerance (1e-6 on scaled constraints) with margin."""
@@ -26,9 +40,23 @@ LIMIT_TOL = 1e-5
 MODEL = PlanarModel()
 
 
-@pytest.fixture(scope="module", params=GAIT_FILES, ids=[p.name for p in GAIT_FILES])
+def files_of(*kinds):
+    """The committed files of these kinds (tests are generated only where they apply)."""
+    return [p for p in GAIT_FILES if p.name.split("_")[0] in kinds]
+
+
+def by_name(files):
+    return pytest.mark.parametrize("path", files, ids=[p.name for p in files])
+
+
+@functools.cache
+def load(path):
+    return load_gait(path, MODEL)
+
+
+@pytest.fixture(params=GAIT_FILES, ids=[p.name for p in GAIT_FILES])
 def gait(request):
-    return load_gait(request.param, MODEL)
+    return load(request.param)
 
 
 def knots(gait):
@@ -55,35 +83,83 @@ def test_sampled_for_the_1khz_controller(gait):
 
 
 def test_solver_converged(gait):
-    assert gait.meta["solver"]["status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+    solver = gait.meta["solver"]
+    strict = solver["options"]["constr_viol_tol"]
+    assert strict == 1e-6
+    assert solve_accepted(solver["status"], solver["max_constraint_violation"], strict)
+    assert solver["max_constraint_violation"] <= strict
 
 
-def test_periodicity(gait):
-    if gait.kind != "periodic":
-        pytest.skip("periodic gaits only")
+def contact_runs(gait):
+    """The phases read from the contact array: [(name, first sample, number of samples)]."""
+    runs = []
+    for i, row in enumerate(map(tuple, gait.contact)):
+        name = CONTACTS_OF_PHASE[row]
+        if runs and runs[-1][0] == name:
+            runs[-1][2] += 1
+        else:
+            runs.append([name, i, 1])
+    return [tuple(r) for r in runs]
+
+
+def test_phase_order_from_the_contact_array(gait):
+    runs = contact_runs(gait)
+    assert tuple(name for name, _, _ in runs) == PHASE_ORDER[gait.kind]
+    # The meta's phases describe the same runs (durations in samples of sample_step_s).
+    step = gait.meta["sample_step_s"]
+    meta = [(p["name"], p["first_sample"], round(p["duration_s"] / step))
+            for p in gait.meta["phases"]]
+    last = runs[-1]
+    assert meta[:-1] == runs[:-1]
+    assert meta[-1] == (last[0], last[1], last[2] - 1)  # the last sample repeats the last interval
+
+
+def test_phase_durations_are_the_settings(gait):
+    # (meta settings are stored with sorted keys: the order is the phases list's, checked above)
+    durations = gait.meta["settings"][f"{gait.kind}_phases_s"]
+    assert sorted(durations) == sorted(PHASE_ORDER[gait.kind])
+    for phase in gait.meta["phases"]:
+        assert phase["duration_s"] == pytest.approx(durations[phase["name"]])
+
+
+@by_name(files_of("periodic"))
+def test_periodicity(path):
+    gait = load(path)
     shift = np.zeros(7)
     shift[0] = gait.distance_m
     np.testing.assert_allclose(gait.q[-1] - gait.q[0], shift, atol=1e-6)
     np.testing.assert_allclose(gait.dq[-1], gait.dq[0], atol=1e-6)
 
 
-def test_boundary_states(gait):
-    robot = load_robot_config()
-    stance = np.array([robot.stance_thigh_rad, robot.stance_calf_rad] * 2)
-    if gait.kind == "start":
-        np.testing.assert_allclose(gait.dq[0], 0.0, atol=1e-6)
-        np.testing.assert_allclose(gait.q[0, 3:], stance, atol=1e-6)
-        np.testing.assert_allclose(gait.q[0, 2], 0.0, atol=1e-6)
-    if gait.kind == "stop":
-        np.testing.assert_allclose(gait.dq[-1], 0.0, atol=1e-6)
-        np.testing.assert_allclose(gait.q[-1, 3:], stance, atol=1e-6)
+STANCE = np.array([load_robot_config().stance_thigh_rad, load_robot_config().stance_calf_rad] * 2)
+
+
+@by_name(files_of("start"))
+def test_a_start_begins_standing_still(path):
+    gait = load(path)
+    np.testing.assert_allclose(gait.dq[0], 0.0, atol=1e-6)
+    np.testing.assert_allclose(gait.q[0, 3:], STANCE, atol=1e-6)
+    np.testing.assert_allclose(gait.q[0, 2], 0.0, atol=1e-6)
+
+
+@by_name(files_of("stop"))
+def test_a_stop_ends_standing_still_over_its_rest_knots(path):
+    gait = load(path)
+    idx, _ = knots(gait)
+    rest = gait.meta["settings"]["rest_knots"]
+    assert rest == 5
+    np.testing.assert_allclose(gait.dq[idx[-rest:]], 0.0, atol=1e-6)
+    np.testing.assert_allclose(gait.q[-1, 3:], STANCE, atol=1e-6)
+    np.testing.assert_allclose(gait.q[-1, 2], 0.0, atol=1e-6)
+    # ... and not before: it is still moving one knot earlier (the rest is not the whole stop).
+    assert np.abs(gait.dq[idx[-rest - 2]]).max() > 1e-4
 
 
 def test_start_and_stop_join_the_cycle():
     for d in LIBRARY_DISTANCES_M:
-        cycle = load_gait(GAITS_DIR / f"periodic_D{d:.2f}.npz", MODEL)
-        start = load_gait(GAITS_DIR / f"start_D{d:.2f}.npz", MODEL)
-        stop = load_gait(GAITS_DIR / f"stop_D{d:.2f}.npz", MODEL)
+        cycle = load(GAITS_DIR / f"periodic_D{d:.2f}.npz")
+        start = load(GAITS_DIR / f"start_D{d:.2f}.npz")
+        stop = load(GAITS_DIR / f"stop_D{d:.2f}.npz")
         landing = cycle.q[0].copy()
         landing[0] += d
         np.testing.assert_allclose(start.q[-1], landing, atol=1e-6)
@@ -124,12 +200,14 @@ def test_discrete_dynamics_hold(gait):
     assert worst < DYNAMICS_TOL
 
 
-def test_prelanding_configuration(gait):
-    if gait.kind == "stop":
-        pytest.skip("a stop has no flight")
+@by_name(files_of("periodic", "start"))
+def test_prelanding_configuration(path):
+    gait = load(path)
     idx, _ = knots(gait)
     n = gait.meta["settings"]["prelanding_knots"]
     assert n == 10
+    flight = next(p for p in gait.meta["phases"] if p["name"] == "flight")
+    assert gait.meta["phases"][-1] is flight  # the flight ends the gait: its last knots are last
     np.testing.assert_allclose(gait.dq[idx[-n:], 3:], 0.0, atol=1e-6)
 
 
@@ -152,10 +230,14 @@ def test_ground_forces(gait):
         assert np.all(fz >= -1e-6)
         assert np.all(fz <= fz_max + 1e-4)
         assert np.all(np.abs(fx) <= mu * fz + 1e-4)
-    # The weight is carried: the mean vertical force over the gait equals m g for a cycle.
-    if gait.kind == "periodic":
-        mean_fz = (gait.f[:-1, 1] + gait.f[:-1, 3]).mean()
-        assert mean_fz == pytest.approx(MODEL.total_mass_kg * 9.81, rel=0.02)
+
+
+@by_name(files_of("periodic"))
+def test_a_cycle_carries_the_weight(path):
+    gait = load(path)
+    # Periodic: no net vertical momentum change, so the mean vertical force equals m g.
+    mean_fz = (gait.f[:-1, 1] + gait.f[:-1, 3]).mean()
+    assert mean_fz == pytest.approx(MODEL.total_mass_kg * 9.81, rel=0.02)
 
 
 def test_geometric_constraints(gait):
@@ -174,7 +256,7 @@ def test_geometric_constraints(gait):
 
 def test_same_structure_across_the_library():
     for kind in ("periodic", "start", "stop"):
-        gaits = [load_gait(GAITS_DIR / f"{kind}_D{d:.2f}.npz", MODEL) for d in LIBRARY_DISTANCES_M]
+        gaits = [load(GAITS_DIR / f"{kind}_D{d:.2f}.npz") for d in LIBRARY_DISTANCES_M]
         for g in gaits[1:]:
             assert g.num_samples == gaits[0].num_samples
             assert np.array_equal(g.contact, gaits[0].contact)

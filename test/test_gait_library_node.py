@@ -5,6 +5,7 @@ heights) and ``/a1/odom``, and records ``/jump/reference`` and ``/jump/planner_e
 """
 
 import itertools
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -156,3 +157,31 @@ def test_hardware_mode_reads_the_stones_from_a_course_file(node_runner, tmp_path
         node_runner.interrupt(started)
     assert kinds(refs)[:3] == ["start", "periodic", "periodic"]
     assert [h["distance_m"] for h, _ in refs[:3]] == pytest.approx(course.distances_m[:3])
+
+
+@pytest.mark.parametrize(
+    ("keep", "damage", "message"),
+    [
+        (("periodic", "start"), None, "no stop gait"),
+        (("periodic", "stop"), None, "no start gait"),
+        (("periodic", "start", "stop"), "start_D0.70.npz", "cannot read gait file"),
+    ],
+)
+def test_refuses_to_start_on_an_incomplete_or_broken_library(node_runner, tmp_path, keep, damage,
+                                                              message):
+    library = tmp_path / "gaits"
+    library.mkdir()
+    for path in sorted((REPO / "gaits").glob("*.npz")):
+        if path.name.split("_")[0] in keep:
+            shutil.copy(path, library / path.name)
+    if damage is not None:
+        (library / damage).write_bytes((library / damage).read_bytes()[:1000])  # truncated
+    started = node_runner.start(
+        [str(Path(sys.prefix) / "bin" / "gait_library_node"), "--ros-args",
+         "-p", f"gait_directory:={library}"], tmp_path, "gait_library_node")
+    assert node_runner.wait_exit(started) == 2
+    output = started.output()
+    assert message in output
+    assert "Traceback" not in output
+    if damage is not None:
+        assert str(library / damage) in output

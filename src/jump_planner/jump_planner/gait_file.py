@@ -2,12 +2,17 @@
 
 The contract is documented in ``gaits/README.md``; :data:`ARRAY_SHAPES` is its machine form.
 Loading validates everything a controller relies on and raises :class:`GaitFileError` naming
-the file and the problem; nothing here trusts the optimizer that wrote the file.
+the file and the problem; nothing here trusts the optimizer that wrote the file, nor the limits
+the file claims for itself: joint ranges, speeds and torques come from the planar model (the
+URDF), the ground force limits from the project's ``config/trajopt.yaml`` (``grf``).
 """
 
 from __future__ import annotations
 
 import json
+import math
+import zipfile
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -15,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from a1_robot.planar_model import PlanarModel
+from jump_planner.trajopt_settings import PHASE_CONTACTS, TrajoptSettings, load_trajopt_settings
 
 FORMAT_VERSION = 1
 ARRAY_SHAPES: dict[str, tuple[int | None, ...]] = {
@@ -38,6 +44,42 @@ TIME_TOLERANCE_S = 1e-9
 
 class GaitFileError(ValueError):
     """A gait file is unreadable or violates the contract; the message names the file."""
+
+
+@dataclass(frozen=True)
+class GroundForceLimits:
+    """The project's limits on the ground force of one leg pair (world frame).
+
+    A gait is checked against these, never against the limits its own ``meta`` claims: a file
+    claiming a looser friction cone or normal force bound than the project's is refused.
+
+    Attributes:
+        friction_coefficient: mu of the cone ``|fx| <= mu fz``.
+        normal_force_min_n: lower bound of ``fz`` in contact.
+        normal_force_max_n: upper bound of ``fz``.
+    """
+
+    friction_coefficient: float
+    normal_force_min_n: float
+    normal_force_max_n: float
+
+    @classmethod
+    def from_settings(cls, settings: TrajoptSettings) -> GroundForceLimits:
+        """Return the limits of a trajopt settings (its ``grf`` section)."""
+        return cls(
+            friction_coefficient=settings.friction_coefficient,
+            normal_force_min_n=settings.normal_force_min_n,
+            normal_force_max_n=settings.normal_force_max_n,
+        )
+
+
+def project_force_limits() -> GroundForceLimits:
+    """Return the project's limits: ``grf`` of ``config/trajopt.yaml`` (the settings loader).
+
+    Raises:
+        TrajoptSettingsError: the settings file is malformed.
+    """
+    return GroundForceLimits.from_settings(load_trajopt_settings())
 
 
 @dataclass
@@ -105,28 +147,49 @@ def save_gait(gait: Gait, path: str | Path) -> Path:
     return path
 
 
-def load_gait(path: str | Path, model: PlanarModel | None = None) -> Gait:
+def load_gait(
+    path: str | Path,
+    model: PlanarModel | None = None,
+    limits: GroundForceLimits | None = None,
+) -> Gait:
     """Load and validate one gait file.
 
     Args:
         path: the ``.npz`` file.
         model: the planar model whose parameters the gait must have been made with (its
             digest is compared); ``None`` builds the nominal one.
+        limits: the ground force limits to check against; ``None`` reads the project's
+            (:func:`project_force_limits`).
 
     Raises:
-        GaitFileError: missing or extra arrays, wrong shapes or dtypes, non-finite values,
-            non-uniform or non-monotonic time, a limit violated, a force without contact, a
-            stale model digest or a malformed meta; the message names the file.
+        GaitFileError: an unreadable file (missing, empty, truncated, corrupt, not an ``.npz``),
+            missing or extra arrays, wrong shapes or dtypes, non-finite values, non-uniform or
+            non-monotonic time, a limit violated, a force without contact, a stale model
+            digest or a malformed meta; the message names the file.
     """
     path = Path(path)
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {name: data[name] for name in data.files}
-    except (OSError, ValueError) as exc:
-        raise GaitFileError(f"{path}: cannot read gait file: {exc}") from exc
+    arrays = _read_arrays(path)
     gait = _gait_from_arrays(path, arrays)
-    validate_gait(gait, model if model is not None else PlanarModel())
+    validate_gait(gait, model if model is not None else PlanarModel(), limits)
     return gait
+
+
+_READ_ERRORS = (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error)
+"""What numpy raises for a missing, empty, truncated, corrupt or pickled file."""
+
+
+def _read_arrays(path: Path) -> dict[str, np.ndarray]:
+    try:
+        data = np.load(path, allow_pickle=False)
+    except _READ_ERRORS as exc:
+        raise GaitFileError(f"{path}: cannot read gait file: {exc}") from exc
+    if not isinstance(data, np.lib.npyio.NpzFile):
+        raise GaitFileError(f"{path}: not an .npz archive (a single .npy array)")
+    try:
+        with data:
+            return {name: data[name] for name in data.files}
+    except _READ_ERRORS as exc:
+        raise GaitFileError(f"{path}: cannot read gait file: {exc}") from exc
 
 
 def _gait_from_arrays(path: Path, arrays: dict[str, np.ndarray]) -> Gait:
@@ -154,6 +217,8 @@ def _gait_from_arrays(path: Path, arrays: dict[str, np.ndarray]) -> Gait:
         if not np.all(np.isfinite(arrays[name])):
             bad = np.argwhere(~np.isfinite(np.atleast_1d(arrays[name])))[0]
             raise fail(f"'{name}' has a non-finite value at index {tuple(bad)}")
+    if arrays["meta"].dtype.kind != "U":
+        raise fail(f"'meta' must be a JSON string, got dtype {arrays['meta'].dtype}")
     try:
         meta = json.loads(str(arrays["meta"]))
     except json.JSONDecodeError as exc:
@@ -177,10 +242,95 @@ REQUIRED_META = (
     "format_version", "kind", "distance_m", "sample_step_s", "knot_step_s", "phases",
     "model_digest", "solver", "settings", "friction_coefficient", "normal_force_max_n",
 )
+PHASE_KEYS = ("name", "start_s", "duration_s", "first_sample", "front_contact", "rear_contact")
+"""Keys of each entry of ``meta["phases"]``."""
 
 
-def validate_gait(gait: Gait, model: PlanarModel) -> None:
-    """Check one gait against the contract and the robot's limits.
+def _is_number(value: object) -> bool:
+    """A JSON number (a boolean is not one), finite."""
+    return not isinstance(value, bool) and isinstance(value, int | float) and math.isfinite(value)
+
+
+def _is_integer(value: object) -> bool:
+    return not isinstance(value, bool) and isinstance(value, int)
+
+
+def _check_meta(gait: Gait, fail: Any) -> None:
+    """Check types, ranges and consistency of ``gait.meta`` before anything uses it."""
+    meta = gait.meta
+    missing = [k for k in REQUIRED_META if k not in meta]
+    if missing:
+        raise fail(f"meta lacks {missing}")
+    if not _is_integer(meta["format_version"]) or meta["format_version"] != FORMAT_VERSION:
+        raise fail(f"format_version {meta['format_version']!r} is not {FORMAT_VERSION}")
+    if meta["kind"] not in KINDS:
+        raise fail(f"meta kind {meta['kind']!r} is not one of {KINDS}")
+    for key in ("distance_m", "sample_step_s", "knot_step_s", "friction_coefficient",
+                "normal_force_max_n"):
+        if not _is_number(meta[key]) or meta[key] <= 0.0:
+            raise fail(f"meta '{key}' must be a finite number > 0, got {meta[key]!r}")
+    if abs(float(meta["distance_m"]) - gait.distance_m) > 1e-12:
+        raise fail(f"meta distance {meta['distance_m']} != distance_m {gait.distance_m}")
+    ratio = meta["knot_step_s"] / meta["sample_step_s"]
+    if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9:
+        raise fail(f"knot_step_s {meta['knot_step_s']} is not a multiple of sample_step_s "
+                   f"{meta['sample_step_s']}")
+    if not isinstance(meta["model_digest"], str):
+        raise fail(f"meta 'model_digest' must be a string, got {meta['model_digest']!r}")
+    for key in ("solver", "settings"):
+        if not isinstance(meta[key], dict):
+            raise fail(f"meta '{key}' must be a JSON object, got {type(meta[key]).__name__}")
+    _check_phases(gait, fail)
+
+
+def _check_phases(gait: Gait, fail: Any) -> None:
+    """``meta["phases"]``: well formed, contiguous from 0 to the end, matching ``contact``."""
+    phases = gait.meta["phases"]
+    if not isinstance(phases, list) or not phases:
+        raise fail(f"meta 'phases' must be a non-empty list, got {phases!r}")
+    step = float(gait.meta["sample_step_s"])
+    num = gait.num_samples
+    expected_start_s = 0.0
+    for n, phase in enumerate(phases):
+        where = f"meta 'phases[{n}]'"
+        if not isinstance(phase, dict) or sorted(phase) != sorted(PHASE_KEYS):
+            raise fail(f"{where} must be an object with keys {list(PHASE_KEYS)}, got {phase!r}")
+        if phase["name"] not in PHASE_CONTACTS:
+            raise fail(f"{where}: unknown phase {phase['name']!r}; known: {list(PHASE_CONTACTS)}")
+        contacts = (phase["front_contact"], phase["rear_contact"])
+        if contacts != PHASE_CONTACTS[phase["name"]]:
+            raise fail(f"{where}: contacts {contacts} are not those of {phase['name']}")
+        if not (_is_number(phase["start_s"]) and _is_number(phase["duration_s"])
+                and phase["duration_s"] > 0.0):
+            raise fail(f"{where}: start_s and duration_s must be finite numbers, duration > 0")
+        if abs(phase["start_s"] - expected_start_s) > TIME_TOLERANCE_S * (n + 1):
+            raise fail(f"{where}: starts at {phase['start_s']} s, the previous phase ends at "
+                       f"{expected_start_s} s")
+        first = phase["first_sample"]
+        if not _is_integer(first) or first != round(phase["start_s"] / step) or first >= num:
+            raise fail(f"{where}: first_sample {first!r} is not the sample at start_s "
+                       f"{phase['start_s']} s")
+        end = num if n == len(phases) - 1 else round((phase["start_s"] + phase["duration_s"])
+                                                     / step)
+        if not np.all(gait.contact[first:end] == np.array(contacts)):
+            raise fail(f"{where}: 'contact' differs from the {phase['name']} phase's {contacts}")
+        expected_start_s = phase["start_s"] + phase["duration_s"]
+    if abs(expected_start_s - gait.duration_s) > 1e-6 * step:
+        raise fail(f"meta 'phases' end at {expected_start_s} s, the samples at "
+                   f"{gait.duration_s} s")
+
+
+def validate_gait(
+    gait: Gait, model: PlanarModel, limits: GroundForceLimits | None = None
+) -> None:
+    """Check one gait against the contract and the robot's and project's limits.
+
+    Args:
+        gait: the gait (loaded or in memory).
+        model: the planar model it must have been made with (digest, joint limits).
+        limits: the ground force limits; ``None`` reads the project's
+            (:func:`project_force_limits`). The file's own claims are only accepted if they
+            are at least as strict.
 
     Raises:
         GaitFileError: naming the file (or ``<in memory>``) and the first problem found.
@@ -190,16 +340,9 @@ def validate_gait(gait: Gait, model: PlanarModel) -> None:
     def fail(problem: str) -> GaitFileError:
         return GaitFileError(f"{where}: {problem}")
 
+    limits = project_force_limits() if limits is None else limits
+    _check_meta(gait, fail)
     meta = gait.meta
-    missing = [k for k in REQUIRED_META if k not in meta]
-    if missing:
-        raise fail(f"meta lacks {missing}")
-    if meta["format_version"] != FORMAT_VERSION:
-        raise fail(f"format_version {meta['format_version']} is not {FORMAT_VERSION}")
-    if meta["kind"] not in KINDS:
-        raise fail(f"meta kind {meta['kind']!r} is not one of {KINDS}")
-    if abs(float(meta["distance_m"]) - gait.distance_m) > 1e-12:
-        raise fail(f"meta distance {meta['distance_m']} != distance_m {gait.distance_m}")
     digest = model.params.digest()
     if meta["model_digest"] != digest:
         raise fail(
@@ -230,18 +373,33 @@ def validate_gait(gait: Gait, model: PlanarModel) -> None:
     if np.any(torque > LIMIT_TOLERANCE):
         i, j = np.argwhere(torque > LIMIT_TOLERANCE)[0]
         raise fail(f"motor {j} torque {gait.tau[i, j]:.3f} N m over its limit at sample {i}")
-    mu = float(meta["friction_coefficient"])
-    fz_max = float(meta["normal_force_max_n"])
+    _check_forces(gait, limits, fail)
+
+
+def _check_forces(gait: Gait, limits: GroundForceLimits, fail: Any) -> None:
+    """Forces only in contact, within the project's normal force range and friction cone."""
+    meta = gait.meta
+    claims = (("friction_coefficient", limits.friction_coefficient, LIMIT_TOLERANCE),
+              ("normal_force_max_n", limits.normal_force_max_n, FORCE_TOLERANCE_N))
+    for key, project, tolerance in claims:
+        if float(meta[key]) > project + tolerance:
+            raise fail(f"meta '{key}' {meta[key]} is looser than the project's {project} "
+                       "(config/trajopt.yaml grf): made for other limits")
+    mu = min(float(meta["friction_coefficient"]), limits.friction_coefficient)
+    fz_min = limits.normal_force_min_n
+    fz_max = min(float(meta["normal_force_max_n"]), limits.normal_force_max_n)
     for leg, name in enumerate(("front", "rear")):
         fx, fz = gait.f[:, 2 * leg], gait.f[:, 2 * leg + 1]
-        off = ~gait.contact[:, leg]
+        on = gait.contact[:, leg]
+        off = ~on
         if np.any(np.abs(gait.f[off, 2 * leg : 2 * leg + 2]) > FORCE_TOLERANCE_N):
             i = int(np.flatnonzero(off & (np.abs(fx) + np.abs(fz) > FORCE_TOLERANCE_N))[0])
             raise fail(f"{name} force {gait.f[i, 2 * leg : 2 * leg + 2]} N without contact at {i}")
-        if np.any(fz < -FORCE_TOLERANCE_N) or np.any(fz > fz_max + FORCE_TOLERANCE_N):
-            outside = (fz < -FORCE_TOLERANCE_N) | (fz > fz_max + FORCE_TOLERANCE_N)
+        outside = on & ((fz < fz_min - FORCE_TOLERANCE_N) | (fz > fz_max + FORCE_TOLERANCE_N))
+        if np.any(outside):
             i = int(np.flatnonzero(outside)[0])
-            raise fail(f"{name} normal force {fz[i]:.2f} N outside [0, {fz_max}] at sample {i}")
+            raise fail(f"{name} normal force {fz[i]:.2f} N outside [{fz_min}, {fz_max}] at "
+                       f"sample {i}")
         slip = np.abs(fx) - mu * fz
         if np.any(slip > FORCE_TOLERANCE_N):
             i = int(np.argmax(slip))

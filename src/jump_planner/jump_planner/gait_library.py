@@ -24,11 +24,25 @@ from pathlib import Path
 import numpy as np
 
 from a1_robot.planar_model import PlanarModel
-from jump_planner.gait_file import KINDS, Gait, GaitFileError, load_gait
+from jump_planner.gait_file import (
+    KINDS,
+    Gait,
+    GaitFileError,
+    GroundForceLimits,
+    load_gait,
+    project_force_limits,
+)
 
 GAIT_FILE_PATTERN = re.compile(r"^(periodic|start|stop)_D(\d+\.\d{2})\.npz$")
 """File names of a library: ``<kind>_D<distance with 2 decimals>.npz``."""
 DISTANCE_TOLERANCE_M = 1e-9
+BOUNDARY_STATE_TOLERANCE = 1e-5
+"""Joint between kinds (m, rad, m/s, rad/s): a start ends, and a stop begins, at the periodic
+cycle's touchdown state through equality constraints that IPOPT satisfies to its
+``constr_viol_tol`` (1e-6, ``config/trajopt.yaml``); ten times that leaves margin for rounding."""
+SHARED_META_KEYS = ("model_digest", "settings", "knot_step_s", "sample_step_s", "foot_span_m",
+                    "friction_coefficient", "normal_force_max_n")
+"""Meta every gait of a library shares, whatever its kind (same model, same optimizer)."""
 
 
 def gait_file_name(kind: str, distance_m: float) -> str:
@@ -37,7 +51,7 @@ def gait_file_name(kind: str, distance_m: float) -> str:
 
 
 class GaitLibraryError(ValueError):
-    """The library directory is empty or its gaits are incompatible (names the files)."""
+    """The library lacks a kind or its gaits are incompatible (names the files)."""
 
 
 class DistanceOutOfRangeError(ValueError):
@@ -61,19 +75,33 @@ class GaitLibrary:
 
     @classmethod
     def load(
-        cls, directory: str | Path, model: PlanarModel | None = None
+        cls,
+        directory: str | Path,
+        model: PlanarModel | None = None,
+        limits: GroundForceLimits | None = None,
+        required_kinds: Iterable[str] = KINDS,
     ) -> GaitLibrary:
         """Load every ``<kind>_D<d>.npz`` of ``directory`` and check them.
 
+        Args:
+            directory: the library.
+            model: the planar model the gaits must have been made with (``None``: nominal).
+            limits: ground force limits each gait is checked against (``None``: the project's,
+                ``config/trajopt.yaml``).
+            required_kinds: kinds that must be present (default all three: a run needs a
+                start, cycles and a stop).
+
         Raises:
-            GaitLibraryError: no periodic gait, a file name that does not match its content,
-                duplicate distances, or gaits of one kind that differ in sample times, contact
-                schedule, phases, model or settings; start/stop gaits for other distances than
-                the periodic ones.
+            GaitLibraryError: a required kind missing, a file name that does not match its
+                content, duplicate distances, gaits of one kind that differ in sample times,
+                contact schedule or phases, gaits that differ in model or settings, start/stop
+                gaits for other distances than the periodic ones, or a start (stop) that does
+                not end (begin) at its periodic gait's touchdown state.
             GaitFileError: a file violating the contract (see :func:`load_gait`).
         """
         directory = Path(directory)
         model = PlanarModel() if model is None else model
+        limits = project_force_limits() if limits is None else limits
         paths = sorted(directory.glob("*.npz"))
         gaits: list[Gait] = []
         for path in paths:
@@ -82,36 +110,55 @@ class GaitLibrary:
                 raise GaitLibraryError(
                     f"{path}: not a gait file name (<kind>_D<distance>.npz, kind in {KINDS})"
                 )
-            gait = load_gait(path, model)
+            gait = load_gait(path, model, limits)
             if gait.kind != match.group(1) or abs(gait.distance_m - float(match.group(2))) > 5e-3:
                 raise GaitLibraryError(
                     f"{path}: holds a {gait.kind} gait of D = {gait.distance_m} m, "
                     "not what its name says"
                 )
             gaits.append(gait)
-        library = cls.from_gaits(gaits, directory)
-        return library
+        return cls.from_gaits(gaits, directory, required_kinds)
 
     @classmethod
-    def from_gaits(cls, gaits: Iterable[Gait], directory: Path | None = None) -> GaitLibrary:
+    def from_gaits(
+        cls,
+        gaits: Iterable[Gait],
+        directory: Path | None = None,
+        required_kinds: Iterable[str] = KINDS,
+    ) -> GaitLibrary:
         """Group, sort and check gaits (see :meth:`load` for what raises)."""
         by_kind: dict[str, list[Gait]] = {}
         for gait in gaits:
             by_kind.setdefault(gait.kind, []).append(gait)
         where = str(directory) if directory is not None else "<in memory>"
-        if "periodic" not in by_kind:
-            raise GaitLibraryError(f"{where}: no periodic gait")
+        required = tuple(required_kinds)
+        unknown = sorted(set(required) - set(KINDS))
+        if unknown:
+            raise GaitLibraryError(f"{where}: unknown required kinds {unknown}; known: {KINDS}")
+        needed = list(dict.fromkeys(("periodic", *required)))
+        missing = [k for k in needed if k not in by_kind]
+        if missing:
+            raise GaitLibraryError(
+                f"{where}: no {missing[0]} gait (missing kinds {missing}; has "
+                f"{sorted(by_kind)}, needs {needed})"
+            )
         for kind, items in by_kind.items():
             items.sort(key=lambda g: g.distance_m)
             _check_compatible(kind, items)
-        periodic = [g.distance_m for g in by_kind["periodic"]]
+        periodic = by_kind["periodic"]
+        distances = [g.distance_m for g in periodic]
         for kind in ("start", "stop"):
             if kind in by_kind:
-                distances = [g.distance_m for g in by_kind[kind]]
-                if not np.allclose(distances, periodic, atol=DISTANCE_TOLERANCE_M):
+                theirs = [g.distance_m for g in by_kind[kind]]
+                if len(theirs) != len(distances) or not np.allclose(
+                    theirs, distances, atol=DISTANCE_TOLERANCE_M
+                ):
                     raise GaitLibraryError(
-                        f"{where}: {kind} gaits are for D = {distances}, periodic for {periodic}"
+                        f"{where}: {kind} gaits are for D = {theirs}, periodic for {distances}"
                     )
+                _check_same_source(periodic[0], by_kind[kind][0])
+                for cycle, gait in zip(periodic, by_kind[kind], strict=True):
+                    _check_joins_the_cycle(cycle, gait)
         return cls(gaits=by_kind, directory=directory)
 
     def kinds(self) -> tuple[str, ...]:
@@ -175,6 +222,42 @@ class GaitLibrary:
         return self.gaits[kind]
 
 
+def _name(gait: Gait) -> str:
+    if gait.path is not None:
+        return str(gait.path)
+    return f"<in memory {gait.kind} D = {gait.distance_m} m>"
+
+
+def _check_same_source(cycle: Gait, gait: Gait) -> None:
+    """Same model digest and optimizer settings (and what follows from them) across kinds."""
+    for key in SHARED_META_KEYS:
+        if gait.meta.get(key) != cycle.meta.get(key):
+            raise GaitLibraryError(
+                f"{_name(gait)}: incompatible with {_name(cycle)}: different meta '{key}' "
+                "(every kind must come from the same model and settings)"
+            )
+
+
+def _check_joins_the_cycle(cycle: Gait, gait: Gait) -> None:
+    """A start ends at the cycle's touchdown state ``D`` ahead; a stop begins at it."""
+    touchdown_q = cycle.q[0].copy()
+    touchdown_v = cycle.dq[0]
+    if gait.kind == "start":
+        touchdown_q[0] += cycle.distance_m
+        q, v, which = gait.q[-1], gait.dq[-1], "ends"
+    else:
+        q, v, which = gait.q[0], gait.dq[0], "begins"
+    for name, got, want in (("q", q, touchdown_q), ("dq", v, touchdown_v)):
+        error = np.abs(got - want)
+        if np.max(error) > BOUNDARY_STATE_TOLERANCE:
+            j = int(np.argmax(error))
+            raise GaitLibraryError(
+                f"{_name(gait)}: {which} {error[j]:.2e} away from the touchdown state of "
+                f"{_name(cycle)} in {name}[{j}] (tolerance {BOUNDARY_STATE_TOLERANCE:.0e}): "
+                "regenerate the library"
+            )
+
+
 def _check_compatible(kind: str, gaits: list[Gait]) -> None:
     reference = gaits[0]
 
@@ -201,6 +284,7 @@ def _check_compatible(kind: str, gaits: list[Gait]) -> None:
 
 
 __all__ = [
+    "BOUNDARY_STATE_TOLERANCE",
     "DistanceOutOfRangeError",
     "GaitFileError",
     "GaitLibrary",

@@ -7,6 +7,9 @@ robot stands on when the run begins). Heights are never read. Outputs: ``/jump/r
 (latched, the layout of :func:`a1_robot.interfaces.encode_jump_reference`) and
 ``/jump/planner_events`` (a stone it cannot serve, the run's end; also logged).
 
+At start it refuses (:class:`ParameterConfigError`, exit status 2 with the reason) a library
+that does not load or lacks any of the three kinds (start, periodic, stop).
+
 One single-threaded executor: the stone and odom callbacks and the release timer never run
 concurrently, so the sequencer needs no lock.
 """
@@ -23,11 +26,12 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from a1_robot import interfaces
 from a1_robot.config_paths import config_dir
-from a1_robot.course import load_course
+from a1_robot.course import ControllerCourse, load_course
 from a1_robot.robot_config import load_robot_config
 from a1_robot.ros.node_main import run_node
 from a1_robot.ros.params import ParameterConfigError, ParamSpec, declare_node_parameters
 from a1_robot.ros.qos import qos_profile
+from jump_planner.gait_file import KINDS
 from jump_planner.gait_library import GaitLibrary
 from jump_planner.jump_sequencer import (
     JumpSequencer,
@@ -73,18 +77,25 @@ def default_gait_directory() -> Path:
     )
 
 
-def front_footholds_from_markers(
+def footholds_from_markers(
     markers: MarkerArray, foot_span_m: float
-) -> np.ndarray:
-    """Return the stones' front-foothold x from ``/terrain/stones`` (centre x + d / 2), sorted.
+) -> tuple[np.ndarray, np.ndarray]:
+    """Return ``(front_x, rear_x)`` of the stones on ``/terrain/stones``, sorted along x.
 
-    Only ``pose.position.x`` is read: heights (z) and sizes are unknown to the controllers.
+    Only ``pose.position.x`` (a stone's centre) is read: heights (z) and sizes are unknown to
+    the controllers. The footholds follow the course's rule
+    (:meth:`a1_robot.course.ControllerCourse.footholds_x_m`).
     """
-    centres = sorted(
+    centres = np.sort([
         m.pose.position.x for m in markers.markers
         if m.type == Marker.CUBE and m.action == Marker.ADD
-    )
-    return np.asarray(centres) + foot_span_m / 2.0
+    ])
+    if len(centres) == 0:
+        return np.zeros(0), np.zeros(0)
+    view = ControllerCourse(name=interfaces.TERRAIN_STONES.name,
+                            distances_m=tuple(float(d) for d in np.diff(centres)))
+    front, rear = view.footholds_x_m(foot_span_m)
+    return front + centres[0], rear + centres[0]
 
 
 def encode_reference_message(segment: ReferenceSegment) -> Float64MultiArray:
@@ -114,8 +125,9 @@ class GaitLibraryNode(Node):
         directory = (Path(self.params["gait_directory"]) if self.params["gait_directory"]
                      else default_gait_directory())
         try:
-            library = GaitLibrary.load(directory)
-        except ValueError as error:
+            # A run needs all three kinds: refuse to start without them.
+            library = GaitLibrary.load(directory, required_kinds=KINDS)
+        except ValueError as error:  # GaitLibraryError, GaitFileError, TrajoptSettingsError
             raise ParameterConfigError(f"gait_directory: {error}") from error
         self._sequencer = JumpSequencer(library, float(self.params["lead_time_s"]))
         self._trunk_x_m: float | None = None
@@ -129,8 +141,7 @@ class GaitLibraryNode(Node):
                                  qos_profile(interfaces.A1_ODOM))
         if self.params["course_file"]:
             course = load_course(self.params["course_file"]).controller_view()
-            fronts, _ = course.footholds_x_m(self._foot_span_m)
-            self._set_stones(np.asarray(fronts))
+            self._set_stones(*course.footholds_x_m(self._foot_span_m))
         else:
             self.create_subscription(MarkerArray, interfaces.TERRAIN_STONES.name,
                                      self._on_stones, qos_profile(interfaces.TERRAIN_STONES))
@@ -140,7 +151,7 @@ class GaitLibraryNode(Node):
             f"library {directory}: D in [{low:.2f}, {high:.2f}] m, kinds {library.kinds()}"
         )
 
-    def _set_stones(self, fronts: np.ndarray) -> None:
+    def _set_stones(self, fronts: np.ndarray, rears: np.ndarray) -> None:
         current = self._sequencer.front_footholds_x_m
         if self._sequencer.started and len(fronts) != len(current):
             # Stone indices of released segments must keep their meaning during a run.
@@ -148,12 +159,12 @@ class GaitLibraryNode(Node):
                 f"ignoring stones: {len(fronts)} stones, the run started with {len(current)}")
             return
         try:
-            self._sequencer.set_front_footholds(fronts)
+            self._sequencer.set_footholds(fronts, rears)
         except ValueError as error:
             self.get_logger().error(f"ignoring stones: {error}")
 
     def _on_stones(self, msg: MarkerArray) -> None:
-        self._set_stones(front_footholds_from_markers(msg, self._foot_span_m))
+        self._set_stones(*footholds_from_markers(msg, self._foot_span_m))
 
     def _on_odom(self, msg: Odometry) -> None:
         self._trunk_x_m = float(msg.pose.pose.position.x)
@@ -165,13 +176,20 @@ class GaitLibraryNode(Node):
         sequencer = self._sequencer
         if sequencer.done:
             return
-        if not sequencer.started:
-            if not sequencer.has_stones or self._trunk_x_m is None:
-                return
-            stone = sequencer.nearest_stone(self._trunk_x_m, self._foot_span_m)
-            self._emit(sequencer.begin(stone, self._now_s() + float(self.params["start_delay_s"])))
-            return
-        self._emit(sequencer.step(self._now_s()))
+        try:
+            if not sequencer.started:
+                if not sequencer.has_stones or self._trunk_x_m is None:
+                    return
+                stone = sequencer.nearest_stone(self._trunk_x_m)
+                items = sequencer.begin(stone, self._now_s() + float(self.params["start_delay_s"]))
+            else:
+                items = sequencer.step(self._now_s())
+        except ValueError as error:
+            # The sequencer reports library problems as events; this is the last line of
+            # defence: an exception here would kill the executor. Stop releasing, report.
+            self.get_logger().error(f"planner error: {error}")
+            items = sequencer.abort(f"planner error: {error}")
+        self._emit(items)
 
     def _emit(self, items: list[ReferenceSegment | PlannerEvent]) -> None:
         for item in items:

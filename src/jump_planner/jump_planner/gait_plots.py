@@ -5,6 +5,7 @@ matplotlib with the Agg backend (no display needed). Used by ``a1-jump plot-gait
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import matplotlib
@@ -13,6 +14,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from a1_robot.course import DEFAULT_MARGIN_M, Stone, course_from_mapping
 from a1_robot.planar_model import PLANAR_JOINTS, PlanarModel
 from jump_planner.gait_file import Gait
 
@@ -20,6 +22,8 @@ STICK_FRAMES = 14
 """Number of poses in the stick-figure strip."""
 MIN_NORMAL_FORCE_FOR_RATIO_N = 5.0
 """The friction ratio |fx|/fz is plotted only where fz exceeds this (it is 0/0 in the air)."""
+STONE_DRAWN_DEPTH_M = 0.15
+"""How far below its top a stone is drawn (gaps are deep; this is only the picture)."""
 
 
 def _shade_phases(ax: plt.Axes, gait: Gait) -> None:
@@ -35,22 +39,25 @@ def _title(gait: Gait, what: str) -> str:
 
 
 def plot_joint_angles(gait: Gait, model: PlanarModel, path: Path) -> Path:
-    """Joint angles and speeds against their limits."""
-    fig, axes = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True)
+    """Thigh and calf angles against their ranges, and joint speeds against their limit."""
+    fig, axes = plt.subplots(3, 1, figsize=(9, 8.5), sharex=True)
     lower, upper = model.params.joint_lower_rad, model.params.joint_upper_rad
     for j, name in enumerate(PLANAR_JOINTS):
-        (line,) = axes[0].plot(gait.t, gait.q[:, 3 + j], label=name)
+        ax = axes[0] if "thigh" in name else axes[1]
+        color = f"C{j}"
+        ax.plot(gait.t, gait.q[:, 3 + j], color=color, label=name)
         for bound in (lower[j], upper[j]):
-            if "calf" in name:
-                axes[0].axhline(bound, color=line.get_color(), ls=":", lw=0.8)
-        axes[1].plot(gait.t, gait.dq[:, 3 + j], color=line.get_color(), label=name)
+            ax.axhline(bound, color=color, ls=":", lw=0.8)
+        axes[2].plot(gait.t, gait.dq[:, 3 + j], color=color, label=name)
     vmax = model.params.joint_velocity_limit_rad_s[0]
     for sign in (-1, 1):
-        axes[1].axhline(sign * vmax, color="k", ls="--", lw=0.8)
-    axes[0].set_ylabel("angle [rad] (dotted: calf range)")
-    axes[1].set_ylabel("speed [rad/s] (dashed: limit)")
-    axes[1].set_xlabel("t [s]")
-    axes[0].legend(ncol=4, fontsize=8)
+        axes[2].axhline(sign * vmax, color="k", ls="--", lw=0.8)
+    axes[0].set_ylabel("thigh [rad] (dotted: range)")
+    axes[1].set_ylabel("calf [rad] (dotted: range)")
+    axes[2].set_ylabel("speed [rad/s] (dashed: limit)")
+    axes[2].set_xlabel("t [s]")
+    for ax in axes:
+        ax.legend(ncol=4, fontsize=8)
     axes[0].set_title(_title(gait, "joint angles (shaded: front / double / rear contact)"))
     for ax in axes:
         _shade_phases(ax, gait)
@@ -111,8 +118,30 @@ def plot_forces(gait: Gait, path: Path) -> Path:
     return path
 
 
-def plot_stick_figures(gait: Gait, model: PlanarModel, path: Path) -> Path:
-    """A strip of poses along the jump, over the stones' tops."""
+def stones_in_view(gait: Gait, margin_m: float = DEFAULT_MARGIN_M) -> list[Stone]:
+    """Return the stones a gait is about, in its coordinates (front foothold of ``x = 0``).
+
+    The geometry is the course module's (:func:`a1_robot.course.stone_top_length_m`, footholds
+    at the centre +- d / 2) for the gait's foot span and ``margin_m``: the stone stood or
+    landed on at ``x = 0`` and, unless the gait is a stop, the next one ``D`` ahead.
+    """
+    span = float(gait.meta["foot_span_m"])
+    course = course_from_mapping({"distances_m": [gait.distance_m], "margin_m": margin_m},
+                                 f"<stones of {gait.kind} D = {gait.distance_m} m>")
+    stones = course.stones(span)
+    shift = -stones[0].front_foothold_x_m
+    shifted = [
+        dataclasses.replace(s, center_x_m=s.center_x_m + shift,
+                            front_foothold_x_m=s.front_foothold_x_m + shift,
+                            rear_foothold_x_m=s.rear_foothold_x_m + shift)
+        for s in stones
+    ]
+    return shifted[:1] if gait.kind == "stop" else shifted
+
+
+def plot_stick_figures(gait: Gait, model: PlanarModel, path: Path,
+                       margin_m: float = DEFAULT_MARGIN_M) -> Path:
+    """A strip of poses along the jump, over the stones' tops (course geometry, ``margin_m``)."""
     fig, ax = plt.subplots(figsize=(12, 4))
     indices = np.linspace(0, gait.num_samples - 1, STICK_FRAMES).round().astype(int)
     cmap = plt.get_cmap("viridis")
@@ -126,17 +155,16 @@ def plot_stick_figures(gait: Gait, model: PlanarModel, path: Path) -> Path:
         for leg in range(2):
             chain = np.vstack((hips[leg], knees[leg], feet[leg]))
             ax.plot(chain[:, 0], chain[:, 1], color=color, lw=1.5, marker="o", ms=2)
-    span = float(gait.meta["foot_span_m"])
-    margin = 0.05
-    # Front edges of the stones in view: the one stood or landed on at x = 0, and the next one.
-    stone_x = [0.0] if gait.kind == "stop" else [0.0, gait.distance_m]
-    for x_front in stone_x:
-        ax.fill_between([x_front - span - margin, x_front + margin], [-0.15, -0.15], [0.0, 0.0],
+    for stone in stones_in_view(gait, margin_m):
+        ax.fill_between([stone.x_min_m, stone.x_max_m],
+                        [stone.top_z_m - STONE_DRAWN_DEPTH_M] * 2, [stone.top_z_m] * 2,
                         color="0.6", zorder=0)
+        ax.plot([stone.rear_foothold_x_m, stone.front_foothold_x_m],
+                [stone.top_z_m] * 2, "kx", ms=5)
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("z [m]")
-    ax.set_title(_title(gait, "poses (purple -> yellow), stones in grey"))
+    ax.set_title(_title(gait, "poses (purple -> yellow), stones in grey, footholds x"))
     ax.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=110)

@@ -14,9 +14,13 @@ a segment is released ``lead_time_s`` before that, i.e. during the previous jump
 the distance measured then. Only the stones' x positions are used: their heights are unknown to
 the controllers, so the references do not depend on them.
 
-Policy for a stone it cannot serve (a distance outside the library's range): no reference for
-that jump; instead the stop for the jump that is landing, so the robot ends standing on the
-stone it reaches (or, for the first jump, nothing: it keeps standing). The event says why.
+Policy for a stone it cannot serve (a distance outside the library's range, or any other
+:class:`~jump_planner.gait_library.GaitLibraryError` such as a kind the library lacks): no
+reference for that jump; instead the stop for the jump that is landing, so the robot ends
+standing on the stone it reaches (or, for the first jump, nothing: it keeps standing). If even
+the stop cannot be made, nothing more is sent: the run ends with an event saying so, and ending
+it standing when the last reference runs out (at a touchdown) is left to the PD node. Every case
+is an event, never an exception, so the node's timer callback cannot die on a bad library.
 """
 
 from __future__ import annotations
@@ -26,7 +30,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from jump_planner.gait_file import Gait
-from jump_planner.gait_library import DistanceOutOfRangeError, GaitLibrary
+from jump_planner.gait_library import DistanceOutOfRangeError, GaitLibrary, GaitLibraryError
+
+LIBRARY_ERRORS = (DistanceOutOfRangeError, GaitLibraryError)
+"""What :meth:`GaitLibrary.interpolate` raises for a jump it cannot serve."""
 
 
 @dataclass(frozen=True)
@@ -57,22 +64,34 @@ class JumpSequencer:
     library: GaitLibrary
     lead_time_s: float
     _front_footholds_x_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    _rear_footholds_x_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
     _next_index: int = -1
     _next_start_time_s: float = 0.0
     _previous_distance_m: float | None = None
     _done: bool = False
     _started: bool = False
 
-    def set_front_footholds(self, front_footholds_x_m: np.ndarray) -> None:
-        """Set the stones, as the x of their front footholds (increasing); heights never enter.
+    def set_footholds(self, front_x_m: np.ndarray, rear_x_m: np.ndarray) -> None:
+        """Set the stones as the x of their front and rear footholds; heights never enter.
+
+        Use :meth:`a1_robot.course.ControllerCourse.footholds_x_m` (the course's foothold
+        rule) to get them from stone positions.
 
         Raises:
-            ValueError: non-finite or non-increasing positions, or fewer than two stones.
+            ValueError: fewer than two stones, different lengths, non-finite or non-increasing
+                positions, or a rear foothold not behind its front one.
         """
-        x = np.asarray(front_footholds_x_m, dtype=np.float64).ravel()
-        if len(x) < 2 or not np.all(np.isfinite(x)) or np.any(np.diff(x) <= 0.0):
-            raise ValueError(f"need >= 2 stones with increasing finite x, got {x.tolist()}")
-        self._front_footholds_x_m = x
+        front = np.asarray(front_x_m, dtype=np.float64).ravel()
+        rear = np.asarray(rear_x_m, dtype=np.float64).ravel()
+        if (len(front) < 2 or len(rear) != len(front) or not np.all(np.isfinite(front))
+                or not np.all(np.isfinite(rear)) or np.any(np.diff(front) <= 0.0)
+                or np.any(rear >= front)):
+            raise ValueError(
+                f"need >= 2 stones with increasing finite x, each rear foothold behind its "
+                f"front one; got front {front.tolist()}, rear {rear.tolist()}"
+            )
+        self._front_footholds_x_m = front
+        self._rear_footholds_x_m = rear
 
     @property
     def front_footholds_x_m(self) -> np.ndarray:
@@ -94,15 +113,15 @@ class JumpSequencer:
         """Whether the run's last segment (a stop, or nothing to do) has been released."""
         return self._done
 
-    def nearest_stone(self, trunk_x_m: float, foot_span_m: float) -> int:
-        """Return the index of the stone whose footholds centre is nearest to ``trunk_x_m``."""
-        centres = self._front_footholds_x_m - foot_span_m / 2.0
-        return int(np.argmin(np.abs(centres - trunk_x_m)))
+    def nearest_stone(self, trunk_x_m: float) -> int:
+        """Return the index of the stone whose footholds' midpoint is nearest to ``trunk_x_m``."""
+        middles = 0.5 * (self._front_footholds_x_m + self._rear_footholds_x_m)
+        return int(np.argmin(np.abs(middles - trunk_x_m)))
 
     def begin(self, stone_index: int, start_time_s: float) -> list[ReferenceSegment | PlannerEvent]:
         """Start the run standing on ``stone_index`` at ``start_time_s``; returns what to send."""
         if not self.has_stones:
-            raise ValueError("set_front_footholds() first")
+            raise ValueError("set_footholds() first")
         self._started = True
         self._next_index = int(stone_index)
         self._next_start_time_s = float(start_time_s)
@@ -127,7 +146,7 @@ class JumpSequencer:
         kind = "start" if first else "periodic"
         try:
             gait = self.library.interpolate(distance, kind)
-        except DistanceOutOfRangeError as error:
+        except LIBRARY_ERRORS as error:
             event = PlannerEvent(f"cannot serve stone {i + 1}: {error}", cannot_serve=True)
             if first:
                 self._done = True
@@ -144,9 +163,18 @@ class JumpSequencer:
         if self._previous_distance_m is None:
             return [PlannerEvent(f"no jump: standing on stone {i} ({why})")]
         distance = self._previous_distance_m
-        gait = self.library.interpolate(distance, "stop")
+        try:
+            gait = self.library.interpolate(distance, "stop")
+        except LIBRARY_ERRORS as error:
+            return [PlannerEvent(f"cannot stop on stone {i} ({why}): {error}; no stop reference, "
+                                 "the run ends at the touchdown", cannot_serve=True)]
         return [self._placed(i, "stop", distance, gait),
                 PlannerEvent(f"stopping on stone {i} ({why})")]
+
+    def abort(self, why: str) -> list[PlannerEvent]:
+        """End the run now: nothing more is released; returns the event to report."""
+        self._done = True
+        return [PlannerEvent(f"planner stopped: {why}; no further references", cannot_serve=True)]
 
     def _placed(self, i: int, kind: str, distance: float, gait: Gait) -> ReferenceSegment:
         gait.q = gait.q.copy()

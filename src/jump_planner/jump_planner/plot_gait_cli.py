@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from jump_planner.gait_file import GaitFileError, load_gait
+from jump_planner.trajopt_settings import TrajoptSettingsError
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -22,7 +23,7 @@ def run(args: argparse.Namespace) -> int:
     for path in args.files:
         try:
             gait = load_gait(path)
-        except GaitFileError as error:
+        except (GaitFileError, TrajoptSettingsError) as error:  # the limits come from the config
             print(f"a1-jump plot-gait: {error}", file=sys.stderr)
             return 1
         for png in plot_gait(gait, args.out):

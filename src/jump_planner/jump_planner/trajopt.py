@@ -5,7 +5,9 @@ Transcription (direct, all knots are decision variables, dynamics as equality co
 - knots ``k = 0..K`` at a fixed step ``h`` carry ``q_k``, ``v_k``; interval ``k`` carries the
   per-motor torques ``tau_k`` and the ground forces ``f_k`` of the pairs in contact;
 - semi-implicit Euler: ``v_{k+1} = v_k + h a_k``, ``q_{k+1} = q_k + h v_{k+1}``, with the full
-  nonlinear dynamics ``M(q_k) a_k + h(q_k, v_k) = S tau_k + J(q_k)^T f_k`` (eq. 1);
+  nonlinear dynamics ``M(q_k) a_k + h(q_k, v_k) = S tau_k + J(q_k)^T f_k`` (eq. 1). Eq. (1)'s
+  joint friction term ``S_fric tau_fric`` is omitted: the URDF gives every joint
+  ``<dynamics damping="0" friction="0"/>``, so the model has no friction to distribute;
 - contact: a pair's foot centre equals its foothold at every knot from touchdown to lift-off
   (position constraints at knots). With the semi-implicit step this makes the foot's velocity
   zero from the knot after touchdown on: a touchdown is an inelastic impact absorbed over one
@@ -21,6 +23,10 @@ knots) and give each gait its own time grid, so interpolated gaits would mix sam
 phases.
 
 The problem is pure SX (the model's SX functions are inlined), solved by IPOPT with MUMPS.
+A solve is accepted when IPOPT reports ``Solve_Succeeded``, or ``Solved_To_Acceptable_Level``
+with a maximum constraint violation within the strict ``constr_viol_tol`` (IPOPT's acceptable
+level alone would let through a gait violating its constraints by ``acceptable_constr_viol_tol``,
+1e-2 by default).
 """
 
 from __future__ import annotations
@@ -35,6 +41,18 @@ import numpy as np
 from a1_robot.planar_model import PlanarModel
 from jump_planner.jump_problem import JumpProblem
 from jump_planner.trajopt_settings import TrajoptSettings
+
+IPOPT_DEFAULT_CONSTR_VIOL_TOL = 1e-4
+"""IPOPT's default ``constr_viol_tol`` (used when the settings do not set it)."""
+SUCCESS_STATUS = "Solve_Succeeded"
+ACCEPTABLE_STATUS = "Solved_To_Acceptable_Level"
+
+
+def solve_accepted(status: str, max_constraint_violation: float, strict_tolerance: float) -> bool:
+    """Return whether a solve is good enough to become a gait (see the module docstring)."""
+    if status == SUCCESS_STATUS:
+        return True
+    return status == ACCEPTABLE_STATUS and max_constraint_violation <= strict_tolerance
 
 
 class TrajoptFailedError(RuntimeError):
@@ -274,15 +292,19 @@ class JumpTrajectoryOptimizer:
 
         Args:
             x0: initial decision vector.
-            print_level: overrides ``ipopt.print_level`` (0 silences IPOPT's progress).
+            print_level: overrides ``ipopt.print_level``; 0 silences IPOPT entirely (also its
+                banner, option ``sb``).
 
         Raises:
             TrajoptFailedError: when IPOPT stops without a (locally) optimal feasible point,
-                naming its status.
+                naming its status; also at the acceptable level with a constraint violation
+                above the strict ``constr_viol_tol``.
         """
         options = dict(self.settings.ipopt_options)
         if print_level is not None:
             options["print_level"] = print_level
+        if options.get("print_level") == 0:
+            options["sb"] = "yes"
         setup_start = time.perf_counter()
         solver = ca.nlpsol(
             "jump_trajopt",
@@ -316,12 +338,13 @@ class JumpTrajectoryOptimizer:
             max_constraint_violation=violation,
             ipopt_options=options,
         )
-        accepted = status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
-        if not accepted:
+        strict = float(options.get("constr_viol_tol", IPOPT_DEFAULT_CONSTR_VIOL_TOL))
+        if not solve_accepted(status, violation, strict):
+            why = (f" above constr_viol_tol {strict:.0e}" if status == ACCEPTABLE_STATUS else "")
             raise TrajoptFailedError(
                 f"IPOPT failed on the {self.problem.kind} jump of D = {self.problem.distance_m} m: "
                 f"status {status} after {report.iterations} iterations "
-                f"({solve_time:.1f} s, max constraint violation {violation:.2e})",
+                f"({solve_time:.1f} s, max constraint violation {violation:.2e}{why})",
                 status,
             )
         q, v, tau, f_scaled = (np.asarray(a) for a in self._unpack(x))

@@ -6,8 +6,10 @@ Examples::
     a1-jump trajopt --library --out gaits                   # regenerate the committed library
     a1-jump trajopt --probe                                 # which distances are feasible?
 
-IPOPT prints its iterations (objective, primal infeasibility ``inf_pr``, ...) unless ``--quiet``.
-Exit status 1 with a one-line reason when IPOPT fails.
+IPOPT prints its iterations (objective, primal infeasibility ``inf_pr``, ...) unless ``--quiet``
+(which silences IPOPT entirely, banner included). Every gait asked for is solved before any file
+is written, so a failure leaves the output directory as it was. Exit status 1 with a one-line
+reason when IPOPT fails, 2 for bad arguments or a bad settings file.
 """
 
 from __future__ import annotations
@@ -17,10 +19,15 @@ import sys
 from pathlib import Path
 
 from a1_robot.planar_model import PlanarModel
-from a1_robot.robot_config import load_robot_config
+from a1_robot.robot_config import RobotConfig, load_robot_config
 from jump_planner.library_builder import ALL_KINDS, SolvedGait, solve_distance, write_gaits
 from jump_planner.trajopt import TrajoptFailedError
-from jump_planner.trajopt_settings import default_trajopt_config_path, load_trajopt_settings
+from jump_planner.trajopt_settings import (
+    TrajoptSettings,
+    TrajoptSettingsError,
+    default_trajopt_config_path,
+    load_trajopt_settings,
+)
 
 PROBE_STEP_M = 0.05
 PROBE_MAX_M = 2.0
@@ -53,9 +60,13 @@ def _summary(solved: SolvedGait) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Solve, write, report; returns the exit status."""
+    """Solve everything asked for, then write it, and report; returns the exit status."""
     config_path = args.config if args.config is not None else default_trajopt_config_path()
-    settings = load_trajopt_settings(config_path)
+    try:
+        settings = load_trajopt_settings(config_path)
+    except TrajoptSettingsError as error:
+        print(f"a1-jump trajopt: {error}", file=sys.stderr)
+        return 2
     robot = load_robot_config()
     model = PlanarModel()
     print_level = 0 if args.quiet else None
@@ -65,21 +76,22 @@ def run(args: argparse.Namespace) -> int:
         print("a1-jump trajopt: --out DIR is required", file=sys.stderr)
         return 2
     distances = settings.library_distances_m if args.library else tuple(args.distance)
-    written: list[Path] = []
+    solved: list[SolvedGait] = []
     for distance in distances:
         try:
-            solved = solve_distance(distance, settings, model, robot, args.kinds, print_level,
-                                    on_solved=lambda s: print(_summary(s), flush=True))
+            solved += solve_distance(distance, settings, model, robot, args.kinds, print_level,
+                                     on_solved=lambda s: print(_summary(s), flush=True))
         except TrajoptFailedError as error:
-            print(f"a1-jump trajopt: {error}", file=sys.stderr)
+            print(f"a1-jump trajopt: {error}; nothing written", file=sys.stderr)
             return 1
-        written += write_gaits(solved, args.out, config_path if args.library else None)
+    written = write_gaits(solved, args.out, config_path if args.library else None)
     for path in written:
         print(f"wrote {path}")
     return 0
 
 
-def _probe(settings: object, robot: object, model: PlanarModel, print_level: int | None) -> int:
+def _probe(settings: TrajoptSettings, robot: RobotConfig, model: PlanarModel,
+           print_level: int | None) -> int:
     feasible: list[float] = []
 
     def attempt(distance: float) -> bool:

@@ -15,6 +15,7 @@ from typing import Any
 import yaml
 
 from a1_robot.config_paths import config_dir
+from a1_robot.yaml_checks import YamlChecks, is_number
 
 TRAJOPT_CONFIG_FILE = "trajopt.yaml"
 PHASE_NAMES = ("front_contact", "double_contact", "rear_contact", "flight")
@@ -81,37 +82,33 @@ def load_trajopt_settings(path: str | Path | None = None) -> TrajoptSettings:
     except (OSError, yaml.YAMLError) as exc:
         raise TrajoptSettingsError(f"{path}: cannot read trajopt config: {exc}") from exc
 
-    def fail(key: str, problem: str) -> TrajoptSettingsError:
-        return TrajoptSettingsError(f"{path}: key '{key}': {problem}")
+    checks = YamlChecks(
+        path,
+        TrajoptSettingsError,
+        not_number="must be a finite number, got {value}",
+        not_finite="must be a finite number, got {value}",
+    )
+    fail = checks.fail
 
-    def get(mapping: Any, key: str, full_key: str) -> Any:
-        if not isinstance(mapping, dict):
-            raise fail(full_key.rsplit(".", 1)[0], "must be a mapping")
-        if key not in mapping:
-            raise fail(full_key, "missing")
-        return mapping[key]
+    def get(key: str) -> Any:
+        return checks.lookup(raw, key)
 
     def number(full_key: str, low: float = -math.inf, low_open: bool = False) -> float:
-        node: Any = raw
-        for part in full_key.split("."):
-            node = get(node, part, full_key)
-        if isinstance(node, bool) or not isinstance(node, int | float) or not math.isfinite(node):
-            raise fail(full_key, f"must be a finite number, got {node!r}")
-        if node < low or (low_open and node == low):
+        node = get(full_key)
+        value = checks.number(node, full_key)
+        if value < low or (low_open and value == low):
             raise fail(full_key, f"must be {'>' if low_open else '>='} {low}, got {node}")
-        return float(node)
+        return value
 
     def integer(full_key: str, low: int) -> int:
-        value = get(raw, full_key, full_key)
+        value = get(full_key)
         if isinstance(value, bool) or not isinstance(value, int) or value < low:
             raise fail(full_key, f"must be an integer >= {low}, got {value!r}")
         return value
 
     def distances(full_key: str) -> tuple[float, ...]:
-        value = get(raw, full_key, full_key)
-        if not isinstance(value, list) or not all(
-            isinstance(v, int | float) and not isinstance(v, bool) and v > 0 for v in value
-        ):
+        value = get(full_key)
+        if not isinstance(value, list) or not all(is_number(v) and v > 0 for v in value):
             raise fail(full_key, f"must be a list of positive numbers, got {value!r}")
         return tuple(float(v) for v in value)
 
@@ -128,14 +125,14 @@ def load_trajopt_settings(path: str | Path | None = None) -> TrajoptSettings:
     step = number("knot_step_s", 0.0, low_open=True)
 
     def phases(key: str) -> tuple[tuple[str, float], ...]:
-        value = get(raw, key, key)
+        value = get(key)
         if not isinstance(value, dict) or not value:
             raise fail(key, "must be a non-empty mapping phase_name: duration_s")
         out = []
         for name, dur in value.items():
             if name not in PHASE_CONTACTS:
                 raise fail(f"{key}.{name}", f"unknown phase; known: {list(PHASE_CONTACTS)}")
-            if isinstance(dur, bool) or not isinstance(dur, int | float) or dur <= 0:
+            if not is_number(dur) or dur <= 0:
                 raise fail(f"{key}.{name}", f"must be a positive duration, got {dur!r}")
             if abs(dur / step - round(dur / step)) > 1e-9:
                 raise fail(f"{key}.{name}", f"{dur} s is not a multiple of knot_step_s {step}")
@@ -153,7 +150,7 @@ def load_trajopt_settings(path: str | Path | None = None) -> TrajoptSettings:
     ratio = step / sample_step
     if abs(ratio - round(ratio)) > 1e-9:
         raise fail("sample_step_s", f"knot_step_s {step} must be a multiple of it")
-    ipopt = get(raw, "ipopt", "ipopt")
+    ipopt = get("ipopt")
     if not isinstance(ipopt, dict):
         raise fail("ipopt", "must be a mapping of IPOPT options")
     friction = number("grf.friction_coefficient", 0.0, low_open=True)

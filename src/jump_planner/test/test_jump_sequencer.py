@@ -33,7 +33,7 @@ def library():
 def run(library, fronts, start_stone=0, t0=10.0, dt=0.001, horizon_s=20.0):
     """Drive a sequencer like the node's timer; return [(release time, item)]."""
     seq = JumpSequencer(library, LEAD_S)
-    seq.set_front_footholds(fronts)
+    seq.set_footholds(fronts, np.asarray(fronts) - SPAN)
     out = [(t0, item) for item in seq.begin(start_stone, t0)]
     t = t0
     while not seq.done and t < t0 + horizon_s:
@@ -109,9 +109,10 @@ def test_an_unservable_first_jump_sends_nothing(library):
 def test_starts_from_the_stone_it_stands_on(library):
     course = course_from_mapping({"distances_m": [0.67, 0.78, 0.71]}, "test")
     seq = JumpSequencer(library, LEAD_S)
-    seq.set_front_footholds(fronts_of(course))
+    seq.set_footholds(*course.controller_view().footholds_x_m(SPAN))
     centres = course.controller_view().stone_centers_x_m()
-    assert seq.nearest_stone(centres[1] + 0.03, SPAN) == 1
+    assert seq.nearest_stone(centres[1] + 0.03) == 1
+    assert seq.nearest_stone(centres[2] - 0.2) == 2
     segs = segments(run(library, fronts_of(course), start_stone=1))
     assert [s.kind for s in segs] == ["start", "periodic", "stop"]
     assert segs[0].jump_index == 1
@@ -135,7 +136,55 @@ def test_bad_stones_are_rejected(library):
     seq = JumpSequencer(library, LEAD_S)
     for bad in ([0.0], [0.0, 0.0], [0.0, np.nan], [1.0, 0.5]):
         with pytest.raises(ValueError, match="stones"):
-            seq.set_front_footholds(np.array(bad))
+            seq.set_footholds(np.array(bad), np.array(bad) - SPAN)
+    with pytest.raises(ValueError, match="rear foothold behind"):
+        seq.set_footholds(np.array([0.0, 1.0]), np.array([0.1, 0.6]))
+    with pytest.raises(ValueError, match="stones"):
+        seq.set_footholds(np.array([0.0, 1.0]), np.array([-0.4]))
+    assert not seq.has_stones
+
+
+def library_without(library, kind):
+    """The same gaits without ``kind`` (the sequencer must cope; the node refuses it)."""
+    gaits = [g for k, items in library.gaits.items() if k != kind for g in items]
+    return GaitLibrary.from_gaits(gaits, required_kinds=())
+
+
+def test_a_library_without_stops_ends_the_run_with_an_event(library):
+    course = course_from_mapping({"distances_m": [0.67, 0.78]}, "test")
+    items = run(library_without(library, "stop"), fronts_of(course))
+    assert [s.kind for s in segments(items)] == ["start", "periodic"]
+    events = [i for _, i in items if isinstance(i, PlannerEvent)]
+    assert len(events) == 1 and events[0].cannot_serve
+    assert "cannot stop on stone 2" in events[0].message
+    assert "has no stop gaits" in events[0].message
+
+
+def test_a_library_without_cycles_stops_after_the_start(library):
+    lib = GaitLibrary(gaits={k: library.gaits[k] for k in ("start", "stop")})  # unchecked
+    course = course_from_mapping({"distances_m": [0.67, 0.78]}, "test")
+    items = run(lib, fronts_of(course))
+    assert [s.kind for s in segments(items)] == ["start", "stop"]
+    assert any(isinstance(i, PlannerEvent) and i.cannot_serve and "no periodic gaits" in i.message
+               for _, i in items)
+
+
+def test_a_library_without_starts_sends_nothing(library):
+    course = course_from_mapping({"distances_m": [0.67, 0.78]}, "test")
+    items = run(library_without(library, "start"), fronts_of(course))
+    assert segments(items) == []
+    assert [i.cannot_serve for _, i in items] == [True, False]
+    assert "no start gaits" in items[0][1].message
+
+
+def test_abort_ends_the_run(library):
+    seq = JumpSequencer(library, LEAD_S)
+    seq.set_footholds(*course_from_mapping({"distances_m": [0.7, 0.7]}, "t")
+                      .controller_view().footholds_x_m(SPAN))
+    seq.begin(0, 0.0)
+    (event,) = seq.abort("test")
+    assert seq.done and event.cannot_serve and "test" in event.message
+    assert seq.step(100.0) == []
 
 
 def test_reference_layout_rejects_foreign_messages():

@@ -13,7 +13,7 @@ from a1_robot.robot_config import load_robot_config
 from jump_planner.gait_file import load_gait, validate_gait
 from jump_planner.jump_problem import ballistic_guess, periodic_problem
 from jump_planner.library_builder import solve_distance
-from jump_planner.trajopt import JumpTrajectoryOptimizer, TrajoptFailedError
+from jump_planner.trajopt import JumpTrajectoryOptimizer, TrajoptFailedError, solve_accepted
 from jump_planner.trajopt_settings import (
     TrajoptSettingsError,
     default_trajopt_config_path,
@@ -59,20 +59,84 @@ def test_ipopt_failure_raises_naming_the_status(tmp_path):
     assert info.value.status == "Maximum_Iterations_Exceeded"
 
 
+IPOPT_BANNER = "This program contains Ipopt"
+
+
+def test_the_acceptable_level_needs_the_strict_constraint_tolerance(tmp_path):
+    # One "acceptable" iterate ends the solve at the (infeasible) first iterate.
+    loose = dict(acceptable_iter=1, acceptable_tol=1e20, acceptable_constr_viol_tol=1e20,
+                 acceptable_dual_inf_tol=1e20, acceptable_compl_inf_tol=1e20)
+    settings = load_trajopt_settings(settings_with(tmp_path,
+                                                   lambda raw: raw["ipopt"].update(loose)))
+    problem = periodic_problem(0.7, settings, ROBOT, MODEL)
+    optimizer = JumpTrajectoryOptimizer(problem, settings, MODEL)
+    q, f = ballistic_guess(problem, MODEL, ROBOT)
+    with pytest.raises(TrajoptFailedError, match="above constr_viol_tol 1e-06") as info:
+        optimizer.solve(optimizer.pack_guess(q, None, None, f), print_level=0)
+    assert info.value.status == "Solved_To_Acceptable_Level"
+    assert solve_accepted("Solved_To_Acceptable_Level", 5e-7, 1e-6)
+    assert not solve_accepted("Solved_To_Acceptable_Level", 2e-6, 1e-6)
+    assert solve_accepted("Solve_Succeeded", 5e-7, 1e-6)
+    assert not solve_accepted("Infeasible_Problem_Detected", 0.0, 1e-6)
+
+
+def cli(*args):
+    cmd = [sys.executable, "-m", "a1_jump_bringup.cli", "trajopt", *map(str, args)]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=180)
+
+
 def test_cli_writes_gaits_and_reports_failures(tmp_path):
     out = tmp_path / "gaits"
-    cmd = [sys.executable, "-m", "a1_jump_bringup.cli", "trajopt", "--distance", "0.65",
-           "--kinds", "periodic", "--out", str(out)]
-    done = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    args = ("--distance", "0.65", "--kinds", "periodic", "--out", out)
+    done = cli(*args)
     assert done.returncode == 0, done.stderr
     assert "inf_pr" in done.stdout  # IPOPT's iteration table: progress is shown
     assert "periodic D = 0.65 m: Solve_Succeeded" in done.stdout
     load_gait(out / "periodic_D0.65.npz", MODEL)
     bad = settings_with(tmp_path, lambda raw: raw["ipopt"].update(max_iter=2))
-    done = subprocess.run([*cmd, "--quiet", "--config", str(bad)], capture_output=True,
-                          text=True, timeout=120)
+    done = cli(*args, "--quiet", "--config", bad)
     assert done.returncode == 1
     assert "IPOPT failed on the periodic jump of D = 0.65 m" in done.stderr
+    assert IPOPT_BANNER not in done.stdout and "inf_pr" not in done.stdout  # --quiet is quiet
+
+
+def test_cli_quiet_prints_only_the_summary(tmp_path):
+    done = cli("--distance", "0.65", "--kinds", "periodic", "--out", tmp_path, "--quiet")
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    assert len(lines) == 2, done.stdout
+    assert lines[0].startswith("periodic D = 0.65 m: Solve_Succeeded")
+    assert lines[1] == f"wrote {tmp_path / 'periodic_D0.65.npz'}"
+
+
+def test_cli_bad_config_is_one_line_and_status_2(tmp_path):
+    bad = settings_with(tmp_path, lambda raw: raw["grf"].update(friction_coefficient=-1.0))
+    done = cli("--distance", "0.65", "--out", tmp_path / "out", "--config", bad)
+    assert done.returncode == 2
+    assert len(done.stderr.strip().splitlines()) == 1, done.stderr
+    assert str(bad) in done.stderr and "friction_coefficient" in done.stderr
+    missing = cli("--distance", "0.65", "--out", tmp_path / "out", "--config",
+                  tmp_path / "none.yaml")
+    assert missing.returncode == 2 and len(missing.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "out").exists()
+
+
+def test_cli_library_writes_nothing_when_one_gait_fails(tmp_path):
+    # 0.65 m solves in ~20 iterations; 2.5 m cannot within 40: the library must stay untouched.
+    def edit(raw):
+        raw["library_distances_m"] = [0.65, 2.5]
+        raw["ipopt"]["max_iter"] = 40
+
+    config = settings_with(tmp_path, edit)
+    out = tmp_path / "gaits"
+    out.mkdir()
+    (out / "periodic_D0.60.npz").write_bytes(b"old library")
+    done = cli("--library", "--kinds", "periodic", "--out", out, "--config", config, "--quiet")
+    assert done.returncode == 1
+    assert "periodic D = 0.65 m: Solve_Succeeded" in done.stdout
+    assert "D = 2.5 m" in done.stderr and "nothing written" in done.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["periodic_D0.60.npz"]
+    assert (out / "periodic_D0.60.npz").read_bytes() == b"old library"
 
 
 @pytest.mark.parametrize(
