@@ -14,7 +14,7 @@ import socket
 import subprocess
 import tempfile
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -55,6 +55,17 @@ def udp_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
         probe.bind(("127.0.0.1", 0))
         return probe.getsockname()[1]
+
+
+@pytest.fixture
+def isolating_args(udp_port) -> Callable[[str], list[str]]:
+    """Return ``args(executable)``: ROS arguments that keep a node off resources another run
+    may hold (the simulator's UDP port: ``sim_node`` gets this test's free port)."""
+
+    def args(executable: str) -> list[str]:
+        return ["--ros-args", "-p", f"udp_port:={udp_port}"] if executable == "sim_node" else []
+
+    return args
 
 
 @pytest.fixture

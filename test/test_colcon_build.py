@@ -23,9 +23,6 @@ NODES = [node for node in GRAPHS["sim"].nodes]
 """The sim graph holds every node executable of the project."""
 
 
-def isolating_args(executable: str, udp_port: int) -> list[str]:
-    """Overrides that keep a node off resources another run may hold (the simulator's port)."""
-    return ["--ros-args", "-p", f"udp_port:={udp_port}"] if executable == "sim_node" else []
 COLCON_TIMEOUT_S = 300
 
 
@@ -97,10 +94,10 @@ def test_sourced_install_imports_the_installed_code(colcon_install, tmp_path):
 
 @pytest.mark.parametrize("node", NODES, ids=lambda n: n.executable)
 def test_installed_node_starts_and_stops_cleanly(
-    colcon_install, node_runner, tmp_path, udp_port, node
+    colcon_install, node_runner, tmp_path, isolating_args, node
 ):
     exe = colcon_install / node.package / "lib" / node.package / node.executable
-    command = " ".join([f'"{exe}"', *isolating_args(node.executable, udp_port)])
+    command = " ".join([f'"{exe}"', *isolating_args(node.executable)])
     started = node_runner.start(
         in_sourced_install(colcon_install, command), tmp_path, node.executable,
         env=without_config_override(node_runner.env),

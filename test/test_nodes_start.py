@@ -17,11 +17,6 @@ NODES = [node for node in GRAPHS["sim"].nodes]
 """The sim graph holds every node executable of the project."""
 
 
-def isolating_args(executable: str, udp_port: int) -> list[str]:
-    """Overrides that keep a node off resources another run may hold (the simulator's port)."""
-    return ["--ros-args", "-p", f"udp_port:={udp_port}"] if executable == "sim_node" else []
-
-
 def venv_executable(name: str) -> str:
     return str(Path(sys.prefix) / "bin" / name)
 
@@ -32,9 +27,9 @@ def clean_env(env: dict[str, str]) -> dict[str, str]:
 
 
 @pytest.mark.parametrize("node", NODES, ids=lambda n: n.executable)
-def test_node_starts_and_stops_cleanly(node_runner, tmp_path, udp_port, node):
+def test_node_starts_and_stops_cleanly(node_runner, tmp_path, isolating_args, node):
     started = node_runner.start(
-        [venv_executable(node.executable), *isolating_args(node.executable, udp_port)],
+        [venv_executable(node.executable), *isolating_args(node.executable)],
         tmp_path, node.executable,
         env=clean_env(node_runner.env),
     )

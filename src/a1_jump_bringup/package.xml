@@ -12,12 +12,13 @@
   <exec_depend>jump_mpc</exec_depend>
   <exec_depend>joint_pd_bridge</exec_depend>
   <exec_depend>a1_sim_bridge</exec_depend>
-  <exec_depend>rclpy</exec_depend>
-  <exec_depend>python3-mcap-pip</exec_depend>
+  <exec_depend>python3-mujoco-pip</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-yaml</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -9,8 +9,6 @@
 
   <exec_depend>a1_robot</exec_depend>
   <exec_depend>rclpy</exec_depend>
-  <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-osqp-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -1,9 +1,10 @@
 """``a1-jump sim-course``: build the MuJoCo A1 on a course and hold the standing stance.
 
 The main job until the closed loop exists: it proves the simulator builds the course (stone
-table printed), the robot stands on the first stone, and a joint PD through the motors holds
-it. Exit code 0 only if the stance held (feet on the first stone, nothing else touching,
-trunk height drift under 1 cm); 1 if it did not; 2 for a bad course or robot config.
+table printed), the robot stands on the first stone, and the standing controller (joint PD plus
+the nominal robot's gravity feed-forward) through the motors holds it. Exit code 0 only if the
+stance held (feet on the first stone, nothing else touching, trunk height within 1 cm of the
+designed stance height); 1 if it did not; 2 for a bad course or robot config.
 """
 
 from __future__ import annotations
@@ -75,9 +76,9 @@ def run(args: argparse.Namespace) -> int:
     drift_mm = 1e3 * result.max_trunk_height_drift_m
     print(
         f"stance hold {result.duration_s:.3f} s: trunk height {result.trunk_height_start_m:.4f}"
-        f" -> {result.trunk_height_end_m:.4f} m, max drift {drift_mm:.2f} mm"
-        f" (limit {1e3 * MAX_TRUNK_HEIGHT_DRIFT_M:.0f} mm), max |tau| "
-        f"{result.max_abs_torque_nm:.2f} N m"
+        f" -> {result.trunk_height_end_m:.4f} m, designed {result.trunk_height_designed_m:.4f} m,"
+        f" max drift from designed {drift_mm:.2f} mm (limit {1e3 * MAX_TRUNK_HEIGHT_DRIFT_M:.0f}"
+        f" mm), max |tau| {result.max_abs_torque_nm:.2f} N m"
     )
     feet = ", ".join(
         f"{leg} {'yes' if ok else 'NO'}"

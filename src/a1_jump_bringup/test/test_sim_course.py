@@ -4,6 +4,7 @@ import yaml
 
 from a1_jump_bringup.cli import main
 from a1_robot.config_paths import config_dir
+from a1_robot.robot_config import load_robot_config
 
 
 def test_sim_course_holds_on_case1(capsys):
@@ -22,13 +23,18 @@ def test_sim_course_by_name_with_box(capsys):
 
 
 def test_sim_course_fails_when_the_stance_is_not_held(tmp_path, capsys):
+    # An almost limp PD: the nominal robot's feed-forward alone cannot carry an unknown 5 kg.
     raw = yaml.safe_load((config_dir() / "robot.yaml").read_text())
     raw["standing_pd"]["kp_nm_per_rad"] = [0.01, 0.01, 0.01]
     weak = tmp_path / "weak_robot.yaml"
     weak.write_text(yaml.safe_dump(raw))
-    argv = ["sim-course", "--course", "case1", "--seconds", "1", "--robot-config", str(weak)]
+    heavy = tmp_path / "heavy.yaml"
+    heavy.write_text("distances_m: [0.7]\npayload_kg: 5.0\n")
+    argv = ["sim-course", "--course", str(heavy), "--seconds", "1", "--robot-config", str(weak)]
     assert main(argv) == 1
-    assert capsys.readouterr().out.rstrip().endswith("FAILED")
+    out = capsys.readouterr().out
+    assert out.rstrip().endswith("FAILED")
+    assert f"designed {load_robot_config().stance_trunk_height_m():.4f} m" in out  # the reference
 
 
 def test_sim_course_bad_inputs_exit_2(tmp_path, capsys):

@@ -31,7 +31,6 @@ Heights, payload and the box are unknown to the controllers: they get a
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -41,6 +40,7 @@ import yaml
 
 from a1_robot.config_paths import config_dir
 from a1_robot.urdf import foot_collision_radius_m
+from a1_robot.yaml_checks import YamlChecks
 
 COURSES_SUBDIR = "courses"
 DEFAULT_MARGIN_M = 0.05
@@ -218,28 +218,15 @@ def course_from_mapping(raw: Any, source: str, default_name: str = "course") -> 
         CourseError: unknown key, missing ``distances_m``, wrong length, non-number,
             non-positive distance, value out of range (see the module's ``*_RANGE``/``MAX_*``).
     """
-
-    def fail(key: str, problem: str) -> CourseError:
-        return CourseError(f"{source}: key '{key}': {problem}")
-
-    def number(value: Any, key: str) -> float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise fail(key, f"not a number: {value!r}")
-        if not math.isfinite(value):
-            raise fail(key, f"not a finite number: {value!r}")
-        return float(value)
+    checks = YamlChecks(source, CourseError)
+    fail = checks.fail
+    number = checks.number
 
     def number_in(key: str, default: float, low: float, high: float) -> float:
         value = number(raw.get(key, default), key)
         if not low <= value <= high:
             raise fail(key, f"out of range: {value} not in [{low}, {high}]")
         return value
-
-    def number_list(key: str) -> list[float]:
-        value = raw[key]
-        if not isinstance(value, list):
-            raise fail(key, f"must be a list of numbers, got {type(value).__name__}")
-        return [number(v, f"{key}[{i}]") for i, v in enumerate(value)]
 
     if not isinstance(raw, dict):
         raise CourseError(f"{source}: a course must be a YAML mapping, got {type(raw).__name__}")
@@ -249,7 +236,7 @@ def course_from_mapping(raw: Any, source: str, default_name: str = "course") -> 
     if "distances_m" not in raw:
         raise fail("distances_m", "missing (one centre-to-centre distance per jump)")
 
-    distances = number_list("distances_m")
+    distances = checks.number_list(raw["distances_m"], "distances_m")
     if not distances:
         raise fail("distances_m", "wrong length: empty, need at least one jump")
     for i, d in enumerate(distances):
@@ -259,7 +246,7 @@ def course_from_mapping(raw: Any, source: str, default_name: str = "course") -> 
             raise fail(f"distances_m[{i}]", f"out of range: {d} m > {MAX_DISTANCE_M} m")
 
     if "heights_m" in raw:
-        heights = number_list("heights_m")
+        heights = checks.number_list(raw["heights_m"], "heights_m")
         if len(heights) != len(distances):
             raise fail(
                 "heights_m",

@@ -49,9 +49,27 @@ class JointOrderMap:
         self.other_to_sdk = permutation(self.other_names, SDK_JOINT_NAMES)
 
     def to_sdk(self, x_other: np.ndarray) -> np.ndarray:
-        """Reorder a (..., 12) array from the other order to SDK order."""
-        return np.asarray(x_other)[..., self.other_to_sdk]
+        """Reorder a (..., 12) array from the other order to SDK order.
+
+        Raises:
+            ValueError: if the last axis is not 12 long.
+        """
+        return self._checked(x_other)[..., self.other_to_sdk]
 
     def from_sdk(self, x_sdk: np.ndarray) -> np.ndarray:
-        """Reorder a (..., 12) array from SDK order to the other order."""
-        return np.asarray(x_sdk)[..., self.sdk_to_other]
+        """Reorder a (..., 12) array from SDK order to the other order.
+
+        Raises:
+            ValueError: if the last axis is not 12 long.
+        """
+        return self._checked(x_sdk)[..., self.sdk_to_other]
+
+    @staticmethod
+    def _checked(x: np.ndarray) -> np.ndarray:
+        array = np.asarray(x)
+        if array.ndim == 0 or array.shape[-1] != NUM_MOTORS:
+            raise ValueError(
+                f"expected an array whose last axis has {NUM_MOTORS} joints, got shape "
+                f"{array.shape}"
+            )
+        return array

@@ -21,6 +21,7 @@ can drift. :mod:`a1_robot.ros.params` turns both into declared, validated rclpy 
 
 from __future__ import annotations
 
+import ipaddress
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -193,3 +194,15 @@ def check_value(name: str, spec: ParamSpec, value: ParamValue, origin: str) -> N
         problem = spec.check(value)
         if problem is not None:
             raise ParameterConfigError(f"parameter {name!r} ({origin}): {value!r}: {problem}")
+
+
+def ipv4_address_problem(value: ParamValue) -> str | None:
+    """A :attr:`ParamSpec.check` for a dotted IPv4 address: ``None`` if it is one, else why not.
+
+    Host names are refused: a node's UDP loop must never block on a DNS lookup.
+    """
+    try:
+        ipaddress.IPv4Address(str(value))
+    except ValueError:
+        return "not a dotted IPv4 address"
+    return None

@@ -44,7 +44,12 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from a1_robot.robot_description import NOMINAL_VARIANT, RobotVariant, pinocchio_model
+from a1_robot.robot_description import (
+    NOMINAL_VARIANT,
+    TRUNK_FRAME,
+    RobotVariant,
+    pinocchio_model,
+)
 from a1_robot.urdf import a1_urdf_path, foot_collision_radius_m
 
 LEGS: tuple[str, str] = ("front", "rear")
@@ -237,7 +242,7 @@ def planar_params(variant: RobotVariant = NOMINAL_VARIANT) -> PlanarParams:
     gravity = np.asarray(model.gravity.linear)
     if abs(gravity[0]) > 0.0 or abs(gravity[1]) > 0.0 or gravity[2] >= 0.0:
         raise PlanarModelError(f"gravity {gravity} is not along world -z")
-    trunk_frame = model.frames[model.getFrameId("trunk")]
+    trunk_frame = model.frames[model.getFrameId(TRUNK_FRAME)]
     if trunk_frame.parentJoint != 1 or not trunk_frame.placement.isIdentity():
         raise PlanarModelError("the trunk frame is not the floating-base joint frame")
 
@@ -418,6 +423,7 @@ def _build_functions(params: PlanarParams) -> dict[str, ca.Function]:
     specs: list[tuple[str, list[ca.SX], list[str], list[ca.SX], list[str]]] = [
         ("mass_matrix", [q], ["q"], [mass_matrix], ["M"]),
         ("nonlinear_effects", [q, v], ["q", "v"], [nonlinear], ["h"]),
+        ("coriolis", [q, v], ["q", "v"], [coriolis], ["Cv"]),
         ("gravity", [q], ["q"], [gravity], ["g"]),
         ("foot_positions", [q], ["q"], [foot_pos], ["p_feet"]),
         ("foot_jacobians", [q], ["q"], [foot_jac], ["J_feet"]),
@@ -543,7 +549,8 @@ class PlanarModel:
         per-motor torques, ``f`` (4) ground forces on the feet ``[front_x, front_z, rear_x,
         rear_z]``. Per-leg 2D points are flattened row-major the same way. Outputs:
 
-        - ``mass_matrix(q)`` -> (7, 7); ``nonlinear_effects(q, v)``, ``gravity(q)`` -> (7, 1)
+        - ``mass_matrix(q)`` -> (7, 7); ``nonlinear_effects(q, v)``, ``coriolis(q, v)``,
+          ``gravity(q)`` -> (7, 1)
         - ``foot_positions(q)``, ``knee_positions(q)``, ``hip_positions(q)`` -> (4, 1)
         - ``foot_jacobians(q)`` -> (4, 7); ``foot_velocities(q, v)``,
           ``foot_jacobian_dot_v(q, v)`` -> (4, 1)
@@ -574,6 +581,13 @@ class PlanarModel:
         return self._numeric["nonlinear_effects"](_array("q", q, (7,)), _array("v", v, (7,)))[
             0
         ][:, 0]
+
+    def coriolis(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Return ``C(q, v) v`` (7,), the Coriolis and centrifugal generalized forces (N, N m).
+
+        Quadratic in ``v``: zero at rest; ``nonlinear_effects(q, v) - gravity(q)``.
+        """
+        return self._numeric["coriolis"](_array("q", q, (7,)), _array("v", v, (7,)))[0][:, 0]
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """Return ``g(q)`` (7,), the gradient of the potential energy."""

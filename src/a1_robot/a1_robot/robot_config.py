@@ -13,7 +13,6 @@ spacing (2 x 0.1805 m = 0.361 m) the legs are vertical in stance.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -26,6 +25,7 @@ from a1_robot.joint_order import JOINTS_PER_LEG, LEGS_SDK, SDK_JOINT_NAMES
 from a1_robot.robot_description import RobotVariant, variant_by_name
 from a1_robot.sagittal_leg import foot_offset_m, thigh_joint_positions_in_trunk_m
 from a1_robot.urdf import foot_collision_radius_m, urdf_joint_limits
+from a1_robot.yaml_checks import YamlChecks
 
 ROBOT_CONFIG_FILE = "robot.yaml"
 FEET_UNDER_HIPS_TOLERANCE_M = 1e-3
@@ -108,26 +108,15 @@ def load_robot_config(path: str | Path | None = None) -> RobotConfig:
     except (OSError, yaml.YAMLError) as exc:
         raise RobotConfigError(f"{path}: cannot read robot config: {exc}") from exc
 
-    def fail(key: str, problem: str) -> RobotConfigError:
-        return RobotConfigError(f"{path}: key '{key}': {problem}")
-
-    def mapping(value: Any, key: str, known: set[str]) -> dict[str, Any]:
-        if not isinstance(value, dict):
-            raise fail(key, f"must be a mapping, got {type(value).__name__}")
-        unknown = sorted(set(value) - known)
-        if unknown:
-            raise fail(f"{key}.{unknown[0]}" if key else unknown[0], "unknown key")
-        missing = sorted(known - set(value))
-        if missing:
-            raise fail(f"{key}.{missing[0]}" if key else missing[0], "missing")
-        return value
-
-    def number(value: Any, key: str) -> float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise fail(key, f"must be a number, got {value!r}")
-        if not math.isfinite(value):
-            raise fail(key, f"must be finite, got {value!r}")
-        return float(value)
+    checks = YamlChecks(
+        path,
+        RobotConfigError,
+        not_number="must be a number, got {value}",
+        not_finite="must be finite, got {value}",
+    )
+    fail = checks.fail
+    number = checks.number
+    mapping = checks.exact_mapping
 
     def triple(value: Any, key: str) -> tuple[float, float, float]:
         if not isinstance(value, list) or len(value) != len(JOINTS_PER_LEG):

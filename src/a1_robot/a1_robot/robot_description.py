@@ -62,7 +62,10 @@ def _urdf_pinocchio_model() -> pin.Model:
 
 @dataclass(frozen=True)
 class TrunkInertial:
-    """Mass properties of the trunk body, expressed in the trunk frame (SI units)."""
+    """Mass properties of the trunk body, expressed in the trunk frame (SI units).
+
+    The arrays are read-only: :func:`trunk_body_inertial` is cached, so every caller shares them.
+    """
 
     mass_kg: float
     com_m: np.ndarray
@@ -84,7 +87,11 @@ def trunk_body_inertial(variant: RobotVariant = NOMINAL_VARIANT) -> TrunkInertia
         if variant.trunk_inertia_kg_m2 is None
         else np.diag(variant.trunk_inertia_kg_m2)
     )
-    return TrunkInertial(mass_kg=float(mass), com_m=np.array(root.lever), inertia_kg_m2=inertia)
+    com = np.array(root.lever, dtype=np.float64)
+    inertia = np.array(inertia, dtype=np.float64)
+    com.setflags(write=False)
+    inertia.setflags(write=False)
+    return TrunkInertial(mass_kg=float(mass), com_m=com, inertia_kg_m2=inertia)
 
 
 @functools.cache

@@ -56,22 +56,48 @@ class JointLimit:
     velocity_rad_s: float
 
 
+LIMIT_ATTRIBUTES = ("lower", "upper", "effort", "velocity")
+"""The ``<limit>`` attributes a revolute joint must state (the URDF spec requires them)."""
+
+
 @functools.cache
 def urdf_joint_limits() -> dict[str, JointLimit]:
     """Return the ``<limit>`` of every revolute joint of the A1 URDF, by joint name."""
-    root = ET.parse(a1_urdf_path()).getroot()
+    return joint_limits_from_urdf(a1_urdf_path())
+
+
+def joint_limits_from_urdf(path: pathlib.Path) -> dict[str, JointLimit]:
+    """Return the ``<limit>`` of every revolute joint of the URDF at ``path``, by joint name.
+
+    Raises:
+        ValueError: a revolute joint without ``<limit>``, or a limit attribute missing or not a
+            number; the message names the file, the joint and the attribute.
+    """
+    root = ET.parse(path).getroot()
     limits: dict[str, JointLimit] = {}
     for joint in root.iter("joint"):
         if joint.get("type") != "revolute":
             continue
+        name = joint.get("name", "")
         lim = joint.find("limit")
         if lim is None:
-            raise ValueError(f"{a1_urdf_path()}: revolute joint {joint.get('name')} has no <limit>")
-        limits[joint.get("name", "")] = JointLimit(
-            lower_rad=float(lim.get("lower", "nan")),
-            upper_rad=float(lim.get("upper", "nan")),
-            effort_nm=float(lim.get("effort", "nan")),
-            velocity_rad_s=float(lim.get("velocity", "nan")),
+            raise ValueError(f"{path}: revolute joint {name} has no <limit>")
+        values = {}
+        for attribute in LIMIT_ATTRIBUTES:
+            text = lim.get(attribute)
+            if text is None:
+                raise ValueError(f"{path}: joint {name}: <limit> has no '{attribute}' attribute")
+            try:
+                values[attribute] = float(text)
+            except ValueError:
+                raise ValueError(
+                    f"{path}: joint {name}: <limit> '{attribute}' is not a number: {text!r}"
+                ) from None
+        limits[name] = JointLimit(
+            lower_rad=values["lower"],
+            upper_rad=values["upper"],
+            effort_nm=values["effort"],
+            velocity_rad_s=values["velocity"],
         )
     return limits
 

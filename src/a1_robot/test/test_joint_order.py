@@ -1,5 +1,7 @@
 """Joint-order maps between the SDK motor order and Pinocchio's order."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -62,3 +64,17 @@ def test_permutation_rejects_mismatched_names():
         permutation(["a", "a"], ["a", "a"])
     with pytest.raises(ValueError, match="joint name lists differ"):
         JointOrderMap(SDK_JOINT_NAMES[:11])
+
+
+@pytest.mark.parametrize("shape", [(11,), (13,), (12, 3), (), (0,)])
+def test_maps_refuse_an_array_whose_last_axis_is_not_12(pin_map, shape):
+    bad = np.zeros(shape)
+    for convert in (pin_map.to_sdk, pin_map.from_sdk):
+        with pytest.raises(ValueError, match=re.escape(f"12 joints, got shape {shape}")):
+            convert(bad)
+
+
+def test_maps_reorder_batches_along_the_last_axis(pin_map):
+    batch = np.arange(36.0).reshape(3, 12)
+    np.testing.assert_array_equal(pin_map.to_sdk(pin_map.from_sdk(batch)), batch)
+    np.testing.assert_array_equal(pin_map.from_sdk(batch)[1], pin_map.from_sdk(batch[1]))

@@ -11,6 +11,7 @@ from a1_robot.param_schema import (
     check_specs,
     check_value,
     coerce_value,
+    ipv4_address_problem,
     load_param_file,
     type_name,
 )
@@ -102,3 +103,15 @@ NODE_FILES = sorted((REPO / "config").glob("*_node.yaml"))
 @pytest.mark.parametrize("path", NODE_FILES, ids=lambda p: p.name)
 def test_shipped_node_files_load(path):
     assert load_param_file(path, path.stem)
+
+
+@pytest.mark.parametrize("value", ["127.0.0.1", "192.168.123.10", "0.0.0.0"])
+def test_a_dotted_ipv4_address_passes_the_address_check(value):
+    assert ipv4_address_problem(value) is None
+
+
+@pytest.mark.parametrize("value", ["robot.local", "localhost", "192.168.123", "::1", "", 8080])
+def test_host_names_and_other_values_fail_the_address_check(value):
+    assert ipv4_address_problem(value) == "not a dotted IPv4 address"
+    with pytest.raises(ParameterConfigError, match="not a dotted IPv4 address"):
+        check_value("robot_host", ParamSpec("x", check=ipv4_address_problem), value, "test")

@@ -113,6 +113,24 @@ def test_nonlinear_effects_and_gravity_match_pinocchio(setup):
         np.testing.assert_allclose(planar.gravity(q), lifted.T.T @ g3, rtol=0, atol=TOL)
 
 
+def test_coriolis_matches_pinocchio_and_is_h_minus_g(setup):
+    _, planar, model = setup
+    data = model.createData()
+    for q, v in random_states(3):
+        lifted = Lifted(model, q, v)
+        m3 = mass_matrix_3d(model, data, lifted.q3)
+        h3 = pin.nonLinearEffects(model, data, lifted.q3, lifted.v3)
+        g3 = pin.computeGeneralizedGravity(model, data, lifted.q3)
+        expected = lifted.T.T @ (m3 @ lifted.tdot_v + h3 - g3)
+        coriolis = planar.coriolis(q, v)
+        np.testing.assert_allclose(coriolis, expected, rtol=0, atol=TOL)
+        np.testing.assert_allclose(
+            coriolis, planar.nonlinear_effects(q, v) - planar.gravity(q), rtol=0, atol=1e-12
+        )
+        np.testing.assert_allclose(planar.coriolis(q, 2.0 * v), 4.0 * coriolis, atol=1e-9)
+        np.testing.assert_array_equal(planar.coriolis(q, np.zeros(7)), np.zeros(7))
+
+
 def test_total_mass_matches_pinocchio(setup):
     _, planar, model = setup
     assert planar.total_mass_kg == pytest.approx(pin.computeTotalMass(model), abs=1e-12)
@@ -425,7 +443,8 @@ def test_symbolic_and_numeric_agree():
     planar = PlanarModel()
     functions = planar.casadi_functions()
     expected_names = {
-        "mass_matrix", "nonlinear_effects", "gravity", "foot_positions", "foot_jacobians",
+        "mass_matrix", "nonlinear_effects", "coriolis", "gravity", "foot_positions",
+        "foot_jacobians",
         "foot_jacobian_dot_v", "foot_velocities", "knee_positions", "hip_positions",
         "trunk_corners", "com_position", "com_velocity", "centroidal_angular_momentum",
         "actuation_matrix", "leg_joint_torques_from_force",

@@ -154,3 +154,49 @@ def test_trunk_mass_is_what_makes_12_kg():
         PAPER_TOTAL_MASS_KG - legs, abs=1e-12
     )
     assert robot_description.TRUNK_FRAME in [f.name for f in pinocchio_model().frames]
+
+
+URDF_JOINT = """<robot name="r">
+  <link name="a"/><link name="b"/>
+  <joint name="knee" type="revolute">
+    <parent link="a"/><child link="b"/><axis xyz="0 1 0"/>
+    <limit {limit}/>
+  </joint>
+</robot>
+"""
+FULL_LIMIT = {"lower": "-1.5", "upper": "0.5", "effort": "33.5", "velocity": "21"}
+
+
+def write_urdf(tmp_path, **limit):
+    path = tmp_path / "robot.urdf"
+    attributes = " ".join(f'{k}="{v}"' for k, v in limit.items())
+    path.write_text(URDF_JOINT.format(limit=attributes))
+    return path
+
+
+def test_joint_limits_read_every_attribute(tmp_path):
+    limits = urdf.joint_limits_from_urdf(write_urdf(tmp_path, **FULL_LIMIT))
+    assert limits == {"knee": urdf.JointLimit(-1.5, 0.5, 33.5, 21.0)}
+
+
+@pytest.mark.parametrize("attribute", ["lower", "upper", "effort", "velocity"])
+def test_a_missing_limit_attribute_names_the_joint_and_the_attribute(tmp_path, attribute):
+    limit = {k: v for k, v in FULL_LIMIT.items() if k != attribute}
+    path = write_urdf(tmp_path, **limit)
+    with pytest.raises(ValueError, match=rf"joint knee: <limit> has no '{attribute}' attribute"):
+        urdf.joint_limits_from_urdf(path)
+
+
+def test_a_non_numeric_limit_names_the_joint_and_the_attribute(tmp_path):
+    path = write_urdf(tmp_path, **{**FULL_LIMIT, "effort": "strong"})
+    with pytest.raises(ValueError, match=r"joint knee: <limit> 'effort' is not a number"):
+        urdf.joint_limits_from_urdf(path)
+
+
+def test_trunk_body_inertial_arrays_are_read_only():
+    for variant in (NOMINAL_VARIANT, URDF_VARIANT):
+        trunk = trunk_body_inertial(variant)
+        for array in (trunk.com_m, trunk.inertia_kg_m2):
+            assert not array.flags.writeable
+            with pytest.raises(ValueError, match="read-only"):
+                array[0] = 1.0

@@ -48,6 +48,7 @@ from a1_robot.joint_order import LEGS_SDK, SDK_JOINT_NAMES, JointOrderMap
 from a1_robot.robot_config import RobotConfig, load_robot_config
 from a1_robot.robot_description import RobotVariant, trunk_body_inertial, variant_by_name
 from a1_robot.sagittal_leg import leg_ik_rad, thigh_joint_positions_in_trunk_m
+from a1_robot.static_stance import static_stance
 from a1_robot.urdf import a1_urdf_path, foot_collision_radius_m, urdf_joint_limits
 
 TIMESTEP_S = 0.001
@@ -77,8 +78,13 @@ ROBOT_CONTYPE, ROBOT_CONAFFINITY = 1, 2
 TERRAIN_CONTYPE, TERRAIN_CONAFFINITY = 2, 1
 """Robot-terrain pairs collide (1 & 1); robot-robot (1 & 2) and terrain-terrain (2 & 1) do not."""
 
-SETTLE_S = 1.5
-"""How long :func:`reset_standing` holds the stance with joint PD before declaring it at rest."""
+CONTACT_SETTLE_S = 0.2
+"""Longest (and default) contact settle of :func:`reset_standing` [s]: the feet, placed just
+touching, sink into MuJoCo's soft contacts until these carry the weight (about 1 mm), no more."""
+SETTLE_DAMPING = 20.0
+"""Viscous damping on every degree of freedom during the contact settle only [N s/m, N m s/rad]:
+it brings the robot to rest within :data:`CONTACT_SETTLE_S` (the PD's own damping leaves a
+slow fore-aft rocking); the model's damping (none) is restored afterwards."""
 _PLACEMENT_TOLERANCE_M = 1e-6
 
 
@@ -240,6 +246,8 @@ def _add_payload(
     body.pos = [float(com[0]), float(com[1]), top_z + half[2]]
     body.explicitinertial = True
     body.mass = mass_kg
+    # The box's centre. Must be set: MjSpec's unset ipos puts the inertia at twice ``pos``.
+    body.ipos = [0.0, 0.0, 0.0]
     sx, sy, sz = PAYLOAD_SIZE_M
     body.fullinertia = [
         mass_kg * (sy * sy + sz * sz) / 12.0,
@@ -427,11 +435,18 @@ def apply_joint_pd(
     q_des_sdk: np.ndarray,
     kp_sdk: np.ndarray,
     kd_sdk: np.ndarray,
+    tau_ff_sdk: np.ndarray | None = None,
 ) -> np.ndarray:
-    """Set the motors to ``kp (q_des - q) - kd dq`` (SDK order, clipped); returns the torques."""
+    """Set the motors to ``tau_ff + kp (q_des - q) - kd dq`` (SDK order, clipped); returns them.
+
+    ``tau_ff_sdk`` defaults to no feed-forward.
+    """
     q = data.qpos[sim.qpos_adr_sdk]
     dq = data.qvel[sim.dof_adr_sdk]
-    return set_motor_torques_sdk(sim, data, kp_sdk * (q_des_sdk - q) - kd_sdk * dq)
+    tau = kp_sdk * (q_des_sdk - q) - kd_sdk * dq
+    if tau_ff_sdk is not None:
+        tau = tau + tau_ff_sdk
+    return set_motor_torques_sdk(sim, data, tau)
 
 
 def standing_joint_angles_sdk(sim: SimModel, stone_index: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -465,19 +480,37 @@ def standing_joint_angles_sdk(sim: SimModel, stone_index: int = 0) -> tuple[np.n
     return trunk, angles
 
 
+def standing_feedforward_sdk(sim: SimModel, stone_index: int = 0) -> np.ndarray:
+    """Return the (12,) gravity feed-forward torques [N m] of the standing pose on a stone.
+
+    :func:`a1_robot.static_stance.static_stance` of :func:`standing_joint_angles_sdk` for the
+    robot the controllers are built for (``sim.robot.variant``, the nominal robot): neither the
+    course's payload nor a simulated mass variant (``sim.variant``) is known to them.
+    """
+    _, angles = standing_joint_angles_sdk(sim, stone_index)
+    return static_stance(angles, sim.robot.variant).joint_torques_nm_sdk
+
+
 def reset_standing(
-    sim: SimModel, data: mujoco.MjData, stone_index: int = 0, settle_s: float = SETTLE_S
+    sim: SimModel, data: mujoco.MjData, stone_index: int = 0, settle_s: float = CONTACT_SETTLE_S
 ) -> None:
     """Reset ``data`` to the robot standing at rest on a stone (default the first).
 
-    Places the robot in :func:`standing_joint_angles_sdk` with the feet touching the footholds,
-    holds that pose with the configured standing joint PD for ``settle_s`` so contacts and
-    joints settle under gravity, then zeroes the velocities and the time. ``data.ctrl`` keeps
-    the last holding torques.
+    Places the robot in :func:`standing_joint_angles_sdk`, the designed stance (trunk level at
+    the stance height, feet just touching their footholds), then lets the contacts settle for
+    ``settle_s`` under the standing controller (joint PD of ``standing_pd`` plus the gravity
+    feed-forward :func:`standing_feedforward_sdk`) with :data:`SETTLE_DAMPING` on every degree
+    of freedom, and zeroes the velocities and the time. The settle is only the feet sinking
+    into the soft contacts; it is capped at :data:`CONTACT_SETTLE_S` so a stance check measured
+    from the designed height cannot hide a sag in it. ``data.ctrl`` keeps the last holding
+    torques; ``sim.model`` is unchanged afterwards.
 
     Raises:
+        ValueError: if ``settle_s`` is not in ``[0, CONTACT_SETTLE_S]``.
         RuntimeError: if MuJoCo's kinematics put a foot off its foothold (a model mismatch).
     """
+    if not 0.0 <= settle_s <= CONTACT_SETTLE_S:
+        raise ValueError(f"settle_s must be in [0, {CONTACT_SETTLE_S}] s, got {settle_s}")
     model = sim.model
     mujoco.mj_resetData(model, data)
     trunk, angles = standing_joint_angles_sdk(sim, stone_index)
@@ -498,9 +531,16 @@ def reset_standing(
                 "the sagittal IK and the MuJoCo model disagree"
             )
     kp, kd = sim.robot.standing_gains_sdk()
-    for _ in range(round(settle_s / model.opt.timestep)):
-        apply_joint_pd(sim, data, angles, kp, kd)
-        mujoco.mj_step(model, data)
+    tau_ff = standing_feedforward_sdk(sim, stone_index)
+    apply_joint_pd(sim, data, angles, kp, kd, tau_ff)
+    model_damping = model.dof_damping.copy()
+    model.dof_damping[:] = SETTLE_DAMPING
+    try:
+        for _ in range(round(settle_s / model.opt.timestep)):
+            apply_joint_pd(sim, data, angles, kp, kd, tau_ff)
+            mujoco.mj_step(model, data)
+    finally:
+        model.dof_damping[:] = model_damping
     data.qvel[:] = 0.0
     data.time = 0.0
     mujoco.mj_forward(model, data)

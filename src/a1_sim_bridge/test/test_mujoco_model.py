@@ -15,6 +15,7 @@ from a1_robot.robot_description import (
     total_mass_kg,
     trunk_body_inertial,
 )
+from a1_robot.static_stance import static_stance
 from a1_robot.urdf import foot_collision_radius_m, urdf_joint_limits
 from a1_sim_bridge.contact_queries import (
     body_geoms_touching_terrain,
@@ -24,6 +25,7 @@ from a1_sim_bridge.contact_queries import (
     foot_positions_m,
 )
 from a1_sim_bridge.mujoco_model import (
+    CONTACT_SETTLE_S,
     FLOOR_DEPTH_M,
     IMU_ACCELEROMETER_SENSOR,
     IMU_GYRO_SENSOR,
@@ -34,11 +36,14 @@ from a1_sim_bridge.mujoco_model import (
     joint_positions_sdk,
     reset_standing,
     set_motor_torques_sdk,
+    standing_feedforward_sdk,
     standing_joint_angles_sdk,
 )
-from a1_sim_bridge.stance_hold import MAX_TRUNK_HEIGHT_DRIFT_M, hold_stance
+from a1_sim_bridge.stance_hold import hold_stance
 
 GRAVITY_M_S2 = 9.81
+ISSUE_MAX_DRIFT_M = 0.01
+"""The issue's stance-hold criterion: trunk height within 1 cm for 2 s (not imported)."""
 
 
 def course(name):
@@ -228,25 +233,65 @@ def test_reset_standing_puts_the_feet_on_the_footholds_at_rest(name, stone_index
     assert not body_geoms_touching_terrain(sim, data)
     assert data.time == 0.0 and not np.any(data.qvel)
     trunk, _ = standing_joint_angles_sdk(sim, stone_index)
-    assert data.qpos[2] == pytest.approx(trunk[2], abs=0.015)  # PD sag under gravity
+    assert CONTACT_SETTLE_S <= 0.2
+    # only the brief contact settle: the feet sink into the soft contacts by a few mm
+    assert trunk[2] - 0.003 < data.qpos[2] < trunk[2]
     mujoco.mj_step(sim.model, data)  # the held torques are on the motors already
     assert np.abs(data.qvel).max() < 0.05
 
 
-@pytest.mark.parametrize("name", ["case1", "case3", "experiment_box"])
-def test_joint_pd_holds_the_stance_for_two_seconds(name):
-    sim = build_sim_model(course(name))
+def test_reset_standing_refuses_a_long_settle(case1_sim):
+    data = mujoco.MjData(case1_sim.model)
+    with pytest.raises(ValueError, match="settle_s"):
+        reset_standing(case1_sim, data, settle_s=1.5)
+    reset_standing(case1_sim, data, settle_s=0.0)  # placed exactly, not settled at all
+    trunk, angles = standing_joint_angles_sdk(case1_sim)
+    np.testing.assert_allclose(data.qpos[:3], trunk, atol=1e-12)
+    np.testing.assert_allclose(joint_positions_sdk(case1_sim, data), angles, atol=1e-12)
+
+
+def test_the_feedforward_is_the_nominal_robots_only():
+    case1 = build_sim_model(course("case1"))
+    nominal = standing_feedforward_sdk(case1)
+    _, angles = standing_joint_angles_sdk(case1)
+    expected = static_stance(angles, NOMINAL_VARIANT).joint_torques_nm_sdk
+    np.testing.assert_array_equal(nominal, expected)
+    # neither the course's payload nor a heavier simulated robot is known to the controller
+    case3 = build_sim_model(course("case3"))
+    np.testing.assert_array_equal(standing_feedforward_sdk(case3), nominal)
+    heavy = build_sim_model(course("case1"), variant=URDF_VARIANT)
+    np.testing.assert_array_equal(standing_feedforward_sdk(heavy), nominal)
+
+
+@pytest.mark.parametrize("path", shipped_course_paths(), ids=lambda p: p.stem)
+def test_the_standing_controller_holds_the_stance_for_two_seconds(path):
+    sim = build_sim_model(load_course(path))
     data = mujoco.MjData(sim.model)
     reset_standing(sim, data)
+    designed, _ = standing_joint_angles_sdk(sim)
     result = hold_stance(sim, data, 2.0)
     assert result.duration_s == pytest.approx(2.0)
-    assert result.max_trunk_height_drift_m < MAX_TRUNK_HEIGHT_DRIFT_M
+    assert result.trunk_height_designed_m == designed[2]  # drift measured from the design
+    assert abs(result.trunk_height_start_m - designed[2]) <= result.max_trunk_height_drift_m
+    assert abs(data.qpos[2] - designed[2]) <= result.max_trunk_height_drift_m
+    assert result.max_trunk_height_drift_m < ISSUE_MAX_DRIFT_M
     assert np.all(result.feet_always_on_stone) and not result.body_geoms_touched
     assert result.held
     assert result.max_abs_torque_nm < 33.5
     weight = sim.model.body_mass.sum() * GRAVITY_M_S2
     assert foot_contact_forces_n(sim, data).sum() == pytest.approx(weight, rel=0.02)
     assert np.all(feet_in_contact(sim, data))
+
+
+def test_the_feedforward_removes_most_of_the_pd_sag(case1_sim):
+    drifts = {}
+    for feedforward in (True, False):
+        data = mujoco.MjData(case1_sim.model)
+        reset_standing(case1_sim, data)
+        drifts[feedforward] = hold_stance(
+            case1_sim, data, 2.0, gravity_feedforward=feedforward
+        ).max_trunk_height_drift_m
+    assert drifts[True] < 0.25 * drifts[False]
 
 
 def test_without_torque_the_robot_collapses_and_the_hold_says_so(case1_sim):
@@ -257,15 +302,15 @@ def test_without_torque_the_robot_collapses_and_the_hold_says_so(case1_sim):
     limp = build_sim_model(course("case1"), robot=kp_tiny)
     limp_data = mujoco.MjData(limp.model)
     limp_data.qpos[:] = data.qpos
-    result = hold_stance(limp, limp_data, 1.0)
+    result = hold_stance(limp, limp_data, 1.0, gravity_feedforward=False)
     assert not result.held
-    assert result.trunk_height_end_m < start - MAX_TRUNK_HEIGHT_DRIFT_M
+    assert result.trunk_height_end_m < start - ISSUE_MAX_DRIFT_M
 
 
 def test_imu_sensors_at_rest(case1_sim):
     data = mujoco.MjData(case1_sim.model)
     reset_standing(case1_sim, data)
-    hold_stance(case1_sim, data, 0.2)
+    hold_stance(case1_sim, data, 1.0)  # the small rocking after the contact settle dies out
     mujoco.mj_forward(case1_sim.model, data)  # sensors of the current state (mj_step: previous)
     assert case1_sim.model.site_bodyid[case1_sim.imu_site_id] == case1_sim.trunk_body_id
     quat = data.sensor(IMU_QUAT_SENSOR).data

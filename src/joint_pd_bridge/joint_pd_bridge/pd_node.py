@@ -10,24 +10,13 @@ and sends nothing yet; the loop, the UDP client and the topics come with the PD 
 
 from __future__ import annotations
 
-import ipaddress
-
 from rclpy.node import Node
 
-from a1_robot.param_schema import ParamValue
+from a1_robot.param_schema import ipv4_address_problem
 from a1_robot.ros.node_main import run_node
 from a1_robot.ros.params import ParamSpec, declare_node_parameters
 
 NODE_NAME = "pd_node"
-
-
-def _ipv4_address(value: ParamValue) -> str | None:
-    """A dotted IPv4 address (no host names: the loop must never block on DNS)."""
-    try:
-        ipaddress.IPv4Address(str(value))
-    except ValueError:
-        return "not a dotted IPv4 address"
-    return None
 
 
 PARAM_SPECS: dict[str, ParamSpec] = {
@@ -37,7 +26,7 @@ PARAM_SPECS: dict[str, ParamSpec] = {
     ),
     "robot_host": ParamSpec(
         "IPv4 address of the A1 low-level UDP endpoint: the simulator or the robot",
-        read_only=True, check=_ipv4_address,
+        read_only=True, check=ipv4_address_problem,
     ),
     "robot_port": ParamSpec(
         "UDP port of that endpoint", read_only=True, min_value=1, max_value=65535,
