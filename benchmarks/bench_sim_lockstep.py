@@ -36,8 +36,9 @@ from pathlib import Path
 
 import numpy as np
 
-from a1_robot.lowlevel import LowCmd, decode_lowcmd, decode_lowstate, encode_lowcmd
+from a1_robot.lowlevel import decode_lowcmd, decode_lowstate, encode_lowcmd
 from a1_robot.robot_config import load_robot_config
+from joint_pd_bridge.stance_command import stance_lowcmd
 
 TARGET_STEPS_PER_S = 3000.0
 READY_LINE = "serving the A1 low-level UDP protocol on"
@@ -50,14 +51,7 @@ REPLY_TIMEOUT_S = 2.0
 
 def stance_frame() -> bytes:
     """The LowCmd of a joint PD stance (config/robot.yaml's standing gains)."""
-    robot = load_robot_config()
-    kp, kd = robot.standing_gains_sdk()
-    cmd = LowCmd()
-    cmd.q[:12] = robot.stance_joint_angles_sdk()
-    cmd.dq[:12] = 0.0
-    cmd.kp[:12] = kp
-    cmd.kd[:12] = kd
-    return encode_lowcmd(cmd)
+    return encode_lowcmd(stance_lowcmd(load_robot_config(), gravity_feedforward=False))
 
 
 def free_udp_port() -> int:

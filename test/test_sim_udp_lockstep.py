@@ -16,19 +16,16 @@ import pytest
 
 from a1_robot.interfaces import DIAGNOSTICS, GROUND_TRUTH_ODOM
 from a1_robot.lowlevel import (
-    LOWCMD_LENGTH,
     MODE_OFF,
-    MODE_SERVO,
-    POS_STOP_F,
-    VEL_STOP_F,
     LowCmd,
     a1_crc32,
     decode_lowcmd,
     encode_lowcmd,
 )
-from a1_robot.lowlevel.layout import LOWCMD_DTYPE, field_byte_indices
+from a1_robot.lowlevel.fuzzing import crc_valid_random_lowcmd_frame
 from a1_robot.robot_config import load_robot_config
 from a1_robot.robot_description import total_mass_kg
+from joint_pd_bridge.stance_command import stance_lowcmd
 from joint_pd_bridge.udp_client import A1UdpClient
 
 pytestmark = pytest.mark.integration
@@ -160,14 +157,8 @@ def sim(node_runner, ros_domain_id, tmp_path):
 
 
 def stance_command() -> LowCmd:
-    robot = load_robot_config()
-    kp, kd = robot.standing_gains_sdk()
-    cmd = LowCmd()
-    cmd.q[:12] = robot.stance_joint_angles_sdk()
-    cmd.dq[:12] = 0.0
-    cmd.kp[:12] = kp
-    cmd.kd[:12] = kd
-    return cmd
+    """The standing command, joint PD only (no gravity feed-forward)."""
+    return stance_lowcmd(load_robot_config(), gravity_feedforward=False)
 
 
 def step(client: A1UdpClient, cmd: LowCmd):
@@ -268,45 +259,12 @@ def test_ten_thousand_random_and_truncated_frames_do_not_crash_it(sim):
     assert values["steps"] == "1" and values["dropped"] == "10000"
 
 
-_SPECIAL_TARGETS = np.array(
-    [np.inf, -np.inf, 3.4e38, -1e20, 2.1e9, -2.1e9, 1e5, -3e3, POS_STOP_F, VEL_STOP_F, 0.0],
-    dtype=np.float32,
-)
-
-
-def crc_valid_random_frame(rng: np.random.Generator) -> bytes:
-    """A LowCmd frame that passes every frame check and carries garbage values.
-
-    q, dq: normal angles, random float32 bit patterns or special values (inf, huge below and
-    beyond PosStopF/VelStopF), a NaN in 5 % of frames; tau, Kp, Kd: any i16 (negative gains
-    too); modes: mostly servo, else off or unknown; header, LEDs, remote: random bytes.
-    """
-    frame = bytearray(rng.bytes(LOWCMD_LENGTH))
-    frame[0] = 0xFF
-    wire = np.frombuffer(frame, dtype=np.uint8)
-    targets = rng.uniform(-3.0, 3.0, 40).astype(np.float32)
-    kind = rng.integers(0, 4, 40)
-    targets[kind == 1] = rng.integers(0, 2**32, int(np.sum(kind == 1)), dtype=np.uint32).view(
-        np.float32
-    )
-    targets[kind == 2] = rng.choice(_SPECIAL_TARGETS, int(np.sum(kind == 2)))
-    if rng.random() < 0.05:
-        targets[int(rng.integers(0, 40))] = np.nan
-    wire[field_byte_indices(LOWCMD_DTYPE, ("motor", "q"))] = targets[:20].view(np.uint8)
-    wire[field_byte_indices(LOWCMD_DTYPE, ("motor", "dq"))] = targets[20:].view(np.uint8)
-    modes = rng.choice(np.array([MODE_SERVO, MODE_SERVO, MODE_SERVO, MODE_OFF, 0x05],
-                                dtype=np.uint8), 20)
-    wire[field_byte_indices(LOWCMD_DTYPE, ("motor", "mode"))] = modes
-    frame[606:610] = a1_crc32(bytes(frame[:604])).to_bytes(4, "little")
-    return bytes(frame)
-
-
 def test_fuzzed_frames_that_pass_the_crc_never_break_the_lockstep(sim):
     client, listener, started = sim
     rng = np.random.default_rng(23)
     tick, refused = 0, 0
     for _ in range(1000):
-        frame = crc_valid_random_frame(rng)
+        frame = crc_valid_random_lowcmd_frame(rng)
         cmd = decode_lowcmd(frame)
         assert client.send_frame(frame)
         if np.isnan(cmd.q[:12]).any() or np.isnan(cmd.dq[:12]).any():

@@ -8,7 +8,6 @@ from a1_robot.course import load_course, resolve_course_path
 from a1_robot.joint_order import SDK_JOINT_NAMES
 from a1_robot.lowlevel import MODE_OFF, POS_STOP_F, VEL_STOP_F, CommandValueError, LowCmd
 from a1_robot.robot_config import load_robot_config
-from a1_robot.static_stance import static_stance
 from a1_sim_bridge.contact_queries import feet_on_stone
 from a1_sim_bridge.mujoco_model import build_sim_model
 from a1_sim_bridge.sim_core import (
@@ -22,6 +21,7 @@ from a1_sim_bridge.sim_core import (
     rpy_from_quaternion,
     true_course,
 )
+from joint_pd_bridge.stance_command import stance_lowcmd
 
 GRAVITY_M_S2 = 9.81
 TORQUE_LIMIT_NM = 33.5
@@ -34,15 +34,7 @@ def core():
 
 def stance_command() -> LowCmd:
     """The standing controller as a LowCmd: joint PD plus the nominal gravity feed-forward."""
-    robot = load_robot_config()
-    kp, kd = robot.standing_gains_sdk()
-    cmd = LowCmd()
-    cmd.q[:12] = robot.stance_joint_angles_sdk()
-    cmd.dq[:12] = 0.0
-    cmd.kp[:12] = kp
-    cmd.kd[:12] = kd
-    cmd.tau[:12] = static_stance(cmd.q[:12], robot.variant).joint_torques_nm_sdk
-    return cmd
+    return stance_lowcmd(load_robot_config())
 
 
 def off_command() -> LowCmd:

@@ -8,18 +8,13 @@ import pytest
 
 from a1_robot.course import load_course, resolve_course_path
 from a1_robot.lowlevel import (
-    LOWCMD_LENGTH,
-    MODE_OFF,
-    MODE_SERVO,
-    POS_STOP_F,
-    VEL_STOP_F,
     LowCmd,
     a1_crc32,
     decode_lowcmd,
     decode_lowstate,
     encode_lowcmd,
 )
-from a1_robot.lowlevel.layout import LOWCMD_DTYPE, field_byte_indices
+from a1_robot.lowlevel.fuzzing import crc_valid_random_lowcmd_frame
 from a1_sim_bridge.mujoco_model import build_sim_model
 from a1_sim_bridge.sim_core import SimCore
 from a1_sim_bridge.udp_server import LockstepUdpServer
@@ -108,41 +103,6 @@ def test_ten_thousand_random_and_truncated_frames_change_nothing(server):
     assert decode_lowstate(server.handle(valid, CLIENT, now_s=0.0)).tick == 1000
 
 
-_SPECIAL_TARGETS = np.array(
-    [np.inf, -np.inf, 3.4e38, -1e20, 2.1e9, -2.1e9, 1e5, -3e3, POS_STOP_F, VEL_STOP_F, 0.0],
-    dtype=np.float32,
-)
-
-
-def crc_valid_random_frame(rng: np.random.Generator) -> bytes:
-    """A LowCmd frame that passes length, levelFlag and CRC, with garbage a sender could put in.
-
-    q and dq: normal angles, random float32 bit patterns (NaN, inf, denormals, huge) or special
-    values (inf, huge below and beyond PosStopF/VelStopF); 5 % of frames get a NaN in a random
-    slot. tau, Kp, Kd: any i16, negative gains included. Modes: mostly servo, else off or any
-    byte. Header, LEDs and remote: random.
-    """
-    frame = bytearray(rng.bytes(LOWCMD_LENGTH))
-    frame[0] = 0xFF
-    wire = np.frombuffer(frame, dtype=np.uint8)
-    targets = rng.uniform(-3.0, 3.0, 40).astype(np.float32)
-    kind = rng.integers(0, 4, 40)
-    targets[kind == 1] = rng.integers(0, 2**32, int(np.sum(kind == 1)), dtype=np.uint32).view(
-        np.float32
-    )
-    targets[kind == 2] = rng.choice(_SPECIAL_TARGETS, int(np.sum(kind == 2)))
-    if rng.random() < 0.05:
-        targets[int(rng.integers(0, 40))] = np.nan
-    wire[field_byte_indices(LOWCMD_DTYPE, ("motor", "q"))] = targets[:20].view(np.uint8)
-    wire[field_byte_indices(LOWCMD_DTYPE, ("motor", "dq"))] = targets[20:].view(np.uint8)
-    modes = rng.choice(np.array([MODE_SERVO, MODE_SERVO, MODE_SERVO, MODE_OFF, 0x05],
-                                dtype=np.uint8), 20)
-    modes[rng.random(20) < 0.05] = rng.integers(0, 256)
-    wire[field_byte_indices(LOWCMD_DTYPE, ("motor", "mode"))] = modes
-    frame[606:610] = a1_crc32(bytes(frame[:604])).to_bytes(4, "little")
-    return bytes(frame)
-
-
 def answerable(cmd: LowCmd) -> bool:
     """A command the robot applies: no NaN target on motors 0..11."""
     return not (np.isnan(cmd.q[:12]).any() or np.isnan(cmd.dq[:12]).any())
@@ -154,7 +114,7 @@ def test_fuzzed_frames_that_pass_the_crc_are_applied_safely_or_dropped(server, t
     rng = np.random.default_rng(21)
     tick, answered, refused, negative_gains = 0, 0, 0, 0
     for _ in range(3000):
-        frame = crc_valid_random_frame(rng)
+        frame = crc_valid_random_lowcmd_frame(rng)
         cmd = decode_lowcmd(frame)  # passes the checks: only its values are garbage
         negative_gains += bool((cmd.kd[:12] < 0).any() or (cmd.kp[:12] < 0).any())
         reply = server.handle(frame, CLIENT, now_s=0.0)
