@@ -49,7 +49,7 @@ from a1_robot.robot_config import RobotConfig, load_robot_config
 from a1_robot.robot_description import RobotVariant, trunk_body_inertial, variant_by_name
 from a1_robot.sagittal_leg import leg_ik_rad, thigh_joint_positions_in_trunk_m
 from a1_robot.static_stance import static_stance
-from a1_robot.urdf import a1_urdf_path, foot_collision_radius_m, urdf_joint_limits
+from a1_robot.urdf import JointLimit, a1_urdf_path, foot_collision_radius_m, urdf_joint_limits
 
 TIMESTEP_S = 0.001
 FLOOR_DEPTH_M = 1.0
@@ -58,6 +58,8 @@ PAYLOAD_SIZE_M = (0.15, 0.10, 0.04)
 """Full size (x, y, z) of the payload box; its mass comes from the course."""
 TORSIONAL_FRICTION = 0.005
 ROLLING_FRICTION = 0.0001
+STONE_RGBA = (0.45, 0.42, 0.38, 1.0)
+"""Colour (r, g, b, alpha in 0..1) of the stones, in MuJoCo and in ``sim_node``'s markers."""
 
 ROOT_JOINT = "root"
 TRUNK_BODY = "base"
@@ -112,7 +114,9 @@ class SimModel:
         qpos_adr_sdk: (12,) ``qpos`` index of each joint, SDK order.
         dof_adr_sdk: (12,) ``qvel``/``qfrc`` index of each joint, SDK order.
         actuator_id_sdk: (12,) ``ctrl`` index of each joint's motor, SDK order.
-        torque_limit_nm_sdk: (12,) motor torque limit, SDK order.
+        torque_limit_nm_sdk: (12,) motor torque limit [N m], SDK order: the URDF effort, the
+            one source of every motor clamp (the motors' control and force ranges, SimCore's
+            motor law).
         root_qpos_adr: ``qpos`` index of the free joint (x y z qw qx qy qz follow).
         root_dof_adr: ``qvel`` index of the free joint (world linear, then local angular).
         trunk_body_id: the trunk body (base + trunk + imu_link (+ payload)).
@@ -199,10 +203,12 @@ def _prepare_robot_geoms(spec: mujoco.MjSpec, friction: float) -> None:
         raise ValueError(f"URDF has no collision sphere for {missing}")
 
 
-def _add_motors(spec: mujoco.MjSpec) -> None:
-    limits = urdf_joint_limits()
-    for joint in SDK_JOINT_NAMES:
-        effort = limits[joint].effort_nm
+def _add_motors(
+    spec: mujoco.MjSpec, limits: dict[str, JointLimit], torque_limit_nm_sdk: np.ndarray
+) -> None:
+    """Add a motor per joint, ctrl and force limited to ``torque_limit_nm_sdk``; limit joints."""
+    for joint, limit_nm in zip(SDK_JOINT_NAMES, torque_limit_nm_sdk, strict=True):
+        effort = float(limit_nm)
         motor = spec.add_actuator()
         motor.name = joint.removesuffix("_joint") + "_motor"
         motor.target = joint
@@ -285,7 +291,7 @@ def _add_terrain(
                 type=mujoco.mjtGeom.mjGEOM_BOX,
                 pos=[stone.center_x_m, 0.0, floor_z + half_height],
                 size=[0.5 * stone.length_m, 0.5 * stone.width_m, half_height],
-                rgba=[0.45, 0.42, 0.38, 1.0],
+                rgba=list(STONE_RGBA),
             )
     _add_terrain_geom(
         spec,
@@ -350,7 +356,11 @@ def build_sim_model(
     spec.body(TRUNK_BODY).add_freejoint(name=ROOT_JOINT)
     _set_trunk_body_inertial(spec, variant)
     _prepare_robot_geoms(spec, friction)
-    _add_motors(spec)
+    limits = urdf_joint_limits()
+    torque_limit_nm_sdk = _read_only(
+        [limits[joint].effort_nm for joint in SDK_JOINT_NAMES], np.float64
+    )
+    _add_motors(spec, limits, torque_limit_nm_sdk)
     _add_imu(spec)
     if course.payload_kg > 0.0:
         _add_payload(spec, course.payload_kg, friction, variant)
@@ -388,7 +398,7 @@ def build_sim_model(
         qpos_adr_sdk=_read_only(model.jnt_qposadr[joint_ids]),
         dof_adr_sdk=_read_only(model.jnt_dofadr[joint_ids]),
         actuator_id_sdk=_read_only(actuator_ids),
-        torque_limit_nm_sdk=_read_only(model.actuator_ctrlrange[actuator_ids, 1], np.float64),
+        torque_limit_nm_sdk=torque_limit_nm_sdk,
         root_qpos_adr=int(model.jnt_qposadr[root]),
         root_dof_adr=int(model.jnt_dofadr[root]),
         trunk_body_id=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, TRUNK_BODY),
@@ -407,11 +417,6 @@ def build_sim_model(
 def joint_positions_sdk(sim: SimModel, data: mujoco.MjData) -> np.ndarray:
     """Return the (12,) joint angles in SDK order, rad."""
     return data.qpos[sim.qpos_adr_sdk].copy()
-
-
-def joint_velocities_sdk(sim: SimModel, data: mujoco.MjData) -> np.ndarray:
-    """Return the (12,) joint velocities in SDK order, rad/s."""
-    return data.qvel[sim.dof_adr_sdk].copy()
 
 
 def set_motor_torques_sdk(sim: SimModel, data: mujoco.MjData, tau_nm_sdk: np.ndarray) -> np.ndarray:

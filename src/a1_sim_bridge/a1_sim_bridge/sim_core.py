@@ -7,9 +7,10 @@ Motors (per SDK motor 0..11; slots 12..19 are ignored), as the A1's motor driver
 command:
 
 - mode ``MODE_SERVO`` (0x0A): ``tau + Kp (q_des - q) + Kd (dq_des - dq)``, clamped to the motor
-  torque limit (33.5 N m, from the model). ``|q_des| >= POS_STOP_F`` disables the position term,
-  ``|dq_des| >= VEL_STOP_F`` the velocity term. Any signed Kp and Kd the wire carries is applied,
-  negative ones included (positive feedback, bounded by the clamp, as on the real motor).
+  torque limit (33.5 N m: :attr:`SimModel.torque_limit_nm_sdk`, the URDF effort).
+  ``|q_des| >= POS_STOP_F`` disables the position term, ``|dq_des| >= VEL_STOP_F`` the velocity
+  term. Any signed Kp and Kd the wire carries is applied, negative ones included (positive
+  feedback, bounded by the clamp, as on the real motor).
 - any other mode (0 = off, and modes this simulator does not know): no torque.
 
 The drivers close that loop at tens of kHz, far above the 1 kHz command rate. To keep that
@@ -33,7 +34,8 @@ hands it to MuJoCo as an affine actuator ``force = ctrl - Kd+ dq`` with
   fault anyway) could reach it.
 
 :class:`SimCore` therefore switches its own copy of the model's motors to affine bias without a
-control limit (the force limit stays) and its integrator to ``implicitfast``.
+control limit, their force limit to :attr:`SimModel.torque_limit_nm_sdk` (the one torque limit
+of the clamp and of the law's clip), and its integrator to ``implicitfast``.
 
 LowState, after each step (SDK order; legs FR, FL, RR, RL):
 
@@ -50,7 +52,8 @@ LowState, after each step (SDK order; legs FR, FL, RR, RL):
   are uncalibrated raw values that drift; only the simulator has this scale.
 - ``tick``: simulated time in microseconds (u32, wraps after ~71.6 min); ``mode``: the
   commanded modes; ``ddq``, ``ddq_raw``: 0 (raw, unscaled on the real robot); temperatures:
-  :data:`SIM_TEMPERATURE_C`.
+  :data:`SIM_TEMPERATURE_C` (``motor_temperature`` is one read-only array shared by every
+  state, as it never changes).
 
 Health: after every step the core checks that MuJoCo neither warned of an instability
 (:data:`FAULT_WARNINGS`: a singular or unsolvable inertia matrix, a NaN/huge position, velocity,
@@ -101,6 +104,10 @@ SIM_TEMPERATURE_C = 25
 MICROSECONDS_PER_SECOND = 1_000_000
 LAW_CLIP_FACTOR = 2.0
 """The motor law goes to MuJoCo clipped to this many torque limits (module docstring)."""
+FLAT_GROUND_SLAB_M = 0.01
+"""Thickness of the box :meth:`SimCore.stone_boxes` reports for a stone of a ``flat_ground``
+course [m]: such a stone has no column (it is a patch of the floor), so its solid is given as
+a thin slab whose top face is the stone's top, enough to draw it and to test a foot against it."""
 _U32 = 2**32
 
 MUJOCO_WARNING_NAMES: tuple[str, ...] = tuple(
@@ -252,21 +259,27 @@ def _sensor_slice(model: mujoco.MjModel, name: str) -> slice:
     return slice(start, start + int(sensor.dim[0]))
 
 
-def _use_motor_driver_law(model: mujoco.MjModel, actuator_ids: np.ndarray) -> np.ndarray:
+def _use_motor_driver_law(
+    model: mujoco.MjModel, actuator_ids: np.ndarray, torque_limit_nm: np.ndarray
+) -> None:
     """Turn the torque motors into affine PD actuators integrated implicitly (module docstring).
 
-    Returns:
-        (12,) the motors' torque limits [N m].
+    Args:
+        model: the model to reconfigure (the core's own).
+        actuator_ids: (12,) the motors, SDK order.
+        torque_limit_nm: (12,) their torque limits [N m]: MuJoCo's force clamp is set to them.
     """
-    if not np.all(model.actuator_forcelimited[actuator_ids]):
-        raise ValueError("the model's motors must be force limited (the motor torque clamp)")
     if not np.all(model.actuator_gear[actuator_ids, 0] == 1.0):
         raise ValueError("the model's motors must drive their joints with gear 1")
+    if not np.all(torque_limit_nm > 0.0):
+        raise ValueError(f"motor torque limits must be positive, got {torque_limit_nm}")
     model.actuator_biastype[actuator_ids] = mujoco.mjtBias.mjBIAS_AFFINE
     model.actuator_biasprm[actuator_ids, :] = 0.0
     model.actuator_ctrllimited[actuator_ids] = 0  # ctrl carries the law plus Kd+ dq
+    model.actuator_forcelimited[actuator_ids] = 1  # the motor torque clamp
+    model.actuator_forcerange[actuator_ids, 0] = -torque_limit_nm
+    model.actuator_forcerange[actuator_ids, 1] = torque_limit_nm
     model.opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
-    return np.abs(model.actuator_forcerange[actuator_ids]).min(axis=1)
 
 
 class SimCore:
@@ -288,7 +301,10 @@ class SimCore:
         self._actuators = np.asarray(sim.actuator_id_sdk)
         self._qpos = np.asarray(sim.qpos_adr_sdk)
         self._dof = np.asarray(sim.dof_adr_sdk)
-        self._torque_limit_nm = _use_motor_driver_law(self.model, self._actuators)
+        self._torque_limit_nm = np.asarray(sim.torque_limit_nm_sdk)
+        _use_motor_driver_law(self.model, self._actuators, self._torque_limit_nm)
+        self._motor_temperature_c = np.full(NUM_MOTOR_SLOTS, SIM_TEMPERATURE_C, dtype=np.int8)
+        self._motor_temperature_c.setflags(write=False)
         self._quat = _sensor_slice(self.model, IMU_QUAT_SENSOR)
         self._gyro = _sensor_slice(self.model, IMU_GYRO_SENSOR)
         self._accelerometer = _sensor_slice(self.model, IMU_ACCELEROMETER_SENSOR)
@@ -360,7 +376,8 @@ class SimCore:
         mujoco.mj_step2(model, data)
         foot_force_n = foot_contact_forces_n(self.sim, data)
         accelerometer = data.sensordata[self._accelerometer].copy()
-        tau_applied = data.actuator_force[self._actuators].copy()
+        tau_est = np.zeros(NUM_MOTOR_SLOTS)
+        tau_est[:NUM_MOTORS] = data.actuator_force[self._actuators]
         mujoco.mj_step1(model, data)
         if data.time <= time_before_s or data.warning.number.tobytes() != self._warnings_seen_bytes:
             self._check_health(time_before_s, when="a step")
@@ -368,7 +385,7 @@ class SimCore:
                 and np.isfinite(foot_force_n).all()):
             self._fail("a step produced a non-finite sensor reading")
         self.steps += 1
-        return self._low_state(cmd, tau_applied, accelerometer, foot_force_n)
+        return self._low_state(cmd, tau_est, accelerometer, foot_force_n)
 
     def _check_health(self, time_before_s: float, when: str) -> None:
         """Count new MuJoCo warnings; fault on an instability or a reset (module docstring)."""
@@ -399,17 +416,16 @@ class SimCore:
     def _low_state(
         self,
         cmd: LowCmd,
-        tau_applied: np.ndarray,
+        tau_est: np.ndarray,
         accelerometer: np.ndarray,
         foot_force_n: np.ndarray,
     ) -> LowState:
+        """Return the LowState after a step; ``tau_est`` (20,) and the arrays become its own."""
         data = self.data
         q = np.zeros(NUM_MOTOR_SLOTS)
         dq = np.zeros(NUM_MOTOR_SLOTS)
-        tau_est = np.zeros(NUM_MOTOR_SLOTS)
         q[:NUM_MOTORS] = data.qpos[self._qpos]
         dq[:NUM_MOTORS] = data.qvel[self._dof]
-        tau_est[:NUM_MOTORS] = tau_applied
         quaternion = data.sensordata[self._quat].copy()
         return LowState(
             imu_quaternion=quaternion,
@@ -423,8 +439,8 @@ class SimCore:
             tau_est=tau_est,
             q_raw=q.copy(),
             dq_raw=dq.copy(),
-            motor_temperature=np.full(NUM_MOTOR_SLOTS, SIM_TEMPERATURE_C, dtype=np.int8),
-            foot_force=foot_force_n * FOOT_FORCE_COUNTS_PER_NEWTON,
+            motor_temperature=self._motor_temperature_c,
+            foot_force=np.multiply(foot_force_n, FOOT_FORCE_COUNTS_PER_NEWTON, out=foot_force_n),
             tick=round(data.time * MICROSECONDS_PER_SECOND) % _U32,
         )
 
@@ -445,7 +461,10 @@ class SimCore:
         )
 
     def stone_boxes(self) -> tuple[StoneBox, ...]:
-        """Return each stone's true solid: its column, or for flat ground a 1 cm slab at its top."""
+        """Return each stone's true solid: its column, or for flat ground a slab at its top.
+
+        The slab is :data:`FLAT_GROUND_SLAB_M` thick.
+        """
         model = self.model
         boxes = []
         for i, stone in enumerate(self.sim.stones):
@@ -454,9 +473,10 @@ class SimCore:
                 center = model.geom_pos[geom].copy()
                 size = 2.0 * model.geom_size[geom]
             else:
-                slab_m = 0.01
-                center = np.array([stone.center_x_m, 0.0, stone.top_z_m - 0.5 * slab_m])
-                size = np.array([stone.length_m, stone.width_m, slab_m])
+                center = np.array(
+                    [stone.center_x_m, 0.0, stone.top_z_m - 0.5 * FLAT_GROUND_SLAB_M]
+                )
+                size = np.array([stone.length_m, stone.width_m, FLAT_GROUND_SLAB_M])
             boxes.append(StoneBox(index=stone.index, center_m=center, size_m=size))
         return tuple(boxes)
 

@@ -10,19 +10,32 @@ lockstep never waits on DDS. ROS is only for evaluation and monitoring:
   (``child_frame_id``): the velocity of the trunk origin and the angular velocity, both
   expressed in the trunk's axes (rotate by the pose's orientation for world-frame values).
   Sampled by the UDP thread every ``1 / odom_rate_hz`` of simulated time, stamped with the
-  wall clock of that step, published by a ROS timer; reliable with a depth that holds a burst
-  of samples (evaluation must not lose any).
+  wall clock of that step, published by a ROS timer every :data:`ODOM_PUBLISH_PERIOD_S`;
+  reliable, keep-last with the topic's QoS depth (50 in ``a1_robot.interfaces``). The node
+  buffers at most that depth between two timer ticks (a longer burst would overflow the
+  writer's history anyway), so no sample is lost while the timer keeps its period and
+  ``odom_rate_hz`` x the lockstep's real-time factor x ``ODOM_PUBLISH_PERIOD_S`` stays at most
+  the depth: with the default 200 Hz, up to 25 times real time (``SimCore.step`` alone runs
+  about 16 times real time on the development machine, the UDP lockstep slower). Beyond that
+  the oldest samples are dropped, counted (``odom_dropped``) and reported (WARN); a
+  subscriber that falls more than the depth behind loses samples too (keep-last).
 - ``/terrain/stones`` (visualization_msgs/MarkerArray, latched): one CUBE per stone column.
 - ``/terrain/true_course`` (std_msgs/String, latched): the course as built, JSON; evaluation only.
-- ``/diagnostics`` (diagnostic_msgs/DiagnosticArray): steps, dropped frames by reason, client,
-  the simulation's health (MuJoCo warning counts, fault) and the serving thread's. ERROR when the
-  simulation faulted (it then answers no command: see :mod:`a1_sim_bridge.sim_core`), when the
-  serving thread is dead, or when it caught unexpected errors since the last report; WARN when
-  frames were dropped or MuJoCo warned since the last report.
+- ``/diagnostics`` (diagnostic_msgs/DiagnosticArray): steps, dropped frames by reason, receive
+  errors, client, dropped odometry samples, the simulation's health (MuJoCo warning counts,
+  fault) and the serving thread's. ERROR when the simulation faulted (it then answers no
+  command: see :mod:`a1_sim_bridge.sim_core`), when the serving thread is dead, or when it
+  caught unexpected errors since the last report; WARN when frames or odometry samples were
+  dropped, receives failed or MuJoCo warned since the last report.
 
 MuJoCo's warnings (normally printed and appended to ``MUJOCO_LOG.TXT`` in the working
 directory) go to this node's log instead: the handler is process-wide, installed by the node
-and removed when it is destroyed.
+and the previous one restored when the node is destroyed or its constructor fails.
+
+The viewer (``viewer: true``) shows a :class:`~a1_sim_bridge.state_mirror.StateMirror` of the
+simulation, refreshed at :data:`VIEWER_RATE_HZ`: the lockstep lock is held only to copy the
+state, never while the viewer draws, and the viewer's mouse perturbations do not reach the
+simulated robot.
 
 Parameters: ``config/sim_node.yaml`` (defaults) with the descriptions and ranges below.
 """
@@ -34,6 +47,7 @@ import json
 import os
 import sys
 import time
+from collections.abc import Callable
 
 import mujoco
 from builtin_interfaces.msg import Time
@@ -57,17 +71,17 @@ from a1_robot.robot_description import VARIANTS
 from a1_robot.ros.node_main import run_node
 from a1_robot.ros.params import ParameterConfigError, ParamSpec, declare_node_parameters
 from a1_robot.ros.qos import qos_profile
-from a1_sim_bridge.mujoco_model import TIMESTEP_S, build_sim_model
+from a1_sim_bridge.mujoco_model import STONE_RGBA, TIMESTEP_S, build_sim_model
 from a1_sim_bridge.sim_core import GroundTruth, SimCore, SimHealth, StoneBox, true_course
+from a1_sim_bridge.state_mirror import StateMirror
 from a1_sim_bridge.udp_server import LockstepUdpServer, ServerCounters
 
 NODE_NAME = "sim_node"
 VIEWER_RATE_HZ = 30.0
-ODOM_BACKLOG = 1000
-"""Ground-truth samples buffered between two publishing timer ticks (oldest dropped beyond)."""
+"""Wall-clock rate at which the viewer's mirror is refreshed."""
 ODOM_PUBLISH_PERIOD_S = 0.01
-"""Wall-clock period of the timer that publishes the buffered ground-truth samples."""
-STONE_RGBA = (0.45, 0.42, 0.38, 1.0)
+"""Wall-clock period of the timer that publishes the buffered ground-truth samples; at most the
+odometry topic's QoS depth is buffered in between (module docstring)."""
 DIAGNOSTIC_NAME = "sim_node: A1 low-level UDP lockstep"
 DIAGNOSTIC_HARDWARE_ID = "mujoco_a1"
 GIL_SWITCH_INTERVAL_S = 0.0002
@@ -194,9 +208,18 @@ def diagnostic_status(
     health: SimHealth,
     previous_health: SimHealth,
     serving: bool,
+    *,
+    odom_dropped: int,
+    previous_odom_dropped: int,
 ) -> DiagnosticStatus:
-    """Return the lockstep's health since the previous report (levels: module docstring)."""
+    """Return the lockstep's health since the previous report (levels: module docstring).
+
+    ``odom_dropped`` counts the ground-truth samples dropped since the node started, beyond
+    the buffer (module docstring); ``previous_*`` are the values of the previous report.
+    """
     newly_dropped = counters.dropped - previous.dropped
+    new_recv_errors = counters.recv_errors - previous.recv_errors
+    new_odom_dropped = odom_dropped - previous_odom_dropped
     new_errors = counters.internal_errors - previous.internal_errors
     new_warnings = sum(health.mujoco_warnings.values()) - sum(
         previous_health.mujoco_warnings.values()
@@ -213,11 +236,12 @@ def diagnostic_status(
     elif new_errors > 0:
         status.level = DiagnosticStatus.ERROR
         status.message = f"{new_errors} unexpected errors in the serving thread (see the log)"
-    elif newly_dropped > 0 or new_warnings > 0:
+    elif newly_dropped > 0 or new_warnings > 0 or new_recv_errors > 0 or new_odom_dropped > 0:
         status.level = DiagnosticStatus.WARN
         status.message = (
-            f"dropped {newly_dropped} frames, {new_warnings} MuJoCo warnings since the last "
-            "report"
+            f"dropped {newly_dropped} frames, {new_warnings} MuJoCo warnings, "
+            f"{new_recv_errors} receive errors, {new_odom_dropped} odometry samples dropped "
+            "since the last report"
         )
     elif client is None:
         status.level = DiagnosticStatus.OK
@@ -242,6 +266,8 @@ def diagnostic_status(
         "dropped_foreign": counters.dropped_foreign,
         "dropped_sim_fault": counters.dropped_sim_fault,
         "send_errors": counters.send_errors,
+        "recv_errors": counters.recv_errors,
+        "odom_dropped": odom_dropped,
         "clients": counters.clients,
         "internal_errors": counters.internal_errors,
         **{f"mujoco_warning_{name}": count for name, count in health.mujoco_warnings.items()},
@@ -254,11 +280,27 @@ class SimNode(Node):
     """Thin ROS adapter: parameters, the UDP lockstep thread, ground-truth topics, viewer."""
 
     def __init__(self) -> None:
+        """Build the simulation, bind the UDP endpoint and start serving.
+
+        Raises:
+            ParameterConfigError: a parameter is wrong or the UDP address cannot be bound.
+                Whatever the constructor had set up by then (the MuJoCo warning handler
+                included) is released first, as by :meth:`destroy_node`.
+        """
         super().__init__(NODE_NAME)
-        sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
         self._server: LockstepUdpServer | None = None
         self._viewer = None
+        self._viewer_mirror: StateMirror | None = None
+        self._previous_warning_handler: Callable[[str], None] | None = None
         self._mujoco_warning_handler = False
+        try:
+            self._start()
+        except BaseException:
+            self.destroy_node()
+            raise
+
+    def _start(self) -> None:
+        sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
         self.params = declare_node_parameters(self, NODE_NAME, PARAM_SPECS)
         p = self.params
         try:
@@ -267,17 +309,22 @@ class SimNode(Node):
             sim = build_sim_model(course, variant=str(p["robot_variant"]) or None)
         except CourseError as error:
             raise ParameterConfigError(f"parameter 'course_file': {error}") from None
+        # Installed before the core stands the robot up (that may warn already); the
+        # constructor restores the previous handler if anything after this fails.
+        self._previous_warning_handler = mujoco.get_mju_user_warning()
         mujoco.set_mju_user_warning(self._log_mujoco_warning)
         self._mujoco_warning_handler = True
         self._core = SimCore(sim)
         self._decimation = odom_decimation(float(p["odom_rate_hz"]), self._core.timestep_s)
+        odom_qos = qos_profile(GROUND_TRUTH_ODOM)
         self._odom_samples: collections.deque[tuple[int, GroundTruth]] = collections.deque(
-            maxlen=ODOM_BACKLOG
+            maxlen=odom_qos.depth
         )
+        """Ground truth sampled by the UDP thread, not yet published; under the server lock."""
+        self._odom_dropped = 0
+        """Samples dropped from the full buffer (module docstring); under the server lock."""
 
-        self._odom_pub = self.create_publisher(
-            Odometry, GROUND_TRUTH_ODOM.name, qos_profile(GROUND_TRUTH_ODOM)
-        )
+        self._odom_pub = self.create_publisher(Odometry, GROUND_TRUTH_ODOM.name, odom_qos)
         self._diagnostics_pub = self.create_publisher(
             DiagnosticArray, DIAGNOSTICS.name, qos_profile(DIAGNOSTICS)
         )
@@ -309,6 +356,14 @@ class SimNode(Node):
             ) from None
         self._last_counters = ServerCounters()
         self._last_health = self._core.health()
+        self._last_odom_dropped = 0
+        # Threads: run_node spins this node on one SingleThreadedExecutor and these timers
+        # stay in the node's default (mutually exclusive) callback group, so the ROS callbacks
+        # (odometry, diagnostics, viewer) never run concurrently with each other and need no
+        # locks among themselves; none of them is slow enough to need a thread of its own.
+        # The physics runs in the UDP server's thread instead, so the lockstep never waits for
+        # DDS or for these callbacks. What the two threads share (the core, the odometry
+        # buffer) is touched only under the server lock, and only for copies.
         self.create_timer(ODOM_PUBLISH_PERIOD_S, self._publish_odom)
         self.create_timer(1.0 / float(p["diagnostics_rate_hz"]), self._publish_diagnostics)
         if p["viewer"]:
@@ -329,11 +384,17 @@ class SimNode(Node):
     def _on_step(self, core: SimCore) -> None:
         """In the UDP thread, under the server lock: sample the ground truth every N steps."""
         if core.steps % self._decimation == 0:
+            if len(self._odom_samples) == self._odom_samples.maxlen:
+                self._odom_dropped += 1  # the append below drops the oldest
             self._odom_samples.append((time.time_ns(), core.ground_truth()))
 
     def _publish_odom(self) -> None:
-        while self._odom_samples:
-            stamp_ns, truth = self._odom_samples.popleft()
+        if self._server is None:
+            return
+        with self._server.lock:
+            samples = list(self._odom_samples)
+            self._odom_samples.clear()
+        for stamp_ns, truth in samples:
             self._odom_pub.publish(odometry_message(truth, stamp_ns))
 
     def _publish_diagnostics(self) -> None:
@@ -343,48 +404,60 @@ class SimNode(Node):
         with self._server.lock:
             sim_time_s = self._core.sim_time_s
             health = self._core.health()
+            odom_dropped = self._odom_dropped
         message = DiagnosticArray()
         message.header.stamp = self.get_clock().now().to_msg()
         message.status = [
             diagnostic_status(
                 counters, self._last_counters, self._server.client, sim_time_s, self._address,
                 health, self._last_health, self._server.serving,
+                odom_dropped=odom_dropped, previous_odom_dropped=self._last_odom_dropped,
             )
         ]
         self._last_counters = counters
         self._last_health = health
+        self._last_odom_dropped = odom_dropped
         self._diagnostics_pub.publish(message)
 
     def _open_viewer(self) -> None:
+        """Open the passive viewer on a mirror of the simulation (before the server starts)."""
         # Without a display MuJoCo's GLFW start-up ends the whole process: check first.
         if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
             self.get_logger().error("viewer: no DISPLAY or WAYLAND_DISPLAY; running headless")
             return
+        mirror = StateMirror(self._core.model)
+        mirror.copy_from(self._core.data)  # no lock yet: the serving thread has not started
+        mirror.refresh()
         try:
             import mujoco.viewer
 
-            self._viewer = mujoco.viewer.launch_passive(self._core.model, self._core.data)
+            self._viewer = mujoco.viewer.launch_passive(mirror.model, mirror.data)
         except (ImportError, RuntimeError, OSError) as error:
             self.get_logger().error(f"viewer unavailable, running headless: {error}")
             return
+        self._viewer_mirror = mirror
         self.create_timer(1.0 / VIEWER_RATE_HZ, self._sync_viewer)
 
     def _sync_viewer(self) -> None:
-        if self._viewer is None or self._server is None:
+        """Copy the state under the lockstep lock; refresh and draw outside it (module doc)."""
+        if self._viewer is None or self._viewer_mirror is None or self._server is None:
             return
         with self._server.lock:
-            self._viewer.sync()
+            self._viewer_mirror.copy_from(self._core.data)
+        self._viewer_mirror.refresh()
+        self._viewer.sync()  # waits for the viewer's render thread: never under the lock
 
     def destroy_node(self) -> None:
-        """Stop the UDP thread and the viewer, then destroy the node."""
+        """Stop the UDP thread and the viewer, restore MuJoCo's warning handler, destroy."""
         if self._server is not None:
             self._server.stop()
             self._server = None
         if self._viewer is not None:
             self._viewer.close()
             self._viewer = None
+            self._viewer_mirror = None
         if self._mujoco_warning_handler:
-            mujoco.set_mju_user_warning(None)
+            mujoco.set_mju_user_warning(self._previous_warning_handler)
             self._mujoco_warning_handler = False
         super().destroy_node()
 

@@ -27,6 +27,10 @@ iteration (a bug: the expected failures above are handled where they occur) is c
 :data:`ERROR_LOG_INTERVAL_S`), and serving goes on after :data:`POLL_TIMEOUT_S`.
 :attr:`LockstepUdpServer.serving` tells whether the thread is alive.
 
+Socket errors while receiving (e.g. an ICMP error from an earlier answer surfacing on the
+socket) are counted in ``recv_errors``; after two in a row the thread backs off for
+:data:`POLL_TIMEOUT_S` per receive until one succeeds, so a persistent error costs no CPU.
+
 Busy polling: on a machine whose idle cores sleep (virtual machines especially) a process that
 blocks between commands runs its next step 2-3 times slower than one that stays busy (measured
 here: a 0.1 ms step becomes 0.3 ms after a 0.2 ms sleep). So while commands keep arriving within
@@ -42,7 +46,6 @@ import dataclasses
 import logging
 import os
 import select
-import socket
 import threading
 import time
 import traceback
@@ -56,18 +59,21 @@ from a1_robot.lowlevel import (
     decode_lowcmd,
     encode_lowstate,
 )
+from a1_robot.lowlevel.udp import (
+    RECEIVE_BUFFER_BYTES,
+    Address,
+    FrameErrorCounters,
+    bind_udp_socket,
+)
 from a1_sim_bridge.sim_core import SimCore, SimulationFaultError
 
-RECEIVE_BUFFER_BYTES = 2048
-"""Larger than any A1 frame: an oversized datagram is still seen as the wrong length."""
 POLL_TIMEOUT_S = 0.05
-"""How long one blocking receive waits before checking for a stop request."""
+"""How long one blocking receive waits before checking for a stop request; also the back-off
+after repeated receive errors."""
 ERROR_LOG_INTERVAL_S = 1.0
 """Unexpected errors of the serving thread are logged at most this often (all are counted)."""
 
 _LOGGER = logging.getLogger(__name__)
-
-Address = tuple[str, int]
 
 
 @dataclass
@@ -84,6 +90,7 @@ class ServerCounters:
         dropped_foreign: from another sender while a client was being served.
         dropped_sim_fault: valid commands not applied because the simulation has faulted.
         send_errors: answers the socket refused to send.
+        recv_errors: socket errors while receiving (module docstring).
         clients: how many senders became the client.
         internal_errors: unexpected exceptions caught at the serving thread's boundary.
     """
@@ -97,6 +104,7 @@ class ServerCounters:
     dropped_foreign: int = 0
     dropped_sim_fault: int = 0
     send_errors: int = 0
+    recv_errors: int = 0
     clients: int = 0
     internal_errors: int = 0
 
@@ -109,11 +117,11 @@ class ServerCounters:
         )
 
 
-_FRAME_ERROR_COUNTER = {
+_FRAME_ERROR_COUNTERS = FrameErrorCounters(ServerCounters, {
     FrameErrorKind.LENGTH: "dropped_length",
     FrameErrorKind.LEVEL_FLAG: "dropped_level_flag",
     FrameErrorKind.CRC: "dropped_crc",
-}
+})
 
 
 class LockstepUdpServer:
@@ -159,15 +167,10 @@ class LockstepUdpServer:
         self._counters = ServerCounters()
         self._client: Address | None = None
         self._client_seen_s = 0.0
+        self._consecutive_recv_errors = 0
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
-        self._socket = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        try:
-            self._socket.bind((host, port))
-        except OSError:
-            self._socket.close()
-            raise
-        self._socket.setblocking(False)
+        self._socket = bind_udp_socket(host, port)
 
     @property
     def address(self) -> Address:
@@ -207,8 +210,7 @@ class LockstepUdpServer:
         try:
             cmd = decode_lowcmd(frame)
         except FrameError as error:
-            name = _FRAME_ERROR_COUNTER[error.kind]
-            setattr(counters, name, getattr(counters, name) + 1)
+            _FRAME_ERROR_COUNTERS.count(counters, error)
             return None
         with self.lock:
             try:
@@ -256,6 +258,9 @@ class LockstepUdpServer:
     def serve_once(self) -> bool:
         """Receive (waiting up to ``POLL_TIMEOUT_S``) and answer one datagram.
 
+        A receive error is counted; from the second in a row on, the call then waits
+        ``POLL_TIMEOUT_S`` (or until :meth:`stop`) before it returns (module docstring).
+
         Returns:
             whether a datagram was received.
         """
@@ -263,7 +268,12 @@ class LockstepUdpServer:
             datagram = self._receive()
         except OSError:
             # e.g. an ICMP error from an earlier answer surfacing on this socket
+            self._counters.recv_errors += 1
+            self._consecutive_recv_errors += 1
+            if self._consecutive_recv_errors > 1:
+                self._stop.wait(POLL_TIMEOUT_S)
             return False
+        self._consecutive_recv_errors = 0
         if datagram is None:
             return False
         frame, sender = datagram

@@ -32,6 +32,7 @@ from a1_sim_bridge.mujoco_model import (
     IMU_QUAT_SENSOR,
     ROBOT_CONAFFINITY,
     ROBOT_CONTYPE,
+    STONE_RGBA,
     build_sim_model,
     joint_positions_sdk,
     reset_standing,
@@ -85,6 +86,7 @@ def test_every_shipped_course_compiles_with_its_stones(path):
             assert pos[2] - half[2] == pytest.approx(floor_z)  # a column down to the deep floor
             assert 2 * half[0] == pytest.approx(stone.length_m)
             assert 2 * half[1] == pytest.approx(stone.width_m)
+            np.testing.assert_allclose(model.geom_rgba[geom], STONE_RGBA, rtol=1e-6)
         for a, b in zip(sim.stones[:-1], sim.stones[1:], strict=True):
             assert b.x_min_m > a.x_max_m  # a real gap between consecutive stones
     if crs.front_box_height_m > 0:
@@ -143,7 +145,7 @@ def test_motors_and_joint_ranges_are_the_urdfs(case1_sim):
         assert model.actuator_gear[act, 0] == 1.0
         assert model.actuator_ctrllimited[act] and model.actuator_forcelimited[act]
         effort = limits[name].effort_nm
-        assert effort == 33.5
+        assert effort == 33.5 and case1_sim.torque_limit_nm_sdk[k] == effort
         np.testing.assert_array_equal(model.actuator_ctrlrange[act], [-effort, effort])
         np.testing.assert_array_equal(model.actuator_forcerange[act], [-effort, effort])
         assert model.jnt_limited[joint]

@@ -1,5 +1,7 @@
 """The simulated robot behind the wire: motor semantics, IMU, feet, tick, lockstep."""
 
+import dataclasses
+
 import mujoco
 import numpy as np
 import pytest
@@ -11,8 +13,10 @@ from a1_robot.robot_config import load_robot_config
 from a1_sim_bridge.contact_queries import feet_on_stone
 from a1_sim_bridge.mujoco_model import build_sim_model
 from a1_sim_bridge.sim_core import (
+    FLAT_GROUND_SLAB_M,
     FOOT_FORCE_COUNTS_PER_NEWTON,
     MUJOCO_WARNING_NAMES,
+    SIM_TEMPERATURE_C,
     GroundTruth,
     SimCore,
     SimulationFaultError,
@@ -100,6 +104,19 @@ def test_feed_forward_torque_is_applied_and_clamped_to_the_motor_limit(core, tau
     state = core.step(cmd)
     assert state.tau_est[4] == pytest.approx(np.clip(tau, -TORQUE_LIMIT_NM, TORQUE_LIMIT_NM))
     assert not np.delete(state.tau_est, 4).any()
+
+
+def test_the_torque_limit_is_the_sim_models_one_source():
+    sim = build_sim_model(load_course(resolve_course_path("case1")))
+    limit = np.full(12, 20.0)
+    limit.setflags(write=False)
+    core = SimCore(dataclasses.replace(sim, torque_limit_nm_sdk=limit))
+    np.testing.assert_array_equal(core.model.actuator_forcerange[core.sim.actuator_id_sdk],
+                                  np.column_stack((-limit, limit)))
+    cmd = LowCmd()
+    cmd.tau[:12] = np.linspace(-50.0, 50.0, 12)
+    state = core.step(cmd)
+    np.testing.assert_allclose(state.tau_est[:12], np.clip(cmd.tau[:12], -20.0, 20.0))
 
 
 def test_pos_stop_and_vel_stop_disable_their_terms(core):
@@ -236,6 +253,18 @@ def test_lowstate_joints_are_in_sdk_order(core):
     assert not state.q[12:].any()
 
 
+def test_temperatures_are_constant_and_every_state_owns_its_changing_arrays(core):
+    first = core.step(stance_command())
+    first_q = first.q.copy()
+    second = core.step(stance_command())
+    assert first.imu_temperature == SIM_TEMPERATURE_C
+    assert (first.motor_temperature == SIM_TEMPERATURE_C).all()
+    assert not first.motor_temperature.flags.writeable  # shared by all states: read-only
+    np.testing.assert_array_equal(first.q, first_q)  # not overwritten by the next step
+    for name in ("q", "dq", "tau_est", "q_raw", "imu_accelerometer", "foot_force", "mode"):
+        assert not np.shares_memory(getattr(first, name), getattr(second, name)), name
+
+
 def test_tick_counts_simulated_microseconds(core):
     cmd = stance_command()
     ticks = [core.step(cmd).tick for _ in range(5)]
@@ -366,6 +395,10 @@ def test_stone_boxes_and_true_course_describe_the_built_course(core):
         assert box.center_m[0] == pytest.approx(stone.center_x_m)
         assert box.center_m[2] + box.size_m[2] / 2 == pytest.approx(stone.top_z_m)
         assert box.size_m[0] == pytest.approx(stone.length_m)
+    flat = SimCore(build_sim_model(load_course(resolve_course_path("experiment_box"))))
+    for box, stone in zip(flat.stone_boxes(), flat.sim.stones, strict=True):
+        assert box.size_m[2] == FLAT_GROUND_SLAB_M
+        assert box.center_m[2] + FLAT_GROUND_SLAB_M / 2 == pytest.approx(stone.top_z_m)
     course = true_course(core.sim)
     assert course["distances_m"] == list(core.sim.course.distances_m)
     assert [s["top_z_m"] for s in course["stones"]] == [s.top_z_m for s in stones]

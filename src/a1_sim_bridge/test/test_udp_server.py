@@ -1,6 +1,7 @@
 """The lockstep server: one valid LowCmd = one step = one answer; everything else dropped."""
 
 import socket
+import threading
 import time
 
 import numpy as np
@@ -17,7 +18,7 @@ from a1_robot.lowlevel import (
 from a1_robot.lowlevel.fuzzing import crc_valid_random_lowcmd_frame
 from a1_sim_bridge.mujoco_model import build_sim_model
 from a1_sim_bridge.sim_core import SimCore
-from a1_sim_bridge.udp_server import LockstepUdpServer
+from a1_sim_bridge.udp_server import POLL_TIMEOUT_S, LockstepUdpServer
 from joint_pd_bridge.udp_client import A1UdpClient
 
 CLIENT = ("127.0.0.1", 40001)
@@ -227,6 +228,42 @@ def test_serving_over_loopback_in_a_thread(busy_poll_s):
         server.stop()
     assert server.counters().dropped_foreign == 1
     server.stop()  # idempotent
+
+
+def refused_receive():
+    raise ConnectionRefusedError("an ICMP error surfacing on the socket")
+
+
+def test_receive_errors_are_counted_and_repeated_ones_back_off(server, monkeypatch):
+    waits = []
+    monkeypatch.setattr(server._stop, "wait", lambda timeout: waits.append(timeout) or False)
+    monkeypatch.setattr(server, "_receive", refused_receive)
+    for _ in range(3):
+        assert server.serve_once() is False
+    assert server.counters().recv_errors == 3
+    assert waits == [POLL_TIMEOUT_S] * 2  # the first error returns at once, repeats back off
+    monkeypatch.setattr(server, "_receive", lambda: None)  # a receive that works (times out)
+    assert server.serve_once() is False
+    monkeypatch.setattr(server, "_receive", refused_receive)
+    assert server.serve_once() is False
+    assert waits == [POLL_TIMEOUT_S] * 2  # the working receive reset the back-off
+    assert server.counters().recv_errors == 4
+
+
+def test_a_persistent_receive_error_does_not_spin_the_serving_thread(server, monkeypatch):
+    calls = []
+
+    def failing():
+        calls.append(None)
+        refused_receive()
+
+    monkeypatch.setattr(server, "_receive", failing)
+    server.start()
+    threading.Event().wait(0.3)
+    server.stop()
+    # Without the back-off this loop runs tens of thousands of times in 0.3 s.
+    assert 1 <= len(calls) <= 0.3 / POLL_TIMEOUT_S + 3
+    assert server.counters().recv_errors == len(calls)
 
 
 def test_bad_settings_are_refused():

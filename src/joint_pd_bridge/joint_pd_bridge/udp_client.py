@@ -8,19 +8,29 @@ valid state counts as a loss (``RecvLoseError``). Whether the other end is the s
 robot is only the address: ``config/pd_node.yaml`` (loopback) vs ``config/hardware.yaml``.
 
 Beyond the SDK: only datagrams from the robot's address are accepted (others are counted as
-``recv_foreign``). A receive first drains the socket without decoding anything (at most
-:data:`MAX_DATAGRAMS_PER_RECEIVE` datagrams, far more than a socket buffer holds, so a flood
-cannot stall the caller's loop), then decodes from the newest datagram backwards until one is
-a valid state: the state returned is the newest valid one that arrived, and the older
-datagrams are dropped undecoded (``superseded``). No call blocks except
-:meth:`A1UdpClient.wait_for_state`, and none raises on network errors: they are counted.
+``recv_foreign``). The work of one receive is bounded, so a flood of datagrams (valid or not)
+cannot stall the caller's loop:
+
+- it drains at most :data:`MAX_DATAGRAMS_PER_RECEIVE` datagrams without decoding any (more
+  than a default Linux socket buffer holds, so the backlog of a stalled loop drains in one
+  call; whatever is left stays queued for the next receive);
+- it then decodes, newest first, at most :data:`MAX_FRAMES_DECODED_PER_RECEIVE` of them and
+  stops at the first valid state: the state returned is the newest valid one among those. The
+  older datagrams are dropped undecoded: ``superseded`` when a newer valid state was found,
+  ``recv_skipped`` when the decode budget ran out on newer invalid frames (a flood: the
+  skipped ones are older than it, stale anyway).
+
+Measured on the development machine (loopback, 2 shared cores): ~2 us per drained datagram,
+~5 us per rejected and ~11 us per valid decode, so one receive costs at most about 0.3 ms
+however hard it is flooded. No call blocks except :meth:`A1UdpClient.wait_for_state`, and none
+raises on network errors: they are counted.
 """
 
 from __future__ import annotations
 
 import select
-import socket
 import time
+from collections import deque
 from dataclasses import dataclass
 
 from a1_robot.lowlevel import (
@@ -31,15 +41,19 @@ from a1_robot.lowlevel import (
     decode_lowstate,
     encode_lowcmd,
 )
+from a1_robot.lowlevel.udp import (
+    RECEIVE_BUFFER_BYTES,
+    Address,
+    FrameErrorCounters,
+    bind_udp_socket,
+)
 from a1_robot.param_schema import ipv4_address_problem
 
-MAX_DATAGRAMS_PER_RECEIVE = 4096
+MAX_DATAGRAMS_PER_RECEIVE = 128
 """Datagrams one receive drains at most (a default Linux socket buffer holds ~90 LowStates)."""
-RECEIVE_BUFFER_BYTES = 2048
-"""Larger than any A1 frame: an oversized datagram is still seen as the wrong length."""
+MAX_FRAMES_DECODED_PER_RECEIVE = 4
+"""Frames one receive decodes at most, newest first (module docstring)."""
 ANY_HOST = "0.0.0.0"
-
-Address = tuple[str, int]
 
 
 @dataclass
@@ -53,6 +67,8 @@ class LinkCounters:
             most).
         superseded: datagrams from the robot dropped undecoded because a newer valid state
             arrived with them (in the same receive).
+        recv_skipped: datagrams from the robot dropped undecoded because the receive's decode
+            budget was spent on newer invalid frames.
         recv_crc_errors: bad CRC (``RecvCRCError``).
         recv_length_errors: wrong size for a LowState.
         recv_level_flag_errors: levelFlag not 0xFF (``FlagError``).
@@ -65,6 +81,7 @@ class LinkCounters:
     send_errors: int = 0
     received: int = 0
     superseded: int = 0
+    recv_skipped: int = 0
     recv_crc_errors: int = 0
     recv_length_errors: int = 0
     recv_level_flag_errors: int = 0
@@ -73,16 +90,21 @@ class LinkCounters:
     lost: int = 0
 
 
-_FRAME_ERROR_COUNTER = {
+_FRAME_ERROR_COUNTERS = FrameErrorCounters(LinkCounters, {
     FrameErrorKind.LENGTH: "recv_length_errors",
     FrameErrorKind.LEVEL_FLAG: "recv_level_flag_errors",
     FrameErrorKind.CRC: "recv_crc_errors",
-}
+})
 
 
 def _check_port(name: str, port: int, allow_zero: bool) -> None:
     if not (0 if allow_zero else 1) <= port <= 65535:
         raise ValueError(f"{name} {port} is not a UDP port")
+
+
+def _check_bound(name: str, value: int) -> None:
+    if value < 1:
+        raise ValueError(f"{name} must be at least 1, got {value}")
 
 
 class A1UdpClient:
@@ -95,6 +117,7 @@ class A1UdpClient:
         local_port: int = 0,
         local_host: str = ANY_HOST,
         max_datagrams_per_receive: int = MAX_DATAGRAMS_PER_RECEIVE,
+        max_frames_decoded_per_receive: int = MAX_FRAMES_DECODED_PER_RECEIVE,
     ) -> None:
         """Bind the local socket.
 
@@ -105,6 +128,7 @@ class A1UdpClient:
             local_port: local UDP port to bind; 0 picks a free one.
             local_host: local address to bind (the SDK binds all interfaces).
             max_datagrams_per_receive: bound of one receive's drain (module docstring).
+            max_frames_decoded_per_receive: bound of one receive's decoding (module docstring).
 
         Raises:
             ValueError: a malformed address or port, or a bound below 1.
@@ -116,24 +140,17 @@ class A1UdpClient:
                 raise ValueError(f"{name} {host!r}: {problem}")
         _check_port("robot_port", robot_port, allow_zero=False)
         _check_port("local_port", local_port, allow_zero=True)
-        if max_datagrams_per_receive < 1:
-            raise ValueError(
-                f"max_datagrams_per_receive must be at least 1, got {max_datagrams_per_receive}"
-            )
+        _check_bound("max_datagrams_per_receive", max_datagrams_per_receive)
+        _check_bound("max_frames_decoded_per_receive", max_frames_decoded_per_receive)
         self.max_datagrams_per_receive = max_datagrams_per_receive
+        self.max_frames_decoded_per_receive = max_frames_decoded_per_receive
         self.robot_address: Address = (robot_host, robot_port)
         self.counters = LinkCounters()
         self.latest: LowState | None = None
         """The newest valid state ever received."""
         self.latest_monotonic_s: float | None = None
         """When :attr:`latest` arrived (``time.monotonic``)."""
-        self._socket = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        try:
-            self._socket.bind((local_host, local_port))
-        except OSError:
-            self._socket.close()
-            raise
-        self._socket.setblocking(False)
+        self._socket = bind_udp_socket(local_host, local_port)
 
     @property
     def local_address(self) -> Address:
@@ -162,11 +179,12 @@ class A1UdpClient:
     def receive(self) -> LowState | None:
         """Drain pending datagrams; return the newest valid state among them, or ``None``.
 
-        Never blocks. ``None`` (counted in ``lost``) means no new valid state arrived;
-        :attr:`latest` still holds the last one.
+        Never blocks, and its work is bounded (module docstring). ``None`` (counted in
+        ``lost``) means no new valid state was found; :attr:`latest` still holds the last one.
         """
         counters = self.counters
-        frames: list[bytes] = []
+        newest_frames: deque[bytes] = deque(maxlen=self.max_frames_decoded_per_receive)
+        arrived = 0
         for _ in range(self.max_datagrams_per_receive):
             try:
                 frame, sender = self._socket.recvfrom(RECEIVE_BUFFER_BYTES)
@@ -178,19 +196,21 @@ class A1UdpClient:
             if sender != self.robot_address:
                 counters.recv_foreign += 1
                 continue
-            frames.append(frame)
+            arrived += 1
+            newest_frames.append(frame)
+        older_undecoded = arrived - len(newest_frames)
         newest: LowState | None = None
-        for position in range(len(frames) - 1, -1, -1):
+        for position in range(len(newest_frames) - 1, -1, -1):
             try:
-                newest = decode_lowstate(frames[position])
+                newest = decode_lowstate(newest_frames[position])
             except FrameError as error:
-                name = _FRAME_ERROR_COUNTER[error.kind]
-                setattr(counters, name, getattr(counters, name) + 1)
+                _FRAME_ERROR_COUNTERS.count(counters, error)
                 continue
             counters.received += 1
-            counters.superseded += position
+            counters.superseded += position + older_undecoded
             break
         if newest is None:
+            counters.recv_skipped += older_undecoded
             counters.lost += 1
             return None
         self.latest = newest

@@ -1,6 +1,7 @@
 """The PD node's end of the wire: newest valid state kept, bad frames counted, never blocks."""
 
 import socket
+import threading
 import time
 
 import numpy as np
@@ -15,7 +16,12 @@ from a1_robot.lowlevel import (
     encode_lowstate,
 )
 from a1_robot.param_schema import load_param_file
-from joint_pd_bridge.udp_client import MAX_DATAGRAMS_PER_RECEIVE, A1UdpClient
+from joint_pd_bridge import udp_client
+from joint_pd_bridge.udp_client import (
+    MAX_DATAGRAMS_PER_RECEIVE,
+    MAX_FRAMES_DECODED_PER_RECEIVE,
+    A1UdpClient,
+)
 
 
 @pytest.fixture
@@ -36,6 +42,26 @@ def client(robot):
 
 def state_frame(tick: int) -> bytes:
     return encode_lowstate(LowState(tick=tick))
+
+
+def crc_broken_frame(tick: int) -> bytes:
+    frame = bytearray(state_frame(tick))
+    frame[300] ^= 0xFF
+    return bytes(frame)
+
+
+@pytest.fixture
+def decoded(monkeypatch):
+    """Every frame the client decodes, in order (the real decoder still runs)."""
+    frames: list[bytes] = []
+    real = udp_client.decode_lowstate
+
+    def counting(frame):
+        frames.append(frame)
+        return real(frame)
+
+    monkeypatch.setattr(udp_client, "decode_lowstate", counting)
+    return frames
 
 
 def settle() -> None:
@@ -112,16 +138,18 @@ def test_datagrams_from_another_address_are_ignored(client):
     assert client.counters.recv_foreign == 1
 
 
-def test_a_backlog_returns_the_newest_state_overall(robot, client):
-    # More than the old per-receive limit (64) queued: the newest of all, not of the first 64.
-    # A full socket buffer drops the latest arrivals, so "newest" is the last one it kept.
-    for tick in range(1, 101):
+def test_a_full_socket_buffer_drains_in_one_receive_to_the_newest_state(robot, client, decoded):
+    # Far more sent than the buffer holds; it drops the latest arrivals, so "newest" is the
+    # last one it kept. One receive drains all of it, decoding only that newest frame.
+    for tick in range(1, 301):
         robot.sendto(state_frame(tick), client.local_address)
     settle()
     state = client.receive()
     arrived = client.counters.received + client.counters.superseded
-    assert arrived > 64, f"only {arrived} datagrams fit the socket buffer"
+    assert 64 < arrived < 300, f"{arrived} datagrams in the socket buffer"
+    assert arrived < MAX_DATAGRAMS_PER_RECEIVE
     assert state.tick == arrived and client.counters.received == 1
+    assert len(decoded) == 1
     assert client.receive() is None
 
 
@@ -140,7 +168,6 @@ def test_invalid_newest_frames_fall_back_to_the_newest_valid_one(robot, client):
 
 
 def test_one_receive_drains_a_bounded_number_of_datagrams(robot):
-    assert MAX_DATAGRAMS_PER_RECEIVE >= 1000  # far more than a socket buffer holds
     with A1UdpClient(*robot.getsockname(), local_host="127.0.0.1",
                      max_datagrams_per_receive=8) as client:
         for tick in range(1, 13):
@@ -148,8 +175,81 @@ def test_one_receive_drains_a_bounded_number_of_datagrams(robot):
         settle()
         assert client.receive().tick == 8
         assert client.receive().tick == 12
-    with pytest.raises(ValueError, match="max_datagrams_per_receive"):
-        A1UdpClient(*robot.getsockname(), local_host="127.0.0.1", max_datagrams_per_receive=0)
+    for bound in ("max_datagrams_per_receive", "max_frames_decoded_per_receive"):
+        with pytest.raises(ValueError, match=bound):
+            A1UdpClient(*robot.getsockname(), local_host="127.0.0.1", **{bound: 0})
+
+
+def test_a_flood_of_invalid_frames_costs_a_bounded_number_of_decodes(robot, client, decoded):
+    # A valid state, then a flood of invalid frames: the old decoder tried every one of them.
+    robot.sendto(state_frame(1000), client.local_address)
+    for tick in range(80):
+        robot.sendto(crc_broken_frame(tick), client.local_address)
+    settle()
+    assert client.receive() is None
+    assert len(decoded) == MAX_FRAMES_DECODED_PER_RECEIVE
+    counters = client.counters
+    assert counters.recv_crc_errors == MAX_FRAMES_DECODED_PER_RECEIVE
+    assert counters.recv_skipped == 81 - MAX_FRAMES_DECODED_PER_RECEIVE  # the valid one too
+    assert (counters.received, counters.superseded, counters.lost) == (0, 0, 1)
+    assert client.latest is None
+
+
+def test_a_flood_larger_than_one_drain_is_spread_over_receives(robot, decoded):
+    with A1UdpClient(*robot.getsockname(), local_host="127.0.0.1", max_datagrams_per_receive=32,
+                     max_frames_decoded_per_receive=3) as client:
+        robot.sendto(state_frame(1000), client.local_address)
+        for tick in range(60):
+            robot.sendto(crc_broken_frame(tick), client.local_address)
+        settle()
+        per_receive = []
+        for _ in range(3):
+            before = len(decoded)
+            assert client.receive() is None
+            per_receive.append(len(decoded) - before)
+        assert per_receive == [3, 3, 0]  # 32 drained, then the other 29, then nothing left
+        counters = client.counters
+        assert (counters.recv_crc_errors, counters.recv_skipped, counters.lost) == (6, 55, 3)
+
+
+def test_the_newest_valid_state_is_found_at_the_end_of_a_flood(robot, client, decoded):
+    for tick in range(50):
+        robot.sendto(crc_broken_frame(tick), client.local_address)
+    robot.sendto(state_frame(9000), client.local_address)
+    settle()
+    assert client.receive().tick == 9000
+    assert len(decoded) == 1
+    assert (client.counters.superseded, client.counters.recv_crc_errors) == (50, 0)
+
+
+def test_every_receive_stays_bounded_while_a_flood_goes_on(robot, decoded):
+    max_drain, max_decode = 16, 2
+    flood_frames = 3000
+    with A1UdpClient(*robot.getsockname(), local_host="127.0.0.1",
+                     max_datagrams_per_receive=max_drain,
+                     max_frames_decoded_per_receive=max_decode) as client:
+        address = client.local_address
+        frame = crc_broken_frame(0)
+
+        def flood():
+            for _ in range(flood_frames):
+                robot.sendto(frame, address)
+
+        flooder = threading.Thread(target=flood)
+        flooder.start()
+        drained_per_receive, decoded_per_receive = [], []
+        counters = client.counters
+        while flooder.is_alive() or len(drained_per_receive) < 3:
+            before_drained = counters.recv_crc_errors + counters.recv_skipped
+            before_decoded = len(decoded)
+            assert client.receive() is None
+            drained_per_receive.append(
+                counters.recv_crc_errors + counters.recv_skipped - before_drained
+            )
+            decoded_per_receive.append(len(decoded) - before_decoded)
+        flooder.join()
+    assert max(drained_per_receive) <= max_drain and max(decoded_per_receive) <= max_decode
+    assert sum(drained_per_receive) > max_drain  # the flood did outlast one receive
 
 
 def test_wait_for_state_returns_on_arrival_or_times_out(robot, client):

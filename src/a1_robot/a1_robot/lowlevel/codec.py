@@ -74,9 +74,6 @@ class FrameError(ValueError):
 
     kind: FrameErrorKind
 
-    def __init__(self, message: str) -> None:
-        super().__init__(message)
-
 
 class FrameLengthError(FrameError):
     """The frame has the wrong number of bytes."""
