@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from a1_robot.interfaces import JUMP_REFERENCE_KINDS
 from a1_robot.planar_model import PlanarModel
 from jump_planner.gait_file import (
     GaitFileError,
@@ -16,7 +17,14 @@ from jump_planner.gait_file import (
     save_gait,
     validate_gait,
 )
-from jump_planner.gait_library import DistanceOutOfRangeError, GaitLibrary, GaitLibraryError
+from jump_planner.gait_library import (
+    BOUNDARY_STATE_TOLERANCE,
+    BOUNDARY_TOLERANCE_MARGIN,
+    GAIT_FILE_PATTERN,
+    DistanceOutOfRangeError,
+    GaitLibrary,
+    GaitLibraryError,
+)
 from jump_planner.trajopt_settings import load_trajopt_settings
 
 GAITS_DIR = Path(__file__).resolve().parents[1] / "gaits"
@@ -41,7 +49,8 @@ def rewrite(src: Path, dst: Path, **changes) -> Path:
 
 
 def test_library_loads_with_all_kinds(library):
-    assert library.kinds() == ("periodic", "start", "stop")
+    assert library.kinds() == JUMP_REFERENCE_KINDS
+    assert set(JUMP_REFERENCE_KINDS) == {"periodic", "start", "stop"}
     for kind in library.kinds():
         assert library.distances_m(kind) == pytest.approx((0.6, 0.7, 0.8, 0.9))
     assert library.range_m() == pytest.approx((0.6, 0.9))
@@ -50,8 +59,8 @@ def test_library_loads_with_all_kinds(library):
 def test_file_readable_with_numpy_alone():
     with np.load(GAITS_DIR / "periodic_D0.60.npz", allow_pickle=False) as data:
         meta = json.loads(str(data["meta"]))
-        assert data["q"].shape == (data["t"].shape[0], 7)
-        assert data["tau"].shape == (data["t"].shape[0], 4)
+        assert data["q"].shape == (data["t"].shape[0], PlanarModel.NQ)
+        assert data["tau"].shape == (data["t"].shape[0], PlanarModel.NU)
         assert data["contact"].dtype == bool
     assert meta["kind"] == "periodic"
     assert meta["model_digest"] == MODEL.params.digest()
@@ -92,9 +101,12 @@ def _with(name, edit):
         ({"q": np.zeros((5, 7))}, "'q' has shape"),
         ({"dq": _with("dq", lambda a: a.__setitem__((3, 4), np.nan))}, "non-finite"),
         ({"t": _bad_time()}, "not strictly increasing"),
-        ({"tau": _with("tau", lambda a: a.__setitem__((7, 1), 40.0))}, "torque"),
-        ({"q": _with("q", lambda a: a.__setitem__((7, 4), -0.5))}, "range"),
-        ({"dq": _with("dq", lambda a: a.__setitem__((7, 3), 25.0))}, "speed"),
+        ({"tau": _with("tau", lambda a: a.__setitem__((7, 1), 40.0))},
+         "front_calf motor torque 40.000 N m over its limit at sample 7"),
+        ({"q": _with("q", lambda a: a.__setitem__((7, 6), 0.5))},
+         "joint rear_calf above its range at sample 7"),
+        ({"dq": _with("dq", lambda a: a.__setitem__((7, 3), 25.0))},
+         "joint front_thigh speed 25.000 rad/s over its limit at sample 7"),
         ({"f": _with("f", lambda a: a.__setitem__((500, 1), 50.0))}, "without contact"),
         ({"f": _with("f", lambda a: a.__setitem__((3, 0), 400.0))}, "friction cone"),
         ({"contact": np.zeros((10, 2))}, "shape"),
@@ -375,7 +387,7 @@ def trio(tmp_path):
     """A one-distance library (periodic, start, stop of 0.6 m) in tmp_path."""
     for path in GAITS_DIR.glob("*_D0.60.npz"):
         shutil.copy(path, tmp_path / path.name)
-    assert GaitLibrary.load(tmp_path, MODEL).kinds() == ("periodic", "start", "stop")
+    assert GaitLibrary.load(tmp_path, MODEL).kinds() == JUMP_REFERENCE_KINDS
     return tmp_path
 
 
@@ -434,10 +446,24 @@ def test_a_library_lacking_a_kind_is_refused(trio, kind):
     with pytest.raises(GaitLibraryError, match=f"no {kind} gait"):
         GaitLibrary.load(trio, MODEL)
     assert GaitLibrary.load(trio, MODEL, required_kinds=("periodic",)).kinds() == tuple(
-        k for k in ("periodic", "start", "stop") if k != kind)
+        k for k in JUMP_REFERENCE_KINDS if k != kind)
 
 
 def test_start_and_stop_for_other_distances_are_refused(trio):
     shutil.copy(GAITS_DIR / "periodic_D0.70.npz", trio / "periodic_D0.70.npz")
     with pytest.raises(GaitLibraryError, match="start gaits are for D"):
         GaitLibrary.load(trio, MODEL)
+
+
+def test_file_names_are_those_of_the_wire_kinds():
+    for kind in JUMP_REFERENCE_KINDS:
+        match = GAIT_FILE_PATTERN.match(f"{kind}_D0.65.npz")
+        assert match is not None and match.groups() == (kind, "0.65")
+    for name in ("walk_D0.65.npz", "periodic_D0.6.npz", "xperiodic_D0.65.npz",
+                 "periodic_D0.65.npz.bak"):
+        assert GAIT_FILE_PATTERN.match(name) is None
+
+
+def test_the_boundary_tolerance_leaves_margin_over_the_solver_tolerance():
+    constr_viol_tol = load_trajopt_settings().ipopt_options["constr_viol_tol"]
+    assert BOUNDARY_STATE_TOLERANCE >= BOUNDARY_TOLERANCE_MARGIN * constr_viol_tol

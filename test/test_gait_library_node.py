@@ -103,8 +103,12 @@ def kinds(refs):
     return [interfaces.JUMP_REFERENCE_KINDS[int(h["kind"])] for h, _ in refs]
 
 
+STOP_KIND = interfaces.JUMP_REFERENCE_KINDS.index("stop")
+KIND_OFFSET = interfaces.JUMP_REFERENCE_HEADER.index("kind")
+
+
 def is_stop(client):
-    return any(int(m.data[3]) == 2 for m in client.references)
+    return any(int(m.data[KIND_OFFSET]) == STOP_KIND for m in client.references)
 
 
 def test_references_ignore_stone_heights(node_runner, tmp_path, ros_domain_id):
@@ -140,11 +144,11 @@ def test_an_unservable_stone_gives_no_reference_and_a_report(node_runner, tmp_pa
 def test_hardware_mode_reads_the_stones_from_a_course_file(node_runner, tmp_path, ros_domain_id):
     from a1_robot.course import load_course
 
-    course_file = REPO / "config" / "courses" / "case1.yaml"
-    course = load_course(course_file)
+    course = load_course(REPO / "config" / "courses" / "case1.yaml")
+    # A bare name is looked up in config/courses/, as for the simulator.
     started = node_runner.start(
         [str(Path(sys.prefix) / "bin" / "gait_library_node"), "--ros-args",
-         "-p", "start_delay_s:=0.2", "-p", f"course_file:={course_file}"],
+         "-p", "start_delay_s:=0.2", "-p", "course_file:=case1"],
         tmp_path, "gait_library_node")
     # No stones on /terrain/stones this time: an empty course for the client's marker topic.
     client = CourseClient(ros_domain_id, course_from_mapping({"distances_m": [0.7]}, "none"))
@@ -185,3 +189,24 @@ def test_refuses_to_start_on_an_incomplete_or_broken_library(node_runner, tmp_pa
     assert "Traceback" not in output
     if damage is not None:
         assert str(library / damage) in output
+
+
+@pytest.mark.parametrize(
+    ("course_text", "message"),
+    [
+        (None, "course_file: no_such_course: no such course file"),
+        ("distances_m: [0.7, true]\n", "key 'distances_m[1]'"),
+    ],
+)
+def test_refuses_to_start_on_a_bad_course_file(node_runner, tmp_path, course_text, message):
+    course_file = "no_such_course"
+    if course_text is not None:
+        course_file = str(tmp_path / "bad_course.yaml")
+        Path(course_file).write_text(course_text)
+    started = node_runner.start(
+        [str(Path(sys.prefix) / "bin" / "gait_library_node"), "--ros-args",
+         "-p", f"course_file:={course_file}"], tmp_path, "gait_library_node")
+    assert node_runner.wait_exit(started) == 2
+    output = started.output()
+    assert message in output
+    assert "Traceback" not in output

@@ -58,9 +58,6 @@ LEGS: tuple[str, str] = ("front", "rear")
 PLANAR_JOINTS: tuple[str, str, str, str] = ("front_thigh", "front_calf", "rear_thigh", "rear_calf")
 """Actuated planar joints, the order of ``tau`` and of ``q[3:]``."""
 
-Q_NAMES: tuple[str, ...] = ("x", "z", "pitch", *PLANAR_JOINTS)
-"""Names of the generalized coordinates."""
-
 PIN_SIDES: dict[str, tuple[str, str]] = {"front": ("FL", "FR"), "rear": ("RL", "RR")}
 """URDF leg prefixes making up each planar leg pair (left, right)."""
 

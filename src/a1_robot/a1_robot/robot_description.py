@@ -23,7 +23,6 @@ from a1_robot.urdf import a1_urdf_path
 TABLE_I_TOTAL_MASS_KG = 12.0
 TABLE_I_TRUNK_INERTIA_KG_M2 = (0.017, 0.056, 0.065)
 TRUNK_FRAME = "trunk"
-FOOT_FRAMES_PIN = ("FL_foot", "FR_foot", "RL_foot", "RR_foot")
 
 
 @dataclass(frozen=True)

@@ -10,32 +10,34 @@ URDF), the ground force limits from the project's ``config/trajopt.yaml`` (``grf
 from __future__ import annotations
 
 import json
-import math
 import zipfile
 import zlib
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from a1_robot.planar_model import PlanarModel
+from a1_robot.interfaces import JUMP_REFERENCE_KINDS
+from a1_robot.planar_model import LEGS, PLANAR_JOINTS, PlanarModel
+from a1_robot.yaml_checks import is_finite_number
+from jump_planner.jump_problem import BASE_COORDINATES, FORCE_COMPONENTS, GROUND_FORCE_SIZE
 from jump_planner.trajopt_settings import PHASE_CONTACTS, TrajoptSettings, load_trajopt_settings
 
 FORMAT_VERSION = 1
 ARRAY_SHAPES: dict[str, tuple[int | None, ...]] = {
     "t": (None,),
-    "q": (None, 7),
-    "dq": (None, 7),
-    "tau": (None, 4),
-    "f": (None, 4),
-    "contact": (None, 2),
+    "q": (None, PlanarModel.NQ),
+    "dq": (None, PlanarModel.NQ),
+    "tau": (None, PlanarModel.NU),
+    "f": (None, GROUND_FORCE_SIZE),
+    "contact": (None, len(LEGS)),
     "distance_m": (),
     "meta": (),
 }
 """Every array of a gait file and its shape (``None`` = the number of samples N)."""
 
-KINDS = ("periodic", "start", "stop")
 LIMIT_TOLERANCE = 1e-4
 """Slack on joint, speed and torque limits (relative units: rad, rad/s, N m) and friction."""
 FORCE_TOLERANCE_N = 1e-3
@@ -110,7 +112,7 @@ class Gait:
 
     @property
     def kind(self) -> str:
-        """``periodic``, ``start`` or ``stop``."""
+        """One of :data:`a1_robot.interfaces.JUMP_REFERENCE_KINDS`."""
         return str(self.meta["kind"])
 
     @property
@@ -246,16 +248,11 @@ PHASE_KEYS = ("name", "start_s", "duration_s", "first_sample", "front_contact", 
 """Keys of each entry of ``meta["phases"]``."""
 
 
-def _is_number(value: object) -> bool:
-    """A JSON number (a boolean is not one), finite."""
-    return not isinstance(value, bool) and isinstance(value, int | float) and math.isfinite(value)
-
-
 def _is_integer(value: object) -> bool:
     return not isinstance(value, bool) and isinstance(value, int)
 
 
-def _check_meta(gait: Gait, fail: Any) -> None:
+def _check_meta(gait: Gait, fail: Callable[[str], GaitFileError]) -> None:
     """Check types, ranges and consistency of ``gait.meta`` before anything uses it."""
     meta = gait.meta
     missing = [k for k in REQUIRED_META if k not in meta]
@@ -263,11 +260,11 @@ def _check_meta(gait: Gait, fail: Any) -> None:
         raise fail(f"meta lacks {missing}")
     if not _is_integer(meta["format_version"]) or meta["format_version"] != FORMAT_VERSION:
         raise fail(f"format_version {meta['format_version']!r} is not {FORMAT_VERSION}")
-    if meta["kind"] not in KINDS:
-        raise fail(f"meta kind {meta['kind']!r} is not one of {KINDS}")
+    if meta["kind"] not in JUMP_REFERENCE_KINDS:
+        raise fail(f"meta kind {meta['kind']!r} is not one of {JUMP_REFERENCE_KINDS}")
     for key in ("distance_m", "sample_step_s", "knot_step_s", "friction_coefficient",
                 "normal_force_max_n"):
-        if not _is_number(meta[key]) or meta[key] <= 0.0:
+        if not is_finite_number(meta[key]) or meta[key] <= 0.0:
             raise fail(f"meta '{key}' must be a finite number > 0, got {meta[key]!r}")
     if abs(float(meta["distance_m"]) - gait.distance_m) > 1e-12:
         raise fail(f"meta distance {meta['distance_m']} != distance_m {gait.distance_m}")
@@ -283,7 +280,7 @@ def _check_meta(gait: Gait, fail: Any) -> None:
     _check_phases(gait, fail)
 
 
-def _check_phases(gait: Gait, fail: Any) -> None:
+def _check_phases(gait: Gait, fail: Callable[[str], GaitFileError]) -> None:
     """``meta["phases"]``: well formed, contiguous from 0 to the end, matching ``contact``."""
     phases = gait.meta["phases"]
     if not isinstance(phases, list) or not phases:
@@ -300,7 +297,7 @@ def _check_phases(gait: Gait, fail: Any) -> None:
         contacts = (phase["front_contact"], phase["rear_contact"])
         if contacts != PHASE_CONTACTS[phase["name"]]:
             raise fail(f"{where}: contacts {contacts} are not those of {phase['name']}")
-        if not (_is_number(phase["start_s"]) and _is_number(phase["duration_s"])
+        if not (is_finite_number(phase["start_s"]) and is_finite_number(phase["duration_s"])
                 and phase["duration_s"] > 0.0):
             raise fail(f"{where}: start_s and duration_s must be finite numbers, duration > 0")
         if abs(phase["start_s"] - expected_start_s) > TIME_TOLERANCE_S * (n + 1):
@@ -360,23 +357,29 @@ def validate_gait(
     params = model.params
     lower = np.asarray(params.joint_lower_rad) - LIMIT_TOLERANCE
     upper = np.asarray(params.joint_upper_rad) + LIMIT_TOLERANCE
-    joints = gait.q[:, 3:]
+    joints = gait.q[:, BASE_COORDINATES:]
     for name, bad in (("below", joints < lower), ("above", joints > upper)):
         if np.any(bad):
             i, j = np.argwhere(bad)[0]
-            raise fail(f"joint {j} {name} its range at sample {i}: {joints[i, j]:.4f} rad")
-    speed = np.abs(gait.dq[:, 3:]) - np.asarray(params.joint_velocity_limit_rad_s)
+            raise fail(f"joint {PLANAR_JOINTS[j]} {name} its range at sample {i}: "
+                       f"{joints[i, j]:.4f} rad")
+    joint_speeds = gait.dq[:, BASE_COORDINATES:]
+    speed = np.abs(joint_speeds) - np.asarray(params.joint_velocity_limit_rad_s)
     if np.any(speed > LIMIT_TOLERANCE):
         i, j = np.argwhere(speed > LIMIT_TOLERANCE)[0]
-        raise fail(f"joint {j} speed {gait.dq[i, 3 + j]:.3f} rad/s over its limit at sample {i}")
+        raise fail(f"joint {PLANAR_JOINTS[j]} speed {joint_speeds[i, j]:.3f} rad/s over its "
+                   f"limit at sample {i}")
     torque = np.abs(gait.tau) - np.asarray(params.joint_torque_limit_nm)
     if np.any(torque > LIMIT_TOLERANCE):
         i, j = np.argwhere(torque > LIMIT_TOLERANCE)[0]
-        raise fail(f"motor {j} torque {gait.tau[i, j]:.3f} N m over its limit at sample {i}")
+        raise fail(f"{PLANAR_JOINTS[j]} motor torque {gait.tau[i, j]:.3f} N m over its limit "
+                   f"at sample {i}")
     _check_forces(gait, limits, fail)
 
 
-def _check_forces(gait: Gait, limits: GroundForceLimits, fail: Any) -> None:
+def _check_forces(
+    gait: Gait, limits: GroundForceLimits, fail: Callable[[str], GaitFileError]
+) -> None:
     """Forces only in contact, within the project's normal force range and friction cone."""
     meta = gait.meta
     claims = (("friction_coefficient", limits.friction_coefficient, LIMIT_TOLERANCE),
@@ -388,13 +391,15 @@ def _check_forces(gait: Gait, limits: GroundForceLimits, fail: Any) -> None:
     mu = min(float(meta["friction_coefficient"]), limits.friction_coefficient)
     fz_min = limits.normal_force_min_n
     fz_max = min(float(meta["normal_force_max_n"]), limits.normal_force_max_n)
-    for leg, name in enumerate(("front", "rear")):
-        fx, fz = gait.f[:, 2 * leg], gait.f[:, 2 * leg + 1]
+    per_leg = gait.f.reshape(gait.num_samples, len(LEGS), FORCE_COMPONENTS)
+    for leg, name in enumerate(LEGS):
+        force = per_leg[:, leg]
+        fx, fz = force[:, 0], force[:, 1]
         on = gait.contact[:, leg]
         off = ~on
-        if np.any(np.abs(gait.f[off, 2 * leg : 2 * leg + 2]) > FORCE_TOLERANCE_N):
+        if np.any(np.abs(force[off]) > FORCE_TOLERANCE_N):
             i = int(np.flatnonzero(off & (np.abs(fx) + np.abs(fz) > FORCE_TOLERANCE_N))[0])
-            raise fail(f"{name} force {gait.f[i, 2 * leg : 2 * leg + 2]} N without contact at {i}")
+            raise fail(f"{name} force {force[i]} N without contact at {i}")
         outside = on & ((fz < fz_min - FORCE_TOLERANCE_N) | (fz > fz_max + FORCE_TOLERANCE_N))
         if np.any(outside):
             i = int(np.flatnonzero(outside)[0])
@@ -403,5 +408,5 @@ def _check_forces(gait: Gait, limits: GroundForceLimits, fail: Any) -> None:
         slip = np.abs(fx) - mu * fz
         if np.any(slip > FORCE_TOLERANCE_N):
             i = int(np.argmax(slip))
-            raise fail(f"{name} force {gait.f[i, 2 * leg : 2 * leg + 2]} N outside the friction "
-                       f"cone mu = {mu} at sample {i}")
+            raise fail(f"{name} force {force[i]} N outside the friction cone mu = {mu} at "
+                       f"sample {i}")

@@ -23,9 +23,9 @@ from pathlib import Path
 
 import numpy as np
 
+from a1_robot.interfaces import JUMP_REFERENCE_KINDS
 from a1_robot.planar_model import PlanarModel
 from jump_planner.gait_file import (
-    KINDS,
     Gait,
     GaitFileError,
     GroundForceLimits,
@@ -33,13 +33,18 @@ from jump_planner.gait_file import (
     project_force_limits,
 )
 
-GAIT_FILE_PATTERN = re.compile(r"^(periodic|start|stop)_D(\d+\.\d{2})\.npz$")
+_KIND_ALTERNATIVES = "|".join(re.escape(kind) for kind in JUMP_REFERENCE_KINDS)
+GAIT_FILE_PATTERN = re.compile(rf"^({_KIND_ALTERNATIVES})_D(\d+\.\d{{2}})\.npz$")
 """File names of a library: ``<kind>_D<distance with 2 decimals>.npz``."""
 DISTANCE_TOLERANCE_M = 1e-9
 BOUNDARY_STATE_TOLERANCE = 1e-5
 """Joint between kinds (m, rad, m/s, rad/s): a start ends, and a stop begins, at the periodic
-cycle's touchdown state through equality constraints that IPOPT satisfies to its
-``constr_viol_tol`` (1e-6, ``config/trajopt.yaml``); ten times that leaves margin for rounding."""
+cycle's touchdown state through equality constraints that IPOPT satisfies to the
+``constr_viol_tol`` of ``config/trajopt.yaml``. A fixed bound, not read from the gaits' meta (a
+file cannot loosen it); it must leave margin over that ``constr_viol_tol`` for rounding, which
+``test_gait_library`` checks (at least ten times it)."""
+BOUNDARY_TOLERANCE_MARGIN = 10.0
+"""Minimum ratio of :data:`BOUNDARY_STATE_TOLERANCE` to the settings' ``constr_viol_tol``."""
 SHARED_META_KEYS = ("model_digest", "settings", "knot_step_s", "sample_step_s", "foot_span_m",
                     "friction_coefficient", "normal_force_max_n")
 """Meta every gait of a library shares, whatever its kind (same model, same optimizer)."""
@@ -79,7 +84,7 @@ class GaitLibrary:
         directory: str | Path,
         model: PlanarModel | None = None,
         limits: GroundForceLimits | None = None,
-        required_kinds: Iterable[str] = KINDS,
+        required_kinds: Iterable[str] = JUMP_REFERENCE_KINDS,
     ) -> GaitLibrary:
         """Load every ``<kind>_D<d>.npz`` of ``directory`` and check them.
 
@@ -107,9 +112,8 @@ class GaitLibrary:
         for path in paths:
             match = GAIT_FILE_PATTERN.match(path.name)
             if match is None:
-                raise GaitLibraryError(
-                    f"{path}: not a gait file name (<kind>_D<distance>.npz, kind in {KINDS})"
-                )
+                raise GaitLibraryError(f"{path}: not a gait file name (<kind>_D<distance>.npz, "
+                                       f"kind in {JUMP_REFERENCE_KINDS})")
             gait = load_gait(path, model, limits)
             if gait.kind != match.group(1) or abs(gait.distance_m - float(match.group(2))) > 5e-3:
                 raise GaitLibraryError(
@@ -124,7 +128,7 @@ class GaitLibrary:
         cls,
         gaits: Iterable[Gait],
         directory: Path | None = None,
-        required_kinds: Iterable[str] = KINDS,
+        required_kinds: Iterable[str] = JUMP_REFERENCE_KINDS,
     ) -> GaitLibrary:
         """Group, sort and check gaits (see :meth:`load` for what raises)."""
         by_kind: dict[str, list[Gait]] = {}
@@ -132,9 +136,10 @@ class GaitLibrary:
             by_kind.setdefault(gait.kind, []).append(gait)
         where = str(directory) if directory is not None else "<in memory>"
         required = tuple(required_kinds)
-        unknown = sorted(set(required) - set(KINDS))
+        unknown = sorted(set(required) - set(JUMP_REFERENCE_KINDS))
         if unknown:
-            raise GaitLibraryError(f"{where}: unknown required kinds {unknown}; known: {KINDS}")
+            raise GaitLibraryError(
+                f"{where}: unknown required kinds {unknown}; known: {JUMP_REFERENCE_KINDS}")
         needed = list(dict.fromkeys(("periodic", *required)))
         missing = [k for k in needed if k not in by_kind]
         if missing:
@@ -162,8 +167,8 @@ class GaitLibrary:
         return cls(gaits=by_kind, directory=directory)
 
     def kinds(self) -> tuple[str, ...]:
-        """The kinds present (``periodic`` always)."""
-        return tuple(k for k in KINDS if k in self.gaits)
+        """The kinds present (``periodic`` always), in ``JUMP_REFERENCE_KINDS`` order."""
+        return tuple(k for k in JUMP_REFERENCE_KINDS if k in self.gaits)
 
     def distances_m(self, kind: str = "periodic") -> tuple[float, ...]:
         """The library's distances of ``kind``, increasing."""
@@ -277,8 +282,7 @@ def _check_compatible(kind: str, gaits: list[Gait]) -> None:
             raise fail(gait, "different sample times")
         if not np.array_equal(gait.contact, reference.contact):
             raise fail(gait, "different contact schedule")
-        for key in ("phases", "model_digest", "settings", "knot_step_s", "sample_step_s",
-                    "foot_span_m", "friction_coefficient", "normal_force_max_n"):
+        for key in ("phases", *SHARED_META_KEYS):
             if gait.meta.get(key) != reference.meta.get(key):
                 raise fail(gait, f"different meta '{key}'")
 

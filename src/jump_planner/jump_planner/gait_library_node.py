@@ -2,13 +2,15 @@
 
 Thin adapter around :class:`jump_planner.jump_sequencer.JumpSequencer` (the policy and timing
 are documented there). Inputs: the stones' x positions, from ``/terrain/stones`` (simulation) or a
-course file (``course_file``, hardware), and the state estimate ``/a1/odom`` (which stone the
+course file (``course_file``, hardware: a path, or a name in ``config/courses/`` such as
+``case1``), and the state estimate ``/a1/odom`` (which stone the
 robot stands on when the run begins). Heights are never read. Outputs: ``/jump/reference``
 (latched, the layout of :func:`a1_robot.interfaces.encode_jump_reference`) and
 ``/jump/planner_events`` (a stone it cannot serve, the run's end; also logged).
 
 At start it refuses (:class:`ParameterConfigError`, exit status 2 with the reason) a library
-that does not load or lacks any of the three kinds (start, periodic, stop).
+that does not load or lacks any of the three kinds (start, periodic, stop), a course file that
+does not load, and a malformed ``config/robot.yaml``.
 
 One single-threaded executor: the stone and odom callbacks and the release timer never run
 concurrently, so the sequencer needs no lock.
@@ -25,56 +27,59 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
 from visualization_msgs.msg import Marker, MarkerArray
 
 from a1_robot import interfaces
-from a1_robot.config_paths import config_dir
-from a1_robot.course import ControllerCourse, load_course
-from a1_robot.robot_config import load_robot_config
+from a1_robot.config_paths import DataDirNotFoundError, data_dir
+from a1_robot.course import ControllerCourse, CourseError, load_course, resolve_course_path
+from a1_robot.robot_config import RobotConfigError, load_robot_config
 from a1_robot.ros.node_main import run_node
 from a1_robot.ros.params import ParameterConfigError, ParamSpec, declare_node_parameters
 from a1_robot.ros.qos import qos_profile
-from jump_planner.gait_file import KINDS
-from jump_planner.gait_library import GaitLibrary
+from jump_planner.gait_file import GaitFileError
+from jump_planner.gait_library import GaitLibrary, GaitLibraryError
 from jump_planner.jump_sequencer import (
     JumpSequencer,
     PlannerEvent,
     ReferenceSegment,
     reference_samples,
 )
+from jump_planner.trajopt_settings import TrajoptSettingsError
 
 NODE_NAME = "gait_library_node"
+PACKAGE = "jump_planner"
 GAITS_SUBDIR = "gaits"
+GAIT_FILE_GLOB = "*.npz"
+LIBRARY_LOAD_ERRORS = (GaitLibraryError, GaitFileError, TrajoptSettingsError)
+"""What :meth:`GaitLibrary.load` raises for a bad library or bad ``config/trajopt.yaml``."""
 PARAM_SPECS: dict[str, ParamSpec] = {
-    "gait_directory": ParamSpec("directory of the gait library; empty = the default", True),
-    "course_file": ParamSpec("course YAML for the stones' x (hardware); empty = /terrain/stones",
-                             True),
-    "start_delay_s": ParamSpec("delay from readiness to the start segment [s]", True, 0.0, 60.0),
-    "lead_time_s": ParamSpec("release a reference this long before its touchdown [s]", True,
-                             0.001, 1.0),
-    "timer_period_s": ParamSpec("release check period [s]", True, 0.001, 0.1),
+    "gait_directory": ParamSpec(
+        description="directory of the gait library; empty = the default", read_only=True),
+    "course_file": ParamSpec(
+        description="course YAML (path, or name in config/courses/) for the stones' x "
+                    "(hardware); empty = /terrain/stones",
+        read_only=True),
+    "start_delay_s": ParamSpec(
+        description="delay from readiness to the start segment [s]", read_only=True,
+        min_value=0.0, max_value=60.0),
+    "lead_time_s": ParamSpec(
+        description="release a reference this long before its touchdown [s]", read_only=True,
+        min_value=0.001, max_value=1.0),
+    "timer_period_s": ParamSpec(
+        description="release check period [s]", read_only=True, min_value=0.001,
+        max_value=0.1),
 }
 
 
 def default_gait_directory() -> Path:
     """Return the library: ``gaits/`` beside ``config/``, of the source tree, or installed.
 
+    The lookup is :func:`a1_robot.config_paths.data_dir`'s.
+
     Raises:
         ParameterConfigError: none of them holds gait files.
     """
-    candidates = [config_dir().parent / GAITS_SUBDIR,
-                  Path(__file__).resolve().parents[3] / GAITS_SUBDIR]
-    for candidate in candidates:
-        if any(candidate.glob("*.npz")):
-            return candidate
     try:
-        from ament_index_python.packages import get_package_share_directory
-
-        installed = Path(get_package_share_directory("jump_planner")) / GAITS_SUBDIR
-    except (ImportError, LookupError, OSError, ValueError):
-        installed = None  # no colcon install on the path: only the source tree counts
-    if installed is not None and any(installed.glob("*.npz")):
-        return installed
-    raise ParameterConfigError(
-        f"gait_directory: empty and no gait library in {[str(c) for c in candidates]}"
-    )
+        return data_dir(GAITS_SUBDIR, PACKAGE, GAIT_FILE_GLOB)
+    except DataDirNotFoundError as error:
+        raise ParameterConfigError(f"gait_directory: empty and {error}") from None
 
 
 def footholds_from_markers(
@@ -121,14 +126,17 @@ class GaitLibraryNode(Node):
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
         self.params = declare_node_parameters(self, NODE_NAME, PARAM_SPECS)
-        self._foot_span_m = load_robot_config().foot_span_m
+        try:
+            self._foot_span_m = load_robot_config().foot_span_m
+        except RobotConfigError as error:
+            raise ParameterConfigError(f"robot config: {error}") from None
         directory = (Path(self.params["gait_directory"]) if self.params["gait_directory"]
                      else default_gait_directory())
         try:
             # A run needs all three kinds: refuse to start without them.
-            library = GaitLibrary.load(directory, required_kinds=KINDS)
-        except ValueError as error:  # GaitLibraryError, GaitFileError, TrajoptSettingsError
-            raise ParameterConfigError(f"gait_directory: {error}") from error
+            library = GaitLibrary.load(directory, required_kinds=interfaces.JUMP_REFERENCE_KINDS)
+        except LIBRARY_LOAD_ERRORS as error:
+            raise ParameterConfigError(f"gait_directory: {error}") from None
         self._sequencer = JumpSequencer(library, float(self.params["lead_time_s"]))
         self._trunk_x_m: float | None = None
         self._ref_pub = self.create_publisher(
@@ -140,8 +148,11 @@ class GaitLibraryNode(Node):
         self.create_subscription(Odometry, interfaces.A1_ODOM.name, self._on_odom,
                                  qos_profile(interfaces.A1_ODOM))
         if self.params["course_file"]:
-            course = load_course(self.params["course_file"]).controller_view()
-            self._set_stones(*course.footholds_x_m(self._foot_span_m))
+            try:
+                course = load_course(resolve_course_path(str(self.params["course_file"])))
+            except CourseError as error:
+                raise ParameterConfigError(f"course_file: {error}") from None
+            self._set_stones(*course.controller_view().footholds_x_m(self._foot_span_m))
         else:
             self.create_subscription(MarkerArray, interfaces.TERRAIN_STONES.name,
                                      self._on_stones, qos_profile(interfaces.TERRAIN_STONES))
@@ -184,12 +195,13 @@ class GaitLibraryNode(Node):
                 items = sequencer.begin(stone, self._now_s() + float(self.params["start_delay_s"]))
             else:
                 items = sequencer.step(self._now_s())
+            self._emit(items)
         except ValueError as error:
-            # The sequencer reports library problems as events; this is the last line of
-            # defence: an exception here would kill the executor. Stop releasing, report.
+            # The sequencer reports library problems as events, but an encoding error
+            # (JumpReferenceLayoutError) or a sequencer bug would kill the executor: this is
+            # the last line of defence. Stop releasing, report (events only: cannot raise).
             self.get_logger().error(f"planner error: {error}")
-            items = sequencer.abort(f"planner error: {error}")
-        self._emit(items)
+            self._emit(sequencer.abort(f"planner error: {error}"))
 
     def _emit(self, items: list[ReferenceSegment | PlannerEvent]) -> None:
         for item in items:

@@ -103,21 +103,3 @@ def gait_from_solution(
     return Gait(t=t, q=q, dq=dq, tau=tau, f=f, contact=contact, distance_m=problem.distance_m,
                 meta=meta)
 
-
-def knots_from_gait(gait: Gait) -> KnotTrajectory:
-    """Recover the knot trajectory from a gait (the samples at the knot times)."""
-    per_knot = round(float(gait.meta["knot_step_s"]) / gait.sample_step_s)
-    idx = np.arange(0, gait.num_samples, per_knot)
-    interval_idx = idx[:-1]
-    held = np.zeros((len(idx), 2), dtype=bool)
-    held[:-1] |= gait.contact[interval_idx]
-    held[1:] |= gait.contact[interval_idx]
-    return KnotTrajectory(
-        t=gait.t[idx],
-        q=gait.q[idx],
-        v=gait.dq[idx],
-        tau=gait.tau[interval_idx],
-        f=gait.f[interval_idx],
-        interval_contacts=gait.contact[interval_idx],
-        knot_contacts=held,
-    )

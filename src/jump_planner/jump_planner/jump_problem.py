@@ -20,12 +20,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from a1_robot.planar_model import PlanarModel
+from a1_robot.planar_model import LEGS, PlanarModel
 from a1_robot.robot_config import RobotConfig
 from a1_robot.sagittal_leg import leg_ik_rad
 from jump_planner.trajopt_settings import PHASE_CONTACTS, TrajoptSettings
 
-KINDS = ("periodic", "start", "stop")
+BASE_COORDINATES = PlanarModel.NQ - PlanarModel.NU
+"""``x, z, pitch``: the unactuated coordinates, before the joints in ``q``."""
+FORCE_COMPONENTS = 2
+"""``(fx, fz)``: components of one leg pair's ground force."""
+GROUND_FORCE_SIZE = len(LEGS) * FORCE_COMPONENTS
+"""Length of ``f``: ``[front fx, fz, rear fx, fz]``."""
+GUESS_REACH_FRACTION = 0.98
+"""The initial guess holds each foot within this fraction of its leg's full extension
+(thigh + calf): at full extension the IK has no knee-backwards solution, and a leg nearly
+straight is a poor start for IPOPT (singular foot Jacobian)."""
 
 
 @dataclass(frozen=True)
@@ -46,7 +55,7 @@ class JumpProblem:
     """A fully specified jump optimization (SI units, planar model coordinates).
 
     Attributes:
-        kind: one of :data:`KINDS`.
+        kind: one of :data:`a1_robot.interfaces.JUMP_REFERENCE_KINDS`.
         distance_m: the jump distance ``D`` (stone to stone).
         phases: the phase sequence.
         knot_step_s: time between knots.
@@ -130,7 +139,7 @@ def standing_state(robot: RobotConfig, model: PlanarModel) -> tuple[np.ndarray, 
             robot.stance_calf_rad,
         ]
     )
-    return q, np.zeros(7)
+    return q, np.zeros(PlanarModel.NQ)
 
 
 def stance_reference(robot: RobotConfig) -> np.ndarray:
@@ -211,7 +220,7 @@ def stop_problem(
 def ballistic_guess(
     problem: JumpProblem, model: PlanarModel, robot: RobotConfig
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Return a cheap initial guess ``(q (K+1, 7), f (K, 4))`` for a problem.
+    """Return a cheap initial guess ``(q (K+1, NQ), f (K, GROUND_FORCE_SIZE))`` for a problem.
 
     The trunk moves at constant forward speed, stays level at stance height on the ground and
     follows a ballistic parabola in the air; the legs reach their footholds by planar IK when in
@@ -236,7 +245,7 @@ def ballistic_guess(
         t_mid = 0.5 * k_mid * problem.knot_step_s
         x0 = q_stand[0] - problem.distance_m * t_mid / total
         x1 = x0 + problem.distance_m
-    q = np.zeros((len(times), 7))
+    q = np.zeros((len(times), PlanarModel.NQ))
     q[:, 0] = x0 + (x1 - x0) * times / total
     q[:, 1] = z_stand
     for i, phase in enumerate(problem.phases):
@@ -245,30 +254,34 @@ def ballistic_guess(
             duration = tau[-1]
             q[bounds[i] : bounds[i + 1] + 1, 1] = z_stand + 0.5 * g * tau * (duration - tau)
     held = problem.knot_contacts()
-    hips = [model.params.front.hip_in_trunk_m, model.params.rear.hip_in_trunk_m]
+    pairs = [model.params.leg(name) for name in LEGS]
+    reaches = [GUESS_REACH_FRACTION * (float(np.hypot(*pair.knee_in_thigh_m))
+                                       + float(np.hypot(*pair.foot_in_calf_m)))
+               for pair in pairs]
     stance = stance_reference(robot)
     for k in range(len(times)):
-        for leg in range(2):
+        joint_q = q[k, BASE_COORDINATES:]  # a view, PLANAR_JOINTS order
+        for leg, (pair, reach) in enumerate(zip(pairs, reaches, strict=True)):
+            thigh_and_calf = slice(2 * leg, 2 * leg + 2)
             if held[k, leg]:
-                dx = problem.footholds_m[leg, 0] - (q[k, 0] + hips[leg][0])
-                dz = problem.footholds_m[leg, 1] - (q[k, 1] + hips[leg][1])
-                reach = 0.98 * sum(abs(c) for c in model.params.front.knee_in_thigh_m) * 2
+                dx = problem.footholds_m[leg, 0] - (q[k, 0] + pair.hip_in_trunk_m[0])
+                dz = problem.footholds_m[leg, 1] - (q[k, 1] + pair.hip_in_trunk_m[1])
                 norm = float(np.hypot(dx, dz))
                 if norm > reach:
                     dx, dz = dx * reach / norm, dz * reach / norm
-                q[k, 3 + 2 * leg : 5 + 2 * leg] = leg_ik_rad(dx, dz)
+                joint_q[thigh_and_calf] = leg_ik_rad(dx, dz)
             else:
-                q[k, 3 + 2 * leg : 5 + 2 * leg] = stance[2 * leg : 2 * leg + 2]
+                joint_q[thigh_and_calf] = stance[thigh_and_calf]
     if problem.initial_state is not None:
         q[0] = problem.initial_state[0]
     if problem.final_state is not None:
         q[-1] = problem.final_state[0]
     contacts = problem.interval_contacts()
-    f = np.zeros((len(times) - 1, 4))
+    f = np.zeros((len(times) - 1, GROUND_FORCE_SIZE))
     weight = model.total_mass_kg * g
     for k, c in enumerate(contacts):
         n = int(c.sum())
-        for leg in range(2):
+        for leg in range(len(LEGS)):
             if c[leg]:
-                f[k, 2 * leg + 1] = weight / n
+                f[k, FORCE_COMPONENTS * leg + 1] = weight / n
     return q, f

@@ -63,13 +63,13 @@ class JumpSequencer:
 
     library: GaitLibrary
     lead_time_s: float
-    _front_footholds_x_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    _rear_footholds_x_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    _next_index: int = -1
-    _next_start_time_s: float = 0.0
-    _previous_distance_m: float | None = None
-    _done: bool = False
-    _started: bool = False
+    _front_footholds_x_m: np.ndarray = field(init=False, default_factory=lambda: np.zeros(0))
+    _rear_footholds_x_m: np.ndarray = field(init=False, default_factory=lambda: np.zeros(0))
+    _next_index: int = field(init=False, default=-1)
+    _next_start_time_s: float = field(init=False, default=0.0)
+    _previous_distance_m: float | None = field(init=False, default=None)
+    _done: bool = field(init=False, default=False)
+    _started: bool = field(init=False, default=False)
 
     def set_footholds(self, front_x_m: np.ndarray, rear_x_m: np.ndarray) -> None:
         """Set the stones as the x of their front and rear footholds; heights never enter.

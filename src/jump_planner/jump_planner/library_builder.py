@@ -11,6 +11,7 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
+from a1_robot.interfaces import JUMP_REFERENCE_KINDS
 from a1_robot.planar_model import PlanarModel
 from a1_robot.robot_config import RobotConfig
 from jump_planner.gait_file import Gait, save_gait
@@ -25,8 +26,6 @@ from jump_planner.jump_problem import (
 )
 from jump_planner.trajopt import JumpTrajectoryOptimizer, KnotTrajectory, SolveReport
 from jump_planner.trajopt_settings import TRAJOPT_CONFIG_FILE, TrajoptSettings
-
-ALL_KINDS = ("periodic", "start", "stop")
 
 
 @dataclass
@@ -64,7 +63,7 @@ def solve_distance(
     settings: TrajoptSettings,
     model: PlanarModel,
     robot: RobotConfig,
-    kinds: Iterable[str] = ALL_KINDS,
+    kinds: Iterable[str] = JUMP_REFERENCE_KINDS,
     print_level: int | None = None,
     on_solved: Callable[[SolvedGait], None] | None = None,
 ) -> list[SolvedGait]:
@@ -75,9 +74,9 @@ def solve_distance(
         ValueError: an unknown kind.
     """
     kinds = tuple(kinds)
-    unknown = sorted(set(kinds) - set(ALL_KINDS))
+    unknown = sorted(set(kinds) - set(JUMP_REFERENCE_KINDS))
     if unknown:
-        raise ValueError(f"unknown gait kinds {unknown}; known: {ALL_KINDS}")
+        raise ValueError(f"unknown gait kinds {unknown}; known: {JUMP_REFERENCE_KINDS}")
     periodic = solve_problem(
         periodic_problem(distance_m, settings, robot, model), settings, model, robot, print_level
     )

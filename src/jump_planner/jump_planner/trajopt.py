@@ -38,8 +38,13 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from a1_robot.planar_model import PlanarModel
-from jump_planner.jump_problem import JumpProblem
+from a1_robot.planar_model import LEGS, PlanarModel
+from jump_planner.jump_problem import (
+    BASE_COORDINATES,
+    FORCE_COMPONENTS,
+    GROUND_FORCE_SIZE,
+    JumpProblem,
+)
 from jump_planner.trajopt_settings import TrajoptSettings
 
 IPOPT_DEFAULT_CONSTR_VIOL_TOL = 1e-4
@@ -69,10 +74,11 @@ class KnotTrajectory:
 
     Attributes:
         t: (K+1,) knot times from 0.
-        q: (K+1, 7) configurations.
-        v: (K+1, 7) velocities (``v_k`` is the velocity reached at knot ``k``).
-        tau: (K, 4) per-motor torques of each interval.
-        f: (K, 4) ground forces on the pairs [front x, z, rear x, z] of each interval.
+        q: (K+1, NQ) configurations.
+        v: (K+1, NQ) velocities (``v_k`` is the velocity reached at knot ``k``).
+        tau: (K, NU) per-motor torques of each interval.
+        f: (K, GROUND_FORCE_SIZE) ground forces on the pairs [front x, z, rear x, z] of each
+            interval.
         interval_contacts: (K, 2) bool, pairs in contact during each interval.
         knot_contacts: (K+1, 2) bool, pairs held at their footholds at each knot.
     """
@@ -146,28 +152,31 @@ class JumpTrajectoryOptimizer:
         actuation = ca.DM(self.model.actuation_matrix())
         h = problem.knot_step_s
         num = problem.num_intervals
-        q_lo = np.concatenate(([-np.inf] * 3, params.joint_lower_rad))
-        q_hi = np.concatenate(([np.inf] * 3, params.joint_upper_rad))
-        v_max = np.concatenate(([np.inf] * 3, params.joint_velocity_limit_rad_s))
+        free_base = np.full(BASE_COORDINATES, np.inf)
+        q_lo = np.concatenate((-free_base, params.joint_lower_rad))
+        q_hi = np.concatenate((free_base, params.joint_upper_rad))
+        v_max = np.concatenate((free_base, params.joint_velocity_limit_rad_s))
         tau_max = np.asarray(params.joint_torque_limit_nm)
         interval_contacts = problem.interval_contacts()
         knot_contacts = problem.knot_contacts()
         radius = params.foot_radius_m
 
-        q = [self._var(f"q{k}", 7, q_lo, q_hi) for k in range(num + 1)]
-        v = [self._var(f"v{k}", 7, -v_max, v_max) for k in range(num + 1)]
-        tau = [self._var(f"tau{k}", 4, -tau_max, tau_max) for k in range(num)]
+        nq, nu = PlanarModel.NQ, PlanarModel.NU
+        q = [self._var(f"q{k}", nq, q_lo, q_hi) for k in range(num + 1)]
+        v = [self._var(f"v{k}", nq, -v_max, v_max) for k in range(num + 1)]
+        tau = [self._var(f"tau{k}", nu, -tau_max, tau_max) for k in range(num)]
         # Forces in units of body weight (conditioning); zero-bounded when not in contact.
         f_scaled = []
         fz_lo = settings.normal_force_min_n / self._force_scale_n
         fz_hi = settings.normal_force_max_n / self._force_scale_n
         for k in range(num):
-            lb, ub = np.zeros(4), np.zeros(4)
-            for leg in range(2):
+            lb, ub = np.zeros(GROUND_FORCE_SIZE), np.zeros(GROUND_FORCE_SIZE)
+            for leg in range(len(LEGS)):
                 if interval_contacts[k, leg]:
-                    lb[2 * leg : 2 * leg + 2] = (-fz_hi, fz_lo)
-                    ub[2 * leg : 2 * leg + 2] = (fz_hi, fz_hi)
-            f_scaled.append(self._var(f"f{k}", 4, lb, ub))
+                    pair = slice(FORCE_COMPONENTS * leg, FORCE_COMPONENTS * (leg + 1))
+                    lb[pair] = (-fz_hi, fz_lo)
+                    ub[pair] = (fz_hi, fz_hi)
+            f_scaled.append(self._var(f"f{k}", GROUND_FORCE_SIZE, lb, ub))
         self._q, self._v, self._tau, self._f_scaled = q, v, tau, f_scaled
 
         # ---- dynamics (eq. 1) and integration
@@ -183,15 +192,16 @@ class JumpTrajectoryOptimizer:
         # ---- friction cone |fx| <= mu fz (linear)
         mu = settings.friction_coefficient
         for k in range(num):
-            for leg in range(2):
+            for leg in range(len(LEGS)):
                 if interval_contacts[k, leg]:
-                    fx, fz = f_scaled[k][2 * leg], f_scaled[k][2 * leg + 1]
+                    fx = f_scaled[k][FORCE_COMPONENTS * leg]
+                    fz = f_scaled[k][FORCE_COMPONENTS * leg + 1]
                     self._constraint(ca.vertcat(mu * fz - fx, mu * fz + fx), 0.0, np.inf)
 
         # ---- foot positions: footholds in contact, never below the stone top otherwise
         for k in range(num + 1):
             p = feet(q[k])
-            for leg in range(2):
+            for leg in range(len(LEGS)):
                 if knot_contacts[k, leg]:
                     self._constraint(p[2 * leg : 2 * leg + 2], problem.footholds_m[leg],
                                      problem.footholds_m[leg])
@@ -205,7 +215,7 @@ class JumpTrajectoryOptimizer:
             self._constraint(c[1::2], settings.trunk_clearance_m, np.inf)
             kn = knees(q[k])
             self._constraint(kn[1::2], settings.knee_clearance_m, np.inf)
-            body = ca.vertcat(0.0, 0.0, 0.0, q[k][3:])
+            body = ca.vertcat(ca.DM.zeros(BASE_COORDINATES), q[k][BASE_COORDINATES:])
             feet_body, knees_body = feet(body), knees(body)
             self._constraint(
                 ca.vertcat(feet_body[0] - feet_body[2], knees_body[0] - knees_body[2]),
@@ -221,11 +231,12 @@ class JumpTrajectoryOptimizer:
             if phase.name == "flight":
                 end = bounds[i + 1]
                 for k in range(max(bounds[i], end - n_pre + 1), end + 1):
-                    self._constraint(v[k][3:], 0.0, 0.0)
+                    self._constraint(v[k][BASE_COORDINATES:], 0.0, 0.0)
 
         # ---- boundary conditions
         if problem.kind == "periodic":
-            shift = ca.DM([problem.distance_m, 0, 0, 0, 0, 0, 0])
+            shift = ca.DM.zeros(nq)
+            shift[0] = problem.distance_m
             self._constraint(q[num] - q[0] - shift, 0.0, 0.0)
             self._constraint(v[num] - v[0], 0.0, 0.0)
         if problem.initial_state is not None:
@@ -243,7 +254,7 @@ class JumpTrajectoryOptimizer:
         cost_knots = num if problem.kind == "periodic" else num + 1
         cost = 0
         for k in range(cost_knots):
-            cost += settings.joint_position_weight * ca.sumsqr(q[k][3:] - q_ref)
+            cost += settings.joint_position_weight * ca.sumsqr(q[k][BASE_COORDINATES:] - q_ref)
         for k in range(num):
             cost += settings.torque_weight * ca.sumsqr(tau[k])
         self._cost = cost
@@ -264,16 +275,6 @@ class JumpTrajectoryOptimizer:
             [self._nlp["x"]],
         )
 
-    @property
-    def num_variables(self) -> int:
-        """Number of decision variables."""
-        return int(self._nlp["x"].numel())
-
-    @property
-    def num_constraints(self) -> int:
-        """Number of constraint rows."""
-        return int(self._nlp["g"].numel())
-
     def pack_guess(
         self, q: np.ndarray, v: np.ndarray | None, tau: np.ndarray | None, f: np.ndarray
     ) -> np.ndarray:
@@ -283,7 +284,7 @@ class JumpTrajectoryOptimizer:
             v = np.zeros_like(q)
             v[1:] = np.diff(q, axis=0) / h
             v[0] = v[-1] if self.problem.kind == "periodic" else v[1]
-        tau = np.zeros((len(q) - 1, 4)) if tau is None else tau
+        tau = np.zeros((len(q) - 1, PlanarModel.NU)) if tau is None else tau
         return np.asarray(self._pack(q, v, tau, f / self._force_scale_n)).ravel()
 
     def solve(self, x0: np.ndarray, print_level: int | None = None) -> tuple[KnotTrajectory,

@@ -18,9 +18,10 @@ import argparse
 import sys
 from pathlib import Path
 
+from a1_robot.interfaces import JUMP_REFERENCE_KINDS
 from a1_robot.planar_model import PlanarModel
 from a1_robot.robot_config import RobotConfig, load_robot_config
-from jump_planner.library_builder import ALL_KINDS, SolvedGait, solve_distance, write_gaits
+from jump_planner.library_builder import SolvedGait, solve_distance, write_gaits
 from jump_planner.trajopt import TrajoptFailedError
 from jump_planner.trajopt_settings import (
     TrajoptSettings,
@@ -45,7 +46,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                            f"the largest feasible periodic D (steps of {PROBE_STEP_M} m); "
                            "writes nothing")
     parser.add_argument("--out", type=Path, help="output directory (required unless --probe)")
-    parser.add_argument("--kinds", nargs="+", choices=ALL_KINDS, default=list(ALL_KINDS),
+    parser.add_argument("--kinds", nargs="+", choices=JUMP_REFERENCE_KINDS,
+                        default=list(JUMP_REFERENCE_KINDS),
                         help="which gaits to make per distance (default: all)")
     parser.add_argument("--config", type=Path, default=None,
                         help="trajopt settings (default: config/trajopt.yaml)")
