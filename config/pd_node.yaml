@@ -4,7 +4,7 @@
 # address for the real A1 (192.168.123.10:8007, local port 8080).
 pd_node:
   ros__parameters:
-    loop_rate_hz: 1000.0       # joint PD loop rate, wall clock (paper: 1 kHz)
+    loop_rate_hz: 1000.0       # joint PD loop rate, wall clock; only 1000.0 accepted (sim: 1 ms per command)
     robot_host: 127.0.0.1      # IPv4 address of the A1 low-level UDP endpoint (sim or robot)
     robot_port: 8007           # its UDP port
     local_port: 0              # UDP port this node binds; 0 = any free port

@@ -46,6 +46,7 @@ def test_node_starts_and_stops_cleanly(node_runner, tmp_path, isolating_args, no
     ("mpc_node", "ratehz:=5.0", "unknown parameter override(s) ['ratehz']"),
     ("pd_node", "robot_port:=70000", "'robot_port' (override): 70000 is above its maximum"),
     ("pd_node", "robot_host:=robot.local", "'robot_host' (override): 'robot.local': not a dotted"),
+    ("pd_node", "loop_rate_hz:=500.0", "'loop_rate_hz' (override): 500.0: must be 1000.0 Hz"),
 ])
 def test_wrong_override_exits_nonzero_naming_the_parameter(
     node_runner, tmp_path, executable, override, named

@@ -18,7 +18,8 @@ setup(
     maintainer="a1-jump developers",
     maintainer_email="dev@a1-jump.invalid",
     description=(
-        "Launch files, venv runner, lockstep harness, MCAP recording and replay, a1-jump CLI."
+        "Node graphs, launch files, venv runner and the a1-jump command (lockstep harness and "
+        "MCAP replay to come)."
     ),
     license="BSD-3-Clause",
     entry_points={

@@ -1,1 +1,4 @@
-"""Launch files, the venv runner, the lockstep harness, MCAP record/replay and the a1-jump CLI."""
+"""The node graphs, their launch files and venv runner, and the ``a1-jump`` command.
+
+A lockstep harness and MCAP recording and replay are to come.
+"""

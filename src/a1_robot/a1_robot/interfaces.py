@@ -1,12 +1,13 @@
 """Every ROS topic of the graph: name, message type, QoS kind, and multi-channel array layouts.
 
 This module is the single source of truth for the graph's wiring. It is pure (no rclpy): message
-types are named as ``"package/msg/Type"`` strings and QoS as a :class:`QosKind`;
-:mod:`a1_robot.ros.qos` turns them into rclpy objects.
+types are named as ``"package/msg/Type"`` strings and QoS as a :class:`QosKind` whose
+:attr:`QosKind.policy` holds depth, reliability and durability as plain data;
+:mod:`a1_robot.ros.qos` and :mod:`a1_robot.ros.topics` turn them into rclpy objects.
 
-QoS policy (DESIGN.md): references are latched (reliable, transient_local, depth 1) so late
-joiners get them; state streams use sensor QoS (best effort, volatile, shallow); a stream whose
-every sample an evaluation needs (the simulator's ground truth) is a reliable stream.
+QoS policy (DESIGN.md): references are latched so late joiners get them; state streams use sensor
+QoS (newest wins); a stream whose every sample an evaluation needs (the simulator's ground truth)
+is a reliable stream. The numbers are in :data:`QOS_POLICIES` only.
 """
 
 from __future__ import annotations
@@ -17,18 +18,62 @@ from dataclasses import dataclass
 import numpy as np
 
 
+class Reliability(enum.Enum):
+    """Whether lost samples are resent (the DDS reliability policy)."""
+
+    RELIABLE = "reliable"
+    BEST_EFFORT = "best_effort"
+
+
+class Durability(enum.Enum):
+    """Whether a late-joining subscriber gets samples published before it joined."""
+
+    VOLATILE = "volatile"
+    TRANSIENT_LOCAL = "transient_local"
+
+
+@dataclass(frozen=True)
+class QosPolicy:
+    """The delivery of one :class:`QosKind` as plain data (history is always keep-last).
+
+    Attributes:
+        depth: samples kept per topic, by the publisher (for late joiners, resends) and by each
+            subscriber (until its callback takes them).
+        reliability: resend lost samples or not.
+        durability: keep samples for late joiners or not.
+    """
+
+    depth: int
+    reliability: Reliability
+    durability: Durability
+
+
 class QosKind(enum.Enum):
-    """How a topic is delivered."""
+    """How a topic is delivered; its value is the name the README's topic table uses."""
 
     SENSOR = "sensor"
-    """Best effort, volatile, depth 5: high-rate state, newest wins."""
+    """High-rate state, newest wins."""
     LATCHED = "latched"
-    """Reliable, transient_local, depth 1: references and static data for late joiners."""
+    """References and static data, kept for late joiners."""
     RELIABLE = "reliable"
-    """Reliable, volatile, depth 10: events and diagnostics."""
+    """Events and diagnostics."""
     RELIABLE_STREAM = "reliable_stream"
-    """Reliable, volatile, depth 50: a high-rate stream whose every sample matters (ground truth
-    for evaluation); the depth holds a burst of samples published at once."""
+    """A high-rate stream whose every sample matters (ground truth for evaluation); the depth
+    holds a burst of samples published at once."""
+
+    @property
+    def policy(self) -> QosPolicy:
+        """Depth, reliability and durability of this kind (from :data:`QOS_POLICIES`)."""
+        return QOS_POLICIES[self]
+
+
+QOS_POLICIES: dict[QosKind, QosPolicy] = {
+    QosKind.SENSOR: QosPolicy(5, Reliability.BEST_EFFORT, Durability.VOLATILE),
+    QosKind.LATCHED: QosPolicy(1, Reliability.RELIABLE, Durability.TRANSIENT_LOCAL),
+    QosKind.RELIABLE: QosPolicy(10, Reliability.RELIABLE, Durability.VOLATILE),
+    QosKind.RELIABLE_STREAM: QosPolicy(50, Reliability.RELIABLE, Durability.VOLATILE),
+}
+"""The one table of QoS numbers; every :class:`QosKind` has an entry (tested)."""
 
 
 @dataclass(frozen=True)
@@ -102,7 +147,8 @@ JUMP_PLANNER_EVENTS = Topic(
 )
 
 JUMP_REFERENCE_KINDS: tuple[str, ...] = ("start", "periodic", "stop")
-"""Segment kinds; the header's ``kind`` is the index into this tuple."""
+"""Segment kinds, and the kinds of gait files (jump_planner has no other list); the header's
+``kind`` is the index into this tuple, so its order is part of the wire format."""
 JUMP_REFERENCE_HEADER = ArrayLayout(("jump_index", "distance_m", "start_time_s", "kind"))
 """Scalars before the samples (``layout.data_offset`` of them).
 

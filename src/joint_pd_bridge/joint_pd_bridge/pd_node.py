@@ -18,11 +18,28 @@ from a1_robot.ros.params import ParamSpec, declare_node_parameters
 
 NODE_NAME = "pd_node"
 
+LOOP_RATE_HZ = 1000.0
+"""The only loop rate the low level supports: the simulator advances a fixed 1 ms of physics per
+LowCmd (another rate would make simulated time run slower or faster than wall time), and the
+A1's motor controller expects commands at about 1 kHz. The parameter exists to be visible in
+``ros2 param``, not to be changed."""
+
+
+def _is_the_low_level_rate(value: object) -> str | None:
+    """Must be 1000.0 Hz: the simulator steps 1 ms per command; the A1 expects ~1 kHz."""
+    if value == LOOP_RATE_HZ:
+        return None
+    return (
+        f"must be {LOOP_RATE_HZ} Hz: the simulator steps 1 ms of physics per command (another "
+        "rate would desynchronise simulated and wall time) and the A1's motor controller "
+        "expects about 1 kHz"
+    )
+
 
 PARAM_SPECS: dict[str, ParamSpec] = {
     "loop_rate_hz": ParamSpec(
-        "joint PD loop rate [Hz], wall clock with absolute deadlines; fixed at startup",
-        read_only=True, min_value=1.0, max_value=1000.0,
+        "joint PD loop rate [Hz], wall clock with absolute deadlines; only 1000.0 is accepted",
+        read_only=True, check=_is_the_low_level_rate,
     ),
     "robot_host": ParamSpec(
         "IPv4 address of the A1 low-level UDP endpoint: the simulator or the robot",

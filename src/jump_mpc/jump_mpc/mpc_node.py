@@ -1,13 +1,13 @@
-"""The MPC node: single-rigid-body MPC at 30 Hz on the latest state.
+"""The MPC node, a skeleton for now: the single-rigid-body MPC of DESIGN.md (eq. 7) is to come.
 
-It will publish the force-compensation torques of DESIGN.md (eq. 7).
+What exists: it declares its parameters from ``config/mpc_node.yaml`` (solve rate, horizon) and
+spins. To come with the MPC issue: the MPC core, the state subscriptions and the publisher of the
+force-compensation torques.
 
-Skeleton: it declares its parameters from ``config/mpc_node.yaml`` and spins; the MPC core,
-subscriptions and the publisher come with the MPC issue.
-
-Scheduling: the node runs on its own wall-clock timer at ``rate_hz`` in its own process, on the
-newest state it has received; nothing requires 1 kHz / ``rate_hz`` to be an integer here (the
-lockstep harness, which steps both on one clock, states its own rule).
+Scheduling (planned): its own wall-clock timer at ``rate_hz``, in its own process, on the newest
+state received, so nothing will require the PD loop rate / ``rate_hz`` to be an integer. A
+lockstep harness stepping the simulator and the MPC on one clock is to come and will state its
+own rule.
 """
 
 from __future__ import annotations

@@ -1,1 +1,1 @@
-"""rclpy adapters shared by the nodes: QoS objects, node lifecycle, message conversions."""
+"""rclpy adapters shared by the nodes: QoS objects, topic endpoints, node lifecycle, parameters."""

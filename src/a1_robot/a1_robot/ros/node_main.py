@@ -18,6 +18,9 @@ def run_node(
 ) -> None:
     """Init rclpy, build the node, spin it until Ctrl-C or external shutdown, clean up.
 
+    Clean-up, whatever ended the spin: the executor is shut down, then the node destroyed, then
+    rclpy shut down.
+
     Args:
         make_node: builds the node (after ``rclpy.init``); its ``destroy_node`` must stop any
             thread it owns.
@@ -31,6 +34,7 @@ def run_node(
     """
     rclpy.init(args=args)
     node = None
+    executor = None
     try:
         node = make_node()
         executor = make_executor()
@@ -42,6 +46,10 @@ def run_node(
         rclpy.logging.get_logger("parameters").fatal(str(error))
         raise SystemExit(2) from None
     finally:
+        # Executor first: it stops running callbacks (and a multi-threaded one its threads)
+        # before the node they use is destroyed.
+        if executor is not None:
+            executor.shutdown()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

@@ -1,0 +1,72 @@
+"""run_node's clean-up: executor shut down, then node destroyed, then rclpy shut down."""
+
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+
+from a1_robot.param_schema import ParameterConfigError
+from a1_robot.ros.node_main import run_node
+
+
+@pytest.fixture
+def events(monkeypatch):
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")
+    log: list[str] = []
+    yield log
+    rclpy.try_shutdown()
+
+
+def recording_executor(events):
+    class RecordingExecutor(SingleThreadedExecutor):
+        def shutdown(self, timeout_sec=None):
+            events.append("executor.shutdown")
+            return super().shutdown(timeout_sec)
+
+    def make():
+        events.append("executor")
+        return RecordingExecutor()
+
+    return make
+
+
+def node_raising(events, exception):
+    """A node whose first timer tick raises ``exception`` out of the executor's spin."""
+
+    class ProbeNode(Node):
+        def __init__(self):
+            super().__init__("node_main_probe")
+            self.create_timer(0.001, self._tick)
+
+        def _tick(self):
+            raise exception
+
+        def destroy_node(self):
+            events.append(f"destroy_node (rclpy ok: {rclpy.ok()})")
+            super().destroy_node()
+
+    return ProbeNode
+
+
+def test_ctrl_c_shuts_the_executor_down_before_destroying_the_node(events):
+    run_node(node_raising(events, KeyboardInterrupt()), [], recording_executor(events))
+    assert events == ["executor", "executor.shutdown", "destroy_node (rclpy ok: True)"]
+    assert not rclpy.ok()
+
+
+def test_a_crashing_callback_still_cleans_up_and_propagates(events):
+    with pytest.raises(RuntimeError, match="boom"):
+        run_node(node_raising(events, RuntimeError("boom")), [], recording_executor(events))
+    assert events == ["executor", "executor.shutdown", "destroy_node (rclpy ok: True)"]
+    assert not rclpy.ok()
+
+
+def test_bad_parameters_exit_2_without_building_an_executor(events):
+    def make_node():
+        raise ParameterConfigError("probe: parameter 'rate_hz' (override): -5.0 is below")
+
+    with pytest.raises(SystemExit) as exit_info:
+        run_node(make_node, [], recording_executor(events))
+    assert exit_info.value.code == 2
+    assert events == []
+    assert not rclpy.ok()
