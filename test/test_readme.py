@@ -60,3 +60,13 @@ def test_the_readme_commands_exist():
         assert (REPO / script).is_file(), script
     for bench in re.findall(r"(benchmarks/\S+\.py)", README):
         assert (REPO / bench).is_file(), bench
+
+
+@pytest.mark.parametrize("kind", list(interfaces.QosKind), ids=lambda k: k.value)
+def test_the_qos_table_matches_the_policies(kind):
+    rows = table_rows(kind.value)
+    assert len(rows) == 1, f"README has {len(rows)} QoS rows for {kind.value}"
+    policy = kind.policy
+    assert rows[0][1:4] == [
+        policy.reliability.value, policy.durability.value, str(policy.depth)
+    ]
