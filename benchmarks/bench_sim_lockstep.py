@@ -177,9 +177,16 @@ def start_node(port: int, domain_id: int, busy_poll_s: float) -> subprocess.Pope
 def main() -> None:
     """Run the benchmark and print its figures."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--target", choices=("node", "core", "step"), default="node")
-    parser.add_argument("--steps", type=int, default=5000)
-    parser.add_argument("--wait", choices=("spin", "select"), default="spin")
+    parser.add_argument("--target", choices=("node", "core", "step"), default="node",
+                        help="node: the real sim_node executable over UDP; core: UDP server and "
+                             "SimCore without ROS; step: SimCore.step in-process, no sockets "
+                             "(default: %(default)s)")
+    parser.add_argument("--steps", type=int, default=5000,
+                        help="1 ms simulation steps to time: lockstep commands sent, or "
+                             "SimCore.step calls with --target step (default: %(default)s)")
+    parser.add_argument("--wait", choices=("spin", "select"), default="spin",
+                        help="how the client waits for each answer: spin busy-polls its socket, "
+                             "select sleeps until it arrives (default: %(default)s)")
     parser.add_argument("--busy-poll-s", type=float, default=0.0003,
                         help="the server's busy_poll_s (sim_node default 0.0003)")
     args = parser.parse_args()

@@ -212,10 +212,8 @@ def _corrupted(data: bytes) -> bytes:
 
 
 @pytest.mark.parametrize(
-    "damage",
-    [_truncated, _corrupted, lambda data: b"", lambda data: b"not a gait file" * 10,
-     lambda data: data[:30]],
-    ids=["truncated", "corrupted", "empty", "junk", "header_only"],
+    "damage", [_truncated, _corrupted, lambda data: data[:30]],
+    ids=["truncated", "corrupted", "header_only"],
 )
 def test_unreadable_files_are_gait_file_errors(tmp_path, damage):
     path = tmp_path / "periodic_D0.60.npz"
@@ -223,6 +221,19 @@ def test_unreadable_files_are_gait_file_errors(tmp_path, damage):
     with pytest.raises(GaitFileError, match="cannot read gait file") as info:
         load_gait(path, MODEL)
     assert str(path) in str(info.value)
+
+
+@pytest.mark.parametrize(
+    "content", [b"", b"not a gait file" * 10, (GAITS_DIR / "README.md").read_bytes()],
+    ids=["empty", "junk", "readme"],
+)
+def test_a_file_that_is_no_npz_is_not_a_gait_file(tmp_path, content):
+    # Not numpy's "pickled data" message: nothing here is a pickle.
+    path = tmp_path / "periodic_D0.60.npz"
+    path.write_bytes(content)
+    with pytest.raises(GaitFileError) as info:
+        load_gait(path, MODEL)
+    assert str(info.value) == f"{path}: not a gait file (.npz archive expected)"
 
 
 def test_a_missing_file_and_a_single_array_are_gait_file_errors(tmp_path):

@@ -163,6 +163,29 @@ def test_hardware_mode_reads_the_stones_from_a_course_file(node_runner, tmp_path
     assert [h["distance_m"] for h, _ in refs[:3]] == pytest.approx(course.distances_m[:3])
 
 
+def test_the_hardware_graph_gives_the_node_its_course(node_runner, tmp_path, ros_domain_id):
+    # No simulator on hardware, so nothing publishes /terrain/stones: config/hardware.yaml names
+    # the course, the paper's hardware experiment (one 0.6 m jump), and the graph applies it.
+    from a1_jump_bringup.graphs import get_graph, params_file_paths, ros_arguments
+
+    (node,) = [n for n in get_graph("hardware").nodes if n.executable == "gait_library_node"]
+    files = params_file_paths(node, REPO / "config")
+    started = node_runner.start(
+        [str(Path(sys.prefix) / "bin" / "gait_library_node"), *ros_arguments(files),
+         "-p", "start_delay_s:=0.2"],
+        tmp_path, "gait_library_node")
+    client = CourseClient(ros_domain_id, course_from_mapping({"distances_m": [0.7]}, "none"))
+    client.odom.pose.pose.position.x = 0.0
+    try:
+        client.spin_until(lambda: is_stop(client), started)
+        refs = client.decoded()
+    finally:
+        client.close()
+        node_runner.interrupt(started)
+    assert kinds(refs) == ["start", "stop"]
+    assert [h["distance_m"] for h, _ in refs] == pytest.approx([0.6, 0.6])
+
+
 @pytest.mark.parametrize(
     ("keep", "damage", "message"),
     [

@@ -38,6 +38,10 @@ def test_node_starts_and_stops_cleanly(node_runner, tmp_path, isolating_args, no
     output = started.output()
     assert status == 0, output
     assert "Traceback" not in output, output
+    # The start log says which values are not the defaults file's (sim_node: this test's port).
+    overrides = "overridden: udp_port" if node.executable == "sim_node" else "no overrides"
+    defaults = REPO / "config" / f"{node.executable}.yaml"
+    assert f"parameters: defaults from {defaults}; {overrides}" in output, output
 
 
 @pytest.mark.parametrize(("executable", "override", "named"), [

@@ -50,7 +50,7 @@ CHILD = textwrap.dedent(
     from joint_pd_bridge.udp_client import A1UdpClient
 
     stranger_host = sys.argv[1]
-    hw = load_param_file(config_dir() / "hardware.yaml", "pd_node")
+    hw = load_param_file(config_dir() / "hardware.yaml", "pd_node", other_nodes=True)
     core = SimCore(build_sim_model(load_course(resolve_course_path("case1"))))
     server = LockstepUdpServer(core, hw["robot_host"], hw["robot_port"])
     server.start()
@@ -110,7 +110,7 @@ def test_the_hardware_addresses_work_end_to_end_in_an_isolated_namespace():
     if missing:
         pytest.skip(f"{' and '.join(missing)} not installed (needed to emulate the robot's "
                     "address)")
-    hw = load_param_file(config_dir() / "hardware.yaml", "pd_node")
+    hw = load_param_file(config_dir() / "hardware.yaml", "pd_node", other_nodes=True)
     setup = (
         f"ip link set lo up && ip addr add {hw['robot_host']}/32 dev lo"
         f" && ip addr add {STRANGER_HOST}/32 dev lo"

@@ -1,13 +1,18 @@
-"""The ``a1-jump`` command: one entry point for the project's offline and batch tools.
+"""The a1-jump command: one entry point for the project's offline and batch tools.
 
 Each subcommand lives in its own module exposing ``add_arguments(parser)`` and ``run(args) -> int``;
 modules are imported only when their subcommand runs, so ``a1-jump --help`` stays fast.
+
+Output piped into a reader that stops early (``a1-jump sim-course | head -1``) ends the command
+quietly with status 141, as a Unix tool killed by SIGPIPE does, instead of a traceback.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
+import signal
 import sys
 
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
@@ -18,10 +23,35 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "plot-gait": ("jump_planner.plot_gait_cli", "PNG plots of a gait file"),
 }
 
+DESCRIPTION = "The a1-jump command: one entry point for the project's offline and batch tools."
+"""``--help``'s description: plain text (argparse prints it as it is, markup included)."""
+
+BROKEN_PIPE_EXIT_STATUS = 128 + signal.SIGPIPE
+"""What a shell reports for a tool killed by SIGPIPE (141 on Linux)."""
+
 
 def main(argv: list[str] | None = None) -> int:
-    """Parse ``argv`` and run the chosen subcommand; returns the process exit code."""
-    parser = argparse.ArgumentParser(prog="a1-jump", description=__doc__.splitlines()[0])
+    """Parse ``argv`` and run the chosen subcommand; returns the process exit code.
+
+    A closed standard output (the reader of a pipe gone) ends it with
+    :data:`BROKEN_PIPE_EXIT_STATUS` and no traceback, wherever the write failed.
+    """
+    try:
+        try:
+            return _parse_and_run(argv)
+        finally:
+            sys.stdout.flush()  # here, not at interpreter exit where the error cannot be caught
+    except BrokenPipeError:
+        # The idiom of the Python docs (signal module, "Note on SIGPIPE"): point stdout at
+        # devnull so the interpreter's final flush of what is still buffered does not fail again.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+        return BROKEN_PIPE_EXIT_STATUS
+
+
+def _parse_and_run(argv: list[str] | None) -> int:
+    parser = argparse.ArgumentParser(prog="a1-jump", description=DESCRIPTION)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     argv = sys.argv[1:] if argv is None else argv
     chosen = next((a for a in argv if not a.startswith("-")), None)

@@ -51,6 +51,10 @@ PD_NODE = GraphNode("joint_pd_bridge", "pd_node")
 PD_NODE_HARDWARE = GraphNode("joint_pd_bridge", "pd_node", params_files=("hardware.yaml",))
 MPC_NODE = GraphNode("jump_mpc", "mpc_node")
 GAIT_LIBRARY_NODE = GraphNode("jump_planner", "gait_library_node")
+GAIT_LIBRARY_NODE_HARDWARE = GraphNode(
+    "jump_planner", "gait_library_node", params_files=("hardware.yaml",)
+)
+"""On hardware nothing publishes ``/terrain/stones``: ``hardware.yaml`` names the course file."""
 
 GRAPHS: dict[str, Graph] = {
     graph.name: graph
@@ -62,8 +66,9 @@ GRAPHS: dict[str, Graph] = {
         ),
         Graph(
             "hardware",
-            "the controllers driving the real A1 (pd_node with config/hardware.yaml)",
-            (PD_NODE_HARDWARE, MPC_NODE, GAIT_LIBRARY_NODE),
+            "the controllers driving the real A1 (pd_node and gait_library_node with "
+            "config/hardware.yaml: the robot's address, the course file)",
+            (PD_NODE_HARDWARE, MPC_NODE, GAIT_LIBRARY_NODE_HARDWARE),
         ),
     )
 }

@@ -4,12 +4,14 @@ The main job until the closed loop exists: it proves the simulator builds the co
 table printed), the robot stands on the first stone, and the standing controller (joint PD plus
 the nominal robot's gravity feed-forward) through the motors holds it. Exit code 0 only if the
 stance held (feet on the first stone, nothing else touching, trunk height within 1 cm of the
-designed stance height); 1 if it did not; 2 for a bad course or robot config.
+designed stance height); 1 if it did not; 2 for a bad course or robot config, or bad arguments
+(``--seconds`` must be > 0).
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 
 import mujoco
@@ -24,6 +26,20 @@ DEFAULT_COURSE = "case1"
 DEFAULT_SECONDS = 2.0
 
 
+def positive_seconds(text: str) -> float:
+    """Return ``--seconds`` as a float if it is a finite duration > 0 s, else a usage error.
+
+    Holding for no time would report HELD without simulating anything.
+    """
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0.0):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a duration (a finite number of s > 0)")
+    return value
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add this subcommand's options."""
     parser.add_argument(
@@ -33,7 +49,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--seconds",
-        type=float,
+        type=positive_seconds,
         default=DEFAULT_SECONDS,
         help="simulated time to hold the stance, s (default: %(default)s)",
     )
@@ -43,7 +59,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _print_course(course: Course, sim: SimModel) -> None:
-    print(f"course {course.name} ({course.source}): {course.num_jumps} jumps")
+    jumps = "jump" if course.num_jumps == 1 else "jumps"
+    print(f"course {course.name} ({course.source}): {course.num_jumps} {jumps}")
     print(
         f"  payload {course.payload_kg:g} kg, front box {course.front_box_height_m:g} m, "
         f"flat ground {course.flat_ground}; robot {sim.variant.name}, "
@@ -59,9 +76,6 @@ def _print_course(course: Course, sim: SimModel) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Build the simulator for ``args.course``, hold the stance, report; returns the exit code."""
-    if not args.seconds >= 0.0:
-        print(f"error: --seconds must be non-negative, got {args.seconds}", file=sys.stderr)
-        return 2
     try:
         robot: RobotConfig = load_robot_config(args.robot_config)
         course = load_course(resolve_course_path(args.course))

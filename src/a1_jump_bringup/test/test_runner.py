@@ -37,7 +37,10 @@ WAIT_FOR_SIGINT = """
 
 @pytest.fixture
 def config_directory(tmp_path):
-    (tmp_path / "hardware.yaml").write_text("pd_node:\n  ros__parameters:\n    robot_port: 8007\n")
+    (tmp_path / "hardware.yaml").write_text(
+        "pd_node:\n  ros__parameters:\n    robot_port: 8007\n"
+        "gait_library_node:\n  ros__parameters:\n    course_file: experiment_box\n"
+    )
     return tmp_path
 
 
@@ -49,9 +52,10 @@ def test_graph_command_lines_follow_the_description(config_directory):
         assert child.argv[1:] == ()
     hardware = {c.name: c.argv for c in graph_children(get_graph("hardware"), config_directory)}
     assert sorted(hardware) == ["gait_library_node", "mpc_node", "pd_node"]
-    assert hardware["pd_node"][1:] == (
-        "--ros-args", "--params-file", str(config_directory / "hardware.yaml"),
-    )
+    for name in ("pd_node", "gait_library_node"):  # the robot's address; the course file
+        assert hardware[name][1:] == (
+            "--ros-args", "--params-file", str(config_directory / "hardware.yaml"),
+        )
     assert hardware["mpc_node"][1:] == ()
 
 

@@ -1,5 +1,6 @@
 """The placeholder main job: `a1-jump sim-course` builds a course and reports the stance hold."""
 
+import pytest
 import yaml
 
 from a1_jump_bringup.cli import main
@@ -19,7 +20,9 @@ def test_sim_course_holds_on_case1(capsys):
 
 def test_sim_course_by_name_with_box(capsys):
     assert main(["sim-course", "--course", "experiment_box", "--seconds", "0.5"]) == 0
-    assert "front box 0.05 m" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "front box 0.05 m" in out
+    assert "experiment_box.yaml): 1 jump\n" in out  # one jump, not "1 jumps"
 
 
 def test_sim_course_fails_when_the_stance_is_not_held(tmp_path, capsys):
@@ -43,4 +46,13 @@ def test_sim_course_bad_inputs_exit_2(tmp_path, capsys):
     assert main(["sim-course", "--course", str(bad)]) == 2
     err = capsys.readouterr().err
     assert str(bad) in err and "distances_m[1]" in err and "non-positive distance" in err
-    assert main(["sim-course", "--course", "case1", "--seconds", "-1"]) == 2
+
+
+@pytest.mark.parametrize("seconds", ["0", "-1", "nan", "inf", "two"])
+def test_sim_course_needs_a_positive_duration(capsys, seconds):
+    # Holding for no time would print HELD without simulating a step.
+    with pytest.raises(SystemExit) as info:
+        main(["sim-course", "--course", "case1", "--seconds", seconds])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert f"argument --seconds: '{seconds}' is not a duration (a finite number of s > 0)" in err

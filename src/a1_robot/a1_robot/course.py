@@ -36,11 +36,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from a1_robot.config_paths import config_dir
 from a1_robot.urdf import foot_collision_radius_m
-from a1_robot.yaml_checks import YamlChecks
+from a1_robot.yaml_checks import YamlChecks, load_yaml_file
 
 COURSES_SUBDIR = "courses"
 DEFAULT_MARGIN_M = 0.05
@@ -305,10 +304,7 @@ def load_course(path: str | Path) -> Course:
             the file, the key and the problem).
     """
     path = Path(path)
-    try:
-        raw = yaml.safe_load(path.read_text())
-    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
-        raise CourseError(f"{path}: cannot read course: {exc}") from exc
+    raw = load_yaml_file(path, CourseError, "course")
     return course_from_mapping(raw, source=str(path), default_name=path.stem)
 
 

@@ -27,7 +27,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-import yaml
+from a1_robot.yaml_checks import load_yaml_file
 
 ParamValue = bool | int | float | str | list[bool] | list[int] | list[float] | list[str]
 """A value a ROS 2 parameter can hold (``PARAMETER_NOT_SET`` and byte arrays are not used)."""
@@ -71,24 +71,28 @@ def type_name(value: object) -> str:
 _SCALAR_NAMES: dict[type, str] = {bool: "bool", int: "integer", float: "double", str: "string"}
 
 
-def load_param_file(path: Path, node_name: str) -> dict[str, ParamValue]:
+def load_param_file(
+    path: Path, node_name: str, other_nodes: bool = False
+) -> dict[str, ParamValue]:
     """Read the ``<node_name>: ros__parameters: {...}`` file at ``path`` into flat dotted names.
 
+    Args:
+        path: the file.
+        node_name: the top-level key to read.
+        other_nodes: whether the file may hold other nodes' sections too, as an overlay applied
+            to several nodes does (``config/hardware.yaml``; ROS gives each node its own
+            section). A node's defaults file holds its own section only.
+
     Raises:
-        ParameterConfigError: the file is missing, is not that shape, or holds a value of no ROS
-            type; the message names the file and the key.
+        ParameterConfigError: the file is missing, is not that shape, repeats a key, or holds a
+            value of no ROS type; the message names the file and the key.
     """
-    try:
-        document = yaml.safe_load(path.read_text())
-    except OSError as error:
-        raise ParameterConfigError(f"{path}: cannot read parameter file: {error}") from None
-    except yaml.YAMLError as error:
-        raise ParameterConfigError(f"{path}: not valid YAML: {error}") from None
-    if not isinstance(document, dict) or list(document) != [node_name]:
+    document = load_yaml_file(path, ParameterConfigError, "parameter file")
+    has_section = isinstance(document, dict) and node_name in document
+    if not has_section or (not other_nodes and list(document) != [node_name]):
         keys = list(document) if isinstance(document, dict) else type(document).__name__
-        raise ParameterConfigError(
-            f"{path}: expected exactly one top-level key {node_name!r}, found {keys}"
-        )
+        expected = "a top-level key" if other_nodes else "exactly one top-level key"
+        raise ParameterConfigError(f"{path}: expected {expected} {node_name!r}, found {keys}")
     body = document[node_name]
     if not isinstance(body, dict) or list(body) != ["ros__parameters"]:
         raise ParameterConfigError(f"{path}: {node_name!r} must hold only 'ros__parameters'")

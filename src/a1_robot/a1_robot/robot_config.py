@@ -18,14 +18,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from a1_robot.config_paths import config_dir
 from a1_robot.joint_order import JOINTS_PER_LEG, LEGS_SDK, SDK_JOINT_NAMES
 from a1_robot.robot_description import RobotVariant, variant_by_name
 from a1_robot.sagittal_leg import foot_offset_m, thigh_joint_positions_in_trunk_m
 from a1_robot.urdf import foot_collision_radius_m, urdf_joint_limits
-from a1_robot.yaml_checks import YamlChecks
+from a1_robot.yaml_checks import YamlChecks, load_yaml_file
 
 ROBOT_CONFIG_FILE = "robot.yaml"
 FEET_UNDER_HIPS_TOLERANCE_M = 1e-3
@@ -103,10 +102,7 @@ def load_robot_config(path: str | Path | None = None) -> RobotConfig:
             range, stance outside the URDF joint limits or feet not under the hips.
     """
     path = default_robot_config_path() if path is None else Path(path)
-    try:
-        raw = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise RobotConfigError(f"{path}: cannot read robot config: {exc}") from exc
+    raw = load_yaml_file(path, RobotConfigError, "robot config")
 
     checks = YamlChecks(
         path,

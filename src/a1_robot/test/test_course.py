@@ -175,3 +175,11 @@ def test_course_round_trips_through_yaml(tmp_path):
         heights_m=original.heights_m,
         payload_kg=1.5,
     )
+
+
+def test_a_key_given_twice_is_refused_naming_file_key_and_line(tmp_path):
+    path = write_course(tmp_path, "distances_m: [0.7]\npayload_kg: 1.0\ndistances_m: [0.8]\n")
+    with pytest.raises(CourseError) as info:
+        load_course(path)
+    assert str(info.value) == (f"{path}: cannot read course: line 3: key 'distances_m' given "
+                               "twice (first at line 1)")

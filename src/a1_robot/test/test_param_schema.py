@@ -115,3 +115,22 @@ def test_host_names_and_other_values_fail_the_address_check(value):
     assert ipv4_address_problem(value) == "not a dotted IPv4 address"
     with pytest.raises(ParameterConfigError, match="not a dotted IPv4 address"):
         check_value("robot_host", ParamSpec("x", check=ipv4_address_problem), value, "test")
+
+
+def test_a_parameter_given_twice_is_refused_naming_file_key_and_line(tmp_path):
+    path = write(tmp_path, "my_node:\n  ros__parameters:\n    a: 1\n    b: 2\n    a: 3\n")
+    with pytest.raises(ParameterConfigError) as error:
+        load_param_file(path, "my_node")
+    assert str(error.value) == (f"{path}: cannot read parameter file: line 5: key 'a' given "
+                                "twice (first at line 3)")
+
+
+def test_an_overlay_may_hold_other_nodes_sections(tmp_path):
+    path = write(tmp_path, (
+        "other_node:\n  ros__parameters: {x: 1}\nmy_node:\n  ros__parameters: {a: 1}\n"
+    ))
+    assert load_param_file(path, "my_node", other_nodes=True) == {"a": 1}
+    with pytest.raises(ParameterConfigError, match="exactly one top-level key 'my_node'"):
+        load_param_file(path, "my_node")
+    with pytest.raises(ParameterConfigError, match="expected a top-level key 'third_node'"):
+        load_param_file(path, "third_node", other_nodes=True)

@@ -152,3 +152,15 @@ def test_stance_height_is_the_leg_reach_plus_foot_radius():
     l1, l2 = leg_link_lengths_m()
     expected = (l1 + l2) * math.cos(cfg.stance_thigh_rad) + foot_collision_radius_m()
     assert cfg.stance_trunk_height_m() == pytest.approx(expected, abs=1e-12)
+
+
+def test_a_key_given_twice_is_refused_naming_file_key_and_line(tmp_path):
+    path = tmp_path / "robot.yaml"
+    lines = SHIPPED.read_text().splitlines()
+    first = next(i for i, line in enumerate(lines) if line and line[0].isalpha())
+    path.write_text("\n".join([*lines, lines[first]]) + "\n")
+    key = lines[first].split(":")[0]
+    with pytest.raises(RobotConfigError) as info:
+        load_robot_config(path)
+    assert str(info.value) == (f"{path}: cannot read robot config: line {len(lines) + 1}: key "
+                               f"{key!r} given twice (first at line {first + 1})")

@@ -59,6 +59,8 @@ def test_defaults_declared_with_descriptors(context, config_file):
         "gains": [1.0, 2.0],
     }
     assert params.config_file == config_file
+    assert params.overridden == ()
+    assert params.origin() == f"defaults from {config_file}; no overrides"
     assert node.get_parameter("horizon_steps").value == 10
     rate = node.describe_parameter("rate_hz")
     assert rate.read_only and rate.description == "rate [Hz]"
@@ -80,6 +82,8 @@ def test_overrides_apply_and_integers_become_doubles(context, config_file):
     assert node.get_parameter("rate_hz").type_ == Parameter.Type.DOUBLE
     assert params["gains"] == [3.0, 4.0]
     assert params["host"] == "10.0.0.2"
+    assert params.overridden == ("gains", "host", "rate_hz")
+    assert params.origin() == f"defaults from {config_file}; overridden: gains, host, rate_hz"
     node.destroy_node()
 
 

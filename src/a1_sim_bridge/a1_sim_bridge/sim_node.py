@@ -71,6 +71,7 @@ from a1_robot.robot_description import VARIANTS
 from a1_robot.ros.node_main import run_node
 from a1_robot.ros.params import ParameterConfigError, ParamSpec, declare_node_parameters
 from a1_robot.ros.qos import qos_profile
+from a1_robot.ros.topics import create_publisher
 from a1_sim_bridge.mujoco_model import STONE_RGBA, TIMESTEP_S, build_sim_model
 from a1_sim_bridge.sim_core import GroundTruth, SimCore, SimHealth, StoneBox, true_course
 from a1_sim_bridge.state_mirror import StateMirror
@@ -324,16 +325,10 @@ class SimNode(Node):
         self._odom_dropped = 0
         """Samples dropped from the full buffer (module docstring); under the server lock."""
 
-        self._odom_pub = self.create_publisher(Odometry, GROUND_TRUTH_ODOM.name, odom_qos)
-        self._diagnostics_pub = self.create_publisher(
-            DiagnosticArray, DIAGNOSTICS.name, qos_profile(DIAGNOSTICS)
-        )
-        stones_pub = self.create_publisher(
-            MarkerArray, TERRAIN_STONES.name, qos_profile(TERRAIN_STONES)
-        )
-        course_pub = self.create_publisher(
-            String, TERRAIN_TRUE_COURSE.name, qos_profile(TERRAIN_TRUE_COURSE)
-        )
+        self._odom_pub = create_publisher(self, GROUND_TRUTH_ODOM)
+        self._diagnostics_pub = create_publisher(self, DIAGNOSTICS)
+        stones_pub = create_publisher(self, TERRAIN_STONES)
+        course_pub = create_publisher(self, TERRAIN_TRUE_COURSE)
         now_ns = time.time_ns()
         stones_pub.publish(stone_markers(self._core.stone_boxes(), now_ns))
         course_pub.publish(String(data=json.dumps(true_course(sim))))
@@ -373,8 +368,7 @@ class SimNode(Node):
         host, port = self._address
         self.get_logger().info(
             f"serving the A1 low-level UDP protocol on {host}:{port}, course {course.name} "
-            f"({course_path}), robot {sim.variant.name}; waiting for the first command "
-            f"(defaults from {p.config_file})"
+            f"({course_path}), robot {sim.variant.name}; waiting for the first command"
         )
 
     def _log_mujoco_warning(self, text: str) -> None:

@@ -72,7 +72,7 @@ class PdNode(Node):
         self.get_logger().info(
             f"started: loop {self.params['loop_rate_hz']} Hz, robot "
             f"{self.params['robot_host']}:{self.params['robot_port']}, local port "
-            f"{self.params['local_port']} (defaults from {self.params.config_file})"
+            f"{self.params['local_port']}"
         )
 
 

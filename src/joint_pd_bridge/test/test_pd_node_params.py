@@ -25,7 +25,7 @@ def test_defaults_match_the_specs():
 
 def test_hardware_overlay_names_only_valid_pd_node_parameters():
     defaults = load_param_file(CONFIG / "pd_node.yaml", NODE_NAME)
-    hardware = load_param_file(CONFIG / "hardware.yaml", NODE_NAME)
+    hardware = load_param_file(CONFIG / "hardware.yaml", NODE_NAME, other_nodes=True)
     assert set(hardware) <= set(PARAM_SPECS), sorted(set(hardware) - set(PARAM_SPECS))
     for name, value in hardware.items():
         check_value(name, PARAM_SPECS[name], coerce_value(name, value, defaults[name], "hw"), "hw")

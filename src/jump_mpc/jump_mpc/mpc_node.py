@@ -40,7 +40,7 @@ class MpcNode(Node):
         self.params = declare_node_parameters(self, NODE_NAME, PARAM_SPECS)
         self.get_logger().info(
             f"started: rate {self.params['rate_hz']} Hz, horizon {self.params['horizon_steps']} "
-            f"steps (defaults from {self.params.config_file})"
+            "steps"
         )
 
 

@@ -164,7 +164,8 @@ def load_gait(
             (:func:`project_force_limits`).
 
     Raises:
-        GaitFileError: an unreadable file (missing, empty, truncated, corrupt, not an ``.npz``),
+        GaitFileError: an unreadable file (missing, truncated, corrupt, not an ``.npz``: "not a
+            gait file" for any other file, text or empty),
             missing or extra arrays, wrong shapes or dtypes, non-finite values, non-uniform or
             non-monotonic time, a limit violated, a force without contact, a stale model
             digest or a malformed meta; the message names the file.
@@ -177,16 +178,29 @@ def load_gait(
 
 
 _READ_ERRORS = (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error)
-"""What numpy raises for a missing, empty, truncated, corrupt or pickled file."""
+"""What numpy raises for a missing, truncated or corrupt file."""
+
+_ZIP_MAGIC = b"PK"
+"""How an ``.npz`` (a zip archive) begins."""
 
 
 def _read_arrays(path: Path) -> dict[str, np.ndarray]:
+    try:
+        with open(path, "rb") as stream:
+            head = stream.read(len(np.lib.format.MAGIC_PREFIX))
+    except OSError as exc:
+        raise GaitFileError(f"{path}: cannot read gait file: {exc}") from exc
+    if head.startswith(np.lib.format.MAGIC_PREFIX):
+        raise GaitFileError(f"{path}: not an .npz archive (a single .npy array)")
+    if not head.startswith(_ZIP_MAGIC):
+        # Else numpy would take it for a pickle and say that pickles are not allowed.
+        raise GaitFileError(f"{path}: not a gait file (.npz archive expected)")
     try:
         data = np.load(path, allow_pickle=False)
     except _READ_ERRORS as exc:
         raise GaitFileError(f"{path}: cannot read gait file: {exc}") from exc
     if not isinstance(data, np.lib.npyio.NpzFile):
-        raise GaitFileError(f"{path}: not an .npz archive (a single .npy array)")
+        raise GaitFileError(f"{path}: not an .npz archive")
     try:
         with data:
             return {name: data[name] for name in data.files}

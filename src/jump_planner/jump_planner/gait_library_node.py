@@ -32,7 +32,7 @@ from a1_robot.course import ControllerCourse, CourseError, load_course, resolve_
 from a1_robot.robot_config import RobotConfigError, load_robot_config
 from a1_robot.ros.node_main import run_node
 from a1_robot.ros.params import ParameterConfigError, ParamSpec, declare_node_parameters
-from a1_robot.ros.qos import qos_profile
+from a1_robot.ros.topics import create_publisher, create_subscription
 from jump_planner.gait_file import GaitFileError
 from jump_planner.gait_library import GaitLibrary, GaitLibraryError
 from jump_planner.jump_sequencer import (
@@ -139,14 +139,9 @@ class GaitLibraryNode(Node):
             raise ParameterConfigError(f"gait_directory: {error}") from None
         self._sequencer = JumpSequencer(library, float(self.params["lead_time_s"]))
         self._trunk_x_m: float | None = None
-        self._ref_pub = self.create_publisher(
-            Float64MultiArray, interfaces.JUMP_REFERENCE.name,
-            qos_profile(interfaces.JUMP_REFERENCE))
-        self._event_pub = self.create_publisher(
-            String, interfaces.JUMP_PLANNER_EVENTS.name,
-            qos_profile(interfaces.JUMP_PLANNER_EVENTS))
-        self.create_subscription(Odometry, interfaces.A1_ODOM.name, self._on_odom,
-                                 qos_profile(interfaces.A1_ODOM))
+        self._ref_pub = create_publisher(self, interfaces.JUMP_REFERENCE)
+        self._event_pub = create_publisher(self, interfaces.JUMP_PLANNER_EVENTS)
+        create_subscription(self, interfaces.A1_ODOM, self._on_odom)
         if self.params["course_file"]:
             try:
                 course = load_course(resolve_course_path(str(self.params["course_file"])))
@@ -154,8 +149,7 @@ class GaitLibraryNode(Node):
                 raise ParameterConfigError(f"course_file: {error}") from None
             self._set_stones(*course.controller_view().footholds_x_m(self._foot_span_m))
         else:
-            self.create_subscription(MarkerArray, interfaces.TERRAIN_STONES.name,
-                                     self._on_stones, qos_profile(interfaces.TERRAIN_STONES))
+            create_subscription(self, interfaces.TERRAIN_STONES, self._on_stones)
         self.create_timer(float(self.params["timer_period_s"]), self._on_timer)
         low, high = library.range_m()
         self.get_logger().info(

@@ -167,7 +167,8 @@ def plot_stick_figures(gait: Gait, model: PlanarModel, path: Path,
     ax.set_title(_title(gait, "poses (purple -> yellow), stones in grey, footholds x"))
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    # The equal aspect narrows the axes inside the figure: crop the blank sides off the PNG.
+    fig.savefig(path, dpi=110, bbox_inches="tight", pad_inches=0.1)
     plt.close(fig)
     return path
 

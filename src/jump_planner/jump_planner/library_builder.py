@@ -6,6 +6,7 @@ distance, so the periodic gait is solved first and passed on.
 
 from __future__ import annotations
 
+import math
 import shutil
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
@@ -26,6 +27,20 @@ from jump_planner.jump_problem import (
 )
 from jump_planner.trajopt import JumpTrajectoryOptimizer, KnotTrajectory, SolveReport
 from jump_planner.trajopt_settings import TRAJOPT_CONFIG_FILE, TrajoptSettings
+
+
+def check_distance(distance_m: float) -> float:
+    """Return ``distance_m`` as a float if it can be a jump distance (finite, > 0 m).
+
+    A gait of any other distance would be written, then refused by the loader.
+
+    Raises:
+        ValueError: naming the value.
+    """
+    value = float(distance_m)
+    if not (math.isfinite(value) and value > 0.0):
+        raise ValueError(f"a jump distance must be a finite number > 0 m, got {distance_m!r}")
+    return value
 
 
 @dataclass
@@ -71,8 +86,9 @@ def solve_distance(
 
     Raises:
         TrajoptFailedError: the first failing solve.
-        ValueError: an unknown kind.
+        ValueError: an unknown kind, or a distance that is not finite and > 0 (nothing solved).
     """
+    distance_m = check_distance(distance_m)
     kinds = tuple(kinds)
     unknown = sorted(set(kinds) - set(JUMP_REFERENCE_KINDS))
     if unknown:

@@ -21,7 +21,7 @@ from pathlib import Path
 from a1_robot.interfaces import JUMP_REFERENCE_KINDS
 from a1_robot.planar_model import PlanarModel
 from a1_robot.robot_config import RobotConfig, load_robot_config
-from jump_planner.library_builder import SolvedGait, solve_distance, write_gaits
+from jump_planner.library_builder import SolvedGait, check_distance, solve_distance, write_gaits
 from jump_planner.trajopt import TrajoptFailedError
 from jump_planner.trajopt_settings import (
     TrajoptSettings,
@@ -34,10 +34,20 @@ PROBE_STEP_M = 0.05
 PROBE_MAX_M = 2.0
 
 
+def _distance_argument(text: str) -> float:
+    """Return a ``--distance`` value: a finite number > 0 (m), else a usage error (status 2)."""
+    try:
+        return check_distance(float(text))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not a jump distance (a finite number of metres > 0)"
+        ) from None
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add this subcommand's options."""
     what = parser.add_mutually_exclusive_group(required=True)
-    what.add_argument("--distance", type=float, nargs="+", metavar="D",
+    what.add_argument("--distance", type=_distance_argument, nargs="+", metavar="D",
                       help="jump distance(s) in m")
     what.add_argument("--library", action="store_true",
                       help="all library_distances_m of the settings (regenerates the library)")
@@ -94,17 +104,22 @@ def run(args: argparse.Namespace) -> int:
 
 def _probe(settings: TrajoptSettings, robot: RobotConfig, model: PlanarModel,
            print_level: int | None) -> int:
-    feasible: list[float] = []
+    # Each distance tried so far (rounded to the mm): solved once, however often asked for.
+    feasible_by_distance: dict[float, bool] = {}
 
     def attempt(distance: float) -> bool:
+        key = round(distance, 3)
+        if key in feasible_by_distance:
+            return feasible_by_distance[key]
         try:
             (solved,) = solve_distance(distance, settings, model, robot, ("periodic",),
                                        print_level)
         except TrajoptFailedError as error:
             print(f"infeasible: {error}", flush=True)
+            feasible_by_distance[key] = False
             return False
         print(_summary(solved), flush=True)
-        feasible.append(distance)
+        feasible_by_distance[key] = True
         return True
 
     for distance in settings.probe_distances_m:
@@ -112,6 +127,7 @@ def _probe(settings: TrajoptSettings, robot: RobotConfig, model: PlanarModel,
     distance = max(settings.library_distances_m) + PROBE_STEP_M
     while distance <= PROBE_MAX_M + 1e-9 and attempt(round(distance, 3)):
         distance += PROBE_STEP_M
+    feasible = [d for d, ok in feasible_by_distance.items() if ok]
     if feasible:
         print(f"largest feasible periodic D found: {max(feasible):.2f} m")
     return 0

@@ -12,10 +12,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from a1_robot.config_paths import config_dir
-from a1_robot.yaml_checks import YamlChecks, is_number
+from a1_robot.yaml_checks import YamlChecks, is_finite_number, is_number, load_yaml_file
 
 TRAJOPT_CONFIG_FILE = "trajopt.yaml"
 PHASE_NAMES = ("front_contact", "double_contact", "rear_contact", "flight")
@@ -77,10 +75,7 @@ def load_trajopt_settings(path: str | Path | None = None) -> TrajoptSettings:
             of range (a phase not a multiple of the knot step, too short a flight, ...).
     """
     path = default_trajopt_config_path() if path is None else Path(path)
-    try:
-        raw = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise TrajoptSettingsError(f"{path}: cannot read trajopt config: {exc}") from exc
+    raw = load_yaml_file(path, TrajoptSettingsError, "trajopt config")
 
     checks = YamlChecks(
         path,
@@ -108,8 +103,8 @@ def load_trajopt_settings(path: str | Path | None = None) -> TrajoptSettings:
 
     def distances(full_key: str) -> tuple[float, ...]:
         value = get(full_key)
-        if not isinstance(value, list) or not all(is_number(v) and v > 0 for v in value):
-            raise fail(full_key, f"must be a list of positive numbers, got {value!r}")
+        if not isinstance(value, list) or not all(is_finite_number(v) and v > 0 for v in value):
+            raise fail(full_key, f"must be a list of finite positive numbers, got {value!r}")
         return tuple(float(v) for v in value)
 
     if not isinstance(raw, dict):

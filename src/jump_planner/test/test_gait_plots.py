@@ -2,6 +2,7 @@
 
 from pathlib import Path
 
+import matplotlib.image
 import numpy as np
 import pytest
 
@@ -43,3 +44,13 @@ def test_plot_gait_writes_four_pngs(tmp_path):
         data = path.read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
     assert np.all([p.parent == tmp_path for p in paths])
+
+
+@pytest.mark.parametrize("kind", ["start", "stop"])
+def test_the_stick_figures_fill_the_png_without_blank_sides(tmp_path, kind):
+    # The equal aspect leaves the axes narrower than the figure; the PNG is cropped to them.
+    paths = plot_gait(load_gait(GAITS_DIR / f"{kind}_D0.70.npz"), tmp_path)
+    pixels = matplotlib.image.imread(paths[-1])[:, :, :3]
+    drawn = np.flatnonzero((pixels < 0.95).any(axis=(0, 2)))  # columns with anything on them
+    width = pixels.shape[1]
+    assert drawn[0] < 0.05 * width and drawn[-1] > 0.95 * width, (drawn[0], drawn[-1], width)

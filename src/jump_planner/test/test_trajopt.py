@@ -1,5 +1,6 @@
 """One small solve end to end (about a second), the failure path, and the settings loader."""
 
+import argparse
 import subprocess
 import sys
 from pathlib import Path
@@ -10,6 +11,7 @@ import yaml
 
 from a1_robot.planar_model import PlanarModel
 from a1_robot.robot_config import load_robot_config
+from jump_planner import trajopt_cli
 from jump_planner.gait_file import load_gait, validate_gait
 from jump_planner.jump_problem import ballistic_guess, periodic_problem
 from jump_planner.library_builder import solve_distance
@@ -121,6 +123,20 @@ def test_cli_bad_config_is_one_line_and_status_2(tmp_path):
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.parametrize("distance", ["-1", "0", "nan", "inf"])
+def test_cli_refuses_a_distance_that_is_not_positive_and_finite(tmp_path, distance):
+    done = cli("--distance", "0.7", distance, "--out", tmp_path / "out", "--quiet")
+    assert done.returncode == 2
+    assert f"argument --distance: '{distance}' is not a jump distance" in done.stderr
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("distance", [-1.0, 0.0, float("nan"), float("inf")])
+def test_solve_distance_refuses_a_distance_that_is_not_positive_and_finite(distance):
+    with pytest.raises(ValueError, match="a jump distance must be a finite number > 0 m"):
+        solve_distance(distance, load_trajopt_settings(), MODEL, ROBOT, ("periodic",), 0)
+
+
 def test_cli_library_writes_nothing_when_one_gait_fails(tmp_path):
     # 0.65 m solves in ~20 iterations; 2.5 m cannot within 40: the library must stay untouched.
     def edit(raw):
@@ -139,6 +155,23 @@ def test_cli_library_writes_nothing_when_one_gait_fails(tmp_path):
     assert (out / "periodic_D0.60.npz").read_bytes() == b"old library"
 
 
+def test_probe_solves_each_distance_once(tmp_path, monkeypatch, capsys):
+    # The upward search from above the library meets the probe distances: they are not re-solved.
+    def edit(raw):
+        raw["library_distances_m"] = [0.6]
+        raw["probe_distances_m"] = [0.65, 0.7]
+
+    monkeypatch.setattr(trajopt_cli, "PROBE_MAX_M", 0.7)
+    parser = argparse.ArgumentParser()
+    trajopt_cli.add_arguments(parser)
+    args = parser.parse_args(["--probe", "--quiet", "--config", str(settings_with(tmp_path, edit))])
+    assert trajopt_cli.run(args) == 0
+    lines = capsys.readouterr().out.splitlines()
+    solved = [line.split(":")[0].split() for line in lines if line.startswith("periodic")]
+    assert solved == [["periodic", "D", "=", "0.65", "m"], ["periodic", "D", "=", "0.70", "m"]]
+    assert lines[-1] == "largest feasible periodic D found: 0.70 m"
+
+
 @pytest.mark.parametrize(
     ("edit", "message"),
     [
@@ -150,6 +183,7 @@ def test_cli_library_writes_nothing_when_one_gait_fails(tmp_path):
         (lambda raw: raw.update(extra=1), "'extra': unknown key"),
         (lambda raw: raw.update(sample_step_s=0.003), "multiple of it"),
         (lambda raw: raw["grf"].update(friction_coefficient=0.0), "friction_coefficient"),
+        (lambda raw: raw.update(library_distances_m=[0.7, float("inf")]), "finite positive"),
     ],
 )
 def test_bad_settings_name_the_key(tmp_path, edit, message):
@@ -157,3 +191,15 @@ def test_bad_settings_name_the_key(tmp_path, edit, message):
     with pytest.raises(TrajoptSettingsError, match=message) as info:
         load_trajopt_settings(path)
     assert str(path) in str(info.value)
+
+
+def test_a_settings_key_given_twice_is_refused_naming_file_key_and_line(tmp_path):
+    path = tmp_path / "trajopt.yaml"
+    text = default_trajopt_config_path().read_text()
+    path.write_text(text + "knot_step_s: 0.02\n")
+    with pytest.raises(TrajoptSettingsError) as info:
+        load_trajopt_settings(path)
+    lines = text.splitlines()
+    first = next(n for n, line in enumerate(lines, 1) if line.startswith("knot_step_s:"))
+    assert str(info.value) == (f"{path}: cannot read trajopt config: line {len(lines) + 1}: key "
+                               f"'knot_step_s' given twice (first at line {first})")

@@ -12,6 +12,10 @@ descriptions, ranges and read-only flags from the specs. Overrides arrive the us
 of the wrong type or out of range raises :class:`ParameterConfigError` naming the parameter, which
 :func:`a1_robot.ros.node_main.run_node` turns into a logged fatal error and exit status 2. Later
 ``ros2 param set`` calls go through the same checks and are refused with the same message.
+
+Each node logs once where its start values came from: ``parameters: defaults from
+<file>; overridden: <names>`` (or ``no overrides``), so a log shows which values are not the
+file's.
 """
 
 from __future__ import annotations
@@ -53,10 +57,20 @@ class NodeParameters(Mapping[str, ParamValue]):
     code never writes it.
     """
 
-    def __init__(self, values: dict[str, ParamValue], config_file: Path) -> None:
+    def __init__(
+        self, values: dict[str, ParamValue], config_file: Path, overridden: tuple[str, ...] = ()
+    ) -> None:
         self._values = values
         self.config_file = config_file
         """The YAML file the defaults came from."""
+        self.overridden = overridden
+        """The parameters whose start value is an override (command line, params file), sorted."""
+
+    def origin(self) -> str:
+        """Return where the start values came from: the defaults file and the overridden names."""
+        if not self.overridden:
+            return f"defaults from {self.config_file}; no overrides"
+        return f"defaults from {self.config_file}; overridden: {', '.join(self.overridden)}"
 
     def __getitem__(self, name: str) -> ParamValue:
         return self._values[name]
@@ -84,7 +98,7 @@ def declare_node_parameters(
         config_file: defaults to ``config_dir() / f"{config_name}.yaml"``.
 
     Returns:
-        The live parameter values.
+        The live parameter values. Logs :meth:`NodeParameters.origin` at info level.
 
     Raises:
         ParameterConfigError: the file and ``specs`` disagree, a default or an override is of the
@@ -108,7 +122,6 @@ def _declare(
     defaults = load_param_file(path, config_name)
     check_specs(specs, defaults, str(path))
     values: dict[str, ParamValue] = {}
-    live = NodeParameters(values, path)
 
     def pre_set(parameters: list[Parameter]) -> list[Parameter]:
         # Promote integers to doubles where a double is declared (`ros2 param set ... 30`).
@@ -162,6 +175,8 @@ def _declare(
             f"unknown parameter override(s) {unknown}; this node declares "
             f"{sorted(specs)} (defaults in {path})"
         )
+    live = NodeParameters(values, path, tuple(sorted(name for name in specs if name in overrides)))
+    node.get_logger().info(f"parameters: {live.origin()}")
     return live
 
 
