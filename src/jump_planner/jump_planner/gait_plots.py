@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -24,6 +25,15 @@ MIN_NORMAL_FORCE_FOR_RATIO_N = 5.0
 """The friction ratio |fx|/fz is plotted only where fz exceeds this (it is 0/0 in the air)."""
 STONE_DRAWN_DEPTH_M = 0.15
 """How far below its top a stone is drawn (gaps are deep; this is only the picture)."""
+PNG_DPI = 110
+
+
+def _save(fig: plt.Figure, path: Path, **savefig_options: Any) -> Path:
+    """Lay out, write and close ``fig``; return ``path``."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=PNG_DPI, **savefig_options)
+    plt.close(fig)
+    return path
 
 
 def _shade_phases(ax: plt.Axes, gait: Gait) -> None:
@@ -62,10 +72,7 @@ def plot_joint_angles(gait: Gait, model: PlanarModel, path: Path) -> Path:
     for ax in axes:
         _shade_phases(ax, gait)
         ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def plot_torques(gait: Gait, model: PlanarModel, path: Path) -> Path:
@@ -82,10 +89,7 @@ def plot_torques(gait: Gait, model: PlanarModel, path: Path) -> Path:
     ax.legend(ncol=5, fontsize=8)
     _shade_phases(ax, gait)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def plot_forces(gait: Gait, path: Path) -> Path:
@@ -112,10 +116,7 @@ def plot_forces(gait: Gait, path: Path) -> Path:
         ax.legend(ncol=3, fontsize=8)
         _shade_phases(ax, gait)
         ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def stones_in_view(gait: Gait, margin_m: float = DEFAULT_MARGIN_M) -> list[Stone]:
@@ -166,11 +167,8 @@ def plot_stick_figures(gait: Gait, model: PlanarModel, path: Path,
     ax.set_ylabel("z [m]")
     ax.set_title(_title(gait, "poses (purple -> yellow), stones in grey, footholds x"))
     ax.grid(alpha=0.3)
-    fig.tight_layout()
     # The equal aspect narrows the axes inside the figure: crop the blank sides off the PNG.
-    fig.savefig(path, dpi=110, bbox_inches="tight", pad_inches=0.1)
-    plt.close(fig)
-    return path
+    return _save(fig, path, bbox_inches="tight", pad_inches=0.1)
 
 
 def plot_gait(gait: Gait, out_dir: str | Path, model: PlanarModel | None = None) -> list[Path]:
