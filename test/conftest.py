@@ -183,6 +183,14 @@ class NodeRunner:
         except subprocess.TimeoutExpired:
             pytest.fail(f"no exit {timeout_s} s after SIGINT:\n{started.output()}")
 
+    def stop_cleanly(self, started: NodeProcess) -> str:
+        """Ctrl-C the process, require exit status 0 and no traceback; return its output."""
+        status = self.interrupt(started)
+        output = started.output()
+        assert status == 0, output
+        assert "Traceback" not in output, output
+        return output
+
     @staticmethod
     def wait_exit(started: NodeProcess, timeout_s: float = NODE_START_TIMEOUT_S) -> int:
         """Wait for the process to end on its own and return its exit status."""

@@ -34,10 +34,7 @@ def test_node_starts_and_stops_cleanly(node_runner, tmp_path, isolating_args, no
         env=clean_env(node_runner.env),
     )
     node_runner.wait_for_nodes([node.name], [started])
-    status = node_runner.interrupt(started)
-    output = started.output()
-    assert status == 0, output
-    assert "Traceback" not in output, output
+    output = node_runner.stop_cleanly(started)
     # The start log says which values are not the defaults file's (sim_node: this test's port).
     overrides = "overridden: udp_port" if node.executable == "sim_node" else "no overrides"
     defaults = REPO / "config" / f"{node.executable}.yaml"

@@ -152,8 +152,7 @@ def sim(node_runner, ros_domain_id, tmp_path):
         client.close()
         listener.close()
     assert started.process.poll() is None, f"sim_node died:\n{started.output()}"
-    assert node_runner.interrupt(started) == 0, started.output()
-    assert "Traceback" not in started.output(), started.output()
+    node_runner.stop_cleanly(started)
 
 
 def stance_command() -> LowCmd:
