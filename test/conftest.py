@@ -175,6 +175,25 @@ class NodeRunner:
         )
 
     @staticmethod
+    def wait_for_output(
+        started: NodeProcess, needles: list[str], timeout_s: float = NODE_START_TIMEOUT_S
+    ) -> str:
+        """Return the output once it holds every needle; fail if the process exits or time runs out.
+
+        A node joins the graph before it has declared its parameters: a test that judges its
+        start log waits for that log, not for the graph, or a loaded machine makes it flaky.
+        """
+        deadline = time.monotonic() + timeout_s
+        while True:
+            output = started.output()
+            missing = [needle for needle in needles if needle not in output]
+            if not missing:
+                return output
+            if started.process.poll() is not None or time.monotonic() > deadline:
+                pytest.fail(f"{started.log_path.name}: never printed {missing}:\n{output}")
+            time.sleep(0.05)
+
+    @staticmethod
     def interrupt(started: NodeProcess, timeout_s: float = NODE_STOP_TIMEOUT_S) -> int:
         """Send SIGINT (Ctrl-C) to the process and return its exit status."""
         started.process.send_signal(signal.SIGINT)

@@ -103,6 +103,7 @@ def test_installed_node_starts_and_stops_cleanly(
         env=without_config_override(node_runner.env),
     )
     node_runner.wait_for_nodes([node.name], [started])
+    node_runner.wait_for_output(started, ["parameters: "])
     output = node_runner.stop_cleanly(started)
     if node.executable in ("mpc_node", "pd_node"):
         share = colcon_install / "a1_robot" / "share" / "a1_robot" / "config"

@@ -29,6 +29,11 @@ def start_runner(node_runner, tmp_path, udp_port):
     argv = [str(Path(sys.prefix) / "bin" / "a1-jump"), "launch", "sim", "--params-file", str(ports)]
     started = node_runner.start(argv, tmp_path, "runner", env=env)
     node_runner.wait_for_nodes(SIM_NODES, [started], timeout_s=GRAPH_START_TIMEOUT_S)
+    # Every node has declared its parameters (its first log line) before the test goes on.
+    node_runner.wait_for_output(
+        started, [f"[{name}]: parameters: " for name in SIM_NODES],
+        timeout_s=GRAPH_START_TIMEOUT_S,
+    )
     return started
 
 

@@ -34,6 +34,7 @@ def test_node_starts_and_stops_cleanly(node_runner, tmp_path, isolating_args, no
         env=clean_env(node_runner.env),
     )
     node_runner.wait_for_nodes([node.name], [started])
+    node_runner.wait_for_output(started, ["parameters: "])
     output = node_runner.stop_cleanly(started)
     # The start log says which values are not the defaults file's (sim_node: this test's port).
     overrides = "overridden: udp_port" if node.executable == "sim_node" else "no overrides"
@@ -69,6 +70,7 @@ def test_editable_install_reads_the_source_tree_config(node_runner, tmp_path):
         [venv_executable("mpc_node")], tmp_path, "mpc_node", env=clean_env(node_runner.env)
     )
     node_runner.wait_for_nodes(["mpc_node"], [started])
+    node_runner.wait_for_output(started, ["parameters: "])
     assert node_runner.interrupt(started) == 0
     assert f"defaults from {REPO / 'config' / 'mpc_node.yaml'}" in started.output()
     assert os.path.isfile(REPO / "config" / "mpc_node.yaml")

@@ -93,7 +93,7 @@ def test_a_garbage_command_is_refused_and_nothing_is_sent(robot, client):
 def test_receive_never_blocks_and_counts_a_loss(client):
     start = time.perf_counter()
     assert client.receive() is None
-    assert time.perf_counter() - start < 0.01
+    assert time.perf_counter() - start < 0.5  # a blocking receive would wait forever: no data comes
     assert client.counters.lost == 1 and client.latest is None
 
 
@@ -239,7 +239,9 @@ def test_every_receive_stays_bounded_while_a_flood_goes_on(robot, decoded):
         flooder.start()
         drained_per_receive, decoded_per_receive = [], []
         counters = client.counters
-        while flooder.is_alive() or len(drained_per_receive) < 3:
+        flood_over = False
+        while True:  # receive through the flood, then until the socket is drained
+            flood_over = flood_over or not flooder.is_alive()
             before_drained = counters.recv_crc_errors + counters.recv_skipped
             before_decoded = len(decoded)
             assert client.receive() is None
@@ -247,9 +249,12 @@ def test_every_receive_stays_bounded_while_a_flood_goes_on(robot, decoded):
                 counters.recv_crc_errors + counters.recv_skipped - before_drained
             )
             decoded_per_receive.append(len(decoded) - before_decoded)
+            if flood_over and drained_per_receive[-1] == 0:
+                break
         flooder.join()
     assert max(drained_per_receive) <= max_drain and max(decoded_per_receive) <= max_decode
-    assert sum(drained_per_receive) > max_drain  # the flood did outlast one receive
+    # Whether the kernel dropped part of the flood or not, more than one receive's worth arrived.
+    assert sum(drained_per_receive) > max_drain
 
 
 def test_wait_for_state_returns_on_arrival_or_times_out(robot, client):
