@@ -3,7 +3,8 @@
 One ``colcon build`` per session into a temporary directory (no symlink install, so nothing of
 the source tree is needed at run time); then each node executable is started from
 ``install/<pkg>/lib/<pkg>/<exe>`` in a bash that sourced ``install/setup.bash``, must join the
-ROS graph, and must exit 0 on Ctrl-C.
+ROS graph, and must exit 0 on Ctrl-C. A second build with ``--symlink-install`` (what researchers
+editing the code use) must link every installed data file to the repository's own file.
 """
 
 import os
@@ -26,13 +27,12 @@ NODES = [node for node in GRAPHS["sim"].nodes]
 COLCON_TIMEOUT_S = 300
 
 
-@pytest.fixture(scope="session")
-def colcon_install(tmp_path_factory) -> Path:
-    base = tmp_path_factory.mktemp("colcon")
+def colcon_build(base: Path, *options: str) -> Path:
+    """Build the workspace under ``base`` (build, install and log there); return the install."""
     command = [
         str(Path(sys.prefix) / "bin" / "colcon"), "--log-base", str(base / "log"),
         "build", "--base-paths", str(REPO / "src"),
-        "--build-base", str(base / "build"), "--install-base", str(base / "install"),
+        "--build-base", str(base / "build"), "--install-base", str(base / "install"), *options,
     ]
     env = dict(os.environ, PATH=f"{Path(sys.prefix) / 'bin'}{os.pathsep}{os.environ['PATH']}")
     result = subprocess.run(
@@ -41,6 +41,25 @@ def colcon_install(tmp_path_factory) -> Path:
     assert result.returncode == 0, result.stdout + result.stderr
     assert f"Summary: {len(PACKAGES)} packages finished" in result.stdout, result.stdout
     return base / "install"
+
+
+@pytest.fixture(scope="session")
+def colcon_install(tmp_path_factory) -> Path:
+    return colcon_build(tmp_path_factory.mktemp("colcon"))
+
+
+def installed_data_files(install: Path) -> dict[Path, Path]:
+    """The repository's config and gait files, each mapped to where the install puts it."""
+    shares = {
+        REPO / "config": install / "a1_robot" / "share" / "a1_robot" / "config",
+        REPO / "gaits": install / "jump_planner" / "share" / "jump_planner" / "gaits",
+    }
+    return {
+        source: share / source.relative_to(top)
+        for top, share in shares.items()
+        for source in top.rglob("*")
+        if source.is_file() and source.suffix in (".yaml", ".npz", ".md")
+    }
 
 
 def in_sourced_install(install: Path, command: str) -> list[str]:
@@ -108,3 +127,15 @@ def test_installed_node_starts_and_stops_cleanly(
     if node.executable in ("mpc_node", "pd_node"):
         share = colcon_install / "a1_robot" / "share" / "a1_robot" / "config"
         assert f"defaults from {share / (node.executable + '.yaml')}" in output, output
+
+
+def test_symlink_install_links_every_data_file_to_the_repository(tmp_path_factory):
+    base = tmp_path_factory.mktemp("colcon_symlink")
+    install = colcon_build(base, "--symlink-install")
+    files = installed_data_files(install)
+    assert len(files) > 20, files  # the parameter files, courses and the whole gait library
+    for source, installed in files.items():
+        assert installed.is_symlink(), installed
+        assert installed.resolve() == source.resolve(), installed
+    # Nothing was written outside the build, install and log directories.
+    assert sorted(p.name for p in base.iterdir()) == ["build", "install", "log"]

@@ -11,10 +11,11 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
-        # The repository's config/ (paths relative to this file): node parameter files, robot
-        # facts and courses, found by a1_robot.config_paths in a colcon install.
-        ("share/" + PACKAGE + "/config", sorted(glob("../../config/*.yaml"))),
-        ("share/" + PACKAGE + "/config/courses", sorted(glob("../../config/courses/*.yaml"))),
+        # The repository's config/ through the package's `config` symlink (paths inside the
+        # package, so that `colcon build --symlink-install` links them correctly): node
+        # parameter files, robot facts and courses, found by a1_robot.config_paths.
+        ("share/" + PACKAGE + "/config", sorted(glob("config/*.yaml"))),
+        ("share/" + PACKAGE + "/config/courses", sorted(glob("config/courses/*.yaml"))),
     ],
     install_requires=["setuptools"],
     zip_safe=True,

@@ -11,14 +11,12 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
-        # The committed gait library and the TO settings that produced it (paths relative to
-        # this file): share/jump_planner/gaits.
+        # The committed gait library and the TO settings that produced it, through the
+        # package's `gaits` symlink to the repository's gaits/ (paths inside the package, so
+        # that `colcon build --symlink-install` links them correctly): share/jump_planner/gaits.
         (
             "share/" + PACKAGE + "/gaits",
-            sorted(
-                glob("../../gaits/*.npz") + glob("../../gaits/*.yaml")
-                + glob("../../gaits/README.md")
-            ),
+            sorted(glob("gaits/*.npz") + glob("gaits/*.yaml") + glob("gaits/README.md")),
         ),
     ],
     install_requires=["setuptools"],
