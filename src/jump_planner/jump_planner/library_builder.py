@@ -16,7 +16,7 @@ from a1_robot.interfaces import JUMP_REFERENCE_KINDS
 from a1_robot.planar_model import PlanarModel
 from a1_robot.robot_config import RobotConfig
 from jump_planner.gait_file import Gait, save_gait
-from jump_planner.gait_library import gait_file_name
+from jump_planner.gait_library import GAIT_FILE_PATTERN, gait_file_name
 from jump_planner.gait_sampling import gait_from_solution
 from jump_planner.jump_problem import (
     JumpProblem,
@@ -123,3 +123,21 @@ def write_gaits(solved: Iterable[SolvedGait], out_dir: str | Path,
     if settings_path is not None and settings_path.resolve() != copy.resolve():
         shutil.copyfile(settings_path, copy)
     return paths
+
+
+def remove_stale_gaits(out_dir: str | Path, kinds: Iterable[str], kept: Iterable[Path]
+                       ) -> list[Path]:
+    """Delete the gait files of ``kinds`` in ``out_dir`` that are not ``kept``; return them.
+
+    A regenerated library whose distances changed must not keep the old distances' files: the
+    loader would serve them beside the new ones. Files of other kinds and non-gait files stay.
+    """
+    regenerated = set(kinds)
+    kept_names = {Path(path).name for path in kept}
+    stale = []
+    for path in sorted(Path(out_dir).iterdir()):
+        match = GAIT_FILE_PATTERN.match(path.name)
+        if match and match.group(1) in regenerated and path.name not in kept_names:
+            path.unlink()
+            stale.append(path)
+    return stale

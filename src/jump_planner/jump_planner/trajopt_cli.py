@@ -21,7 +21,13 @@ from pathlib import Path
 from a1_robot.interfaces import JUMP_REFERENCE_KINDS
 from a1_robot.planar_model import PlanarModel
 from a1_robot.robot_config import RobotConfig, load_robot_config
-from jump_planner.library_builder import SolvedGait, check_distance, solve_distance, write_gaits
+from jump_planner.library_builder import (
+    SolvedGait,
+    check_distance,
+    remove_stale_gaits,
+    solve_distance,
+    write_gaits,
+)
 from jump_planner.trajopt import TrajoptFailedError
 from jump_planner.trajopt_settings import (
     TrajoptSettings,
@@ -99,6 +105,9 @@ def run(args: argparse.Namespace) -> int:
     written = write_gaits(solved, args.out, config_path if args.library else None)
     for path in written:
         print(f"wrote {path}")
+    if args.library:
+        for path in remove_stale_gaits(args.out, args.kinds, written):
+            print(f"removed {path} (its distance is no longer in library_distances_m)")
     return 0
 
 

@@ -155,6 +155,21 @@ def test_cli_library_writes_nothing_when_one_gait_fails(tmp_path):
     assert (out / "periodic_D0.60.npz").read_bytes() == b"old library"
 
 
+def test_cli_library_removes_the_gaits_of_distances_no_longer_listed(tmp_path):
+    config = settings_with(tmp_path, lambda raw: raw.update(library_distances_m=[0.65]))
+    out = tmp_path / "gaits"
+    out.mkdir()
+    for name in ("periodic_D0.60.npz", "start_D0.60.npz", "notes.npz"):
+        (out / name).write_bytes(b"old library")
+    done = cli("--library", "--kinds", "periodic", "--out", out, "--config", config, "--quiet")
+    assert done.returncode == 0, done.stderr
+    assert f"removed {out / 'periodic_D0.60.npz'}" in done.stdout
+    # Only the regenerated kind's stale file goes; other kinds and other files stay.
+    assert sorted(p.name for p in out.iterdir()) == [
+        "notes.npz", "periodic_D0.65.npz", "start_D0.60.npz", "trajopt.yaml",
+    ]
+
+
 def test_probe_solves_each_distance_once(tmp_path, monkeypatch, capsys):
     # The upward search from above the library meets the probe distances: they are not re-solved.
     def edit(raw):
