@@ -1,0 +1,227 @@
+"""The MPC's reference: one jump's arrays, prepared once, and the horizon cut from them per solve.
+
+:class:`JumpReference` takes the plain gait arrays (``t, q, dq, f, contact`` of a gait file or a
+``/jump/reference`` message, 1 ms samples) and computes once, per sample, what every solve needs:
+the SRB state (CoM through the planar model, trunk pitch and their rates), the feet relative to
+the CoM, and the locked-joint pitch inertia. A solve then only slices numpy arrays; build one
+``JumpReference`` per received reference (about 10 ms for a 0.58 s gait).
+
+:meth:`JumpReference.horizon` cuts ``N`` steps of ``dt`` starting at the solve time ``t0``
+(seconds in the reference's own clock, ``t[0]`` its first sample):
+
+- Step ``k`` covers ``[tau_k, tau_k+1)`` with ``tau_k = min(t0 + k dt, t_takeoff)``. Once the
+  horizon passes the take-off (the end of the last leg contact, the paper's end of rear-leg
+  contact) the time stops there: later steps last 0 s (``A = I, B = 0``), their state
+  reference is the take-off state and their force reference 0. This is the paper's rule ("the
+  reference at those horizons takes the values at the take-off time") made consistent with the
+  prediction: the predicted state at those steps *is* the predicted take-off state, so the
+  terminal weight lands on the take-off error, which decides the flight. (Predicting a
+  ballistic flight against the take-off state would penalize the flight's own motion.)
+  When ``t0`` is already at or after the take-off (or the reference has no take-off) nothing
+  is clamped; flight steps are ballistic, with the reference of those times (clamped to the
+  last sample at the end).
+- A step's force reference is the mean of the reference's 1 ms forces over its samples (the
+  impulse the reference applies in that step, so a ZOH of it reproduces the reference's CoM
+  motion); a leg is in contact in a step if the reference has it in contact at *any* of the
+  step's samples (a step straddling a touchdown or a lift-off keeps the leg's force variables
+  free, bounded by the friction cone: a mean force of a partial contact is inside the cone when
+  the normal force bound starts at 0). A leg in contact takes its lever arm and the step its
+  inertia at the middle of that leg's contact samples within the step (the middle of the step
+  for the inertia).
+- State references at the step boundaries are interpolated linearly between samples; samples
+  of a step are ``[round(s_k), round(s_k+1))`` in sample units.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from a1_robot.planar_model import PlanarModel
+from jump_mpc.srb_model import FORCE_SIZE, GRAVITY_INDEX, STATE_SIZE, composite_pitch_inertia
+
+SAMPLE_STEP_TOLERANCE_S = 1e-9
+TIME_TOLERANCE_S = 1e-9
+
+
+class ReferenceError(ValueError):
+    """A malformed reference or solve time; the message names the input and the problem."""
+
+
+@dataclass(frozen=True)
+class Horizon:
+    """The MPC's horizon of ``N`` steps (SI units).
+
+    Attributes:
+        step_durations_s: (N,) duration of each step (0 after the take-off clamp).
+        x_d: (N + 1, 7) SRB state reference at the step boundaries; row 0 is at ``t0``.
+        f_d: (N, 4) force reference of each step ``[front fx, fz, rear fx, fz]``.
+        contact: (N, 2) bool ``[front, rear]`` legs whose force may act in each step.
+        r_world_m: (N, 2, 2) foot pair minus CoM of each step, rows ``[front, rear]``.
+        inertia_kg_m2: (N,) pitch inertia of each step.
+        takeoff_clamped: (N,) bool, steps at or after the take-off clamp (0 s long).
+    """
+
+    step_durations_s: np.ndarray
+    x_d: np.ndarray
+    f_d: np.ndarray
+    contact: np.ndarray
+    r_world_m: np.ndarray
+    inertia_kg_m2: np.ndarray
+    takeoff_clamped: np.ndarray
+
+
+def _checked(name: str, value: object, shape: tuple[int | None, ...], dtype: type) -> np.ndarray:
+    array = np.asarray(value)
+    if array.ndim != len(shape) or any(
+        want is not None and got != want for got, want in zip(array.shape, shape, strict=True)
+    ):
+        wanted = tuple("N" if s is None else s for s in shape)
+        raise ReferenceError(f"reference {name} must have shape {wanted}, got {array.shape}")
+    if dtype is bool:
+        if array.dtype != np.bool_:
+            raise ReferenceError(f"reference {name} must be boolean, got dtype {array.dtype}")
+        return array.copy()
+    try:
+        array = array.astype(np.float64)
+    except (TypeError, ValueError) as error:
+        raise ReferenceError(f"reference {name} is not numeric: {error}") from error
+    if not np.all(np.isfinite(array)):
+        bad = np.argwhere(~np.isfinite(array))[0].tolist()
+        raise ReferenceError(f"reference {name} has a non-finite value at index {bad}")
+    return array
+
+
+class JumpReference:
+    """One jump's reference, precomputed per sample for the MPC.
+
+    Args:
+        model: the planar model (CoM, feet, inertia).
+        t: (N,) sample times (s), uniform step, N >= 2.
+        q: (N, 7) planar coordinates; dq (N, 7) their rates.
+        f: (N, 4) ground forces ``[front fx, fz, rear fx, fz]`` (world, pair totals, N).
+        contact: (N, 2) bool ``[front, rear]``.
+
+    Raises:
+        ReferenceError: wrong shapes or dtypes, non-finite values, N < 2, a non-uniform time.
+    """
+
+    def __init__(
+        self,
+        model: PlanarModel,
+        t: np.ndarray,
+        q: np.ndarray,
+        dq: np.ndarray,
+        f: np.ndarray,
+        contact: np.ndarray,
+    ) -> None:
+        self.t = _checked("t", t, (None,), float)
+        n = len(self.t)
+        if n < 2:
+            raise ReferenceError(f"reference t needs at least 2 samples, got {n}")
+        self.q = _checked("q", q, (n, PlanarModel.NQ), float)
+        self.dq = _checked("dq", dq, (n, PlanarModel.NQ), float)
+        self.f = _checked("f", f, (n, FORCE_SIZE), float)
+        self.contact = _checked("contact", contact, (n, 2), bool)
+        steps = np.diff(self.t)
+        self.sample_step_s = float(steps[0])
+        if self.sample_step_s <= 0 or np.max(np.abs(steps - self.sample_step_s)) > (
+            SAMPLE_STEP_TOLERANCE_S
+        ):
+            raise ReferenceError("reference t must increase with a uniform step")
+        gravity = model.params.gravity_m_s2
+        self.x = np.empty((n, STATE_SIZE))
+        self.r_world_m = np.empty((n, 2, 2))
+        self.inertia_kg_m2 = np.empty(n)
+        for i in range(n):
+            com = model.com_position(self.q[i])
+            self.x[i, 0:2] = com
+            self.x[i, 3:5] = model.com_velocity(self.q[i], self.dq[i])
+            self.r_world_m[i] = model.foot_positions(self.q[i]) - com
+            self.inertia_kg_m2[i] = composite_pitch_inertia(model, self.q[i])
+        self.x[:, 2] = self.q[:, 2]
+        self.x[:, 5] = self.dq[:, 2]
+        self.x[:, GRAVITY_INDEX] = gravity
+        any_contact = np.any(self.contact, axis=1)
+        liftoffs = np.flatnonzero(any_contact[:-1] & ~any_contact[1:]) + 1
+        self.takeoff_index: int | None = int(liftoffs[0]) if len(liftoffs) else None
+        """First flight sample after a contact (None: the reference never takes off)."""
+
+    @property
+    def takeoff_time_s(self) -> float | None:
+        """Time of the take-off sample (s), or None."""
+        return None if self.takeoff_index is None else float(self.t[self.takeoff_index])
+
+    def state_at(self, time_s: float) -> np.ndarray:
+        """Return the SRB state reference (7,) at ``time_s``, linear between samples."""
+        s = np.clip((time_s - self.t[0]) / self.sample_step_s, 0.0, len(self.t) - 1.0)
+        i = min(int(np.floor(s)), len(self.t) - 2)
+        w = s - i
+        return (1.0 - w) * self.x[i] + w * self.x[i + 1]
+
+    def check_time(self, time_s: float) -> float:
+        """Return ``time_s`` as a float if it lies within the reference, else raise.
+
+        Raises:
+            ReferenceError: a non-finite time or one outside ``[t[0], t[-1]]``.
+        """
+        value = float(time_s)
+        if not np.isfinite(value) or not (
+            self.t[0] - TIME_TOLERANCE_S <= value <= self.t[-1] + TIME_TOLERANCE_S
+        ):
+            raise ReferenceError(
+                f"time_in_reference_s {time_s} is outside the reference [{self.t[0]}, "
+                f"{self.t[-1]}] s"
+            )
+        return value
+
+    def horizon(self, t0_s: float, dt_s: float, num_steps: int) -> Horizon:
+        """Return the horizon of ``num_steps`` steps of ``dt_s`` from ``t0_s`` (module doc).
+
+        Raises:
+            ReferenceError: ``t0_s`` outside the reference, ``dt_s`` <= 0 or ``num_steps`` < 1.
+        """
+        t0 = self.check_time(t0_s)
+        if not (np.isfinite(dt_s) and dt_s > 0.0) or num_steps < 1:
+            raise ReferenceError(f"need dt_s > 0 and num_steps >= 1, got {dt_s}, {num_steps}")
+        boundaries = t0 + dt_s * np.arange(num_steps + 1)
+        takeoff = self.takeoff_time_s
+        clamp = takeoff is not None and t0 < takeoff - TIME_TOLERANCE_S
+        if clamp:
+            boundaries = np.minimum(boundaries, takeoff)
+        durations = np.diff(boundaries)
+        clamped = durations <= TIME_TOLERANCE_S if clamp else np.zeros(num_steps, dtype=bool)
+        durations[clamped] = 0.0
+        last = len(self.t) - 1
+        sample = np.clip(np.rint((boundaries - self.t[0]) / self.sample_step_s), 0, last)
+        sample = sample.astype(np.int64)
+        x_d = np.array([self.state_at(b) for b in boundaries])
+        f_d = np.zeros((num_steps, FORCE_SIZE))
+        contact = np.zeros((num_steps, 2), dtype=bool)
+        r = np.empty((num_steps, 2, 2))
+        inertia = np.empty(num_steps)
+        for k in range(num_steps):
+            first = int(sample[k])
+            stop = max(int(sample[k + 1]), first + 1) if not clamped[k] else first + 1
+            stop = min(stop, last + 1)
+            middle = (first + stop - 1) // 2
+            inertia[k] = self.inertia_kg_m2[middle]
+            r[k] = self.r_world_m[middle]
+            if clamped[k]:
+                continue
+            f_d[k] = self.f[first:stop].mean(axis=0)
+            for leg in range(2):
+                in_contact = np.flatnonzero(self.contact[first:stop, leg])
+                if len(in_contact):
+                    contact[k, leg] = True
+                    r[k, leg] = self.r_world_m[first + in_contact[len(in_contact) // 2], leg]
+        return Horizon(
+            step_durations_s=durations,
+            x_d=x_d,
+            f_d=f_d,
+            contact=contact,
+            r_world_m=r,
+            inertia_kg_m2=inertia,
+            takeoff_clamped=clamped,
+        )

@@ -1,0 +1,248 @@
+"""The jumping MPC: horizon, condensed QP, OSQP, and the torque correction of eq. (delta_MPC).
+
+:class:`JumpingMpc` is the pure core the MPC node (and the lockstep harness) calls at its rate:
+``solve(reference, time_in_reference_s, q, v)`` with the measured planar state returns a
+:class:`MpcResult` holding the optimal forces and the per-motor correction::
+
+    delta_tau = joint_torques_from_forces(q_measured, f* - f_d)     (eq. 7, legs in contact)
+
+``f*`` and ``f_d`` are the first horizon step's optimal and reference forces (``f_d`` the
+reference's mean force over that step, the same quantity the QP tracks, so ``delta_tau`` is 0
+when the MPC agrees with the reference). Legs not in contact in the first step get 0.
+
+Fallback: a solve that OSQP does not report solved (a cap reached, infeasible, non-finite) is
+returned with ``ok = False``, ``forces_n = f_d`` and ``delta_tau_nm = 0``: the robot then runs
+on the reference forces (PD + feed-forward), never on a garbage iterate. The next solve then
+warm-starts from the reference forces instead of the shifted previous solution.
+
+Warm start: each solve starts OSQP from the previous solution shifted by one horizon step (its
+last step repeated), primal and dual, since solves come one step (``1 / rate_hz``) apart.
+
+The measured state must be in the reference's coordinates (the caller shifts a course position
+into the gait's stone frame) and the time in the reference's clock.
+"""
+
+from __future__ import annotations
+
+import enum
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from a1_robot.planar_model import PlanarModel
+from jump_mpc.condensed_qp import (
+    ROWS_PER_STEP,
+    build_qp,
+    constraint_matrix,
+    project_to_bounds,
+)
+from jump_mpc.horizon_reference import Horizon, JumpReference
+from jump_mpc.mpc_settings import MpcSettings
+from jump_mpc.osqp_solver import DenseQpSolver, QpStatus
+from jump_mpc.srb_model import FORCE_SIZE, GRAVITY_INDEX, STATE_SIZE, SrbParams, srb_state
+
+
+class MpcInputError(ValueError):
+    """Malformed input to a solve; the message names the input and the problem."""
+
+
+class MpcStatus(enum.Enum):
+    """Outcome of one MPC solve."""
+
+    SOLVED = "solved"
+    SOLVED_INACCURATE = "solved inaccurate"
+    FAILED = "failed"
+
+
+@dataclass(frozen=True)
+class MpcResult:
+    """One MPC solve (SI units).
+
+    Attributes:
+        status: :class:`MpcStatus`; FAILED means the fields below hold the reference fallback.
+        solver_status: OSQP's own status text.
+        forces_n: ``f*`` (4,) of the first step ``[front fx, fz, rear fx, fz]`` (f_d on failure).
+        reference_forces_n: ``f_d`` (4,) of the first step.
+        delta_tau_nm: (4,) per-motor correction ``[front thigh, front calf, rear thigh, rear
+            calf]`` (zeros on failure).
+        contact: (2,) bool, legs in contact in the first step.
+        predicted_forces_n: (N, 4) the whole optimal ``F`` (``F_d`` on failure).
+        predicted_states: (N, 7) ``x_1 .. x_N`` predicted under ``predicted_forces_n``.
+        horizon: the reference horizon of this solve.
+        solve_time_s: QP build plus OSQP, wall clock.
+        osqp_time_s: OSQP's own run time.
+        iterations: OSQP iterations.
+    """
+
+    status: MpcStatus
+    solver_status: str
+    forces_n: np.ndarray
+    reference_forces_n: np.ndarray
+    delta_tau_nm: np.ndarray
+    contact: np.ndarray
+    predicted_forces_n: np.ndarray
+    predicted_states: np.ndarray
+    horizon: Horizon
+    solve_time_s: float
+    osqp_time_s: float
+    iterations: int
+
+    @property
+    def ok(self) -> bool:
+        """Whether the forces are the MPC's (not the fallback)."""
+        return self.status is not MpcStatus.FAILED
+
+
+_STATUS = {
+    QpStatus.SOLVED: MpcStatus.SOLVED,
+    QpStatus.SOLVED_INACCURATE: MpcStatus.SOLVED_INACCURATE,
+}
+
+
+def _measured(name: str, value: object) -> np.ndarray:
+    array = np.asarray(value, dtype=np.float64)
+    if array.shape != (PlanarModel.NQ,):
+        raise MpcInputError(f"measured {name} must have shape ({PlanarModel.NQ},), got "
+                            f"{array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise MpcInputError(f"measured {name} is not finite: {array.tolist()}")
+    return array
+
+
+class JumpingMpc:
+    """Single-rigid-body MPC of the jump, one instance per control loop (not thread-safe).
+
+    Args:
+        model: the planar model (nominal robot: mass, CoM, inertia, force-to-torque map).
+        settings: weights, force limits, OSQP options (``config/mpc.yaml``).
+        rate_hz: solve rate; one horizon step lasts ``1 / rate_hz``.
+        horizon_steps: N, fixes the QP's size.
+
+    Raises:
+        ValueError: ``rate_hz`` not finite and > 0, or ``horizon_steps`` < 1.
+    """
+
+    def __init__(
+        self, model: PlanarModel, settings: MpcSettings, rate_hz: float, horizon_steps: int
+    ) -> None:
+        if not (np.isfinite(rate_hz) and rate_hz > 0):
+            raise ValueError(f"rate_hz must be finite and > 0, got {rate_hz}")
+        if isinstance(horizon_steps, bool) or int(horizon_steps) != horizon_steps or (
+            horizon_steps < 1
+        ):
+            raise ValueError(f"horizon_steps must be an integer >= 1, got {horizon_steps}")
+        self.model = model
+        self.settings = settings
+        self.step_s = 1.0 / float(rate_hz)
+        self.horizon_steps = int(horizon_steps)
+        self.params = SrbParams.from_planar_model(model)
+        self._constraints = constraint_matrix(self.horizon_steps, settings.friction_coefficient)
+        self._solver = DenseQpSolver(self._constraints, settings.osqp)
+        self._warm_x: np.ndarray | None = None
+        self._warm_y: np.ndarray | None = None
+
+    def reset(self) -> None:
+        """Forget the previous solution (the next solve warm-starts from the reference)."""
+        self._warm_x = self._warm_y = None
+
+    def solve(
+        self,
+        reference: JumpReference,
+        time_in_reference_s: float,
+        q_measured: np.ndarray,
+        v_measured: np.ndarray,
+    ) -> MpcResult:
+        """Solve the MPC from the measured planar state (see the module docstring).
+
+        Args:
+            reference: the current jump's prepared reference.
+            time_in_reference_s: now, in the reference's clock.
+            q_measured: (7,) planar coordinates, in the reference's coordinates.
+            v_measured: (7,) their rates.
+
+        Raises:
+            MpcInputError: a measured state of the wrong shape or not finite, or a reference
+                that is not a :class:`JumpReference`.
+            ReferenceError: a time outside the reference.
+        """
+        q = _measured("q", q_measured)
+        v = _measured("v", v_measured)
+        return self.solve_srb_state(reference, time_in_reference_s, srb_state(self.model, q, v),
+                                    q)
+
+    def solve_srb_state(
+        self,
+        reference: JumpReference,
+        time_in_reference_s: float,
+        x_measured: np.ndarray,
+        q_for_torques: np.ndarray,
+    ) -> MpcResult:
+        """Solve from an SRB state ``x_measured`` (7,); torques use ``q_for_torques`` (7,).
+
+        Raises:
+            MpcInputError: not a :class:`JumpReference`, a state of the wrong shape, not
+                finite or with a gravity entry other than the model's.
+            ReferenceError: a time outside the reference.
+        """
+        started = time.perf_counter()
+        if not isinstance(reference, JumpReference):
+            raise MpcInputError(
+                f"reference must be a JumpReference (built once per jump from the arrays), got "
+                f"{type(reference).__name__}"
+            )
+        x0 = np.asarray(x_measured, dtype=np.float64)
+        if x0.shape != (STATE_SIZE,) or not np.all(np.isfinite(x0)):
+            raise MpcInputError(f"measured SRB state must be finite (7,), got {x0.tolist()}")
+        if x0[GRAVITY_INDEX] != self.params.gravity_m_s2:
+            raise MpcInputError(
+                f"measured SRB state's gravity entry must be {self.params.gravity_m_s2}, got "
+                f"{x0[GRAVITY_INDEX]}"
+            )
+        q = _measured("q", q_for_torques)
+        horizon = reference.horizon(time_in_reference_s, self.step_s, self.horizon_steps)
+        qp = build_qp(horizon, x0, self.params, self.settings, self._constraints)
+        warm_x, warm_y = self._warm_x, self._warm_y
+        if warm_x is None:
+            warm_x, warm_y = qp.f_d, None
+        solution = self._solver.solve(
+            qp.hessian, qp.gradient, qp.lower, qp.upper, warm_x=warm_x, warm_y=warm_y
+        )
+        settings = self.settings
+        if solution.ok:
+            forces = project_to_bounds(
+                solution.x, horizon.contact, settings.friction_coefficient,
+                settings.normal_force_min_n, settings.normal_force_max_n,
+            )
+            self._warm_x = np.concatenate((forces[FORCE_SIZE:], forces[-FORCE_SIZE:]))
+            self._warm_y = np.concatenate(
+                (solution.y[ROWS_PER_STEP:], solution.y[-ROWS_PER_STEP:])
+            )
+            status = _STATUS[solution.status]
+        else:
+            forces = qp.f_d.copy()
+            self.reset()
+            status = MpcStatus.FAILED
+        first = forces[:FORCE_SIZE]
+        reference_first = horizon.f_d[0].copy()
+        contact = horizon.contact[0].copy()
+        delta_tau = np.zeros(4)
+        if solution.ok:
+            correction = (first - reference_first).reshape(2, 2)
+            correction[~contact] = 0.0
+            delta_tau = self.model.joint_torques_from_forces(q, correction)
+        return MpcResult(
+            status=status,
+            solver_status=solution.solver_status,
+            forces_n=first.copy(),
+            reference_forces_n=reference_first,
+            delta_tau_nm=delta_tau,
+            contact=contact,
+            predicted_forces_n=forces.reshape(-1, FORCE_SIZE),
+            predicted_states=qp.predicted_states(forces),
+            horizon=horizon,
+            solve_time_s=time.perf_counter() - started,
+            osqp_time_s=solution.solve_time_s,
+            iterations=solution.iterations,
+        )
+

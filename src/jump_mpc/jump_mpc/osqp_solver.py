@@ -1,0 +1,159 @@
+"""OSQP behind a fixed sparsity: set up once, then only values change, warm-started.
+
+The Hessian is dense (condensed QP): its whole upper triangle is the pattern, zeros stored
+explicitly, so ``update(Px=...)`` always fits. The constraint matrix ``C`` is constant (only the
+bounds follow the contacts) and is given once at setup. Every solve's status is checked: only
+``solved`` and ``solved inaccurate`` with a finite solution count as a solution; anything else
+(iteration or time cap, infeasibility, a non-finite iterate) is a failure, and the caller must
+not use the iterate.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+
+import numpy as np
+import osqp
+import scipy.sparse as sp
+
+from jump_mpc.mpc_settings import OsqpSettings
+
+
+class QpStatus(enum.Enum):
+    """Outcome of one QP solve."""
+
+    SOLVED = "solved"
+    SOLVED_INACCURATE = "solved inaccurate"
+    FAILED = "failed"
+
+
+_ACCEPTED = {
+    int(osqp.SolverStatus.OSQP_SOLVED.value): QpStatus.SOLVED,
+    int(osqp.SolverStatus.OSQP_SOLVED_INACCURATE.value): QpStatus.SOLVED_INACCURATE,
+}
+
+
+class QpSolverError(ValueError):
+    """Matrices or vectors of the wrong shape for the solver that was set up."""
+
+
+@dataclass(frozen=True)
+class QpSolution:
+    """One solve.
+
+    Attributes:
+        status: :class:`QpStatus`.
+        solver_status: OSQP's own status text (``"maximum iterations reached"``, ...).
+        x: primal solution (n,), or ``None`` unless solved.
+        y: dual solution (m,), or ``None`` unless solved.
+        iterations: ADMM iterations.
+        solve_time_s: OSQP's run time (update + solve), s.
+    """
+
+    status: QpStatus
+    solver_status: str
+    x: np.ndarray | None
+    y: np.ndarray | None
+    iterations: int
+    solve_time_s: float
+
+    @property
+    def ok(self) -> bool:
+        """Whether ``x`` is a usable solution."""
+        return self.status is not QpStatus.FAILED
+
+
+def _upper_triangle_pattern(size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Return CSC ``(rows, cols, indptr)`` of a full upper triangle, column by column."""
+    cols = np.repeat(np.arange(size), np.arange(1, size + 1))
+    rows = np.concatenate([np.arange(j + 1) for j in range(size)])
+    indptr = np.concatenate(([0], np.cumsum(np.arange(1, size + 1))))
+    return rows, cols, indptr
+
+
+class DenseQpSolver:
+    """OSQP for ``min F^T H F / 2 + F^T b  s.t.  l <= C F <= u`` with dense ``H``, fixed ``C``.
+
+    Args:
+        constraint_matrix: ``C`` (m, n); its sparsity (and values) are fixed at setup.
+        settings: tolerances and caps.
+    """
+
+    def __init__(self, constraint_matrix: np.ndarray, settings: OsqpSettings) -> None:
+        constraints = np.asarray(constraint_matrix, dtype=np.float64)
+        self.num_constraints, self.num_variables = constraints.shape
+        self._rows, self._cols, indptr = _upper_triangle_pattern(self.num_variables)
+        n = self.num_variables
+        placeholder = np.where(self._rows == self._cols, 1.0, 0.0)
+        hessian = sp.csc_matrix((placeholder, self._rows, indptr), shape=(n, n))
+        self._solver = osqp.OSQP()
+        self._solver.setup(
+            hessian,
+            np.zeros(n),
+            sp.csc_matrix(constraints),
+            np.full(self.num_constraints, -np.inf),
+            np.full(self.num_constraints, np.inf),
+            verbose=False,
+            polishing=False,
+            warm_starting=True,
+            eps_abs=settings.eps_abs,
+            eps_rel=settings.eps_rel,
+            max_iter=settings.max_iter,
+            time_limit=settings.time_limit_s,
+        )
+
+    def _vector(self, name: str, value: np.ndarray, size: int) -> np.ndarray:
+        array = np.asarray(value, dtype=np.float64)
+        if array.shape != (size,):
+            raise QpSolverError(f"{name} must have shape ({size},), got {array.shape}")
+        return array
+
+    def solve(
+        self,
+        hessian: np.ndarray,
+        gradient: np.ndarray,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        warm_x: np.ndarray | None = None,
+        warm_y: np.ndarray | None = None,
+    ) -> QpSolution:
+        """Solve with new values (``H`` only its upper triangle is read), warm-started.
+
+        Raises:
+            QpSolverError: a shape that differs from the set-up problem's.
+        """
+        n, m = self.num_variables, self.num_constraints
+        hessian = np.asarray(hessian, dtype=np.float64)
+        if hessian.shape != (n, n):
+            raise QpSolverError(f"hessian must have shape ({n}, {n}), got {hessian.shape}")
+        self._solver.update(
+            Px=hessian[self._rows, self._cols],
+            q=self._vector("gradient", gradient, n),
+            l=self._vector("lower", lower, m),
+            u=self._vector("upper", upper, m),
+        )
+        if warm_x is not None:
+            self._solver.warm_start(
+                x=self._vector("warm_x", warm_x, n),
+                y=np.zeros(m) if warm_y is None else self._vector("warm_y", warm_y, m),
+            )
+        result = self._solver.solve(raise_error=False)  # the status is checked below
+        info = result.info
+        status = _ACCEPTED.get(int(info.status_val), QpStatus.FAILED)
+        x = None if result.x is None else np.array(result.x, dtype=np.float64)
+        y = None if result.y is None else np.array(result.y, dtype=np.float64)
+        if status is not QpStatus.FAILED and (
+            x is None or y is None or not (np.all(np.isfinite(x)) and np.all(np.isfinite(y)))
+        ):
+            status = QpStatus.FAILED
+        if status is QpStatus.FAILED:
+            x = y = None
+        return QpSolution(
+            status=status,
+            solver_status=str(info.status),
+            x=x,
+            y=y,
+            iterations=int(info.iter),
+            solve_time_s=float(info.run_time),
+        )

@@ -1,0 +1,86 @@
+"""config/mpc.yaml: the committed file loads, agrees with trajopt.yaml's grf, and bad files fail."""
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from jump_mpc.mpc_settings import WEIGHTED_STATES, MpcSettingsError, load_mpc_settings
+from jump_planner.trajopt_settings import load_trajopt_settings
+
+CONFIG = Path(__file__).resolve().parents[3] / "config"
+
+
+def test_committed_settings_load():
+    settings = load_mpc_settings()
+    assert len(settings.state_weights) == len(WEIGHTED_STATES)
+    assert settings.force_weight > 0 and settings.terminal_weight_multiplier >= 1
+    assert settings.osqp.time_limit_s < 1.0 / 30.0
+
+
+def test_force_limits_are_not_looser_than_the_trajectory_optimizers():
+    """The MPC may not ask for forces the reference's optimizer was not allowed."""
+    mpc = load_mpc_settings()
+    trajopt = load_trajopt_settings()
+    assert mpc.friction_coefficient <= trajopt.friction_coefficient
+    assert mpc.normal_force_max_n <= trajopt.normal_force_max_n
+    assert mpc.normal_force_min_n >= trajopt.normal_force_min_n
+
+
+def _write(tmp_path, mutate):
+    raw = yaml.safe_load((CONFIG / "mpc.yaml").read_text())
+    mutate(raw)
+    path = tmp_path / "mpc.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    return path
+
+
+@pytest.mark.parametrize(
+    ("mutate", "message"),
+    [
+        (lambda r: r.update(extra=1), "key 'extra': unknown key"),
+        (lambda r: r["state_weights"].update(yaw=1.0), "key 'state_weights.yaw': unknown key"),
+        (lambda r: r["state_weights"].pop("com_z"), "key 'state_weights.com_z': missing"),
+        (lambda r: r["state_weights"].update(pitch=-1.0),
+         "key 'state_weights.pitch': must be >= 0.0"),
+        (lambda r: r.update(force_weight=0.0), "key 'force_weight': must be > 0.0"),
+        (lambda r: r.update(force_weight="big"),
+         "key 'force_weight': must be a finite number, got 'big'"),
+        (lambda r: r.update(terminal_weight_multiplier=0.5),
+         "key 'terminal_weight_multiplier': must be >= 1.0"),
+        (lambda r: r.update(reference_residual_correction=1),
+         "key 'reference_residual_correction': must be true or false"),
+        (lambda r: r["grf"].update(normal_max_n=-5.0), "key 'grf.normal_max_n': must be > 0.0"),
+        (lambda r: r["grf"].update(friction_coefficient=True),
+         "key 'grf.friction_coefficient': must be a finite number, got True"),
+        (lambda r: r["osqp"].update(max_iter=2.5), "key 'osqp.max_iter': must be an integer"),
+        (lambda r: r["osqp"].update(eps_abs=float("nan")), "key 'osqp.eps_abs': must be a finite"),
+    ],
+)
+def test_malformed_settings_name_file_key_and_problem(tmp_path, mutate, message):
+    path = _write(tmp_path, mutate)
+    with pytest.raises(MpcSettingsError, match=re.escape(f"{path}: {message}")):
+        load_mpc_settings(path)
+
+
+def test_unreadable_or_duplicate_keys(tmp_path):
+    with pytest.raises(MpcSettingsError, match="cannot read MPC config"):
+        load_mpc_settings(tmp_path / "missing.yaml")
+    path = tmp_path / "dup.yaml"
+    path.write_text((CONFIG / "mpc.yaml").read_text() + "force_weight: 2.0\n")
+    with pytest.raises(MpcSettingsError, match="given twice"):
+        load_mpc_settings(path)
+
+
+def test_the_core_imports_neither_rclpy_nor_the_planner():
+    modules = ["srb_model", "horizon_reference", "condensed_qp", "osqp_solver", "mpc_settings",
+               "jumping_mpc"]
+    code = "\n".join([f"import jump_mpc.{m}" for m in modules] + [
+        "import sys",
+        "bad = [m for m in sys.modules if m.split('.')[0] in ('rclpy', 'jump_planner')]",
+        "assert not bad, bad",
+    ])
+    subprocess.run([sys.executable, "-c", code], check=True)
