@@ -10,8 +10,11 @@
   <exec_depend>a1_robot</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-casadi-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>a1_sim_bridge</test_depend>
+  <test_depend>jump_planner</test_depend>
 
   <export>
     <build_type>ament_python</build_type>
