@@ -19,6 +19,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     # name: (module, one-line help)
     "launch": ("a1_jump_bringup.runner", "start a node graph (sim, hardware) like its launch file"),
     "sim-course": ("a1_jump_bringup.sim_course", "simulate a course, hold the stance"),
+    "harness": ("a1_jump_bringup.harness_cli", "run a course closed loop in the lockstep harness"),
     "trajopt": ("jump_planner.trajopt_cli", "optimize periodic/start/stop jumps, write gait files"),
     "plot-gait": ("jump_planner.plot_gait_cli", "PNG plots of a gait file"),
 }

@@ -1,0 +1,50 @@
+# The 1 kHz jumping controller (joint_pd_bridge.controller_config.load_controller_config).
+# Not a ROS parameter file: the PD node's own parameters are in config/pd_node.yaml (its
+# dtau_timeout_s is the MPC correction timeout used here too). SI units, URDF angles.
+# Laws and their meaning: joint_pd_bridge/control_laws.py and jump_controller.py.
+
+# Legs the reference has in contact (eq. 8-9): tau_d + delta_tau_MPC sent as the motor's
+# feed-forward, the joint PD toward q_d, dq_d closed by the motor itself with these gains.
+# Per joint of a leg (thigh, calf).
+contact_joint_pd:
+  kp_nm_per_rad: [100.0, 100.0]
+  kd_nm_s_per_rad: [2.0, 2.0]
+
+# Legs the reference has in the air (eq. 10): tau = J^T [Kp (p_d - p) + Kd (v_d - v)], world x, z,
+# per foot, toward the reference foot trajectory (its last sample is the pre-landing foothold on
+# the next stone). joint_kd_nm_s_per_rad adds motor damping on the swing joints (0 = the
+# paper's law alone); joint_kp_nm_per_rad a motor joint PD toward q_d under the Cartesian law
+# (0 = none).
+swing_cartesian_pd:
+  kp_n_per_m: [200.0, 200.0]
+  kd_n_s_per_m: [6.0, 6.0]
+  joint_kp_nm_per_rad: [0.0, 0.0]
+  joint_kd_nm_s_per_rad: [1.0, 1.0]
+  # Also send the reference's own swing torque tau_d as feed-forward (the TO's leg dynamics).
+  reference_feedforward: true
+
+# Hips (not in the planar model): held at 0 rad by the motor PD.
+hip_pd:
+  kp_nm_per_rad: 100.0
+  kd_nm_s_per_rad: 2.0
+
+# Not in the paper (its controller is planar): the 3D robot yaws (trunk CoM 4 mm off its centre
+# line) and drifts off the stones sideways. Contact pairs get +delta on the right thighs and
+# -delta on the left, delta = yaw_kp (yaw_d - yaw) - yaw_kd yaw_rate, yaw_d = -lateral_to_yaw y
+# (clipped to max_yaw_target_rad), |delta| <= max_differential_nm. All gains 0 = off.
+lateral_stabilizer:
+  yaw_kp_nm_per_rad: 10.0
+  yaw_kd_nm_s_per_rad: 8.0
+  lateral_to_yaw_rad_per_m: 0.5
+  max_yaw_target_rad: 0.15
+  max_differential_nm: 6.0
+
+# Touchdown: the next reference starts at the measured front touchdown, once the front feet
+# have been off the ground this long after the reference's take-off (a foot skimming the stone
+# at lift-off is no landing).
+touchdown:
+  min_airborne_s: 0.05
+
+# |delta_tau_MPC| per motor is clipped to this before it is added (the motor clamps the sum at
+# 33.5 N m anyway; this bounds what a bad solve can do).
+max_delta_tau_nm: 15.0

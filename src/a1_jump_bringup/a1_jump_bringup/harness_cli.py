@@ -1,0 +1,100 @@
+"""``a1-jump harness``: run a course closed loop in the headless lockstep harness, print a verdict.
+
+The whole stack in one process on simulated time (:mod:`a1_jump_bringup.harness`): planner,
+1 kHz jumping controller, 30 Hz MPC (unless ``--no-mpc``), MuJoCo. Prints the per-jump table
+(target footholds vs where each foot first touched down, landing errors, take-off pitch error,
+largest motor law, saturated ticks, body and calf-tip contacts) and DESIGN.md's verdict.
+
+``--seed N`` replaces the course's distances by ones drawn uniformly from
+[``RANDOM_DISTANCE_MIN_M``, ``RANDOM_DISTANCE_MAX_M``] (the paper's 60-90 cm) with that seed,
+keeping everything else of the course (heights, payload, box). ``--jumps N`` keeps the first N.
+
+Exit code 0 on success, 1 on failure, 2 for a bad course, config or arguments.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+
+import numpy as np
+
+from a1_jump_bringup.harness import HarnessSettings, LockstepHarness, format_result
+from a1_robot.config_paths import data_dir
+from a1_robot.course import Course, CourseError, load_course, resolve_course_path
+from a1_robot.param_schema import ParameterConfigError
+from a1_robot.robot_config import RobotConfigError, load_robot_config
+from joint_pd_bridge.controller_config import ControllerConfigError, load_controller_config
+from jump_mpc.mpc_settings import MpcSettingsError, load_mpc_settings
+from jump_planner.gait_library import GaitLibrary, GaitLibraryError
+
+DEFAULT_COURSE = "case1"
+RANDOM_DISTANCE_MIN_M = 0.60
+RANDOM_DISTANCE_MAX_M = 0.90
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer >= 1")
+    return value
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add this subcommand's options."""
+    parser.add_argument("--course", default=DEFAULT_COURSE,
+                        help="course file, or the name of one in config/courses/ "
+                             "(default: %(default)s)")
+    parser.add_argument("--no-mpc", action="store_true",
+                        help="PD + feed-forward alone (no MPC correction)")
+    parser.add_argument("--seed", type=int, default=None,
+                        help="draw the distances at random with this seed (60-90 cm)")
+    parser.add_argument("--jumps", type=_positive_int, default=None,
+                        help="keep only the course's first N jumps")
+    parser.add_argument("--events", action="store_true",
+                        help="also print the run's events (segments, touchdowns, fallbacks)")
+
+
+def course_variant(course: Course, seed: int | None, jumps: int | None) -> Course:
+    """Return ``course`` with random distances (``seed``) and/or its first ``jumps`` jumps."""
+    distances = list(course.distances_m)
+    heights = list(course.heights_m)
+    name = course.name
+    if seed is not None:
+        rng = np.random.default_rng(seed)
+        distances = rng.uniform(RANDOM_DISTANCE_MIN_M, RANDOM_DISTANCE_MAX_M,
+                                len(distances)).round(3).tolist()
+        name = f"{name}-seed{seed}"
+    if jumps is not None and jumps < len(distances):
+        distances, heights = distances[:jumps], heights[:jumps]
+        name = f"{name}-first{jumps}"
+    return dataclasses.replace(course, name=name, distances_m=tuple(distances),
+                               heights_m=tuple(heights))
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the harness on ``args.course``; returns the exit code."""
+    try:
+        course = course_variant(load_course(resolve_course_path(args.course)), args.seed,
+                                args.jumps)
+        robot = load_robot_config()
+        library = GaitLibrary.load(data_dir("gaits", "jump_planner", "*.npz"))
+        settings = HarnessSettings.from_config(use_mpc=not args.no_mpc)
+        harness = LockstepHarness(course, settings, library, robot=robot,
+                                  controller_config=load_controller_config(),
+                                  mpc_settings=load_mpc_settings())
+    except (CourseError, RobotConfigError, ControllerConfigError, MpcSettingsError,
+            GaitLibraryError, ParameterConfigError, FileNotFoundError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    result = harness.run()
+    print(format_result(result))
+    if args.events:
+        print("events:")
+        for line in result.events:
+            print(f"  {line}")
+    return 0 if result.success else 1

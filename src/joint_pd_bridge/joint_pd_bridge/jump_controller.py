@@ -1,0 +1,260 @@
+"""The 1 kHz jumping controller: reference segment + measured state + MPC correction -> LowCmd.
+
+Pure (no rclpy): the PD node and the lockstep harness call the same object every 1 ms.
+
+Per tick, :meth:`JumpController.observe` first advances the :class:`~joint_pd_bridge.
+segment_tracker.SegmentTracker` (touchdown restarts, the support height of the reference's
+frame), then :meth:`JumpController.command` builds the command from the active segment's sample
+at the tick's time on the segment's clock:
+
+- a leg pair the reference has in contact, and that has landed: ``tau = tau_d + delta_tau``
+  feed-forward, the joint PD toward ``q_d, dq_d`` closed by the motor with the contact gains
+  (eqs. 8-9);
+- otherwise: the Cartesian PD of eq. (10) toward the reference foot position and velocity (the
+  planar model's feet at ``q_d, dq_d``; the last sample of a flight is the pre-landing foothold
+  on the next stone), optionally with the reference torque and a light motor damping;
+- contact pairs also get the lateral stabilizer's left/right thigh differential when the state
+  carries a :class:`~joint_pd_bridge.planar_state.LateralState`;
+- hips at 0; waiting for the first segment or after the run: the stance PD of
+  :func:`joint_pd_bridge.stance_command.stance_lowcmd`.
+
+MPC correction: a :class:`TorqueCorrection` is used only if it was solved for the active
+segment (its serial), is no older than ``correction_timeout_s`` and is finite; otherwise it is
+dropped (PD + feed-forward alone) and the output says why.
+
+Never NaN: every command goes through :func:`joint_pd_bridge.control_laws.lowcmd_from_pairs`,
+which refuses non-finite values; a law error makes the tick fall back to the stance PD with a
+reason (:attr:`ControlOutput.fault`). The caller turns a state it cannot trust into
+:meth:`JumpController.fallback`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from a1_robot.lowlevel import LowCmd
+from a1_robot.planar_model import PlanarModel, PlanarModelError
+from a1_robot.robot_config import RobotConfig
+from a1_robot.urdf import foot_collision_radius_m
+from joint_pd_bridge.control_laws import (
+    ControlLawError,
+    cartesian_pd_torques,
+    contact_feedforward,
+    lowcmd_from_pairs,
+    yaw_differential_nm,
+    yaw_differential_torques,
+)
+from joint_pd_bridge.controller_config import ControllerConfig
+from joint_pd_bridge.planar_state import PlanarState
+from joint_pd_bridge.segment_tracker import (
+    ActiveSegment,
+    JumpSegment,
+    SegmentTracker,
+    TrackerEvent,
+    TrackerPhase,
+)
+from joint_pd_bridge.stance_command import stance_lowcmd
+
+
+@dataclass(frozen=True)
+class TorqueCorrection:
+    """The MPC's ``delta_tau`` (4,) per motor, solved at ``stamp_s`` for segment ``serial``."""
+
+    delta_tau_nm: np.ndarray
+    stamp_s: float
+    serial: int
+
+
+@dataclass(frozen=True)
+class MpcInput:
+    """What the MPC solves from: the active segment, the time on its clock, the state in its frame.
+
+    Attributes:
+        active: the segment (build its :class:`jump_mpc.horizon_reference.JumpReference` once).
+        time_in_segment_s: now on the segment's clock.
+        q: (7,) measured coordinates in the reference's frame (``z - support_z_m``).
+        v: (7,) their rates.
+    """
+
+    active: ActiveSegment
+    time_in_segment_s: float
+    q: np.ndarray
+    v: np.ndarray
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    """One tick's command and how it was made.
+
+    Attributes:
+        cmd: the LowCmd to send (always finite).
+        phase: the tracker's phase.
+        contact_legs: (2,) bool [front, rear], pairs on the contact law this tick.
+        correction_used: whether an MPC correction was added.
+        correction_dropped: why a given correction was not used (``None``: used or none given).
+        fault: why the tick fell back to the stance PD (``None``: normal).
+    """
+
+    cmd: LowCmd
+    phase: TrackerPhase
+    contact_legs: np.ndarray
+    correction_used: bool = False
+    correction_dropped: str | None = None
+    fault: str | None = None
+
+
+class JumpController:
+    """The jumping controller of one robot (see the module docstring). Not thread-safe.
+
+    Args:
+        model: the planar model (kinematics of the nominal robot).
+        robot: the robot config (stance PD).
+        config: the controller's gains.
+        correction_timeout_s: an MPC correction older than this is dropped (the PD node's
+            ``dtau_timeout_s``).
+    """
+
+    def __init__(
+        self,
+        model: PlanarModel,
+        robot: RobotConfig,
+        config: ControllerConfig,
+        correction_timeout_s: float,
+    ) -> None:
+        if not (np.isfinite(correction_timeout_s) and correction_timeout_s >= 0.0):
+            raise ValueError(
+                f"correction_timeout_s must be finite >= 0, got {correction_timeout_s}"
+            )
+        self.model = model
+        self.config = config
+        self.correction_timeout_s = float(correction_timeout_s)
+        self.tracker = SegmentTracker(config.touchdown_min_airborne_s)
+        self._stance = stance_lowcmd(robot)
+        self._foot_radius_m = foot_collision_radius_m()
+
+    # ---- segments and phase
+    def add_segment(self, segment: JumpSegment) -> None:
+        """Queue the next reference segment."""
+        self.tracker.add(segment)
+
+    def support_height_m(self, state: PlanarState) -> float:
+        """Return the measured height of the support under the feet, for a segment starting now.
+
+        Waiting (the run's first segment): the mean of both pairs' feet, the robot standing.
+        Later (a touchdown): the front pair's feet, the ones that just landed.
+        """
+        feet_z = self.model.foot_positions(state.q)[:, 1] - self._foot_radius_m
+        if self.tracker.phase is TrackerPhase.WAITING:
+            return float(feet_z.mean())
+        return float(feet_z[0])
+
+    def observe(self, now_s: float, state: PlanarState) -> list[TrackerEvent]:
+        """Advance the segment tracker to ``now_s`` (touchdown detection); returns its events."""
+        return self.tracker.update(now_s, state.pair_contact_any, self.support_height_m(state))
+
+    def mpc_input(self, now_s: float, state: PlanarState) -> MpcInput | None:
+        """Return what the MPC should solve now, or ``None`` (no segment, or past its contacts)."""
+        active = self.tracker.active
+        if self.tracker.phase is not TrackerPhase.JUMPING or active is None:
+            return None
+        t = now_s - active.start_s
+        segment = active.segment
+        if segment.takeoff_time_s is not None and t >= segment.takeoff_time_s:
+            return None  # in flight the correction acts on no leg
+        if t > segment.duration_s:
+            return None
+        return MpcInput(active, t, self._in_reference_frame(state.q, active), state.v.copy())
+
+    def _in_reference_frame(self, q: np.ndarray, active: ActiveSegment) -> np.ndarray:
+        shifted = q.copy()
+        shifted[1] -= active.support_z_m
+        return shifted
+
+    # ---- commands
+    def fallback(self, reason: str) -> ControlOutput:
+        """Return the safe command (stance PD) for a tick that cannot be computed."""
+        return ControlOutput(self._stance_cmd(), self.tracker.phase, np.zeros(2, dtype=bool),
+                             fault=reason)
+
+    def _stance_cmd(self) -> LowCmd:
+        cmd = LowCmd()
+        for name in ("q", "dq", "tau", "kp", "kd"):
+            getattr(cmd, name)[:] = getattr(self._stance, name)
+        return cmd
+
+    def _usable_correction(
+        self, now_s: float, correction: TorqueCorrection | None, serial: int
+    ) -> tuple[np.ndarray | None, str | None]:
+        if correction is None:
+            return None, None
+        if correction.serial != serial:
+            return None, f"solved for segment {correction.serial}, active is {serial}"
+        age = now_s - correction.stamp_s
+        if age > self.correction_timeout_s + 1e-12 or age < -1e-12:
+            timeout_ms = 1e3 * self.correction_timeout_s
+            return None, f"stale: {1e3 * age:.1f} ms old (timeout {timeout_ms:.0f} ms)"
+        delta = np.asarray(correction.delta_tau_nm, dtype=np.float64)
+        if delta.shape != (4,) or not np.all(np.isfinite(delta)):
+            return None, f"not 4 finite torques: {delta.tolist()}"
+        return delta, None
+
+    def command(
+        self, now_s: float, state: PlanarState, correction: TorqueCorrection | None = None
+    ) -> ControlOutput:
+        """Return this tick's command (call :meth:`observe` first in the same tick)."""
+        tracker = self.tracker
+        active = tracker.active
+        if tracker.phase is not TrackerPhase.JUMPING or active is None:
+            return ControlOutput(self._stance_cmd(), tracker.phase, np.zeros(2, dtype=bool))
+        delta, dropped = self._usable_correction(now_s, correction, active.serial)
+        try:
+            return self._jump_command(now_s, state, active, delta, dropped)
+        except (ControlLawError, PlanarModelError) as error:
+            return self.fallback(f"control law failed: {error}")
+
+    def _jump_command(
+        self,
+        now_s: float,
+        state: PlanarState,
+        active: ActiveSegment,
+        delta: np.ndarray | None,
+        dropped: str | None,
+    ) -> ControlOutput:
+        config = self.config
+        segment = active.segment
+        i = segment.sample_index(now_s - active.start_s)
+        contact_legs = segment.contact[i] & self.tracker.landed
+        q_d, dq_d, tau_d = segment.q[i], segment.dq[i], segment.tau[i]
+        q = self._in_reference_frame(state.q, active)
+        feedforward = contact_feedforward(tau_d, delta, config.max_delta_tau_nm)
+        swing = np.zeros(4)
+        if not contact_legs.all():
+            swing = cartesian_pd_torques(
+                self.model, q, state.v, self.model.foot_positions(q_d),
+                self.model.foot_velocities(q_d, dq_d), config.swing_kp_n_per_m,
+                config.swing_kd_n_s_per_m,
+            )
+            if config.swing_reference_feedforward:
+                swing = swing + tau_d
+        contact_joints = np.repeat(contact_legs, 2)
+        tau = np.where(contact_joints, feedforward, swing)
+        kp = np.where(contact_joints, np.tile(config.contact_kp_nm_per_rad, 2),
+                      np.tile(config.swing_joint_kp_nm_per_rad, 2))
+        kd = np.where(contact_joints, np.tile(config.contact_kd_nm_s_per_rad, 2),
+                      np.tile(config.swing_joint_kd_nm_s_per_rad, 2))
+        extra = None
+        if state.lateral is not None and contact_legs.any():
+            lateral = state.lateral
+            delta_yaw = yaw_differential_nm(
+                lateral.y_m, lateral.yaw_rad, lateral.yaw_rate_radps, config.yaw_kp_nm_per_rad,
+                config.yaw_kd_nm_s_per_rad, config.lateral_to_yaw_rad_per_m,
+                config.max_yaw_target_rad, config.max_differential_nm,
+            )
+            extra = yaw_differential_torques(contact_legs, delta_yaw)
+        cmd = lowcmd_from_pairs(q_d[3:], dq_d[3:], kp, kd, tau, config.hip_kp_nm_per_rad,
+                                config.hip_kd_nm_s_per_rad, extra)
+        used = delta is not None and bool(contact_legs.any())
+        return ControlOutput(cmd, TrackerPhase.JUMPING, contact_legs, correction_used=used,
+                             correction_dropped=dropped)

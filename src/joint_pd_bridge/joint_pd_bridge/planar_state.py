@@ -1,0 +1,117 @@
+"""The controller's view of the robot: planar state and foot contacts (the estimator's output).
+
+:class:`PlanarState` is the one seam between "where the robot is" and the jumping controller
+and MPC: the lockstep harness fills it from MuJoCo ground truth
+(:mod:`a1_jump_bringup.ground_truth_state`); the PD node's state estimator will fill it from the
+LowState. Coordinates are :mod:`a1_robot.planar_model`'s, in the **world** (course) frame:
+``q = [x, z, pitch (+ nose down), front thigh, front calf, rear thigh, rear calf]``, ``v`` its
+rates; a pair's joint angle is the mean of its left and right motors.
+
+The planar model cannot see the robot leave its plane, but the 3D robot does (the A1's trunk CoM
+is 4 mm left of its centre line, so the left feet carry more load and the robot yaws): an
+optional :class:`LateralState` (course-frame ``y``, yaw and yaw rate) lets the controller's
+lateral stabilizer steer it back (:mod:`joint_pd_bridge.control_laws`). A source that cannot
+measure it leaves it ``None`` and the stabilizer does nothing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from a1_robot.joint_order import LEGS_SDK, NUM_MOTORS
+from a1_robot.lowlevel import LowState
+
+PLANAR_DOF = 7
+FRONT_LEGS_SDK: tuple[int, ...] = tuple(i for i, leg in enumerate(LEGS_SDK) if leg[0] == "F")
+REAR_LEGS_SDK: tuple[int, ...] = tuple(i for i, leg in enumerate(LEGS_SDK) if leg[0] == "R")
+
+
+class StateError(ValueError):
+    """A state that cannot drive the robot (wrong shape, not finite); names the field."""
+
+
+@dataclass(frozen=True)
+class LateralState:
+    """What the planar state leaves out, for the lateral stabilizer (world frame, SI units).
+
+    Attributes:
+        y_m: trunk origin's lateral offset from the course's centre line (y = 0).
+        yaw_rad: heading (rotation about world +z, 0 = along the course, + to the left).
+        yaw_rate_radps: its rate.
+    """
+
+    y_m: float
+    yaw_rad: float
+    yaw_rate_radps: float
+
+    def __post_init__(self) -> None:
+        values = [self.y_m, self.yaw_rad, self.yaw_rate_radps]
+        if not np.all(np.isfinite(values)):
+            raise StateError(f"lateral state is not finite: {values}")
+
+
+@dataclass(frozen=True)
+class PlanarState:
+    """The measured planar state (world frame, SI units).
+
+    Attributes:
+        q: (7,) planar coordinates.
+        v: (7,) their rates.
+        foot_contact: (4,) bool, each foot on the ground, SDK legs FR, FL, RR, RL.
+        lateral: the out-of-plane state, or ``None`` if the source does not measure it.
+    """
+
+    q: np.ndarray
+    v: np.ndarray
+    foot_contact: np.ndarray
+    lateral: LateralState | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("q", "v"):
+            value = np.asarray(getattr(self, name), dtype=np.float64)
+            if value.shape != (PLANAR_DOF,):
+                raise StateError(f"state {name} must have shape ({PLANAR_DOF},), got {value.shape}")
+            if not np.all(np.isfinite(value)):
+                raise StateError(f"state {name} is not finite: {value.tolist()}")
+            object.__setattr__(self, name, value)
+        contact = np.asarray(self.foot_contact)
+        if contact.shape != (len(LEGS_SDK),) or contact.dtype != bool:
+            raise StateError(f"foot_contact must be (4,) bool, got {contact.shape} {contact.dtype}")
+
+    @property
+    def pair_contact_any(self) -> np.ndarray:
+        """(2,) bool [front, rear]: at least one foot of the pair touches."""
+        c = self.foot_contact
+        return np.array([c[list(FRONT_LEGS_SDK)].any(), c[list(REAR_LEGS_SDK)].any()])
+
+    @property
+    def pair_contact_all(self) -> np.ndarray:
+        """(2,) bool [front, rear]: both feet of the pair touch."""
+        c = self.foot_contact
+        return np.array([c[list(FRONT_LEGS_SDK)].all(), c[list(REAR_LEGS_SDK)].all()])
+
+
+class PlanarStateSource(Protocol):
+    """Anything that turns the latest LowState into a :class:`PlanarState`.
+
+    The harness's ground truth, or the PD node's state estimator.
+    """
+
+    def read(self, low_state: LowState) -> PlanarState:
+        """Return the state now; raises :class:`StateError` if there is none to trust."""
+        ...
+
+
+def planar_joints_from_sdk(values_sdk: np.ndarray) -> np.ndarray:
+    """Return (4,) [front thigh, front calf, rear thigh, rear calf], left/right means.
+
+    Args:
+        values_sdk: (12,) or more (motor slots) joint values in SDK order; only 0..11 are read.
+    """
+    values = np.asarray(values_sdk, dtype=np.float64)[:NUM_MOTORS].reshape(len(LEGS_SDK), 3)
+    front = values[list(FRONT_LEGS_SDK), 1:].mean(axis=0)
+    rear = values[list(REAR_LEGS_SDK), 1:].mean(axis=0)
+    return np.concatenate((front, rear))

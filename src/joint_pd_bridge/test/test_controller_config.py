@@ -1,0 +1,49 @@
+"""config/jump_controller.yaml: the committed file loads, and malformed files fail by key."""
+
+import re
+
+import pytest
+import yaml
+
+from a1_robot.config_paths import config_dir
+from joint_pd_bridge.controller_config import ControllerConfigError, load_controller_config
+
+COMMITTED = config_dir() / "jump_controller.yaml"
+
+
+def test_the_committed_config_loads():
+    config = load_controller_config()
+    assert config.path == COMMITTED
+    assert config.contact_kp_nm_per_rad.shape == (2,) and config.swing_kp_n_per_m.min() > 0.0
+    assert config.max_delta_tau_nm > 0.0
+
+
+def write(tmp_path, raw) -> str:
+    path = tmp_path / "controller.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    return str(path)
+
+
+@pytest.mark.parametrize(
+    ("edit", "key"),
+    [
+        (lambda raw: raw.update(extra=1), "extra"),
+        (lambda raw: raw.pop("hip_pd"), "hip_pd"),
+        (lambda raw: raw["contact_joint_pd"].update(kp_nm_per_rad=[100.0]),
+         "contact_joint_pd.kp_nm_per_rad"),
+        (lambda raw: raw["swing_cartesian_pd"].update(kd_n_s_per_m=[10.0, -1.0]),
+         "swing_cartesian_pd.kd_n_s_per_m[1]"),
+        (lambda raw: raw["swing_cartesian_pd"].update(kp_n_per_m=[0.0, 500.0]),
+         "swing_cartesian_pd.kp_n_per_m[0]"),
+        (lambda raw: raw["swing_cartesian_pd"].update(reference_feedforward="yes"),
+         "swing_cartesian_pd.reference_feedforward"),
+        (lambda raw: raw["lateral_stabilizer"].update(yaw_kp_nm_per_rad=float("nan")),
+         "lateral_stabilizer.yaw_kp_nm_per_rad"),
+        (lambda raw: raw.update(max_delta_tau_nm=-1.0), "max_delta_tau_nm"),
+    ],
+)
+def test_a_bad_value_names_its_key(tmp_path, edit, key):
+    raw = yaml.safe_load(COMMITTED.read_text())
+    edit(raw)
+    with pytest.raises(ControllerConfigError, match=re.escape(f"key '{key}'")):
+        load_controller_config(write(tmp_path, raw))

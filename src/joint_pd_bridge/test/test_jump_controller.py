@@ -1,0 +1,162 @@
+"""The jumping controller on a real gait: which law each leg gets, the MPC correction's use and
+drop rules, the reference frame handed to the MPC, and the stance fallback."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from a1_robot.planar_model import PlanarModel
+from a1_robot.robot_config import load_robot_config
+from joint_pd_bridge.controller_config import load_controller_config
+from joint_pd_bridge.jump_controller import JumpController, TorqueCorrection
+from joint_pd_bridge.planar_state import LateralState, PlanarState, StateError
+from joint_pd_bridge.segment_tracker import JumpSegment, TrackerPhase
+from joint_pd_bridge.stance_command import stance_lowcmd
+
+GAITS = Path(__file__).resolve().parents[3] / "gaits"
+TIMEOUT_S = 0.1
+ALL_DOWN = np.ones(4, dtype=bool)
+
+
+@pytest.fixture(scope="module")
+def model():
+    return PlanarModel()
+
+
+@pytest.fixture(scope="module")
+def start_segment():
+    gait = np.load(GAITS / "start_D0.70.npz")  # the documented format, read with numpy alone
+    return JumpSegment(0, "start", 0.7, 0.0, gait["t"], gait["q"], gait["dq"], gait["tau"],
+                       gait["f"], gait["contact"])
+
+
+def controller_at(model, segment, config=None) -> JumpController:
+    controller = JumpController(model, load_robot_config(),
+                                config or load_controller_config(), TIMEOUT_S)
+    controller.add_segment(segment)
+    return controller
+
+
+def state_on_reference(segment, i, contact=ALL_DOWN, lateral=None) -> PlanarState:
+    return PlanarState(q=segment.q[i].copy(), v=segment.dq[i].copy(), foot_contact=contact,
+                       lateral=lateral)
+
+
+def started(model, segment):
+    controller = controller_at(model, segment)
+    events = controller.observe(0.0, state_on_reference(segment, 0))
+    assert events[0].started is not None
+    return controller
+
+
+def test_waiting_for_the_first_segment_is_the_stance_command(model, start_segment):
+    late = JumpSegment(0, "start", 0.7, 1.0, start_segment.t, start_segment.q, start_segment.dq,
+                       start_segment.tau, start_segment.f, start_segment.contact)
+    controller = controller_at(model, late)
+    state = state_on_reference(late, 0)
+    assert controller.observe(0.5, state) == []
+    out = controller.command(0.5, state)
+    stance = stance_lowcmd(load_robot_config())
+    assert out.phase is TrackerPhase.WAITING
+    for name in ("q", "dq", "tau", "kp", "kd"):
+        np.testing.assert_array_equal(getattr(out.cmd, name), getattr(stance, name))
+
+
+def test_contact_legs_get_the_reference_and_the_motor_pd(model, start_segment):
+    controller = started(model, start_segment)
+    config = controller.config
+    i = 100
+    state = state_on_reference(start_segment, i)
+    out = controller.command(i * 0.001, state)
+    np.testing.assert_array_equal(out.contact_legs, [True, True])
+    cmd = out.cmd
+    assert cmd.q[1] == start_segment.q[i, 3] and cmd.q[8] == start_segment.q[i, 6]
+    assert cmd.dq[4] == start_segment.dq[i, 3]
+    assert cmd.tau[1] == pytest.approx(start_segment.tau[i, 0])
+    assert cmd.tau[11] == pytest.approx(start_segment.tau[i, 3])
+    assert cmd.kp[2] == config.contact_kp_nm_per_rad[1]
+    assert cmd.kd[7] == config.contact_kd_nm_s_per_rad[0]
+    np.testing.assert_array_equal(cmd.q[[0, 3, 6, 9]], 0.0)
+
+
+def test_swing_legs_get_the_cartesian_law(model, start_segment):
+    controller = started(model, start_segment)
+    i = 350  # rear-leg contact: the front pair swings
+    on_reference = state_on_reference(start_segment, i)
+    out = controller.command(i * 0.001, on_reference)
+    np.testing.assert_array_equal(out.contact_legs, [False, True])
+    config = controller.config
+    assert out.cmd.kp[1] == config.swing_joint_kp_nm_per_rad[0]
+    feedforward = start_segment.tau[i, 0] if config.swing_reference_feedforward else 0.0
+    assert out.cmd.tau[1] == pytest.approx(feedforward, abs=1e-6)  # on target: no PD force
+    q = on_reference.q.copy()
+    q[3] += 0.1  # front thigh off its reference: the foot is off its target
+    off = controller.command(i * 0.001, PlanarState(q, on_reference.v, ALL_DOWN))
+    assert abs(off.cmd.tau[1] - feedforward) > 1.0
+    assert off.cmd.tau[1] == off.cmd.tau[4]  # both legs of the pair
+
+
+def test_a_fresh_correction_is_added_to_contact_legs_only(model, start_segment):
+    controller = started(model, start_segment)
+    i = 350
+    state = state_on_reference(start_segment, i)
+    base = controller.command(i * 0.001, state)
+    delta = np.array([1.0, 2.0, 3.0, -4.0])
+    out = controller.command(i * 0.001, state, TorqueCorrection(delta, i * 0.001 - 0.02, 0))
+    assert out.correction_used and out.correction_dropped is None
+    np.testing.assert_allclose(out.cmd.tau[[7, 8]] - base.cmd.tau[[7, 8]], [3.0, -4.0])
+    np.testing.assert_allclose(out.cmd.tau[[1, 2]], base.cmd.tau[[1, 2]])  # front swings
+
+
+@pytest.mark.parametrize(
+    ("stamp_offset_s", "serial", "delta", "why"),
+    [
+        (-(TIMEOUT_S + 0.01), 0, [1.0, 1.0, 1.0, 1.0], "stale"),
+        (-0.01, 5, [1.0, 1.0, 1.0, 1.0], "segment 5"),
+        (-0.01, 0, [1.0, np.nan, 1.0, 1.0], "finite"),
+    ],
+)
+def test_a_bad_correction_is_dropped(model, start_segment, stamp_offset_s, serial, delta, why):
+    controller = started(model, start_segment)
+    now = 0.1
+    state = state_on_reference(start_segment, 100)
+    base = controller.command(now, state)
+    out = controller.command(now, state, TorqueCorrection(np.array(delta), now + stamp_offset_s,
+                                                          serial))
+    assert not out.correction_used and why in out.correction_dropped
+    np.testing.assert_array_equal(out.cmd.tau, base.cmd.tau)
+    assert np.all(np.isfinite(out.cmd.tau))
+
+
+def test_the_mpc_gets_the_state_in_the_reference_frame(model, start_segment):
+    controller = controller_at(model, start_segment)
+    q = start_segment.q[0].copy()
+    q[1] += 0.05  # standing on a surface 5 cm up (a box, an unknown stone height)
+    state = PlanarState(q, np.zeros(7), ALL_DOWN)
+    controller.observe(0.0, state)
+    assert controller.tracker.active.support_z_m == pytest.approx(0.05, abs=1e-6)
+    request = controller.mpc_input(0.1, state)
+    assert request.time_in_segment_s == pytest.approx(0.1)
+    assert request.q[1] == pytest.approx(start_segment.q[0, 1], abs=1e-6)
+    assert controller.mpc_input(start_segment.takeoff_time_s + 0.01, state) is None  # flight
+
+
+def test_the_lateral_stabilizer_only_acts_with_a_lateral_state(model, start_segment):
+    controller = started(model, start_segment)
+    plain = controller.command(0.1, state_on_reference(start_segment, 100))
+    turned = controller.command(0.1, state_on_reference(
+        start_segment, 100, lateral=LateralState(0.0, 0.1, 0.0)))
+    difference = turned.cmd.tau - plain.cmd.tau
+    assert difference[1] < 0.0 and difference[4] == -difference[1]  # FR -, FL +: turn right
+    assert difference[7] == difference[1] and difference[10] == difference[4]
+
+
+def test_a_state_that_is_not_finite_is_refused_and_the_fallback_stands(model, start_segment):
+    with pytest.raises(StateError, match="q"):
+        PlanarState(np.full(7, np.nan), np.zeros(7), ALL_DOWN)
+    controller = started(model, start_segment)
+    out = controller.fallback("no state")
+    assert out.fault == "no state"
+    assert np.all(np.isfinite(out.cmd.q)) and np.all(np.isfinite(out.cmd.tau))
+    np.testing.assert_array_equal(out.cmd.q[:12], load_robot_config().stance_joint_angles_sdk())
