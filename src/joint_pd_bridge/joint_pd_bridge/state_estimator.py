@@ -527,6 +527,13 @@ class StateEstimator:
         buffer = self._buffer
         unit: Quaternion = (1.0, 0.0, 0.0, 0.0)
         try:
+            # exact sizes first: the copies below would broadcast a single value to every slot
+            if (np.shape(state.imu_quaternion) != (4,) or np.shape(state.imu_gyroscope) != (3,)
+                    or np.shape(state.imu_accelerometer) != (3,)
+                    or np.shape(state.foot_force) != (NUM_LEGS,)
+                    or np.ndim(state.q) != 1 or len(state.q) < NUM_MOTORS
+                    or np.ndim(state.dq) != 1 or len(state.dq) < NUM_MOTORS):
+                return UpdateStatus.MALFORMED, unit, 0.0
             buffer[_B_QUAT] = state.imu_quaternion
             buffer[_B_GYRO] = state.imu_gyroscope
             buffer[_B_ACC] = state.imu_accelerometer

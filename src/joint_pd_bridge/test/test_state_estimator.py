@@ -364,7 +364,7 @@ def corrupted(state: LowState, field: str, value) -> LowState:
     for name in ("imu_quaternion", "imu_gyroscope", "imu_accelerometer", "q", "dq",
                  "foot_force"):
         setattr(bad, name, np.array(getattr(state, name), copy=True))
-    if field in ("q", "dq"):
+    if field in ("q", "dq") and np.ndim(value) == 0:  # one joint's value
         array = getattr(bad, field)
         array[4] = value
     else:
@@ -391,6 +391,11 @@ def assert_only_predicted(estimate, twin_estimate):
         ("q", 1.0, UpdateStatus.JOINT_JUMP),  # FL thigh +1 rad from one ms to the next
         ("dq", 500.0, UpdateStatus.IMPLAUSIBLE_JOINT_SPEED),
         ("foot_force", np.array([1.0, 2.0]), UpdateStatus.MALFORMED),
+        # one value would broadcast to every foot, joint or axis: still the wrong size
+        ("foot_force", np.array([50.0]), UpdateStatus.MALFORMED),
+        ("foot_force", 50.0, UpdateStatus.MALFORMED),
+        ("imu_gyroscope", np.array([0.0]), UpdateStatus.MALFORMED),
+        ("dq", np.array([0.0]), UpdateStatus.MALFORMED),
         ("imu_quaternion", np.array([0.0, 0.0, 1.0, 0.0]), UpdateStatus.ORIENTATION_JUMP),
     ],
 )
