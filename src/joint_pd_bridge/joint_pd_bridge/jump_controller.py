@@ -192,6 +192,8 @@ class JumpController:
         if correction.serial != serial:
             return None, f"solved for segment {correction.serial}, active is {serial}"
         age = now_s - correction.stamp_s
+        if not np.isfinite(age):  # a NaN stamp would pass both comparisons below
+            return None, f"stamp {correction.stamp_s} is not finite"
         if age > self.correction_timeout_s + 1e-12 or age < -1e-12:
             timeout_ms = 1e3 * self.correction_timeout_s
             return None, f"stale: {1e3 * age:.1f} ms old (timeout {timeout_ms:.0f} ms)"
@@ -237,7 +239,9 @@ class JumpController:
                 config.swing_kd_n_s_per_m,
             )
             if config.swing_reference_feedforward:
-                swing = swing + tau_d
+                # tau_d is a swing torque only where the reference itself swings; where it has
+                # the leg down (a late landing) tau_d is a stance torque, not for a leg in the air
+                swing = swing + np.where(np.repeat(segment.contact[i], 2), 0.0, tau_d)
         contact_joints = np.repeat(contact_legs, 2)
         tau = np.where(contact_joints, feedforward, swing)
         kp = np.where(contact_joints, np.tile(config.contact_kp_nm_per_rad, 2),

@@ -1,6 +1,7 @@
 """The jumping controller on a real gait: which law each leg gets, the MPC correction's use and
 drop rules, the reference frame handed to the MPC, and the stance fallback."""
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -97,6 +98,26 @@ def test_swing_legs_get_the_cartesian_law(model, start_segment):
     assert off.cmd.tau[1] == off.cmd.tau[4]  # both legs of the pair
 
 
+def test_a_leg_down_in_the_reference_but_not_landed_swings_without_stance_torque(
+    model, start_segment
+):
+    # The rear is measured in the air while the reference has it down (a late landing): it
+    # gets the swing law, and the reference's tau_d there is a stance torque, not a swing one.
+    front_down = np.array([True, True, False, False])
+    config = dataclasses.replace(load_controller_config(), swing_reference_feedforward=True)
+    controller = controller_at(model, start_segment, config)
+    controller.observe(0.0, state_on_reference(start_segment, 0, front_down))
+    i = 100
+    state = state_on_reference(start_segment, i, front_down)
+    controller.observe(i * 0.001, state)
+    out = controller.command(i * 0.001, state)
+    np.testing.assert_array_equal(out.contact_legs, [True, False])
+    assert start_segment.contact[i, 1] and abs(start_segment.tau[i, 3]) > 1.0  # rear calf
+    # on its reference foot target: the Cartesian PD is 0, so nothing else may be sent
+    np.testing.assert_allclose(out.cmd.tau[[7, 8, 10, 11]], 0.0, atol=1e-6)
+    assert out.cmd.kp[7] == controller.config.swing_joint_kp_nm_per_rad[0]
+
+
 def test_a_fresh_correction_is_added_to_contact_legs_only(model, start_segment):
     controller = started(model, start_segment)
     i = 350
@@ -115,6 +136,7 @@ def test_a_fresh_correction_is_added_to_contact_legs_only(model, start_segment):
         (-(TIMEOUT_S + 0.01), 0, [1.0, 1.0, 1.0, 1.0], "stale"),
         (-0.01, 5, [1.0, 1.0, 1.0, 1.0], "segment 5"),
         (-0.01, 0, [1.0, np.nan, 1.0, 1.0], "finite"),
+        (np.nan, 0, [1.0, 1.0, 1.0, 1.0], "stamp"),  # NaN compares false with any timeout
     ],
 )
 def test_a_bad_correction_is_dropped(model, start_segment, stamp_offset_s, serial, delta, why):
