@@ -45,6 +45,7 @@ lateral_stabilizer:
 touchdown:
   min_airborne_s: 0.05
 
-# |delta_tau_MPC| per motor is clipped to this before it is added (the motor clamps the sum at
-# 33.5 N m anyway; this bounds what a bad solve can do).
+# |delta_tau_MPC| per motor is clipped to this before it is added (bounds what a bad solve can
+# do). The whole feed-forward is then clipped to the URDF's 33.5 N m per motor: neither the A1's
+# motors nor the SDK limit tau (A1_LOWLEVEL.md), the simulator's motors clamp their output.
 max_delta_tau_nm: 15.0

@@ -169,11 +169,14 @@ def lowcmd_from_pairs(
     tau_nm: np.ndarray,
     hip_kp_nm_per_rad: float,
     hip_kd_nm_s_per_rad: float,
+    torque_limit_nm: float,
     extra_tau_sdk_nm: np.ndarray | None = None,
 ) -> LowCmd:
     """Return the LowCmd of per-pair (4,) targets, gains and feed-forward; hips held at 0.
 
-    ``extra_tau_sdk_nm`` (12,) is added per motor (the lateral stabilizer's differential).
+    ``extra_tau_sdk_nm`` (12,) is added per motor (the lateral stabilizer's differential). Each
+    motor's feed-forward is then clipped to ``+-torque_limit_nm``: neither the A1's motors nor
+    the SDK's safety functions limit ``tau`` (``A1_LOWLEVEL.md``), so the client must.
 
     Raises:
         ControlLawError: a wrong shape or a non-finite value (nothing is commanded).
@@ -186,6 +189,9 @@ def lowcmd_from_pairs(
         "tau_nm": _finite("tau_nm", tau_nm, (4,)),
     }
     _finite("hip gains", [hip_kp_nm_per_rad, hip_kd_nm_s_per_rad], (2,))
+    limit = float(_finite("torque_limit_nm", [torque_limit_nm], (1,))[0])
+    if limit <= 0.0:
+        raise ControlLawError(f"torque_limit_nm must be > 0, got {limit}")
     cmd = LowCmd()
     cmd.q[:NUM_MOTORS] = pairs_to_sdk(fields["q_des"], 0.0)
     cmd.dq[:NUM_MOTORS] = pairs_to_sdk(fields["dq_des"], 0.0)
@@ -194,4 +200,5 @@ def lowcmd_from_pairs(
     cmd.tau[:NUM_MOTORS] = pairs_to_sdk(fields["tau_nm"], 0.0)
     if extra_tau_sdk_nm is not None:
         cmd.tau[:NUM_MOTORS] += _finite("extra_tau_sdk_nm", extra_tau_sdk_nm, (NUM_MOTORS,))
+    np.clip(cmd.tau[:NUM_MOTORS], -limit, limit, out=cmd.tau[:NUM_MOTORS])
     return cmd

@@ -128,6 +128,8 @@ class JumpController:
                 f"correction_timeout_s must be finite >= 0, got {correction_timeout_s}"
             )
         self.model = model
+        self._torque_limit_nm = float(min(model.params.joint_torque_limit_nm))
+        """The URDF's motor torque limit (33.5 N m): the feed-forward is clipped to it."""
         self.config = config
         self.correction_timeout_s = float(correction_timeout_s)
         self.tracker = SegmentTracker(config.touchdown_min_airborne_s)
@@ -258,7 +260,7 @@ class JumpController:
             )
             extra = yaw_differential_torques(contact_legs, delta_yaw)
         cmd = lowcmd_from_pairs(q_d[3:], dq_d[3:], kp, kd, tau, config.hip_kp_nm_per_rad,
-                                config.hip_kd_nm_s_per_rad, extra)
+                                config.hip_kd_nm_s_per_rad, self._torque_limit_nm, extra)
         used = delta is not None and bool(contact_legs.any())
         return ControlOutput(cmd, TrackerPhase.JUMPING, contact_legs, correction_used=used,
                              correction_dropped=dropped)

@@ -102,7 +102,7 @@ def test_lowcmd_carries_targets_gains_and_feedforward_with_hips_held_at_zero():
     cmd = lowcmd_from_pairs(np.array([0.1, -1.0, 0.2, -1.1]), np.array([1.0, 2.0, 3.0, 4.0]),
                             np.full(4, 100.0), np.full(4, 2.0), np.array([5.0, 6.0, 7.0, 8.0]),
                             hip_kp_nm_per_rad=40.0, hip_kd_nm_s_per_rad=1.0,
-                            extra_tau_sdk_nm=np.arange(12.0))
+                            torque_limit_nm=33.5, extra_tau_sdk_nm=np.arange(12.0))
     hips = [0, 3, 6, 9]
     np.testing.assert_array_equal(cmd.q[hips], 0.0)
     np.testing.assert_array_equal(cmd.kp[hips], 40.0)
@@ -119,7 +119,20 @@ def test_lowcmd_refuses_non_finite_values(field):
     values[field] = np.array([0.0, np.inf, 0.0, 0.0])
     with pytest.raises(ControlLawError, match=field):
         lowcmd_from_pairs(values["q_des"], values["dq_des"], values["kp"], values["kd"],
-                          values["tau_nm"], 10.0, 1.0)
+                          values["tau_nm"], 10.0, 1.0, 33.5)
+
+
+def test_lowcmd_clips_every_feedforward_to_the_motor_limit():
+    # Neither the motors nor the SDK limit tau: a feed-forward beyond 33.5 N m must not leave.
+    cmd = lowcmd_from_pairs(np.zeros(4), np.zeros(4), np.zeros(4), np.zeros(4),
+                            np.array([40.0, -50.0, 33.0, -20.0]), 0.0, 0.0, 33.5,
+                            extra_tau_sdk_nm=np.full(12, 5.0))
+    assert cmd.tau[1] == 33.5 and cmd.tau[2] == -33.5  # FR thigh 45 -> 33.5, calf -45 -> -33.5
+    assert cmd.tau[7] == 33.5 and cmd.tau[8] == -15.0  # RR thigh 38 -> 33.5, calf -15 kept
+    assert cmd.tau[0] == 5.0  # hips: the extra alone
+    with pytest.raises(ControlLawError, match="torque_limit_nm"):
+        lowcmd_from_pairs(np.zeros(4), np.zeros(4), np.zeros(4), np.zeros(4), np.zeros(4),
+                          0.0, 0.0, 0.0)
 
 
 def test_yaw_differential_turns_back_toward_the_course_line():
