@@ -5,12 +5,19 @@
 # Kalman filter process noise (continuous-time densities, discretized per update).
 process_noise:
   # White acceleration noise driving the trunk velocity between leg updates: accelerometer noise,
-  # vibration and the error of rotating the specific force with the IMU orientation. With the leg
-  # velocity noise below, the stance velocity follows the legs with a ~0.1 s time constant: a 1 deg
-  # IMU tilt error (0.17 m/s^2 of false horizontal acceleration) then costs ~0.02 m/s, and short
-  # foot creep (MuJoCo: 0.1-0.2 m/s for ~0.1 s at a landing) is partly filtered out. 0.1 and 0.2
-  # double the simulated jump's x error (measured x RMS: 1.8 cm here, 3.9 / 4.0 cm with them).
-  acceleration_m_s2_per_sqrt_hz: 0.03
+  # vibration and the error of rotating the specific force with the IMU orientation. Lower trusts
+  # the accelerometer longer against the legs: with the leg velocity noise below, 0.01 makes the
+  # stance velocity follow the legs with a ~0.3 s time constant (sqrt(R dt / Q); 0.03: ~0.1 s),
+  # so a 1 deg IMU tilt error (0.17 m/s^2 of false horizontal acceleration) costs ~0.05 m/s
+  # (0.03: ~0.02): retune on the real robot. MuJoCo's stance feet creep forward at 0.05-0.1 m/s
+  # during a push-off (soft contacts), which the legs read as a slower trunk: the take-off
+  # velocity and, through the flight, the landing x inherit it. Measured (0.6 m open-loop jump,
+  # test_state_estimator.py; closed loop: a1-jump harness --state estimator, case1 PD + MPC):
+  # 0.01: x RMS 1.2 cm, case1 lands 5 of 10 jumps (the first 3 within 2.4 cm); 0.03: x RMS
+  # 1.8 cm, 2 clean landings, a body contact on the 3rd, falls on the 4th (x drifts ~2 cm per
+  # jump); 0.005 and 0.02: 3 landings each (at 0.005 the simulated accelerometer's own error,
+  # ~+0.08 m/s of vz per push-off, takes over); 0.1 / 0.2: x RMS 3.9 / 4.0 cm.
+  acceleration_m_s2_per_sqrt_hz: 0.01
   # Random walk of a latched foothold while its leg is in stance (slip, soft ground).
   foothold_drift_m_per_sqrt_s: 0.01
 
@@ -84,7 +91,12 @@ plausibility:
 
 # The estimate is flagged not valid when any of these is exceeded.
 validity:
-  max_position_std_m: 0.05
+  # Std of the trunk position relative to the best-known latched foothold (the larger of x, z).
+  # Not the absolute position std: leg odometry has no absolute measurement, so that grows
+  # without bound (~2 cm after 2 min standing, 5 cm after ~9 min) while the trunk relative to the
+  # stone under it, what the controllers use, stays at the leg noise in stance. It grows in a
+  # flight or with the legs gated (0.3 s flights: ~1 cm); 5 cm = the stones' margin.
+  max_foothold_relative_std_m: 0.05
   max_velocity_std_m_s: 0.5
   # Time since the last accepted LowState.
   max_age_s: 0.02

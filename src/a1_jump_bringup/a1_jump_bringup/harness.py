@@ -8,8 +8,14 @@ simulated millisecond:
    and at the latest at the active segment's take-off; segments go through the
    ``/jump/reference`` sample layout (:func:`~jump_planner.jump_sequencer.reference_samples` ->
    :meth:`~joint_pd_bridge.segment_tracker.JumpSegment.from_samples`), as on the wire;
-2. state: :class:`~a1_jump_bringup.ground_truth_state.GroundTruthStateSource` (the seam the
-   state estimator will replace);
+2. state (``HarnessSettings.state_source``): ``"estimator"``, the PD node's own
+   :class:`~joint_pd_bridge.state_estimator.StateEstimator` on each LowState
+   (:class:`~joint_pd_bridge.estimated_state.EstimatedStateSource`, given the reference's
+   expected contact), what the robot runs; or ``"ground-truth"``, MuJoCo's truth
+   (:class:`~a1_jump_bringup.ground_truth_state.GroundTruthStateSource`). A state the source
+   cannot trust (:class:`~joint_pd_bridge.planar_state.StateError`: an estimate not valid)
+   makes that tick the controller's :meth:`~joint_pd_bridge.jump_controller.JumpController.
+   fallback` (stance PD), logged once per streak and counted, as the PD node does;
 3. the controller observes the state (touchdown restarts);
 4. MPC (unless disabled): :class:`jump_mpc.jumping_mpc.JumpingMpc` solved synchronously at
    every segment start and every ``1 / rate_hz`` of simulated time after it (1 kHz / 30 Hz is
@@ -21,7 +27,9 @@ simulated millisecond:
 The run ends when the robot has stood ``settle_s`` after the run ended, when it has fallen (the
 trunk below ``FALLEN_TRUNK_HEIGHT_M`` over the lowest stone top, or any simulation fault), or
 at ``max_time_s``. Per jump it records where each foot first touched down after the flight and
-whether over the target stone; the verdict is DESIGN.md's success criterion.
+whether over the target stone; the verdict is DESIGN.md's success criterion. The evaluation
+(touchdowns, landing errors, body contacts, falls) always uses MuJoCo's ground truth, whatever
+the controller's state source; the estimator's error against it is recorded too.
 """
 
 from __future__ import annotations
@@ -47,11 +55,23 @@ from a1_sim_bridge.contact_queries import (
     foot_positions_m,
 )
 from a1_sim_bridge.mujoco_model import build_sim_model
-from a1_sim_bridge.sim_core import SimCore, SimulationFaultError, motor_targets
+from a1_sim_bridge.sim_core import (
+    SimCore,
+    SimulationFaultError,
+    motor_targets,
+    rpy_from_quaternion,
+)
 from joint_pd_bridge.controller_config import ControllerConfig, load_controller_config
+from joint_pd_bridge.estimated_state import EstimatedStateSource, expected_pair_contact
+from joint_pd_bridge.estimator_settings import (
+    ESTIMATOR_CONFIG_FILE,
+    EstimatorSettings,
+    load_estimator_settings,
+)
 from joint_pd_bridge.jump_controller import JumpController, TorqueCorrection
 from joint_pd_bridge.planar_state import FRONT_LEGS_SDK, REAR_LEGS_SDK, PlanarState, StateError
 from joint_pd_bridge.segment_tracker import JumpSegment, TrackerPhase
+from joint_pd_bridge.state_estimator import StateEstimator
 from jump_mpc.horizon_reference import JumpReference, ReferenceError
 from jump_mpc.jumping_mpc import JumpingMpc
 from jump_mpc.mpc_settings import MpcSettings, load_mpc_settings
@@ -83,6 +103,14 @@ DEFAULT_SETTLE_S = 0.5
 DEFAULT_START_DELAY_S = 0.1
 EXTRA_TIME_S = 2.0
 """``max_time_s`` default: the nominal run's duration plus this."""
+STATE_SOURCES = ("estimator", "ground-truth")
+"""What the controller's state comes from (:class:`HarnessSettings`)."""
+DEFAULT_STATE_SOURCE = "ground-truth"
+"""Ground truth until the estimator-backed loop lands the courses. On the estimator (what the
+robot runs) case1 lands 5 of 10 jumps: the leg odometry reads MuJoCo's creeping stance feet as
+trunk motion, and the simulated accelerometer disagrees with the integrated motion, so the x and
+vz errors grow jump after jump, and the swing targets (world-x footholds) and the MPC inherit
+them (README's harness figures)."""
 
 
 @dataclass(frozen=True)
@@ -98,6 +126,10 @@ class HarnessSettings:
         start_delay_s: standing time before the start segment.
         settle_s: standing time after the run's end before the harness stops.
         max_time_s: hard stop (``None``: the nominal duration + :data:`EXTRA_TIME_S`).
+        state_source: one of :data:`STATE_SOURCES`.
+        loop_period_s: the PD loop period the estimator predicts rejected states over
+            (``1 / loop_rate_hz`` of ``config/pd_node.yaml``).
+        estimator_config: the estimator's settings file (``None``: ``config/estimator.yaml``).
     """
 
     use_mpc: bool
@@ -108,9 +140,22 @@ class HarnessSettings:
     start_delay_s: float = DEFAULT_START_DELAY_S
     settle_s: float = DEFAULT_SETTLE_S
     max_time_s: float | None = None
+    state_source: str = DEFAULT_STATE_SOURCE
+    loop_period_s: float = 0.001
+    estimator_config: Path | None = None
+
+    def __post_init__(self) -> None:
+        if self.state_source not in STATE_SOURCES:
+            raise ValueError(f"state_source must be one of {STATE_SOURCES}, got "
+                             f"{self.state_source!r}")
 
     @classmethod
-    def from_config(cls, use_mpc: bool, directory: Path | None = None) -> HarnessSettings:
+    def from_config(
+        cls,
+        use_mpc: bool,
+        directory: Path | None = None,
+        state_source: str = DEFAULT_STATE_SOURCE,
+    ) -> HarnessSettings:
         """Read the rates from the nodes' parameter files in ``directory`` (default config/)."""
         directory = config_dir() if directory is None else directory
         mpc = load_param_file(directory / "mpc_node.yaml", "mpc_node")
@@ -122,6 +167,9 @@ class HarnessSettings:
             mpc_horizon_steps=int(mpc["horizon_steps"]),
             correction_timeout_s=float(pd["dtau_timeout_s"]),
             lead_time_s=float(planner["lead_time_s"]),
+            state_source=state_source,
+            loop_period_s=1.0 / float(pd["loop_rate_hz"]),
+            estimator_config=directory / ESTIMATOR_CONFIG_FILE,
         )
 
 
@@ -181,6 +229,27 @@ class JumpRecord:
 
 
 @dataclass
+class StateErrorStats:
+    """The controller's state minus MuJoCo's truth over a run (m, rad, m/s).
+
+    Attributes:
+        channels: names of the columns, ``x, z, pitch, vx, vz, yaw``.
+        rms, max_abs: (6,) per channel.
+        takeoff_velocity: (n, 2) ``vx, vz`` error at each jump's reference take-off.
+        touchdown_z: (n,) ``z`` error at each touchdown restart (the landing stone's frame).
+    """
+
+    channels: tuple[str, ...]
+    rms: np.ndarray
+    max_abs: np.ndarray
+    takeoff_velocity: np.ndarray
+    touchdown_z: np.ndarray
+
+
+STATE_ERROR_CHANNELS = ("x", "z", "pitch", "vx", "vz", "yaw")
+
+
+@dataclass
 class HarnessResult:
     """The outcome of one run."""
 
@@ -198,6 +267,11 @@ class HarnessResult:
     corrections_dropped: int = 0
     max_abs_law_nm: float = 0.0
     torque_limit_nm: float = 0.0
+    state_source: str = DEFAULT_STATE_SOURCE
+    state_fallback_ticks: int = 0
+    """Ticks the controller fell back to the stance PD for want of a trusted state."""
+    state_error: StateErrorStats | None = None
+    """The controller's state minus the truth (``None``: the state is the truth)."""
 
     @property
     def landings_ok(self) -> bool:
@@ -272,6 +346,8 @@ class LockstepHarness:
         robot: robot config (default ``config/robot.yaml``).
         controller_config: gains (default ``config/jump_controller.yaml``).
         mpc_settings: MPC weights (default ``config/mpc.yaml``).
+        estimator_settings: the state estimator's (default: ``settings.estimator_config``);
+            used only with ``settings.state_source == "estimator"``.
     """
 
     def __init__(
@@ -282,6 +358,7 @@ class LockstepHarness:
         robot: RobotConfig | None = None,
         controller_config: ControllerConfig | None = None,
         mpc_settings: MpcSettings | None = None,
+        estimator_settings: EstimatorSettings | None = None,
     ) -> None:
         self.course = course
         self.settings = settings
@@ -289,7 +366,21 @@ class LockstepHarness:
         self.sim = build_sim_model(course, self.robot)
         self.core = SimCore(self.sim)
         self.model = PlanarModel()
-        self.state_source = GroundTruthStateSource(self.core)
+        self.state_source: GroundTruthStateSource | EstimatedStateSource
+        if settings.state_source == "estimator":
+            if estimator_settings is None:
+                estimator_settings = load_estimator_settings(settings.estimator_config)
+            self.state_source = EstimatedStateSource(
+                StateEstimator(estimator_settings, settings.loop_period_s, self.model),
+                expected_contact=lambda: expected_pair_contact(self.controller.tracker,
+                                                               self.core.sim_time_s),
+            )
+        else:
+            self.state_source = GroundTruthStateSource(self.core)
+        self._track_state_error = settings.state_source != "ground-truth"
+        self._state_errors: list[np.ndarray] = []
+        self._takeoff_velocity_errors: list[np.ndarray] = []
+        self._touchdown_z_errors: list[float] = []
         config = load_controller_config() if controller_config is None else controller_config
         self.controller = JumpController(self.model, self.robot, config,
                                          settings.correction_timeout_s)
@@ -339,69 +430,84 @@ class LockstepHarness:
         for item in self.sequencer.begin(0, settings.start_delay_s):
             self._deliver(item, log)
         low_state = core.step(controller.fallback("standing before the run").cmd)
+        fallback_ticks = 0
+        in_fallback = False
         while core.sim_time_s < max_time:
             now = core.sim_time_s
+            state: PlanarState | None
             try:
                 state = self.state_source.read(low_state)
             except StateError as error:
-                fault = f"no state: {error}"
-                end_reason = "no state"
-                break
-            # planner: release on the followed segment's nominal clock, at the latest at take-off
-            active = tracker.active
-            if not self.sequencer.done:
-                nominal_now = now
-                if active is not None and tracker.phase is TrackerPhase.JUMPING:
-                    t_seg = now - active.start_s
-                    nominal_now = active.segment.nominal_start_s + t_seg
-                    takeoff = active.segment.takeoff_time_s
-                    if takeoff is not None and t_seg >= takeoff and tracker.pending == 0:
-                        nominal_now = math.inf
-                for item in self.sequencer.step(nominal_now):
-                    self._deliver(item, log)
-            for event in controller.observe(now, state):
-                log(event.message)
-                if event.started is not None:
-                    segment = event.started.segment
-                    if self.mpc is not None:
-                        references[event.started.serial] = JumpReference(
-                            self.model, segment.t, segment.q, segment.dq, segment.f,
-                            segment.contact)
-                        references.pop(event.started.serial - 2, None)
-                        next_solve_s = now
-                    if segment.takeoff_time_s is not None:
-                        stone = self.stones[segment.jump_index + 1]
-                        current = JumpRecord(segment.jump_index, segment.kind,
-                                             segment.distance_m, stone.front_foothold_x_m,
-                                             stone.rear_foothold_x_m)
-                        jumps.append(current)
-                        landing.append(current)
-                if event.ended:
-                    ended_at = now
-                    end_reason = event.message
-            # MPC at its rate on the active segment
-            if self.mpc is not None and now >= next_solve_s - 1e-9:
-                next_solve_s += 1.0 / settings.mpc_rate_hz
-                request = controller.mpc_input(now, state)
-                if request is not None:
-                    try:
-                        result = self.mpc.solve(references[request.active.serial],
-                                                request.time_in_segment_s, request.q, request.v)
-                    except ReferenceError as error:
-                        log(f"MPC skipped: {error}")
-                    else:
-                        mpc_solves += 1
-                        mpc_max_solve_s = max(mpc_max_solve_s, result.solve_time_s)
-                        if result.ok:
-                            correction = TorqueCorrection(result.delta_tau_nm, now,
-                                                          request.active.serial)
+                state = None
+                fallback_ticks += 1
+                if not in_fallback:
+                    log(f"no trusted state, stance PD until there is: {error}")
+                in_fallback = True
+                output = controller.fallback(f"no state: {error}")
+            else:
+                if in_fallback:
+                    log("trusted state again")
+                in_fallback = False
+                # planner: release on the followed segment's nominal clock, at the latest at
+                # take-off
+                active = tracker.active
+                if not self.sequencer.done:
+                    nominal_now = now
+                    if active is not None and tracker.phase is TrackerPhase.JUMPING:
+                        t_seg = now - active.start_s
+                        nominal_now = active.segment.nominal_start_s + t_seg
+                        takeoff = active.segment.takeoff_time_s
+                        if takeoff is not None and t_seg >= takeoff and tracker.pending == 0:
+                            nominal_now = math.inf
+                    for item in self.sequencer.step(nominal_now):
+                        self._deliver(item, log)
+                for event in controller.observe(now, state):
+                    log(event.message)
+                    if event.started is not None:
+                        segment = event.started.segment
+                        if self._track_state_error and event.started.serial > 0:
+                            self._touchdown_z_errors.append(
+                                float(state.q[1] - core.ground_truth().position_m[2]))
+                        if self.mpc is not None:
+                            references[event.started.serial] = JumpReference(
+                                self.model, segment.t, segment.q, segment.dq, segment.f,
+                                segment.contact)
+                            references.pop(event.started.serial - 2, None)
+                            next_solve_s = now
+                        if segment.takeoff_time_s is not None:
+                            stone = self.stones[segment.jump_index + 1]
+                            current = JumpRecord(segment.jump_index, segment.kind,
+                                                 segment.distance_m, stone.front_foothold_x_m,
+                                                 stone.rear_foothold_x_m)
+                            jumps.append(current)
+                            landing.append(current)
+                    if event.ended:
+                        ended_at = now
+                        end_reason = event.message
+                # MPC at its rate on the active segment
+                if self.mpc is not None and now >= next_solve_s - 1e-9:
+                    next_solve_s += 1.0 / settings.mpc_rate_hz
+                    request = controller.mpc_input(now, state)
+                    if request is not None:
+                        try:
+                            result = self.mpc.solve(references[request.active.serial],
+                                                request.time_in_segment_s, request.q,
+                                                request.v)
+                        except ReferenceError as error:
+                            log(f"MPC skipped: {error}")
                         else:
-                            mpc_failures += 1
-                            correction = None
-            output = controller.command(now, state, correction)
+                            mpc_solves += 1
+                            mpc_max_solve_s = max(mpc_max_solve_s, result.solve_time_s)
+                            if result.ok:
+                                correction = TorqueCorrection(result.delta_tau_nm, now,
+                                                              request.active.serial)
+                            else:
+                                mpc_failures += 1
+                                correction = None
+                output = controller.command(now, state, correction)
             if output.correction_dropped is not None and output.contact_legs.any():
                 dropped += 1
-            if output.fault is not None:
+            if output.fault is not None and state is not None:
                 log(f"controller fallback: {output.fault}")
             # evaluation (ground truth)
             law = motor_targets(output.cmd, core.data.qpos[self.sim.qpos_adr_sdk],
@@ -412,7 +518,8 @@ class LockstepHarness:
             if current is not None:
                 current.max_abs_law_nm = max(current.max_abs_law_nm, law_max)
                 current.saturated_ticks += int(law_max > self.torque_limit_nm)
-            self._record_tick(now, state, current)
+            if state is not None:
+                self._record_tick(now, state, current)
             try:
                 low_state = core.step(output.cmd)
             except SimulationFaultError as error:
@@ -441,6 +548,20 @@ class LockstepHarness:
             fault=fault, mpc_solves=mpc_solves, mpc_failures=mpc_failures,
             mpc_max_solve_s=mpc_max_solve_s, corrections_dropped=dropped,
             max_abs_law_nm=max_law, torque_limit_nm=self.torque_limit_nm,
+            state_source=settings.state_source, state_fallback_ticks=fallback_ticks,
+            state_error=self._state_error_stats(),
+        )
+
+    def _state_error_stats(self) -> StateErrorStats | None:
+        if not self._track_state_error or not self._state_errors:
+            return None
+        errors = np.array(self._state_errors)
+        return StateErrorStats(
+            channels=STATE_ERROR_CHANNELS,
+            rms=np.sqrt(np.mean(errors**2, axis=0)),
+            max_abs=np.abs(errors).max(axis=0),
+            takeoff_velocity=np.array(self._takeoff_velocity_errors).reshape(-1, 2),
+            touchdown_z=np.array(self._touchdown_z_errors),
         )
 
     def _deliver(
@@ -461,12 +582,28 @@ class LockstepHarness:
         t = now - active.start_s
         segment = active.segment
         i = segment.sample_index(t)
+        truth_error = self._truth_error(state) if self._track_state_error else None
+        if truth_error is not None:
+            self._state_errors.append(truth_error)
         if current is not None and segment.takeoff_time_s is not None and math.isnan(
             current.takeoff_pitch_error_rad
         ) and t >= segment.takeoff_time_s:
             current.takeoff_pitch_error_rad = float(state.q[2] - segment.q[i, 2])
+            if truth_error is not None:
+                self._takeoff_velocity_errors.append(truth_error[3:5].copy())
         if round(now * 1000) % 10 == 0:
             self.trace.append((now, state.q.copy(), segment.q[i].copy()))
+
+    def _truth_error(self, state: PlanarState) -> np.ndarray:
+        """Return the state minus the truth, :data:`STATE_ERROR_CHANNELS`."""
+        truth = self.core.ground_truth()
+        _, pitch, yaw = rpy_from_quaternion(truth.quaternion_wxyz)
+        yaw_error = 0.0 if state.lateral is None else state.lateral.yaw_rad - yaw
+        return np.array([
+            state.q[0] - truth.position_m[0], state.q[1] - truth.position_m[2],
+            state.q[2] - pitch, state.v[0] - truth.linear_velocity_mps[0],
+            state.v[1] - truth.linear_velocity_mps[2], yaw_error,
+        ])
 
     def _body_contacts(self, current: JumpRecord) -> None:
         """Add this step's non-foot robot-terrain contacts to the jump (calf tips apart)."""
@@ -562,6 +699,17 @@ def format_result(result: HarnessResult) -> str:
         lines.append(f"MPC: {result.mpc_solves} solves, {result.mpc_failures} failed, max solve "
                      f"{1e3 * result.mpc_max_solve_s:.1f} ms; corrections dropped on "
                      f"{result.corrections_dropped} ticks")
+    lines.append(f"state: {result.state_source}; stance-PD fallback for want of a trusted state on "
+                 f"{result.state_fallback_ticks} ticks")
+    stats = result.state_error
+    if stats is not None:
+        lines.append("state error vs truth (RMS / max): " + ", ".join(
+            f"{name} {rms:.4f}/{peak:.4f}"
+            for name, rms, peak in zip(stats.channels, stats.rms, stats.max_abs, strict=True)))
+        lines.append("  at take-off vx, vz [m/s]: " + ", ".join(
+            f"{vx:+.3f}/{vz:+.3f}" for vx, vz in stats.takeoff_velocity))
+        lines.append("  z at touchdown restarts [mm]: " + ", ".join(
+            f"{1e3 * z:+.1f}" for z in stats.touchdown_z))
     lines.append(f"simulated {result.sim_time_s:.3f} s; end: {result.end_reason}; ended standing "
                  f"on the last stone: {'yes' if result.ended_standing else 'no'}; max |motor law| "
                  f"{result.max_abs_law_nm:.1f} N m (limit {result.torque_limit_nm:.1f})")

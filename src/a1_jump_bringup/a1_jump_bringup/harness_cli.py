@@ -8,6 +8,10 @@ largest motor law, saturated ticks, body and calf-tip contacts) and DESIGN.md's 
 ``--seed N`` replaces the course's distances by ones drawn uniformly from
 [``RANDOM_DISTANCE_MIN_M``, ``RANDOM_DISTANCE_MAX_M``] (the paper's 60-90 cm) with that seed,
 keeping everything else of the course (heights, payload, box). ``--jumps N`` keeps the first N.
+``--state`` picks the controller's state: ``estimator`` (the PD node's state estimator on each
+LowState, what the robot runs) or ``ground-truth`` (MuJoCo's truth, the default until the
+estimator-backed loop lands the courses: ``harness.DEFAULT_STATE_SOURCE``); the landings are
+judged from the truth either way.
 
 Exit code 0 on success, 1 on failure, 2 for a bad course, config or arguments.
 """
@@ -20,12 +24,19 @@ import sys
 
 import numpy as np
 
-from a1_jump_bringup.harness import HarnessSettings, LockstepHarness, format_result
+from a1_jump_bringup.harness import (
+    DEFAULT_STATE_SOURCE,
+    STATE_SOURCES,
+    HarnessSettings,
+    LockstepHarness,
+    format_result,
+)
 from a1_robot.config_paths import data_dir
 from a1_robot.course import Course, CourseError, load_course, resolve_course_path
 from a1_robot.param_schema import ParameterConfigError
 from a1_robot.robot_config import RobotConfigError, load_robot_config
 from joint_pd_bridge.controller_config import ControllerConfigError, load_controller_config
+from joint_pd_bridge.estimator_settings import EstimatorSettingsError
 from jump_mpc.mpc_settings import MpcSettingsError, load_mpc_settings
 from jump_planner.gait_library import GaitLibrary, GaitLibraryError
 
@@ -51,6 +62,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "(default: %(default)s)")
     parser.add_argument("--no-mpc", action="store_true",
                         help="PD + feed-forward alone (no MPC correction)")
+    parser.add_argument("--state", choices=STATE_SOURCES, default=DEFAULT_STATE_SOURCE,
+                        help="the controller's state: the PD node's estimator or MuJoCo's "
+                             "ground truth (default: %(default)s)")
     parser.add_argument("--seed", type=int, default=None,
                         help="draw the distances at random with this seed (60-90 cm)")
     parser.add_argument("--jumps", type=_positive_int, default=None,
@@ -83,12 +97,14 @@ def run(args: argparse.Namespace) -> int:
                                 args.jumps)
         robot = load_robot_config()
         library = GaitLibrary.load(data_dir("gaits", "jump_planner", "*.npz"))
-        settings = HarnessSettings.from_config(use_mpc=not args.no_mpc)
+        settings = HarnessSettings.from_config(use_mpc=not args.no_mpc,
+                                               state_source=args.state)
         harness = LockstepHarness(course, settings, library, robot=robot,
                                   controller_config=load_controller_config(),
                                   mpc_settings=load_mpc_settings())
     except (CourseError, RobotConfigError, ControllerConfigError, MpcSettingsError,
-            GaitLibraryError, ParameterConfigError, FileNotFoundError) as error:
+            EstimatorSettingsError, GaitLibraryError, ParameterConfigError,
+            FileNotFoundError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
     result = harness.run()

@@ -5,6 +5,11 @@
   margin) plus a foot radius (2 cm) beyond each foothold, so 4 cm keeps 3 cm of stone under the
   foot; the runs measured here land within about 1 cm, so the bound catches a regression long
   before a foot goes over an edge.
+- The same three jumps with the controller closed on the PD node's state estimator (what the
+  robot runs) instead of MuJoCo's truth land within the same LANDING_BOUND_M (measured: 2.4 cm
+  at most, against 2.1 cm on the truth), judged from the truth, with no tick short of a trusted
+  state. Later jumps of case1 are not asserted: the estimate's drift from MuJoCo's creeping feet
+  grows per jump (the README's harness figures).
 - The paper's box experiment (5 cm box under the front feet, unknown): with PD + feed-forward
   alone the rear feet land more than LANDING_BOUND_M short of their foothold, and PD + MPC
   lands them closer (the paper: PD alone falls short, PD + MPC reaches the target; here MPC
@@ -25,6 +30,7 @@ from a1_robot.course import load_course, resolve_course_path
 from a1_sim_bridge.mujoco_model import build_sim_model
 from a1_sim_bridge.sim_core import SimCore, rpy_from_quaternion
 from joint_pd_bridge.control_laws import yaw_differential_torques
+from joint_pd_bridge.estimated_state import EstimatedStateSource
 from joint_pd_bridge.stance_command import stance_lowcmd
 from jump_planner.gait_library import GaitLibrary
 
@@ -49,6 +55,31 @@ def test_three_case1_jumps_with_mpc_land_on_their_footholds(library):
         assert not jump.body_contacts
     assert result.landings_ok and result.ended_standing
     assert result.mpc_solves > 20 and result.mpc_failures == 0
+
+
+def test_three_case1_jumps_on_the_state_estimator_land_on_their_footholds(library):
+    course = course_variant(load_course(resolve_course_path("case1")), seed=None, jumps=3)
+    settings = HarnessSettings.from_config(use_mpc=True, state_source="estimator")
+    harness = LockstepHarness(course, settings, library)
+    assert isinstance(harness.state_source, EstimatedStateSource)
+    result = harness.run()
+    assert result.fault is None and result.state_fallback_ticks == 0
+    assert [j.from_stone for j in result.jumps] == [0, 1, 2]
+    for jump in result.jumps:
+        assert jump.landed, f"jump {jump.from_stone}: {jump.landed_on_stone}"
+        front, rear = jump.landing_error_m()
+        assert abs(front) < LANDING_BOUND_M and abs(rear) < LANDING_BOUND_M, (front, rear)
+        assert not jump.body_contacts
+    assert result.landings_ok and result.ended_standing
+    # the estimate was really used: it differs from the truth, by centimetres at most
+    assert result.state_error is not None
+    x_error_max = result.state_error.max_abs[result.state_error.channels.index("x")]
+    assert 1e-4 < x_error_max < LANDING_BOUND_M
+
+
+def test_an_unknown_state_source_is_refused():
+    with pytest.raises(ValueError, match="state_source"):
+        HarnessSettings.from_config(use_mpc=True, state_source="guess")
 
 
 def test_the_box_experiment_falls_short_with_pd_alone_and_less_with_mpc(library):

@@ -31,7 +31,7 @@ _SECTIONS: dict[str, set[str]] = {
         "max_angular_speed_rad_s", "orientation_step_margin_rad", "max_specific_force_m_s2",
         "max_tick_gap_s",
     },
-    "validity": {"max_position_std_m", "max_velocity_std_m_s", "max_age_s"},
+    "validity": {"max_foothold_relative_std_m", "max_velocity_std_m_s", "max_age_s"},
 }
 
 
@@ -69,7 +69,9 @@ class EstimatorSettings:
         orientation_step_margin_rad: orientation step allowed on top of the speed bound.
         max_specific_force_m_s2: largest believable |accelerometer|.
         max_tick_gap_s: largest believable tick advance between two states.
-        max_position_std_m: the estimate is not valid with a larger position std.
+        max_foothold_relative_std_m: the estimate is not valid with a larger std of the trunk
+            position relative to the best-known latched foothold (the absolute position std
+            grows without bound: no absolute measurement).
         max_velocity_std_m_s: the estimate is not valid with a larger velocity std.
         max_age_s: the estimate is not valid this long after the last accepted state.
     """
@@ -94,7 +96,7 @@ class EstimatorSettings:
     orientation_step_margin_rad: float
     max_specific_force_m_s2: float
     max_tick_gap_s: float
-    max_position_std_m: float
+    max_foothold_relative_std_m: float
     max_velocity_std_m_s: float
     max_age_s: float
 

@@ -47,8 +47,11 @@ World frame (REP-103; the course's and the simulator's frame, :mod:`a1_robot.cou
 ``x = 0`` midway between the front and rear footholds of the start stone (its centre, where
 :class:`a1_robot.course.ControllerCourse` puts stone 0) and ``z = 0`` at the top of the start
 stone where the rear feet stand (with a box under the front feet, the box is above it), both
-from the leg kinematics of the first accepted LowState with both pairs sensed in contact (the
-estimator initializes only then: the robot starts standing on the start stone). ``x`` points
+from the leg kinematics of the first accepted LowState with both pairs sensed in contact and
+every foot's speed relative to the trunk within ``max_foot_speed_m_s`` (the estimator
+initializes only then: the robot starts standing still on the start stone; a robot still
+bouncing after being set down would give the filter a velocity error its small initial std
+trusts, and the slip gate would then refuse every leg). ``x`` points
 along the robot's heading at initialization: the IMU's initial yaw is removed from the
 reported orientation (the real IMU's yaw is arbitrary at power-on). ``y`` is not estimated.
 
@@ -63,12 +66,21 @@ report is not used (a foot above a gap carries no information).
 Robustness (the 1 kHz loop never raises, never returns NaN): a LowState with a malformed or
 non-finite field, a quaternion far from unit norm, a tick that does not advance (stale) or
 jumps, an implausible gyroscope, accelerometer or joint speed, or a joint or orientation step
-larger than the elapsed time allows is **rejected**: counted per reason, the estimate only
-predicted over the loop period (joints and orientation by their last rates, the trunk by its
-last acceleration) with its covariance grown. The estimate is flagged not ``valid`` when its
-age (time since the last accepted state) or its position or velocity std exceeds the bounds
-of ``config/estimator.yaml``. A jumping tick becomes the new time reference, so a restarted
-motion controller costs one rejected state.
+larger than the time since the last accepted state allows is **rejected**: counted per reason,
+the estimate only predicted over the loop period (joints and orientation by their last rates,
+the trunk by its last acceleration) with its covariance grown. A jumping tick becomes the new
+time reference, so a restarted motion controller costs one rejected state.
+
+Validity: the estimate is flagged not ``valid`` when its age (time since the last accepted
+state), its velocity std, or its **position std relative to the footholds** exceeds the bounds
+of ``config/estimator.yaml``. Nothing measures the absolute position (leg odometry only), so
+its std (still reported, ``position_std_m``) grows without bound, the footholds' drift with it:
+~2 cm after 2 minutes standing, past any fixed bound after long enough, which would leave a
+robot that stood before its run invalid for good. What the controllers need is the trunk
+relative to the stone under it (the touchdown restart measures the support height from the
+feet; the swing targets are a distance ahead): the std of ``trunk - foothold``, from the
+covariance, of the best-known pair (``foothold_relative_std_m``). In stance it stays at the leg
+measurement noise; in a flight or with the legs gated it grows with the velocity uncertainty.
 """
 
 from __future__ import annotations
@@ -156,11 +168,15 @@ class StateEstimate:
             ``[front, rear]``, columns ``(x, z)``: ``z`` is the top of the stone the pair stands
             on (the foot sphere centre is one radius above; rolling moves ``x`` with the
             calf's angle).
-        position_std_m: (2,) std of ``x, z``.
+        position_std_m: (2,) std of ``x, z`` (absolute: grows without bound, not a validity
+            criterion).
+        foothold_relative_std_m: std of the trunk position relative to a latched foothold,
+            the larger of ``x, z``, of the pair where it is smallest (the validity criterion).
         velocity_std_m_s: (2,) std of ``vx, vz``.
         time_s: estimator time since initialization.
         age_s: time since the last accepted LowState.
-        valid: initialized, with age and stds within the bounds of the settings.
+        valid: initialized, with age, velocity std and foothold-relative std within the bounds
+            of the settings.
         status: what this update did with its LowState.
         rejected_total: LowStates rejected since construction.
     """
@@ -174,6 +190,7 @@ class StateEstimate:
     angular_velocity_body_radps: np.ndarray
     footholds_m: np.ndarray
     position_std_m: np.ndarray
+    foothold_relative_std_m: float
     velocity_std_m_s: np.ndarray
     time_s: float
     age_s: float
@@ -371,7 +388,7 @@ class StateEstimator:
 
     # ---- bookkeeping
     def reset(self) -> None:
-        """Forget the estimate: the next LowState with both pairs in contact initializes."""
+        """Forget the estimate: the next LowState with both pairs in contact, still, initializes."""
         self._initialized = False
         self._x = np.zeros(NX)
         self._p = np.zeros((NX, NX))
@@ -389,6 +406,7 @@ class StateEstimator:
         self._gated_s = 0.0
         self._ref_tick: int | None = None
         self._ref_predicted_s = 0.0
+        self._ref_age_s = 0.0  # the age when _ref_tick was adopted (0: an accepted state's)
         self._ref_q_sdk = np.zeros(NUM_MOTORS)
         self._ref_quat: Quaternion = (1.0, 0.0, 0.0, 0.0)  # raw IMU frame
         self._time_s = 0.0
@@ -464,7 +482,7 @@ class StateEstimator:
             self._acc_world = acc_world
             self._time_s += dt_s
             status = UpdateStatus.ACCEPTED
-        elif all(sensed):
+        elif all(sensed) and self._at_rest(r_dot):
             self._heading_inv = heading_inv
             self._initialize(kinematics.r, r, r_dot)
             self._used = sensed
@@ -476,6 +494,7 @@ class StateEstimator:
         self._foot_contact, self._sensed = contact_list, sensed
         self._ref_tick = int(state.tick)
         self._ref_predicted_s = 0.0
+        self._ref_age_s = 0.0
         self._ref_q_sdk = buffer[_B_Q:_B_DQ].copy()
         self._ref_quat = quat_raw
         self._age_s = 0.0
@@ -567,7 +586,11 @@ class StateEstimator:
         if max(rates.max(), -rates.min()) > s.max_joint_speed_rad_s:
             return UpdateStatus.IMPLAUSIBLE_JOINT_SPEED, quat, 0.0
         if self._ref_tick is not None:
-            window_s = elapsed_s + self._age_s
+            # the joints and orientation may have moved since the last accepted state: the
+            # elapsed ticks, plus, if the tick was re-adopted after a jump, the time the
+            # estimate had been predicting by then (rejections in between are already in
+            # ``elapsed_s``: adding the age too would count them twice)
+            window_s = elapsed_s + self._ref_age_s
             change = buffer[_B_Q:_B_DQ] - self._ref_q_sdk
             step = max(change.max(), -change.min())
             if step > s.max_joint_speed_rad_s * window_s + s.joint_step_margin_rad:
@@ -585,6 +608,7 @@ class StateEstimator:
         if new_tick is not None:
             self._ref_tick = new_tick
             self._ref_predicted_s = 0.0
+            self._ref_age_s = self._age_s
         else:
             self._ref_predicted_s += self.period_s
         self._last = self._estimate(status)
@@ -617,6 +641,12 @@ class StateEstimator:
         self._gated_s = 0.0
         self._initialized = True
         self._time_s = 0.0
+
+    def _at_rest(self, r_dot: np.ndarray) -> bool:
+        """Whether both pairs' feet are still relative to the trunk (initialization)."""
+        limit2 = self.settings.max_foot_speed_m_s**2
+        fx, fz, rx, rz = r_dot.tolist()
+        return fx * fx + fz * fz <= limit2 and rx * rx + rz * rz <= limit2
 
     def _transition(self, dt_s: float, stance: tuple[bool, bool]) -> tuple[np.ndarray, ...]:
         """Return ``(F, F^T, Q)`` of a prediction over ``dt_s`` (cached: dt is nearly fixed)."""
@@ -797,17 +827,25 @@ class StateEstimator:
                 [ffx + roll * (self._pitch + joints[0] + joints[1]), ffz - radius],
                 [frx + roll * (self._pitch + joints[2] + joints[3]), frz - radius],
             ])
-            var = self._p.diagonal().tolist()
+            p = self._p
+            var = p.diagonal().tolist()
             pos_std = np.sqrt(np.maximum(var[0:2], 0.0))
             vel_std = np.sqrt(np.maximum(var[2:4], 0.0))
+            relative_var = min(
+                max(var[k] + var[foot.start + k] - 2.0 * float(p[k, foot.start + k])
+                    for k in (0, 1))
+                for foot in _FOOT
+            )
+            relative_std = math.sqrt(max(relative_var, 0.0))
             valid = bool(
                 self._age_s <= s.max_age_s
-                and max(var[0], var[1]) <= s.max_position_std_m**2
+                and relative_std <= s.max_foothold_relative_std_m
                 and max(var[2], var[3]) <= s.max_velocity_std_m_s**2
             )
         else:
             q, v, footholds = np.zeros(7), np.zeros(7), np.zeros((2, 2))
             pos_std, vel_std, valid = np.zeros(2), np.zeros(2), False
+            relative_std = 0.0
         return StateEstimate(
             q=q,
             v=v,
@@ -818,6 +856,7 @@ class StateEstimator:
             angular_velocity_body_radps=np.array(self._gyro),
             footholds_m=footholds,
             position_std_m=pos_std,
+            foothold_relative_std_m=relative_std,
             velocity_std_m_s=vel_std,
             time_s=self._time_s,
             age_s=self._age_s,

@@ -444,6 +444,120 @@ def test_an_estimate_without_measurements_becomes_invalid(standing, settings):
     assert estimator.update(core.step(cmd)).valid  # and valid again with real data
 
 
+def test_no_estimate_while_the_feet_still_move(settings, model):
+    # Both pairs touch, but a foot moves relative to the trunk (the robot still bouncing after
+    # being set down): initializing now would start the filter with a velocity error its small
+    # initial std trusts. It waits for the robot to be still.
+    core = flat_core()
+    state = core.step(stance_lowcmd(core.sim.robot))
+    moving = corrupted(state, "dq", 0.0)
+    moving.dq[4] = 2.0  # FL thigh at 2 rad/s: the front pair's mean foot ~0.2 m/s
+    estimator = StateEstimator(settings, PERIOD_S, model)
+    estimate = estimator.update(moving)
+    assert estimate.status is UpdateStatus.NOT_INITIALIZED and not estimator.initialized
+    still = estimator.update(core.step(stance_lowcmd(core.sim.robot)))
+    assert still.status is UpdateStatus.ACCEPTED and still.valid
+
+
+def after_rejections(standing, rejections: int):
+    """Feed ``rejections`` garbage states (ticks advancing), then return the next good state."""
+    core, cmd, estimator, _ = standing
+    for _ in range(rejections):
+        garbage = corrupted(core.step(cmd), "imu_quaternion", np.zeros(4))
+        assert estimator.update(garbage).status is UpdateStatus.BAD_QUATERNION
+    return core.step(cmd)
+
+
+@pytest.mark.parametrize("margin", [+0.1, -0.1])
+def test_the_joint_step_window_is_the_time_since_the_last_accepted_state(
+        standing, settings, margin):
+    # 10 rejected states, then a good one 11 ms after the last accepted: a joint may have moved
+    # max_joint_speed * 11 ms + margin, not * (11 ms + the 10 ms the estimate was predicted)
+    _, _, estimator, _ = standing
+    state = after_rejections(standing, 10)
+    window_s = 11 * PERIOD_S
+    allowed = settings.max_joint_speed_rad_s * window_s + settings.joint_step_margin_rad
+    moved = corrupted(state, "q", state.q[4] + allowed + margin)
+    expected = UpdateStatus.JOINT_JUMP if margin > 0 else UpdateStatus.ACCEPTED
+    assert estimator.update(moved).status is expected
+
+
+@pytest.mark.parametrize("margin", [+0.05, -0.05])
+def test_the_orientation_step_window_is_the_time_since_the_last_accepted_state(
+        standing, settings, margin):
+    _, _, estimator, _ = standing
+    state = after_rejections(standing, 10)
+    window_s = 11 * PERIOD_S
+    allowed = settings.max_angular_speed_rad_s * window_s + settings.orientation_step_margin_rad
+    w, x, y, z = state.imu_quaternion  # turn about the world z by more / less than allowed
+    half = 0.5 * (allowed + margin)
+    c, s = math.cos(half), math.sin(half)
+    turned = np.array([c * w - s * z, c * x - s * y, c * y + s * x, c * z + s * w])
+    expected = UpdateStatus.ORIENTATION_JUMP if margin > 0 else UpdateStatus.ACCEPTED
+    assert estimator.update(corrupted(state, "imu_quaternion", turned)).status is expected
+
+
+def test_after_a_tick_jump_the_window_includes_the_time_predicted_before_it(standing, settings):
+    # the clock restarted: the ticks say 1 ms, but the estimate had been predicting 2 ms (one
+    # stale state, the jump) since the last accepted joints
+    core, cmd, estimator, _ = standing
+    state = core.step(cmd)
+    assert estimator.update(state).status is UpdateStatus.ACCEPTED
+    assert estimator.update(state).status is UpdateStatus.STALE
+    assert estimator.update(dataclasses.replace(core.step(cmd), tick=123)).status is (
+        UpdateStatus.TICK_JUMP)
+    following = dataclasses.replace(core.step(cmd), tick=1123)
+    allowed_1ms = settings.max_joint_speed_rad_s * PERIOD_S + settings.joint_step_margin_rad
+    moved = corrupted(following, "q", following.q[4] + allowed_1ms + 0.05)
+    assert estimator.update(moved).status is UpdateStatus.ACCEPTED  # within 3 ms of motion
+
+
+def standing_states(core: SimCore, period_s: float):
+    """Endless synthetic standing LowStates: one settled simulator state, the tick advancing."""
+    cmd = stance_lowcmd(core.sim.robot)
+    for _ in range(300):
+        state = core.step(cmd)
+    tick = int(state.tick)
+    while True:
+        tick = (tick + round(period_s * 1e6)) % 2**32
+        yield dataclasses.replace(state, tick=tick)
+
+
+def test_a_robot_standing_ten_minutes_stays_valid(settings, model):
+    # One state every 50 ms (the filter discretizes its densities by the elapsed ticks, so the
+    # covariance grows as at 1 kHz): the absolute position std passes 5 cm, and is reported,
+    # but the trunk relative to its footholds stays known, and the estimate valid.
+    period_s = 0.05
+    estimator = StateEstimator(settings, period_s, model)
+    states = standing_states(flat_core(), period_s)
+    for _ in range(round(600.0 / period_s)):
+        estimate = estimator.update(next(states))
+    assert estimate.status is UpdateStatus.ACCEPTED
+    print(f"\n  after 10 min standing: position std {estimate.position_std_m.round(4)} m, "
+          f"relative to the footholds {estimate.foothold_relative_std_m:.4f} m")
+    assert estimate.position_std_m.max() > 0.05
+    assert estimate.foothold_relative_std_m < 0.01
+    assert estimate.valid
+
+
+def test_a_long_flight_makes_the_estimate_invalid(settings, model):
+    # no foot sensed for seconds (lifted, or the force sensors dead): the trunk relative to the
+    # footholds is only predicted, and its std passes the bound
+    estimator = StateEstimator(settings, PERIOD_S, model)
+    states = standing_states(flat_core(), PERIOD_S)
+    estimator.update(next(states))
+    stds, valid = [], []
+    for _ in range(5000):
+        state = next(states)
+        state.foot_force = np.zeros(4)
+        estimate = estimator.update(state)
+        stds.append(estimate.foothold_relative_std_m)
+        valid.append(estimate.valid)
+    assert all(valid[:500])  # a 0.5 s flight is fine
+    assert not valid[-1] and stds[-1] > settings.max_foothold_relative_std_m
+    assert np.all(np.diff(stds) >= -1e-12)
+
+
 def test_no_estimate_before_both_pairs_touch(settings, model):
     core = flat_core()
     state = core.step(stance_lowcmd(core.sim.robot))

@@ -1,0 +1,116 @@
+"""The controller's state from the PD node's state estimator: the robot's own view of itself.
+
+:class:`EstimatedStateSource` is the :class:`joint_pd_bridge.planar_state.PlanarStateSource`
+that runs :class:`joint_pd_bridge.state_estimator.StateEstimator` on each LowState, exactly as
+the PD node does, so the lockstep harness can close its loop on what the robot will measure
+(the other implementation, :mod:`a1_jump_bringup.ground_truth_state`, reads MuJoCo's truth).
+
+- **Planar state**: the estimate's ``q``, ``v`` and per-foot contacts, unchanged: the
+  estimator's world frame (``x = 0`` midway between the start stone's footholds, ``z = 0`` its
+  top, ``x`` along the initial heading) is the course's, which the controller and the harness
+  use.
+- **Expected contact**: an optional callable gives the estimator the controller's stance
+  expectation each tick (:func:`expected_pair_contact`: the active reference segment's contact
+  flags), so a contact the reference does not expect moves the estimate less.
+- **Lateral state**: the estimator measures no lateral position, so ``y_m`` is 0: the
+  lateral stabilizer becomes a drift-free **heading hold** on the initial heading (its
+  ``-lateral_to_yaw y`` target term vanishes). ``yaw_rad`` is the Z-Y-X yaw of the estimate's
+  quaternion (initial heading removed by the estimator), ``yaw_rate_radps`` the world-z
+  component of the gyroscope's rate rotated to the world (as the ground truth's).
+- **Not valid** (not initialized, too old, too uncertain; :attr:`StateEstimate.valid`):
+  :meth:`EstimatedStateSource.read` raises :class:`~joint_pd_bridge.planar_state.StateError`
+  naming why, and the caller commands :meth:`joint_pd_bridge.jump_controller.JumpController.
+  fallback` (the stance PD) for that tick.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from a1_robot.lowlevel import LowState
+from joint_pd_bridge.planar_state import LateralState, PlanarState, StateError
+from joint_pd_bridge.segment_tracker import SegmentTracker, TrackerPhase
+from joint_pd_bridge.state_estimator import StateEstimate, StateEstimator
+
+ExpectedContact = Callable[[], tuple[bool, bool] | None]
+"""Returns the controller's ``(front, rear)`` stance expectation now, or ``None``."""
+
+
+def yaw_from_quaternion(quaternion_wxyz: np.ndarray) -> float:
+    """Return the Z-Y-X Euler yaw [rad] of a unit quaternion (+ turns left, about world +z)."""
+    w, x, y, z = (float(c) for c in quaternion_wxyz)
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def world_yaw_rate(quaternion_wxyz: np.ndarray, gyroscope_body_radps: np.ndarray) -> float:
+    """Return the world-z component [rad/s] of the body rate ``R(q) omega_body``."""
+    w, x, y, z = (float(c) for c in quaternion_wxyz)
+    gx, gy, gz = (float(c) for c in gyroscope_body_radps)
+    return (2.0 * (x * z - w * y) * gx + 2.0 * (y * z + w * x) * gy
+            + (1.0 - 2.0 * (x * x + y * y)) * gz)
+
+
+def lateral_from_estimate(estimate: StateEstimate) -> LateralState:
+    """Return the heading-hold lateral state of an estimate (module docstring: ``y`` is 0)."""
+    quaternion = estimate.quaternion_wxyz
+    return LateralState(
+        y_m=0.0,
+        yaw_rad=yaw_from_quaternion(quaternion),
+        yaw_rate_radps=world_yaw_rate(quaternion, estimate.angular_velocity_body_radps),
+    )
+
+
+def expected_pair_contact(tracker: SegmentTracker, now_s: float) -> tuple[bool, bool]:
+    """Return the reference's ``(front, rear)`` contact at ``now_s`` (both when standing).
+
+    Before the first segment and after the run the robot stands; while jumping, the active
+    segment's contact flags at its sample for ``now_s`` (a flight expects none).
+    """
+    active = tracker.active
+    if tracker.phase is not TrackerPhase.JUMPING or active is None:
+        return (True, True)
+    segment = active.segment
+    flags = segment.contact[segment.sample_index(now_s - active.start_s)]
+    return (bool(flags[0]), bool(flags[1]))
+
+
+class EstimatedStateSource:
+    """Planar state from a :class:`StateEstimator` fed every LowState (module docstring).
+
+    Args:
+        estimator: the estimator (one per robot; this source calls its ``update`` once per
+            :meth:`read`).
+        expected_contact: the controller's stance expectation, called once per read; ``None``
+            trusts the foot sensors alone.
+    """
+
+    def __init__(
+        self, estimator: StateEstimator, expected_contact: ExpectedContact | None = None
+    ) -> None:
+        self.estimator = estimator
+        self.expected_contact = expected_contact
+        self.last: StateEstimate | None = None
+        """The estimate of the last read (valid or not)."""
+
+    def read(self, low_state: LowState) -> PlanarState:
+        """Fuse ``low_state`` and return the planar state.
+
+        Raises:
+            joint_pd_bridge.planar_state.StateError: the estimate is not valid (the message
+                says its status, age and stds).
+        """
+        expected = None if self.expected_contact is None else self.expected_contact()
+        estimate = self.estimator.update(low_state, expected)
+        self.last = estimate
+        if not estimate.valid:
+            raise StateError(
+                f"state estimate not valid (last update {estimate.status.value}, "
+                f"initialized {self.estimator.initialized}, age {1e3 * estimate.age_s:.0f} ms, "
+                f"position std {np.round(estimate.position_std_m, 4).tolist()} m, velocity std "
+                f"{np.round(estimate.velocity_std_m_s, 3).tolist()} m/s)"
+            )
+        return PlanarState(q=estimate.q, v=estimate.v, foot_contact=estimate.foot_contact_sdk,
+                           lateral=lateral_from_estimate(estimate))
