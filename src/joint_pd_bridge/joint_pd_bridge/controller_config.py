@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from a1_robot.config_paths import config_dir
+from a1_robot.lowlevel.layout import KD_MAX, KP_MAX
 from a1_robot.yaml_checks import YamlChecks, load_yaml_file
 
 CONTROLLER_CONFIG_FILE = "jump_controller.yaml"
@@ -94,20 +95,23 @@ def load_controller_config(path: str | Path | None = None) -> ControllerConfig:
                         not_finite="must be finite, got {value}")
     mapping = checks.exact_mapping
 
-    def non_negative(value: Any, key: str) -> float:
+    def non_negative(value: Any, key: str, positive: bool = False,
+                     maximum: float = np.inf) -> float:
         number = checks.number(value, key)
-        if number < 0.0:
-            raise checks.fail(key, f"must be >= 0, got {number}")
+        if number < 0.0 or (positive and number == 0.0):
+            raise checks.fail(key, f"must be {'> 0' if positive else '>= 0'}, got {number}")
+        if number > maximum:
+            raise checks.fail(key, f"must be <= {maximum:g} (what the LowCmd field holds), "
+                                   f"got {number}")
         return number
 
-    def pair(value: Any, key: str, positive: bool = False) -> np.ndarray:
+    def pair(value: Any, key: str, positive: bool = False,
+             maximum: float = np.inf) -> np.ndarray:
         numbers = checks.number_list(value, key)
         if len(numbers) != 2:
             raise checks.fail(key, f"must be a list of 2 numbers, got {len(numbers)}")
         for i, number in enumerate(numbers):
-            if number < 0.0 or (positive and number == 0.0):
-                bound = "> 0" if positive else ">= 0"
-                raise checks.fail(f"{key}[{i}]", f"must be {bound}, got {number}")
+            non_negative(number, f"{key}[{i}]", positive, maximum)
         array = np.array(numbers)
         array.flags.writeable = False
         return array
@@ -127,19 +131,23 @@ def load_controller_config(path: str | Path | None = None) -> ControllerConfig:
     max_delta = non_negative(top["max_delta_tau_nm"], "max_delta_tau_nm")
     return ControllerConfig(
         contact_kp_nm_per_rad=pair(contact["kp_nm_per_rad"], "contact_joint_pd.kp_nm_per_rad",
-                                   positive=True),
+                                   positive=True, maximum=KP_MAX),
         contact_kd_nm_s_per_rad=pair(contact["kd_nm_s_per_rad"],
-                                     "contact_joint_pd.kd_nm_s_per_rad"),
+                                     "contact_joint_pd.kd_nm_s_per_rad", maximum=KD_MAX),
         swing_kp_n_per_m=pair(swing["kp_n_per_m"], "swing_cartesian_pd.kp_n_per_m",
                               positive=True),
         swing_kd_n_s_per_m=pair(swing["kd_n_s_per_m"], "swing_cartesian_pd.kd_n_s_per_m"),
         swing_joint_kp_nm_per_rad=pair(swing["joint_kp_nm_per_rad"],
-                                       "swing_cartesian_pd.joint_kp_nm_per_rad"),
+                                       "swing_cartesian_pd.joint_kp_nm_per_rad", maximum=KP_MAX),
         swing_joint_kd_nm_s_per_rad=pair(swing["joint_kd_nm_s_per_rad"],
-                                         "swing_cartesian_pd.joint_kd_nm_s_per_rad"),
+                                         "swing_cartesian_pd.joint_kd_nm_s_per_rad",
+                                         maximum=KD_MAX),
         swing_reference_feedforward=feedforward,
-        hip_kp_nm_per_rad=non_negative(hip["kp_nm_per_rad"], "hip_pd.kp_nm_per_rad"),
-        hip_kd_nm_s_per_rad=non_negative(hip["kd_nm_s_per_rad"], "hip_pd.kd_nm_s_per_rad"),
+        # The hips are held by this PD alone: a zero stiffness would leave them free.
+        hip_kp_nm_per_rad=non_negative(hip["kp_nm_per_rad"], "hip_pd.kp_nm_per_rad",
+                                       positive=True, maximum=KP_MAX),
+        hip_kd_nm_s_per_rad=non_negative(hip["kd_nm_s_per_rad"], "hip_pd.kd_nm_s_per_rad",
+                                         maximum=KD_MAX),
         **lateral_values,
         touchdown_min_airborne_s=non_negative(touchdown["min_airborne_s"],
                                               "touchdown.min_airborne_s"),

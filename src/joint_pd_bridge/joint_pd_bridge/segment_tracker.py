@@ -194,6 +194,7 @@ class SegmentTracker:
         self._serial = -1
         self._front_airborne_since_s: float | None = None
         self._landed = np.zeros(2, dtype=bool)
+        self._last_now_s = -np.inf
         self.end_reason: str | None = None
 
     @property
@@ -228,8 +229,24 @@ class SegmentTracker:
             pair_contact: (2,) bool [front, rear], at least one foot of the pair down.
             support_z_m: the caller's estimate of the height of the surface under the feet
                 now (used if a segment starts at this tick).
+
+        Raises:
+            SegmentError: a clock that is not finite or goes backwards (a segment would jump
+                to another sample), contacts not of shape (2,), or a non-finite support
+                height; the tracker is left as it was.
         """
-        contact = np.asarray(pair_contact, dtype=bool)
+        if not np.isfinite(now_s) or now_s < self._last_now_s:
+            raise SegmentError(
+                f"the clock must be finite and never go backwards: {now_s} after "
+                f"{self._last_now_s}"
+            )
+        contact = np.asarray(pair_contact)
+        if contact.shape != (2,):
+            raise SegmentError(f"pair_contact must have shape (2,), got {contact.shape}")
+        contact = contact.astype(bool)
+        if not np.isfinite(support_z_m):
+            raise SegmentError(f"support_z_m must be finite, got {support_z_m}")
+        self._last_now_s = float(now_s)
         events: list[TrackerEvent] = []
         if self.phase is TrackerPhase.WAITING:
             if self._pending and now_s >= self._pending[0].nominal_start_s - SAMPLE_TOLERANCE_S:

@@ -40,6 +40,14 @@ def write(tmp_path, raw) -> str:
         (lambda raw: raw["lateral_stabilizer"].update(yaw_kp_nm_per_rad=float("nan")),
          "lateral_stabilizer.yaw_kp_nm_per_rad"),
         (lambda raw: raw.update(max_delta_tau_nm=-1.0), "max_delta_tau_nm"),
+        # Beyond what the LowCmd's i16 fields hold (the codec would clamp them silently).
+        (lambda raw: raw["contact_joint_pd"].update(kp_nm_per_rad=[100.0, 1500.0]),
+         "contact_joint_pd.kp_nm_per_rad[1]"),
+        (lambda raw: raw["swing_cartesian_pd"].update(joint_kd_nm_s_per_rad=[3000.0, 1.0]),
+         "swing_cartesian_pd.joint_kd_nm_s_per_rad[0]"),
+        (lambda raw: raw["hip_pd"].update(kd_nm_s_per_rad=2100.0), "hip_pd.kd_nm_s_per_rad"),
+        # Hips are held by their PD alone.
+        (lambda raw: raw["hip_pd"].update(kp_nm_per_rad=0.0), "hip_pd.kp_nm_per_rad"),
     ],
 )
 def test_a_bad_value_names_its_key(tmp_path, edit, key):

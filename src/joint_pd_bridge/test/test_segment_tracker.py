@@ -152,3 +152,21 @@ def test_segment_refuses_non_finite_samples():
     q[5, 2] = np.nan
     with pytest.raises(SegmentError, match="q"):
         JumpSegment(0, "start", 0.7, 0.0, good.t, q, good.dq, good.tau, good.f, good.contact)
+
+
+@pytest.mark.parametrize(("now_s", "contact", "support_z_m", "problem"), [
+    (0.1, BOTH, 0.0, "backwards"),  # 0.1 s after 0.2 s
+    (float("nan"), BOTH, 0.0, "finite"),
+    (0.3, np.array([True, True, False]), 0.0, "shape"),
+    (0.3, BOTH, float("nan"), "support_z_m"),
+])
+def test_a_bad_clock_or_input_is_refused_and_changes_nothing(now_s, contact, support_z_m,
+                                                             problem):
+    tracker = SegmentTracker(min_airborne_s=0.05)
+    tracker.add(segment("start", 0.3, 0.0, 0.3))
+    run(tracker, 0.0, 0.2, BOTH)
+    active, sample = tracker.active, tracker.active.segment
+    with pytest.raises(SegmentError, match=problem):
+        tracker.update(now_s, contact, support_z_m)
+    assert tracker.active is active and tracker.active.segment is sample
+    assert tracker.update(0.2, BOTH, 0.0) == []  # the same time again is fine

@@ -40,6 +40,10 @@ KP_SCALE = 32.0
 """LowCmd ``Kp`` travels as i16 of ``Kp * 32`` [N m / rad]."""
 KD_SCALE = 16.0
 """LowCmd ``Kd`` travels as i16 of ``Kd * 16`` [N m s / rad]."""
+KP_MAX = 32767.0 / KP_SCALE
+"""The largest ``Kp`` the wire holds (~1024 N m / rad); a larger one is clamped to it."""
+KD_MAX = 32767.0 / KD_SCALE
+"""The largest ``Kd`` the wire holds (~2048 N m s / rad); a larger one is clamped to it."""
 
 _HEADER_NAMES = ["level_flag", "comm_version", "robot_id", "sn", "bandwidth"]
 _HEADER_FORMATS = ["u1", "<u2", "<u2", "<u4", "u1"]
