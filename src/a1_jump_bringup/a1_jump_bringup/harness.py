@@ -189,7 +189,7 @@ class JumpRecord:
             (calf tips excepted).
         calf_tip_contacts: calves that touched terrain at their tip only
             (:data:`CALF_TIP_RADIUS_M`).
-        takeoff_pitch_error_rad: measured minus reference pitch at the reference's take-off.
+        takeoff_pitch_error_rad: true minus reference pitch at the reference's take-off.
     """
 
     from_stone: int
@@ -486,7 +486,10 @@ class LockstepHarness:
                         end_reason = event.message
                 # MPC at its rate on the active segment
                 if self.mpc is not None and now >= next_solve_s - 1e-9:
-                    next_solve_s += 1.0 / settings.mpc_rate_hz
+                    # the next due time after now (ticks without a state solve nothing: no
+                    # burst of solves on consecutive ticks to catch up)
+                    while next_solve_s <= now + 1e-9:
+                        next_solve_s += 1.0 / settings.mpc_rate_hz
                     request = controller.mpc_input(now, state)
                     if request is not None:
                         try:
@@ -588,7 +591,8 @@ class LockstepHarness:
         if current is not None and segment.takeoff_time_s is not None and math.isnan(
             current.takeoff_pitch_error_rad
         ) and t >= segment.takeoff_time_s:
-            current.takeoff_pitch_error_rad = float(state.q[2] - segment.q[i, 2])
+            truth_pitch = rpy_from_quaternion(self.core.ground_truth().quaternion_wxyz)[1]
+            current.takeoff_pitch_error_rad = float(truth_pitch - segment.q[i, 2])
             if truth_error is not None:
                 self._takeoff_velocity_errors.append(truth_error[3:5].copy())
         if round(now * 1000) % 10 == 0:

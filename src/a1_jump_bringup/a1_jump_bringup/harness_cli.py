@@ -45,14 +45,23 @@ RANDOM_DISTANCE_MIN_M = 0.60
 RANDOM_DISTANCE_MAX_M = 0.90
 
 
-def _positive_int(text: str) -> int:
+def _int_at_least(text: str, low: int) -> int:
     try:
         value = int(text)
     except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer >= 1")
+        value = low - 1
+    if value < low:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer >= {low}")
     return value
+
+
+def _positive_int(text: str) -> int:
+    return _int_at_least(text, 1)
+
+
+def _seed(text: str) -> int:
+    """A seed numpy's generator accepts (it refuses negative ones with a traceback)."""
+    return _int_at_least(text, 0)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -65,7 +74,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--state", choices=STATE_SOURCES, default=DEFAULT_STATE_SOURCE,
                         help="the controller's state: the PD node's estimator or MuJoCo's "
                              "ground truth (default: %(default)s)")
-    parser.add_argument("--seed", type=int, default=None,
+    parser.add_argument("--seed", type=_seed, default=None,
                         help="draw the distances at random with this seed (60-90 cm)")
     parser.add_argument("--jumps", type=_positive_int, default=None,
                         help="keep only the course's first N jumps")
@@ -74,7 +83,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def course_variant(course: Course, seed: int | None, jumps: int | None) -> Course:
-    """Return ``course`` with random distances (``seed``) and/or its first ``jumps`` jumps."""
+    """Return ``course`` with random distances (``seed``) and/or its first ``jumps`` jumps.
+
+    Raises:
+        CourseError: ``jumps`` is not in 1 .. the course's number of jumps (asking for more
+            than the course has would silently run fewer), or ``seed`` is negative.
+    """
+    if jumps is not None and not 1 <= jumps <= course.num_jumps:
+        raise CourseError(f"{course.name}: --jumps {jumps} not in 1..{course.num_jumps}, the "
+                          "course's number of jumps")
+    if seed is not None and seed < 0:
+        raise CourseError(f"seed {seed} is negative")
     distances = list(course.distances_m)
     heights = list(course.heights_m)
     name = course.name

@@ -18,6 +18,8 @@
   the robot left.
 """
 
+import dataclasses
+import math
 from pathlib import Path
 
 import numpy as np
@@ -26,11 +28,12 @@ import pytest
 from a1_jump_bringup.cli import main
 from a1_jump_bringup.harness import HarnessSettings, LockstepHarness
 from a1_jump_bringup.harness_cli import course_variant
-from a1_robot.course import load_course, resolve_course_path
+from a1_robot.course import CourseError, load_course, resolve_course_path
 from a1_sim_bridge.mujoco_model import build_sim_model
 from a1_sim_bridge.sim_core import SimCore, rpy_from_quaternion
 from joint_pd_bridge.control_laws import yaw_differential_torques
 from joint_pd_bridge.estimated_state import EstimatedStateSource
+from joint_pd_bridge.planar_state import PlanarState, StateError
 from joint_pd_bridge.stance_command import stance_lowcmd
 from jump_planner.gait_library import GaitLibrary
 
@@ -116,3 +119,93 @@ def test_seeded_courses_are_reproducible_and_in_range():
     assert one.heights_m == course.heights_m
     short = course_variant(course, None, 2)
     assert (short.distances_m, short.heights_m) == (course.distances_m[:2], course.heights_m[:2])
+
+
+def test_cli_refuses_a_negative_seed_with_exit_2(capsys):
+    # numpy's generator refuses negative seeds with a traceback (exit 1, read as "failed")
+    with pytest.raises(SystemExit) as exit_info:
+        main(["harness", "--seed", "-1", "--jumps", "1"])
+    assert exit_info.value.code == 2
+    assert "--seed" in capsys.readouterr().err
+
+
+def test_cli_refuses_more_jumps_than_the_course_has_with_exit_2(capsys):
+    # case1 has 10 jumps: --jumps 11 would silently run 10
+    assert main(["harness", "--course", "case1", "--jumps", "11"]) == 2
+    assert "--jumps 11 not in 1..10" in capsys.readouterr().err
+
+
+def test_course_variant_refuses_jumps_out_of_range():
+    course = load_course(resolve_course_path("case1"))
+    for jumps in (0, course.num_jumps + 1):
+        with pytest.raises(CourseError, match="jumps"):
+            course_variant(course, None, jumps)
+    with pytest.raises(CourseError, match="seed"):
+        course_variant(course, -3, None)
+    assert course_variant(course, None, course.num_jumps).distances_m == course.distances_m
+
+
+class _StateSourceSpy:
+    """Wraps the harness's state source: records each read's time and true pitch, optionally
+    offsets the pitch the controller sees and refuses the state in a time window."""
+
+    def __init__(self, harness, pitch_offset_rad=0.0, no_state_window_s=(np.inf, np.inf)):
+        self.inner, self.core = harness.state_source, harness.core
+        self.pitch_offset_rad, self.window = pitch_offset_rad, no_state_window_s
+        self.reads: list[tuple[float, float]] = []
+
+    def read(self, low_state):
+        now = self.core.sim_time_s
+        if self.window[0] <= now < self.window[1]:
+            raise StateError("test: no state in the window")
+        state = self.inner.read(low_state)
+        self.reads.append((now, rpy_from_quaternion(self.core.ground_truth().quaternion_wxyz)[1]))
+        q = state.q.copy()
+        q[2] += self.pitch_offset_rad
+        return PlanarState(q=q, v=state.v, foot_contact=state.foot_contact,
+                           lateral=state.lateral)
+
+
+def _one_jump_harness(library, use_mpc, max_time_s):
+    course = course_variant(load_course(resolve_course_path("case1")), seed=None, jumps=1)
+    settings = dataclasses.replace(HarnessSettings.from_config(use_mpc), max_time_s=max_time_s)
+    return LockstepHarness(course, settings, library)
+
+
+def test_the_take_off_pitch_error_is_judged_from_the_truth(library):
+    # the controller sees its pitch 0.05 rad off: the reported error must not contain it
+    harness = _one_jump_harness(library, use_mpc=False, max_time_s=0.6)
+    spy = _StateSourceSpy(harness, pitch_offset_rad=0.05)
+    harness.state_source = spy
+    result = harness.run()
+    active = harness.controller.tracker.active  # still the start segment (touchdown ~0.8 s)
+    segment = active.segment
+    now, truth_pitch = next((t, p) for t, p in spy.reads
+                            if t - active.start_s >= segment.takeoff_time_s)
+    reference_pitch = segment.q[segment.sample_index(now - active.start_s), 2]
+    assert result.jumps[0].takeoff_pitch_error_rad == pytest.approx(
+        truth_pitch - reference_pitch, abs=1e-9)
+
+
+def test_mpc_solves_do_not_burst_after_ticks_without_a_state(library):
+    # no state over 70 ms of the start segment's stance: two solves are missed, and the next
+    # ones keep to the segment's 1 / rate_hz grid, one per grid interval
+    harness = _one_jump_harness(library, use_mpc=True, max_time_s=0.45)
+    harness.state_source = _StateSourceSpy(harness, no_state_window_s=(0.15, 0.22))
+    solve_times = []
+    solve = harness.mpc.solve
+
+    def timed_solve(*args):
+        solve_times.append(harness.core.sim_time_s)
+        return solve(*args)
+
+    harness.mpc.solve = timed_solve
+    result = harness.run()
+    assert result.state_fallback_ticks == 70
+    start = solve_times[0]  # a solve at the segment's start
+    intervals = [math.floor((t - start) * harness.settings.mpc_rate_hz + 1e-6)
+                 for t in solve_times]
+    assert intervals == sorted(set(intervals)), solve_times
+    # grid 0.1 + k / 30 s: k = 2, 3 fall in the window; the state is back at 0.22 s (k = 3)
+    assert intervals[:4] == [0, 1, 3, 4]
+    assert solve_times[2] == pytest.approx(0.22, abs=1e-6)

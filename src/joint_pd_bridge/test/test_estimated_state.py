@@ -102,9 +102,15 @@ def test_an_estimate_too_old_raises(model):
     source.read(core.step(cmd))
     good = core.step(cmd)
     limit = round(estimator.settings.max_age_s / PERIOD_S)
+    bad = dataclasses.replace(good, imu_quaternion=np.zeros(4))
+    # every message names the age: valid while younger than the limit (the predicted state),
+    # refused at it (one tick of float accumulation either way)
+    for _ in range(limit - 1):
+        assert source.read(bad).q.shape == (7,)
     with pytest.raises(StateError, match="age"):
-        for _ in range(limit + 2):
-            source.read(dataclasses.replace(good, imu_quaternion=np.zeros(4)))
+        for _ in range(3):
+            source.read(bad)
+    assert source.last.age_s >= estimator.settings.max_age_s - 1e-9
     assert source.read(core.step(cmd)).q.shape == (7,)  # valid again with real data
 
 
