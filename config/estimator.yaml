@@ -9,14 +9,11 @@ process_noise:
   # the accelerometer longer against the legs: with the leg velocity noise below, 0.01 makes the
   # stance velocity follow the legs with a ~0.3 s time constant (sqrt(R dt / Q); 0.03: ~0.1 s),
   # so a 1 deg IMU tilt error (0.17 m/s^2 of false horizontal acceleration) costs ~0.05 m/s
-  # (0.03: ~0.02): retune on the real robot. MuJoCo's stance feet creep forward at 0.05-0.1 m/s
-  # during a push-off (soft contacts), which the legs read as a slower trunk: the take-off
-  # velocity and, through the flight, the landing x inherit it. Measured (0.6 m open-loop jump,
-  # test_state_estimator.py; closed loop: a1-jump harness --state estimator, case1 PD + MPC):
-  # 0.01: x RMS 1.2 cm, case1 lands 5 of 10 jumps (the first 3 within 2.4 cm); 0.03: x RMS
-  # 1.8 cm, 2 clean landings, a body contact on the 3rd, falls on the 4th (x drifts ~2 cm per
-  # jump); 0.005 and 0.02: 3 landings each (at 0.005 the simulated accelerometer's own error,
-  # ~+0.08 m/s of vz per push-off, takes over); 0.1 / 0.2: x RMS 3.9 / 4.0 cm.
+  # (0.03: ~0.02): retune on the real robot. Measured with the simulator's accelerometer reading
+  # the motion actually integrated and foot_rolling true (0.6 m open-loop jump,
+  # test_state_estimator.py: x RMS 0.5 cm, vx 1.2 cm/s, landing x -0.6 cm; closed loop,
+  # a1-jump harness --course case1 --state estimator, PD + MPC: 0.01, 0.02 and 0.03 each land
+  # the first 6 jumps, the landing x drifting ~+1 cm per jump, and fall on the 7th; 0.005: 5).
   acceleration_m_s2_per_sqrt_hz: 0.01
   # Random walk of a latched foothold while its leg is in stance (slip, soft ground).
   foothold_drift_m_per_sqrt_s: 0.01
@@ -37,10 +34,11 @@ measurement_noise:
 kinematics:
   # true: the feet roll without slipping, so the point that stays put in stance is the foot
   # sphere centre shifted back by radius x the calf's absolute angle (pitch + thigh + calf), as a
-  # rubber ball foot does. false: the centre stays put. MuJoCo's soft contacts do not roll the
-  # foot (its centre creeps by a few cm/s under load instead; rolling compensation made the
-  # simulated take-off velocity worse), so false here; worth trying on the real robot.
-  foot_rolling: false
+  # rubber ball foot does. false: the centre stays put. MuJoCo's spheres roll too (a stance
+  # foot's centre moves ~0.1 m/s in a push-off while its contact point barely slides): false
+  # reads that as a slower trunk (0.6 m jump: x RMS 1.2 cm instead of 0.5; case1 on the
+  # estimator lands 3 jumps instead of 6).
+  foot_rolling: true
 
 # Standard deviations of the estimate at initialization (the robot standing still on stone 0).
 initial_std:

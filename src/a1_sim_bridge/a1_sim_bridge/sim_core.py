@@ -45,8 +45,12 @@ LowState, after each step (SDK order; legs FR, FL, RR, RL):
   (body frame, rad/s) after the step; ``imu_rpy`` = roll, pitch, yaw (Z-Y-X Euler angles of the
   quaternion; positive pitch lowers the nose, as in :mod:`a1_robot.planar_model`);
   ``imu_accelerometer``: specific force in the body frame during the step, ``R^T (a + g z)``
-  with ``a`` the IMU site's world acceleration (MuJoCo's accelerometer: +9.81 along body z
-  standing level at rest, 0 in free fall).
+  with ``R`` the IMU site's orientation at the start of the step and ``a`` its world
+  acceleration over the step, ``(v(t + dt) - v(t)) / dt`` from the site's velocities (+9.81
+  along body z standing level at rest, 0 in free fall). Not MuJoCo's accelerometer sensor: that
+  reads the explicit acceleration, before ``implicitfast`` integrates the motors' damping, and
+  so disagrees with the motion actually simulated whenever a motor damps (by ~0.08 m/s of
+  vertical velocity over one push-off); an IMU must read the motion that happens.
 - ``foot_force``: the normal contact force of the terrain on each foot during the step, in
   counts of :data:`FOOT_FORCE_COUNTS_PER_NEWTON` (1 count = 1 N). The real A1's foot sensors
   are uncalibrated raw values that drift; only the simulator has this scale.
@@ -90,7 +94,6 @@ from a1_robot.lowlevel import (
 )
 from a1_sim_bridge.contact_queries import foot_contact_forces_n
 from a1_sim_bridge.mujoco_model import (
-    IMU_ACCELEROMETER_SENSOR,
     IMU_GYRO_SENSOR,
     IMU_QUAT_SENSOR,
     SimModel,
@@ -307,7 +310,6 @@ class SimCore:
         self._motor_temperature_c.setflags(write=False)
         self._quat = _sensor_slice(self.model, IMU_QUAT_SENSOR)
         self._gyro = _sensor_slice(self.model, IMU_GYRO_SENSOR)
-        self._accelerometer = _sensor_slice(self.model, IMU_ACCELEROMETER_SENSOR)
         self.data = mujoco.MjData(self.model)
         self.start_stone = start_stone
         self.steps = 0
@@ -369,16 +371,22 @@ class SimCore:
         model.actuator_biasprm[self._actuators, 2] = -targets.kd_implicit
         data.ctrl[self._actuators] = targets.ctrl_nm
         time_before_s = data.time
+        site = self.sim.imu_site_id
+        imu_rotation = data.site_xmat[site].reshape(3, 3).copy()
+        imu_velocity_before = self._imu_site_linear_velocity()
         # The previous mj_step1 (or reset's mj_forward) computed positions, velocities and
         # contacts at time t; mj_step2 applies the command, solves contacts and integrates to
         # t + dt. Forces and accelerations of the step are read before mj_step1 moves the
         # kinematics, contacts and position/velocity sensors on to t + dt.
         mujoco.mj_step2(model, data)
         foot_force_n = foot_contact_forces_n(self.sim, data)
-        accelerometer = data.sensordata[self._accelerometer].copy()
         tau_est = np.zeros(NUM_MOTOR_SLOTS)
         tau_est[:NUM_MOTORS] = data.actuator_force[self._actuators]
         mujoco.mj_step1(model, data)
+        acceleration = (self._imu_site_linear_velocity() - imu_velocity_before) / (
+            model.opt.timestep
+        )
+        accelerometer = imu_rotation.T @ (acceleration - model.opt.gravity)
         if data.time <= time_before_s or data.warning.number.tobytes() != self._warnings_seen_bytes:
             self._check_health(time_before_s, when="a step")
         if not (np.isfinite(data.sensordata).all() and np.isfinite(accelerometer).all()
@@ -386,6 +394,14 @@ class SimCore:
             self._fail("a step produced a non-finite sensor reading")
         self.steps += 1
         return self._low_state(cmd, tau_est, accelerometer, foot_force_n)
+
+    def _imu_site_linear_velocity(self) -> np.ndarray:
+        """The IMU site's linear velocity (3,) in the world, from the last velocity stage."""
+        velocity = np.empty(6)  # [angular; linear], world orientation, at the site
+        mujoco.mj_objectVelocity(
+            self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self.sim.imu_site_id, velocity, 0
+        )
+        return velocity[3:]
 
     def _check_health(self, time_before_s: float, when: str) -> None:
         """Count new MuJoCo warnings; fault on an instability or a reset (module docstring)."""

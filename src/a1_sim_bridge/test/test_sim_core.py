@@ -325,6 +325,40 @@ def test_accelerometer_reads_the_specific_force_while_tilted_and_accelerating(co
     assert rotations[-1][2, 2] < 0.95  # tilted: body z is well away from world z
 
 
+def test_accelerometer_integrates_to_the_simulated_motion_with_damping_motors(core):
+    # Standing, then a hard crouch-and-push with the motors' damping on (integrated implicitly):
+    # summing (R f - g z) dt over the steps must give the IMU site's actual velocity change.
+    # MuJoCo's accelerometer sensor reads the explicit acceleration and misses the damping.
+    sim, data = core.sim, core.data
+    site = sim.imu_site_id
+    cmd = stance_command()
+    cmd.kd[:12] = 5.0
+    for _ in range(200):
+        core.step(cmd)
+    push = stance_command()
+    push.kd[:12] = 5.0
+    push.q[[2, 5, 8, 11]] += 0.6  # calves extend: the trunk is pushed up and forward
+    velocity = np.empty(6)
+    mujoco.mj_objectVelocity(core.model, data, mujoco.mjtObj.mjOBJ_SITE, site, velocity, 0)
+    start = velocity[3:].copy()
+    integrated = np.zeros(3)
+    sensor_integrated = np.zeros(3)
+    sensor = slice(core.model.sensor_adr[sensor_id := mujoco.mj_name2id(
+        core.model, mujoco.mjtObj.mjOBJ_SENSOR, "imu_accelerometer")],
+        core.model.sensor_adr[sensor_id] + 3)
+    gravity_up = np.array([0.0, 0.0, GRAVITY_M_S2])
+    for _ in range(80):
+        rotation = data.site_xmat[site].reshape(3, 3).copy()
+        reading = core.step(push).imu_accelerometer
+        integrated += (rotation @ reading - gravity_up) * core.timestep_s
+        sensor_integrated += (rotation @ data.sensordata[sensor] - gravity_up) * core.timestep_s
+    mujoco.mj_objectVelocity(core.model, data, mujoco.mjtObj.mjOBJ_SITE, site, velocity, 0)
+    change = velocity[3:] - start
+    assert np.linalg.norm(change) > 0.3  # a real push
+    np.testing.assert_allclose(integrated, change, atol=1e-4)
+    assert np.abs(sensor_integrated - change).max() > 0.01  # the sensor misses > 1 cm/s
+
+
 def test_ground_truth_twist_in_the_body_frame_follows_nav_msgs():
     quaternion = np.array([np.cos(0.25), 0.0, 0.0, np.sin(0.25)])  # yaw 0.5 rad
     truth = GroundTruth(0.0, np.zeros(3), quaternion, np.array([1.0, 0.0, 0.0]),
