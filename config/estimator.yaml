@@ -11,7 +11,7 @@ process_noise:
   # so a 1 deg IMU tilt error (0.17 m/s^2 of false horizontal acceleration) costs ~0.05 m/s
   # (0.03: ~0.02): retune on the real robot. Measured with the simulator's accelerometer reading
   # the motion actually integrated and foot_rolling true (0.6 m open-loop jump,
-  # test_state_estimator.py: x RMS 0.5 cm, vx 1.2 cm/s, landing x -0.6 cm; closed loop,
+  # test/test_state_estimator.py: x RMS 0.5 cm, vx 1.2 cm/s, landing x -0.6 cm; closed loop,
   # a1-jump harness --course case1 --state estimator, PD + MPC: 0.01, 0.02 and 0.03 each land
   # the first 6 jumps, the landing x drifting ~+1 cm per jump, and fall on the 7th; 0.005: 5).
   acceleration_m_s2_per_sqrt_hz: 0.01

@@ -13,7 +13,6 @@
   <exec_depend>python3-casadi-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
-  <test_depend>a1_sim_bridge</test_depend>
   <test_depend>jump_planner</test_depend>
 
   <export>

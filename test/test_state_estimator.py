@@ -37,7 +37,7 @@ from joint_pd_bridge.state_estimator import (
 )
 from jump_planner.gait_file import load_gait
 
-GAITS_DIR = Path(__file__).resolve().parents[3] / "gaits"
+GAITS_DIR = Path(__file__).resolve().parents[1] / "gaits"
 PERIOD_S = 0.001
 DISTANCE_M = 0.6
 FRONT = [k for k, leg in enumerate(LEGS_SDK) if leg.startswith("F")]
