@@ -13,7 +13,6 @@
   <exec_depend>python3-casadi-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
-  <test_depend>jump_planner</test_depend>
 
   <export>
     <build_type>ament_python</build_type>
