@@ -70,3 +70,30 @@ def test_bad_parameters_exit_2_without_building_an_executor(events):
     assert exit_info.value.code == 2
     assert events == []
     assert not rclpy.ok()
+
+
+def test_ctrl_c_while_the_node_is_being_built_is_a_clean_exit(events):
+    class InterruptedWhileBuilding(Node):
+        def __init__(self):
+            super().__init__("node_main_probe")
+            rclpy.shutdown()  # what rclpy's SIGINT handler does to the context
+            self.create_timer(0.1, lambda: None)  # the next rcl call now fails
+
+        def destroy_node(self):
+            events.append("destroy_node")
+            super().destroy_node()
+
+    run_node(InterruptedWhileBuilding, [], recording_executor(events))  # no exception
+    assert not rclpy.ok()
+
+
+def test_an_rcl_failure_with_the_context_alive_still_propagates(events):
+    from rclpy._rclpy_pybind11 import RCLError
+
+    class BrokenNode(Node):
+        def __init__(self):
+            super().__init__("node_main_probe")
+            raise RCLError("publisher failed for another reason")
+
+    with pytest.raises(RCLError, match="another reason"):
+        run_node(BrokenNode, [], recording_executor(events))

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
@@ -42,6 +43,12 @@ def run_node(
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RCLError:
+        # Ctrl-C while the node was still being built: rclpy's signal handler shut the context
+        # down, so the node's next rcl call (a publisher, a timer) failed. That is a shutdown,
+        # not a crash; any other rcl failure still propagates.
+        if rclpy.ok():
+            raise
     except ParameterConfigError as error:
         rclpy.logging.get_logger("parameters").fatal(str(error))
         raise SystemExit(2) from None
