@@ -46,10 +46,8 @@ def library():
     return GaitLibrary.load(GAITS)
 
 
-def test_three_case1_jumps_with_mpc_land_on_their_footholds(library):
-    course = course_variant(load_course(resolve_course_path("case1")), seed=None, jumps=3)
-    result = LockstepHarness(course, HarnessSettings.from_config(use_mpc=True), library).run()
-    assert result.fault is None
+def assert_three_jumps_landed_on_their_footholds(result) -> None:
+    """Jumps 0-2 each landed all four feet within the bound, touching nothing; ended standing."""
     assert [j.from_stone for j in result.jumps] == [0, 1, 2]
     for jump in result.jumps:
         assert jump.landed, f"jump {jump.from_stone}: {jump.landed_on_stone}"
@@ -57,6 +55,13 @@ def test_three_case1_jumps_with_mpc_land_on_their_footholds(library):
         assert abs(front) < LANDING_BOUND_M and abs(rear) < LANDING_BOUND_M, (front, rear)
         assert not jump.body_contacts
     assert result.landings_ok and result.ended_standing
+
+
+def test_three_case1_jumps_with_mpc_land_on_their_footholds(library):
+    course = course_variant(load_course(resolve_course_path("case1")), seed=None, jumps=3)
+    result = LockstepHarness(course, HarnessSettings.from_config(use_mpc=True), library).run()
+    assert result.fault is None
+    assert_three_jumps_landed_on_their_footholds(result)
     assert result.mpc_solves > 20 and result.mpc_failures == 0
 
 
@@ -67,13 +72,7 @@ def test_three_case1_jumps_on_the_state_estimator_land_on_their_footholds(librar
     assert isinstance(harness.state_source, EstimatedStateSource)
     result = harness.run()
     assert result.fault is None and result.state_fallback_ticks == 0
-    assert [j.from_stone for j in result.jumps] == [0, 1, 2]
-    for jump in result.jumps:
-        assert jump.landed, f"jump {jump.from_stone}: {jump.landed_on_stone}"
-        front, rear = jump.landing_error_m()
-        assert abs(front) < LANDING_BOUND_M and abs(rear) < LANDING_BOUND_M, (front, rear)
-        assert not jump.body_contacts
-    assert result.landings_ok and result.ended_standing
+    assert_three_jumps_landed_on_their_footholds(result)
     # the estimate was really used: it differs from the truth, by centimetres at most
     assert result.state_error is not None
     x_error_max = result.state_error.max_abs[result.state_error.channels.index("x")]
