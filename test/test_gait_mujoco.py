@@ -23,6 +23,7 @@ from a1_sim_bridge.contact_queries import (
     foot_positions_m,
 )
 from a1_sim_bridge.mujoco_model import build_sim_model, reset_standing, set_motor_torques_sdk
+from joint_pd_bridge.control_laws import pairs_to_sdk
 from jump_planner.gait_file import load_gait
 
 GAITS_DIR = Path(__file__).resolve().parents[1] / "gaits"
@@ -30,15 +31,6 @@ DISTANCE_M = 0.6
 LANDING_TOLERANCE_M = 0.05
 FRONT = [k for k, leg in enumerate(LEGS_SDK) if leg.startswith("F")]
 REAR = [k for k, leg in enumerate(LEGS_SDK) if leg.startswith("R")]
-
-
-def planar_to_sdk(per_pair: np.ndarray) -> np.ndarray:
-    """(4,) [front thigh, front calf, rear thigh, rear calf] -> (12,) SDK order, hips 0."""
-    out = np.zeros(12)
-    for i, leg in enumerate(LEGS_SDK):
-        j = 0 if leg.startswith("F") else 2
-        out[3 * i + 1 : 3 * i + 3] = per_pair[j : j + 2]
-    return out
 
 
 def standing_sim():
@@ -61,8 +53,8 @@ def play(start, stop):
     for n, (gait, i) in enumerate(samples):
         q = data.qpos[sim.qpos_adr_sdk]
         dq = data.qvel[sim.dof_adr_sdk]
-        tau = (planar_to_sdk(gait.tau[i]) + kp * (planar_to_sdk(gait.q[i, 3:]) - q)
-               + kd * (planar_to_sdk(gait.dq[i, 3:]) - dq))
+        tau = (pairs_to_sdk(gait.tau[i]) + kp * (pairs_to_sdk(gait.q[i, 3:]) - q)
+               + kd * (pairs_to_sdk(gait.dq[i, 3:]) - dq))
         set_motor_torques_sdk(sim, data, tau)
         mujoco.mj_step(sim.model, data)
         touching = body_geoms_touching_terrain(sim, data)

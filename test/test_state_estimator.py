@@ -23,6 +23,7 @@ from a1_robot.robot_config import load_robot_config
 from a1_sim_bridge.contact_queries import feet_in_contact
 from a1_sim_bridge.mujoco_model import build_sim_model
 from a1_sim_bridge.sim_core import SimCore, rotation_matrix, rpy_from_quaternion
+from joint_pd_bridge.control_laws import pairs_to_sdk
 from joint_pd_bridge.estimator_settings import (
     EstimatorSettingsError,
     default_estimator_config_path,
@@ -69,21 +70,12 @@ def flat_core() -> SimCore:
     return SimCore(build_sim_model(course))
 
 
-def planar_to_sdk(per_pair: np.ndarray) -> np.ndarray:
-    """(4,) [front thigh, front calf, rear thigh, rear calf] -> (12,) SDK order, hips 0."""
-    out = np.zeros(12)
-    for i, leg in enumerate(LEGS_SDK):
-        j = 0 if leg.startswith("F") else 2
-        out[3 * i + 1 : 3 * i + 3] = per_pair[j : j + 2]
-    return out
-
-
 def gait_lowcmd(gait, i: int, kp: np.ndarray, kd: np.ndarray) -> LowCmd:
     """Sample ``i`` as the motors' own PD + feed-forward law (hips held at 0)."""
     cmd = LowCmd()
-    cmd.q[:NUM_MOTORS] = planar_to_sdk(gait.q[i, 3:])
-    cmd.dq[:NUM_MOTORS] = planar_to_sdk(gait.dq[i, 3:])
-    cmd.tau[:NUM_MOTORS] = planar_to_sdk(gait.tau[i])
+    cmd.q[:NUM_MOTORS] = pairs_to_sdk(gait.q[i, 3:])
+    cmd.dq[:NUM_MOTORS] = pairs_to_sdk(gait.dq[i, 3:])
+    cmd.tau[:NUM_MOTORS] = pairs_to_sdk(gait.tau[i])
     cmd.kp[:NUM_MOTORS] = kp
     cmd.kd[:NUM_MOTORS] = kd
     return cmd
