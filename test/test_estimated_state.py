@@ -9,15 +9,15 @@ import numpy as np
 import pytest
 
 from a1_robot.course import course_from_mapping
+from a1_robot.orientation import rpy_from_quaternion, yaw_from_quaternion
 from a1_robot.planar_model import PlanarModel
 from a1_sim_bridge.mujoco_model import build_sim_model
-from a1_sim_bridge.sim_core import SimCore, rpy_from_quaternion
+from a1_sim_bridge.sim_core import SimCore
 from joint_pd_bridge.controller_config import load_controller_config
 from joint_pd_bridge.estimated_state import (
     EstimatedStateSource,
     expected_pair_contact,
     world_yaw_rate,
-    yaw_from_quaternion,
 )
 from joint_pd_bridge.estimator_settings import load_estimator_settings
 from joint_pd_bridge.jump_controller import JumpController

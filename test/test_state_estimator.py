@@ -18,11 +18,12 @@ import yaml
 from a1_robot.course import course_from_mapping
 from a1_robot.joint_order import LEGS_SDK, NUM_MOTORS
 from a1_robot.lowlevel import LowCmd, LowState
+from a1_robot.orientation import pitch_from_quaternion, rpy_from_quaternion
 from a1_robot.planar_model import PlanarModel
 from a1_robot.robot_config import load_robot_config
 from a1_sim_bridge.contact_queries import feet_in_contact
 from a1_sim_bridge.mujoco_model import build_sim_model
-from a1_sim_bridge.sim_core import SimCore, rotation_matrix, rpy_from_quaternion
+from a1_sim_bridge.sim_core import SimCore, rotation_matrix
 from joint_pd_bridge.control_laws import pairs_to_sdk
 from joint_pd_bridge.estimator_settings import (
     EstimatorSettingsError,
@@ -33,7 +34,6 @@ from joint_pd_bridge.stance_command import stance_lowcmd
 from joint_pd_bridge.state_estimator import (
     StateEstimator,
     UpdateStatus,
-    pitch_from_quaternion,
     pitch_rate_from_gyroscope,
 )
 from jump_planner.gait_file import load_gait

@@ -17,8 +17,9 @@ from __future__ import annotations
 import numpy as np
 
 from a1_robot.lowlevel import LowState
+from a1_robot.orientation import rpy_from_quaternion
 from a1_sim_bridge.contact_queries import feet_in_contact
-from a1_sim_bridge.sim_core import SimCore, rpy_from_quaternion
+from a1_sim_bridge.sim_core import SimCore
 from joint_pd_bridge.planar_state import LateralState, PlanarState, planar_joints_from_sdk
 
 

@@ -46,6 +46,7 @@ from a1_robot.config_paths import config_dir
 from a1_robot.course import Course, Stone
 from a1_robot.interfaces import JUMP_REFERENCE_KINDS
 from a1_robot.joint_order import LEGS_SDK
+from a1_robot.orientation import rpy_from_quaternion
 from a1_robot.param_schema import load_param_file
 from a1_robot.planar_model import PlanarModel
 from a1_robot.robot_config import RobotConfig, load_robot_config
@@ -59,7 +60,6 @@ from a1_sim_bridge.sim_core import (
     SimCore,
     SimulationFaultError,
     motor_targets,
-    rpy_from_quaternion,
 )
 from joint_pd_bridge.controller_config import ControllerConfig, load_controller_config
 from joint_pd_bridge.estimated_state import EstimatedStateSource, expected_pair_contact

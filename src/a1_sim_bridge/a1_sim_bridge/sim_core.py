@@ -92,6 +92,7 @@ from a1_robot.lowlevel import (
     LowCmd,
     LowState,
 )
+from a1_robot.orientation import rpy_from_quaternion
 from a1_sim_bridge.contact_queries import foot_contact_forces_n
 from a1_sim_bridge.mujoco_model import (
     IMU_GYRO_SENSOR,
@@ -202,15 +203,6 @@ def motor_targets(
     bound = LAW_CLIP_FACTOR * torque_limit_nm
     ctrl = np.minimum(np.maximum(law, -bound), bound) + kd_implicit * dq
     return MotorTargets(law_nm=law, ctrl_nm=ctrl, kd_implicit=kd_implicit)
-
-
-def rpy_from_quaternion(quaternion_wxyz: np.ndarray) -> np.ndarray:
-    """Return roll, pitch, yaw [rad] (Z-Y-X Euler angles) of a unit quaternion (w, x, y, z)."""
-    w, x, y, z = (float(v) for v in quaternion_wxyz)
-    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
-    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return np.array([roll, pitch, yaw])
 
 
 def rotation_matrix(quaternion_wxyz: np.ndarray) -> np.ndarray:

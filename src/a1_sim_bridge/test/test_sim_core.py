@@ -9,6 +9,7 @@ import pytest
 from a1_robot.course import load_course, resolve_course_path
 from a1_robot.joint_order import SDK_JOINT_NAMES
 from a1_robot.lowlevel import MODE_OFF, POS_STOP_F, VEL_STOP_F, CommandValueError, LowCmd
+from a1_robot.orientation import rpy_from_quaternion
 from a1_robot.robot_config import load_robot_config
 from a1_sim_bridge.contact_queries import feet_on_stone
 from a1_sim_bridge.mujoco_model import build_sim_model
@@ -22,7 +23,6 @@ from a1_sim_bridge.sim_core import (
     SimulationFaultError,
     motor_targets,
     rotation_matrix,
-    rpy_from_quaternion,
     true_course,
 )
 from joint_pd_bridge.stance_command import stance_lowcmd

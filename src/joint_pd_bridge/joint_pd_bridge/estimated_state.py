@@ -25,24 +25,18 @@ the PD node does, so the lockstep harness can close its loop on what the robot w
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 
 import numpy as np
 
 from a1_robot.lowlevel import LowState
+from a1_robot.orientation import yaw_from_quaternion
 from joint_pd_bridge.planar_state import LateralState, PlanarState, StateError
 from joint_pd_bridge.segment_tracker import SegmentTracker, TrackerPhase
 from joint_pd_bridge.state_estimator import StateEstimate, StateEstimator
 
 ExpectedContact = Callable[[], tuple[bool, bool] | None]
 """Returns the controller's ``(front, rear)`` stance expectation now, or ``None``."""
-
-
-def yaw_from_quaternion(quaternion_wxyz: np.ndarray) -> float:
-    """Return the Z-Y-X Euler yaw [rad] of a unit quaternion (+ turns left, about world +z)."""
-    w, x, y, z = (float(c) for c in quaternion_wxyz)
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 def world_yaw_rate(quaternion_wxyz: np.ndarray, gyroscope_body_radps: np.ndarray) -> float:

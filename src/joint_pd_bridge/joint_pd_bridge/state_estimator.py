@@ -94,6 +94,11 @@ import numpy as np
 
 from a1_robot.joint_order import LEGS_SDK, NUM_MOTORS, SDK_JOINT_NAMES
 from a1_robot.lowlevel import NUM_LEGS, LowState
+from a1_robot.orientation import (
+    pitch_from_quaternion,
+    roll_from_quaternion,
+    yaw_from_quaternion,
+)
 from a1_robot.planar_model import PIN_SIDES, PLANAR_JOINTS, PlanarModel
 from a1_robot.urdf import foot_collision_radius_m
 from joint_pd_bridge.estimator_settings import EstimatorSettings
@@ -207,12 +212,6 @@ Quaternion = tuple[float, float, float, float]
 """(w, x, y, z), unit norm."""
 
 
-def pitch_from_quaternion(quaternion_wxyz: np.ndarray | Quaternion) -> float:
-    """Return the Z-Y-X Euler pitch [rad] of a unit quaternion: positive nose-down."""
-    w, x, y, z = (float(c) for c in quaternion_wxyz)
-    return math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
-
-
 def pitch_rate_from_gyroscope(
     quaternion_wxyz: np.ndarray | Quaternion, gyroscope_body: np.ndarray | tuple[float, ...]
 ) -> float:
@@ -220,8 +219,7 @@ def pitch_rate_from_gyroscope(
 
     The Z-Y-X Euler kinematics; the world +y angular rate when roll and yaw are 0.
     """
-    w, x, y, z = (float(c) for c in quaternion_wxyz)
-    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    roll = roll_from_quaternion(quaternion_wxyz)
     return math.cos(roll) * float(gyroscope_body[1]) - math.sin(roll) * float(gyroscope_body[2])
 
 
@@ -238,8 +236,7 @@ def _multiply(a: Quaternion, b: Quaternion) -> Quaternion:
 
 def _heading_inverse(q: Quaternion) -> Quaternion:
     """Return the rotation about world z that takes ``q``'s yaw to 0."""
-    w, x, y, z = q
-    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    yaw = yaw_from_quaternion(q)
     return (math.cos(0.5 * yaw), 0.0, 0.0, -math.sin(0.5 * yaw))
 
 
