@@ -55,7 +55,7 @@ def assert_three_jumps_landed_on_their_footholds(result) -> None:
         front, rear = jump.landing_error_m()
         assert abs(front) < LANDING_BOUND_M and abs(rear) < LANDING_BOUND_M, (front, rear)
         assert not jump.body_contacts
-    assert result.landings_ok and result.ended_standing
+    assert result.success and result.ended_standing
 
 
 def test_three_case1_jumps_with_mpc_land_on_their_footholds(library):
@@ -168,7 +168,8 @@ class _StateSourceSpy:
 
 def _one_jump_harness(library, use_mpc, max_time_s):
     course = course_variant(load_course(resolve_course_path("case1")), seed=None, jumps=1)
-    settings = dataclasses.replace(HarnessSettings.from_config(use_mpc), max_time_s=max_time_s)
+    settings = dataclasses.replace(HarnessSettings.from_config(use_mpc), max_time_s=max_time_s,
+                                   start_delay_s=0.1)
     return LockstepHarness(course, settings, library)
 
 
@@ -176,7 +177,7 @@ def test_the_take_off_pitch_error_is_judged_from_the_truth(library):
     # the controller sees its pitch 0.05 rad off: the reported error must not contain it
     harness = _one_jump_harness(library, use_mpc=False, max_time_s=0.6)
     spy = _StateSourceSpy(harness, pitch_offset_rad=0.05)
-    harness.state_source = spy
+    harness.loop.state_source = spy
     result = harness.run()
     active = harness.controller.tracker.active  # still the start segment (touchdown ~0.8 s)
     segment = active.segment
@@ -191,15 +192,15 @@ def test_mpc_solves_do_not_burst_after_ticks_without_a_state(library):
     # no state over 70 ms of the start segment's stance: two solves are missed, and the next
     # ones keep to the segment's 1 / rate_hz grid, one per grid interval
     harness = _one_jump_harness(library, use_mpc=True, max_time_s=0.45)
-    harness.state_source = _StateSourceSpy(harness, no_state_window_s=(0.15, 0.22))
+    harness.loop.state_source = _StateSourceSpy(harness, no_state_window_s=(0.15, 0.22))
     solve_times = []
-    solve = harness.mpc.solve
+    solve = harness.runner.mpc.solve
 
     def timed_solve(*args):
         solve_times.append(harness.core.sim_time_s)
         return solve(*args)
 
-    harness.mpc.solve = timed_solve
+    harness.runner.mpc.solve = timed_solve
     result = harness.run()
     assert result.state_fallback_ticks == 70
     start = solve_times[0]  # a solve at the segment's start

@@ -180,7 +180,11 @@ _HEADER_PREFIX = "header:"
 _CHANNEL_PREFIX = "channel:"
 
 
-class JumpReferenceLayoutError(ValueError):
+class ArrayLayoutError(ValueError):
+    """A multi-channel array message does not have the layout of this module."""
+
+
+class JumpReferenceLayoutError(ArrayLayoutError):
     """A ``/jump/reference`` message does not have the layout of this module."""
 
 
@@ -252,8 +256,228 @@ def decode_jump_reference(
     return header, data[data_offset:].reshape(num, channels).copy()
 
 
+CLOCK = Topic(
+    "/clock", "rosgraph_msgs/msg/Clock", QosKind.SENSOR,
+    "Simulator only: simulated time, every clock_period_s of it; every node of the sim graph "
+    "runs with use_sim_time, so the graph's time is the robot's.",
+)
+A1_CONTACTS = Topic(
+    "/a1/contacts", "std_msgs/msg/Float64MultiArray", QosKind.SENSOR,
+    "The estimator's foot contacts and the measured foot forces; layout A1_CONTACTS_LAYOUT.",
+)
+JOINT_STATES = Topic(
+    "/joint_states", "sensor_msgs/msg/JointState", QosKind.SENSOR,
+    "Measured joint positions, velocities and estimated torques (URDF joint names).",
+)
+A1_ESTOP = Topic(
+    "/a1/estop", "std_msgs/msg/Empty", QosKind.RELIABLE,
+    "Emergency stop: pd_node puts the motors in damping at its next tick, latched until it is "
+    "reconfigured.",
+)
+JUMP_TRACKER_STATE = Topic(
+    "/jump/tracker_state", "std_msgs/msg/Float64MultiArray", QosKind.SENSOR,
+    "pd_node's loop: its mode, the segment it follows (serial, phase clock, support height), "
+    "measured contacts and the state estimate; the MPC's input and the planner's release "
+    "clock; layout TRACKER_STATE_LAYOUT.",
+)
+JUMP_MPC_TORQUE = Topic(
+    "/jump/mpc_torque", "std_msgs/msg/Float64MultiArray", QosKind.SENSOR,
+    "The MPC's torque correction (eq. 7), stamped on the robot clock with the segment serial "
+    "it was solved for; layout MPC_TORQUE_LAYOUT.",
+)
+
 ALL_TOPICS: tuple[Topic, ...] = (
-    GROUND_TRUTH_ODOM, TERRAIN_STONES, TERRAIN_TRUE_COURSE, DIAGNOSTICS,
-    A1_ODOM, JUMP_REFERENCE, JUMP_PLANNER_EVENTS,
+    GROUND_TRUTH_ODOM, TERRAIN_STONES, TERRAIN_TRUE_COURSE, DIAGNOSTICS, CLOCK,
+    A1_ODOM, A1_CONTACTS, JOINT_STATES, A1_ESTOP, JUMP_TRACKER_STATE, JUMP_MPC_TORQUE,
+    JUMP_REFERENCE, JUMP_PLANNER_EVENTS,
 )
 """Every topic of the graph; modules that add topics append them here (keep it the only list)."""
+
+
+# ---- flat labelled arrays: /a1/contacts, /jump/tracker_state, /jump/mpc_torque
+
+_PLANAR_Q = ("x_m", "z_m", "pitch_rad", "front_thigh_rad", "front_calf_rad", "rear_thigh_rad",
+             "rear_calf_rad")
+_PLANAR_V = ("vx_m_s", "vz_m_s", "pitch_rate_rad_s", "front_thigh_rad_s", "front_calf_rad_s",
+             "rear_thigh_rad_s", "rear_calf_rad_s")
+_SDK_LEGS = ("FR", "FL", "RR", "RL")
+
+A1_CONTACTS_LAYOUT = ArrayLayout((
+    "stamp_s", *(f"contact_{leg}" for leg in _SDK_LEGS),
+    *(f"foot_force_{leg}_n" for leg in _SDK_LEGS),
+))
+"""``/a1/contacts``: robot time, the estimator's contact per foot (0 / 1), the LowState's foot
+force per foot (N; the simulator's 1 count = 1 N)."""
+
+LOOP_MODES: tuple[str, ...] = ("inactive", "standing_up", "active", "estopped", "tripped")
+"""pd_node's loop modes (``loop_mode`` is the index; the order is part of the wire format):
+``inactive`` damping (lifecycle inactive), ``standing_up`` the ramp to the stance, ``active``
+following the references, ``estopped`` damping latched by ``/a1/estop``, ``tripped`` damping
+latched by a safety check (watchdog, position or power protection)."""
+TRACKER_PHASES: tuple[str, ...] = ("waiting", "jumping", "standing")
+"""The segment tracker's phases (``phase`` is the index)."""
+
+TRACKER_STATE_LAYOUT = ArrayLayout((
+    "stamp_s", "loop_mode", "state_valid", "phase", "segments_received", "pending_segments",
+    "serial", "jump_index", "kind", "nominal_start_s", "time_in_segment_s",
+    "takeoff_time_s", "support_z_m", "mpc_active", "contact_front", "contact_rear",
+    *_PLANAR_Q, *_PLANAR_V,
+))
+"""``/jump/tracker_state``, one sample of pd_node's loop:
+
+- ``stamp_s``: robot time (the LowState tick's clock); ``loop_mode``: index into
+  :data:`LOOP_MODES`; ``state_valid``: 1 if the state below is a trusted estimate;
+- ``phase``: index into :data:`TRACKER_PHASES`; ``segments_received``: references the loop has
+  taken (a planner knows whether its last release arrived); ``pending_segments``: taken, not
+  started;
+- the active segment (``serial`` -1 and the rest 0 when none): ``serial`` (0 for the run's first),
+  ``jump_index``, ``kind`` (index into :data:`JUMP_REFERENCE_KINDS`), ``nominal_start_s``
+  (the planner's), ``time_in_segment_s`` (its phase clock: 0 at the measured start),
+  ``takeoff_time_s`` (-1: no flight), ``support_z_m`` (measured height of the surface it
+  started on: the reference's z = 0);
+- ``mpc_active``: 1 while the segment is in a contact phase (the MPC has forces to correct);
+- ``contact_front``, ``contact_rear``: measured, at least one foot of the pair down;
+- ``q`` (7, world frame: ``z`` over the first stone's top) and ``v`` (7), planar coordinates
+  (:data:`JUMP_REFERENCE_CHANNELS`' names)."""
+
+MPC_TORQUE_LAYOUT = ArrayLayout(
+    ("stamp_s", "serial", "dtau_front_thigh_nm", "dtau_front_calf_nm", "dtau_rear_thigh_nm",
+     "dtau_rear_calf_nm")
+)
+"""``/jump/mpc_torque``: the robot time of the tracker state it was solved from, the serial of
+that segment, and ``delta_tau`` per motor of each pair (eq. 7; both motors of a pair get it)."""
+
+
+def encode_channels(layout: ArrayLayout, values: np.ndarray) -> tuple[list[MultiArrayDim], int,
+                                                                       np.ndarray]:
+    """Return ``(dims, data_offset, data)`` of a one-sample Float64MultiArray of ``layout``.
+
+    Raises:
+        ArrayLayoutError: ``values`` is not ``(layout.size,)``.
+    """
+    data = np.asarray(values, dtype=np.float64)
+    if data.shape != (layout.size,):
+        raise ArrayLayoutError(f"values must be ({layout.size},), got {data.shape}")
+    label = f"{_CHANNEL_PREFIX}{','.join(layout.channels)}"
+    return [MultiArrayDim(label, layout.size, layout.size)], 0, data
+
+
+def decode_channels(
+    layout: ArrayLayout, dims: list[MultiArrayDim], data_offset: int, data: np.ndarray
+) -> np.ndarray:
+    """Inverse of :func:`encode_channels`: the ``(layout.size,)`` values.
+
+    Raises:
+        ArrayLayoutError: labels, sizes, offset or length not ``layout``'s.
+    """
+    values = np.asarray(data, dtype=np.float64)
+    if len(dims) != 1 or dims[0].label != f"{_CHANNEL_PREFIX}{','.join(layout.channels)}":
+        raise ArrayLayoutError(
+            f"labels {[d.label for d in dims]} are not the layout {layout.channels}")
+    if data_offset != 0 or values.shape != (layout.size,) or dims[0].size != layout.size:
+        raise ArrayLayoutError(
+            f"data length {values.shape} / offset {data_offset} do not match {layout.size}")
+    return values.copy()
+
+
+@dataclass(frozen=True)
+class TrackerState:
+    """One ``/jump/tracker_state`` sample as plain data (:data:`TRACKER_STATE_LAYOUT`).
+
+    Attributes:
+        q, v: (7,) planar state, world frame (``z`` over the first stone's top).
+        Scalars: as the layout's channels; ``serial`` -1 means no active segment.
+    """
+
+    stamp_s: float
+    loop_mode: str
+    state_valid: bool
+    phase: str
+    segments_received: int
+    pending_segments: int
+    serial: int
+    jump_index: int
+    kind: str
+    nominal_start_s: float
+    time_in_segment_s: float
+    takeoff_time_s: float | None
+    support_z_m: float
+    mpc_active: bool
+    contact_front: bool
+    contact_rear: bool
+    q: np.ndarray
+    v: np.ndarray
+
+    def to_array(self) -> np.ndarray:
+        """Return the values in :data:`TRACKER_STATE_LAYOUT` order."""
+        head = [
+            self.stamp_s, LOOP_MODES.index(self.loop_mode), float(self.state_valid),
+            TRACKER_PHASES.index(self.phase), self.segments_received, self.pending_segments,
+            self.serial, self.jump_index, JUMP_REFERENCE_KINDS.index(self.kind),
+            self.nominal_start_s, self.time_in_segment_s,
+            -1.0 if self.takeoff_time_s is None else self.takeoff_time_s, self.support_z_m,
+            float(self.mpc_active), float(self.contact_front), float(self.contact_rear),
+        ]
+        return np.concatenate((np.array(head, dtype=np.float64), self.q, self.v))
+
+    @classmethod
+    def from_array(cls, values: np.ndarray) -> TrackerState:
+        """Inverse of :meth:`to_array`.
+
+        Raises:
+            ArrayLayoutError: wrong length, a non-finite value, or an index that names no
+                mode, phase or kind.
+        """
+        v = np.asarray(values, dtype=np.float64)
+        if v.shape != (TRACKER_STATE_LAYOUT.size,) or not np.all(np.isfinite(v)):
+            raise ArrayLayoutError(
+                f"tracker state must be {TRACKER_STATE_LAYOUT.size} finite values, got "
+                f"{v.shape}")
+        head = 16
+        return cls(
+            stamp_s=float(v[0]), loop_mode=_named(LOOP_MODES, v[1], "loop_mode"),
+            state_valid=bool(v[2] > 0.5), phase=_named(TRACKER_PHASES, v[3], "phase"),
+            segments_received=int(v[4]), pending_segments=int(v[5]), serial=int(v[6]),
+            jump_index=int(v[7]), kind=_named(JUMP_REFERENCE_KINDS, v[8], "kind"),
+            nominal_start_s=float(v[9]), time_in_segment_s=float(v[10]),
+            takeoff_time_s=None if v[11] < 0.0 else float(v[11]), support_z_m=float(v[12]),
+            mpc_active=bool(v[13] > 0.5), contact_front=bool(v[14] > 0.5),
+            contact_rear=bool(v[15] > 0.5), q=v[head:head + 7].copy(),
+            v=v[head + 7:head + 14].copy(),
+        )
+
+
+@dataclass(frozen=True)
+class MpcTorque:
+    """One ``/jump/mpc_torque`` sample (:data:`MPC_TORQUE_LAYOUT`): ``delta_tau_nm`` (4,)."""
+
+    stamp_s: float
+    serial: int
+    delta_tau_nm: np.ndarray
+
+    def to_array(self) -> np.ndarray:
+        """Return the values in :data:`MPC_TORQUE_LAYOUT` order."""
+        return np.concatenate(([self.stamp_s, float(self.serial)], self.delta_tau_nm))
+
+    @classmethod
+    def from_array(cls, values: np.ndarray) -> MpcTorque:
+        """Inverse of :meth:`to_array`; values are not checked for finiteness.
+
+        The consumer's staleness and finiteness checks decide, and count what they drop.
+
+        Raises:
+            ArrayLayoutError: wrong length.
+        """
+        v = np.asarray(values, dtype=np.float64)
+        if v.shape != (MPC_TORQUE_LAYOUT.size,):
+            raise ArrayLayoutError(
+                f"mpc torque must be {MPC_TORQUE_LAYOUT.size} values, got {v.shape}")
+        serial = int(v[1]) if np.isfinite(v[1]) else -1
+        return cls(stamp_s=float(v[0]), serial=serial, delta_tau_nm=v[2:6].copy())
+
+
+def _named(names: tuple[str, ...], value: float, what: str) -> str:
+    index = int(value)
+    if index != value or not 0 <= index < len(names):
+        raise ArrayLayoutError(f"{what} {value} is not an index into {names}")
+    return names[index]

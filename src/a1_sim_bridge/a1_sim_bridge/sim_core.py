@@ -306,6 +306,8 @@ class SimCore:
         self.start_stone = start_stone
         self.steps = 0
         """Commands applied (= 1 ms steps) since the last reset."""
+        self.last_law_nm: np.ndarray | None = None
+        """(12,) the motor law of the last step before the clamp (SDK order; ``None``: none)."""
         self.fault: str | None = None
         """Why the core is faulted (module docstring), or ``None``."""
         self._faults = 0
@@ -343,6 +345,7 @@ class SimCore:
         reset_standing(self.sim, self.data, self.start_stone)
         self.data.ctrl[:] = 0.0
         self.steps = 0
+        self.last_law_nm = None
         self.fault = None
         self._check_health(time_before_s=-math.inf, when="standing the robot up")
 
@@ -360,6 +363,7 @@ class SimCore:
         targets = motor_targets(
             cmd, data.qpos[self._qpos], data.qvel[self._dof], self._torque_limit_nm
         )
+        self.last_law_nm = targets.law_nm
         model.actuator_biasprm[self._actuators, 2] = -targets.kd_implicit
         data.ctrl[self._actuators] = targets.ctrl_nm
         time_before_s = data.time

@@ -1,19 +1,22 @@
 """The gait library node: one interpolated reference per jump, released before each touchdown.
 
-Thin adapter around :class:`jump_planner.jump_sequencer.JumpSequencer` (the policy and timing
-are documented there). Inputs: the stones' x positions, from ``/terrain/stones`` (simulation) or a
-course file (``course_file``, hardware: a path, or a name in ``config/courses/`` such as
-``case1``), and the state estimate ``/a1/odom`` (which stone the
-robot stands on when the run begins). Heights are never read. Outputs: ``/jump/reference``
-(latched, the layout of :func:`a1_robot.interfaces.encode_jump_reference`) and
-``/jump/planner_events`` (a stone it cannot serve, the run's end; also logged).
+Thin adapter around :class:`jump_planner.release_policy.ReleasePolicy` and
+:class:`jump_planner.jump_sequencer.JumpSequencer` (the timing and the policy are documented
+there). Inputs: the stones' x positions, from ``/terrain/stones`` (simulation) or a course file
+(``course_file``, hardware: a path, or a name in ``config/courses/`` such as ``case1``), and
+pd_node's ``/jump/tracker_state`` (the loop's mode, the segment it follows and its phase clock,
+the state estimate: which stone the robot stands on when the run begins), on which every release
+is timed: the robot clock. Heights are never read. Outputs: ``/jump/reference`` (latched, the
+layout of :func:`a1_robot.interfaces.encode_jump_reference`) and ``/jump/planner_events`` (a
+stone it cannot serve, the run's end; also logged). Until the run begins it logs what it waits
+for, once and then every few seconds.
 
 At start it refuses (:class:`ParameterConfigError`, exit status 2 with the reason) a library
 that does not load or lacks any of the three kinds (start, periodic, stop), a course file that
 does not load, and a malformed ``config/robot.yaml``.
 
-One single-threaded executor: the stone and odom callbacks and the release timer never run
-concurrently, so the sequencer needs no lock.
+One single-threaded executor: the stone and tracker-state callbacks never run concurrently, so
+the sequencer needs no lock.
 """
 
 from __future__ import annotations
@@ -21,26 +24,28 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
+from std_msgs.msg import Float64MultiArray, String
 from visualization_msgs.msg import Marker, MarkerArray
 
 from a1_robot import interfaces
 from a1_robot.config_paths import DataDirNotFoundError, data_dir
 from a1_robot.course import ControllerCourse, CourseError, load_course, resolve_course_path
 from a1_robot.robot_config import RobotConfigError, load_robot_config
+from a1_robot.ros.arrays import channels_of, float64_multi_array
 from a1_robot.ros.node_main import run_node
 from a1_robot.ros.params import ParameterConfigError, ParamSpec, declare_node_parameters
 from a1_robot.ros.topics import create_publisher, create_subscription
+from a1_robot.ros.waiting import WaitingLog
 from jump_planner.gait_file import GaitFileError
 from jump_planner.gait_library import GaitLibrary, GaitLibraryError
 from jump_planner.jump_sequencer import (
     JumpSequencer,
     PlannerEvent,
     ReferenceSegment,
-    reference_samples,
+    encode_reference,
 )
+from jump_planner.release_policy import ReleasePolicy
 from jump_planner.trajopt_settings import TrajoptSettingsError
 
 NODE_NAME = "gait_library_node"
@@ -62,9 +67,6 @@ PARAM_SPECS: dict[str, ParamSpec] = {
     "lead_time_s": ParamSpec(
         description="release a reference this long before its touchdown [s]", read_only=True,
         min_value=0.001, max_value=1.0),
-    "timer_period_s": ParamSpec(
-        description="release check period [s]", read_only=True, min_value=0.001,
-        max_value=0.1),
 }
 
 
@@ -105,19 +107,7 @@ def footholds_from_markers(
 
 def encode_reference_message(segment: ReferenceSegment) -> Float64MultiArray:
     """Return the ``/jump/reference`` message of a segment."""
-    header = {
-        "jump_index": float(segment.jump_index),
-        "distance_m": segment.distance_m,
-        "start_time_s": segment.start_time_s,
-        "kind": float(interfaces.JUMP_REFERENCE_KINDS.index(segment.kind)),
-    }
-    dims, offset, data = interfaces.encode_jump_reference(header, reference_samples(segment))
-    msg = Float64MultiArray()
-    msg.layout.dim = [MultiArrayDimension(label=d.label, size=d.size, stride=d.stride)
-                      for d in dims]
-    msg.layout.data_offset = offset
-    msg.data = data.tolist()
-    return msg
+    return float64_multi_array(*encode_reference(segment))
 
 
 class GaitLibraryNode(Node):
@@ -138,10 +128,12 @@ class GaitLibraryNode(Node):
         except LIBRARY_LOAD_ERRORS as error:
             raise ParameterConfigError(f"gait_directory: {error}") from None
         self._sequencer = JumpSequencer(library, float(self.params["lead_time_s"]))
-        self._trunk_x_m: float | None = None
+        self._policy = ReleasePolicy(self._sequencer, float(self.params["start_delay_s"]))
+        self._tracker: interfaces.TrackerState | None = None
         self._ref_pub = create_publisher(self, interfaces.JUMP_REFERENCE)
         self._event_pub = create_publisher(self, interfaces.JUMP_PLANNER_EVENTS)
-        create_subscription(self, interfaces.A1_ODOM, self._on_odom)
+        create_subscription(self, interfaces.JUMP_TRACKER_STATE, self._on_tracker_state)
+        self._waiting = WaitingLog(self, self._waiting_for)
         if self.params["course_file"]:
             try:
                 course = load_course(resolve_course_path(str(self.params["course_file"])))
@@ -150,7 +142,6 @@ class GaitLibraryNode(Node):
             self._set_stones(*course.controller_view().footholds_x_m(self._foot_span_m))
         else:
             create_subscription(self, interfaces.TERRAIN_STONES, self._on_stones)
-        self.create_timer(float(self.params["timer_period_s"]), self._on_timer)
         low, high = library.range_m()
         self.get_logger().info(
             f"library {directory}: D in [{low:.2f}, {high:.2f}] m, kinds {library.kinds()}"
@@ -171,31 +162,40 @@ class GaitLibraryNode(Node):
     def _on_stones(self, msg: MarkerArray) -> None:
         self._set_stones(*footholds_from_markers(msg, self._foot_span_m))
 
-    def _on_odom(self, msg: Odometry) -> None:
-        self._trunk_x_m = float(msg.pose.pose.position.x)
+    def _waiting_for(self) -> str | None:
+        if self._sequencer.started:
+            return None
+        if not self._sequencer.has_stones:
+            return f"waiting for the stones on {interfaces.TERRAIN_STONES.name}"
+        if self._tracker is None:
+            return (f"waiting for pd_node's {interfaces.JUMP_TRACKER_STATE.name} (is pd_node "
+                    "running and configured?)")
+        if not ReleasePolicy.ready(self._tracker):
+            return (f"waiting for pd_node to be active and standing with a trusted state "
+                    f"(loop {self._tracker.loop_mode}, phase {self._tracker.phase}, state "
+                    f"{'trusted' if self._tracker.state_valid else 'not trusted'})")
+        return None
 
-    def _now_s(self) -> float:
-        return self.get_clock().now().nanoseconds * 1e-9
-
-    def _on_timer(self) -> None:
-        sequencer = self._sequencer
-        if sequencer.done:
+    def _on_tracker_state(self, msg: Float64MultiArray) -> None:
+        try:
+            tracker = interfaces.TrackerState.from_array(
+                channels_of(interfaces.TRACKER_STATE_LAYOUT, msg))
+        except interfaces.ArrayLayoutError as error:
+            self.get_logger().error(f"ignoring a malformed tracker state: {error}",
+                                    throttle_duration_sec=5.0)
+            return
+        self._tracker = tracker
+        if self._sequencer.done:
             return
         try:
-            if not sequencer.started:
-                if not sequencer.has_stones or self._trunk_x_m is None:
-                    return
-                stone = sequencer.nearest_stone(self._trunk_x_m)
-                items = sequencer.begin(stone, self._now_s() + float(self.params["start_delay_s"]))
-            else:
-                items = sequencer.step(self._now_s())
-            self._emit(items)
+            self._emit(self._policy.step(tracker))
         except ValueError as error:
             # The sequencer reports library problems as events, but an encoding error
             # (JumpReferenceLayoutError) or a sequencer bug would kill the executor: this is
             # the last line of defence. Stop releasing, report (events only: cannot raise).
             self.get_logger().error(f"planner error: {error}")
-            self._emit(sequencer.abort(f"planner error: {error}"))
+            self._emit(self._sequencer.abort(f"planner error: {error}"))
+        self._waiting.update()
 
     def _emit(self, items: list[ReferenceSegment | PlannerEvent]) -> None:
         for item in items:

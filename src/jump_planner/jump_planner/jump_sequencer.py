@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from a1_robot.interfaces import JUMP_REFERENCE_KINDS, MultiArrayDim, encode_jump_reference
 from jump_planner.gait_file import Gait
 from jump_planner.gait_library import DistanceOutOfRangeError, GaitLibrary, GaitLibraryError
 
@@ -180,6 +181,21 @@ class JumpSequencer:
         gait.q = gait.q.copy()
         gait.q[:, 0] += self._front_footholds_x_m[i]
         return ReferenceSegment(i, kind, distance, self._next_start_time_s, gait)
+
+
+def reference_header(segment: ReferenceSegment) -> dict[str, float]:
+    """Return the ``/jump/reference`` header of a segment (``JUMP_REFERENCE_HEADER``)."""
+    return {
+        "jump_index": float(segment.jump_index),
+        "distance_m": segment.distance_m,
+        "start_time_s": segment.start_time_s,
+        "kind": float(JUMP_REFERENCE_KINDS.index(segment.kind)),
+    }
+
+
+def encode_reference(segment: ReferenceSegment) -> tuple[list[MultiArrayDim], int, np.ndarray]:
+    """Return ``(dims, data_offset, data)`` of the segment's ``/jump/reference`` message."""
+    return encode_jump_reference(reference_header(segment), reference_samples(segment))
 
 
 def reference_samples(segment: ReferenceSegment) -> np.ndarray:

@@ -1,0 +1,458 @@
+"""The 1 kHz control loop of the PD side: one tick from LowState to LowCmd (no rclpy).
+
+pd_node runs :meth:`ControlLoop.tick` every 1 ms on the newest LowState from the UDP client; the
+lockstep harness runs the same object after every MuJoCo step. One tick:
+
+1. **Clock**: robot time is the LowState's ``tick`` (us, unwrapped past 2^32 by
+   :class:`TickClock`), so when the loop runs slow the graph's time slows with it.
+2. **Watchdog**: no new valid LowState for ``state_timeout_s`` of the caller's wall clock while
+   commanding torque trips the loop into damping (latched until deactivated); without a new
+   LowState but inside the timeout the previous command is sent again.
+3. **State**: the state source (the state estimator, or ground truth in comparison runs) reads
+   every LowState in every mode, so the estimate is live before the robot is armed.
+4. **Safety**: position and power protection (:mod:`joint_pd_bridge.safety`) while torque is
+   commanded: a trip means damping, latched until deactivated.
+5. **Mode** (:data:`a1_robot.interfaces.LOOP_MODES`):
+
+   - ``inactive``, ``estopped``, ``tripped``: :func:`~joint_pd_bridge.safety.damping_lowcmd`;
+   - ``standing_up``: joint targets ramp (cosine) from the pose measured at activation to the
+     stance of ``config/robot.yaml`` at ``stand_up_speed_rad_s`` on the joint that moves most,
+     the gravity feed-forward ramping in with them; then ``active``, once the state is trusted;
+   - ``active``: the newest reference segment is queued if it is new (a segment planned before
+     this activation is refused), the jump controller observes the state (touchdowns) and
+     commands with the newest MPC correction; a state it cannot trust means the controller's
+     fallback (stance PD) for that tick.
+
+6. The command is checked finite before it is returned (damping otherwise).
+
+Every safety condition is an :class:`LoopEvents` entry: its message is returned once per streak
+(the caller logs it), and every tick of it is counted (``/diagnostics``).
+
+The tick returns a :class:`LoopOutput` with the :class:`a1_robot.interfaces.TrackerState` of the
+tick: the MPC's input and the planner's release clock, built here once for the node and the
+harness alike.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from a1_robot.interfaces import LOOP_MODES, TrackerState
+from a1_robot.joint_order import NUM_MOTORS
+from a1_robot.lowlevel import LowCmd, LowState
+from a1_robot.robot_config import RobotConfig
+from a1_robot.static_stance import static_stance
+from joint_pd_bridge.estimated_state import expected_pair_contact
+from joint_pd_bridge.jump_controller import ControlOutput, JumpController, TorqueCorrection
+from joint_pd_bridge.planar_state import PlanarState, PlanarStateSource, StateError
+from joint_pd_bridge.safety import (
+    PositionProtect,
+    PowerProtect,
+    damping_lowcmd,
+    lowcmd_is_finite,
+)
+from joint_pd_bridge.segment_tracker import JumpSegment, TrackerPhase
+
+TICK_WRAP_US = 2**32
+"""The LowState tick is a u32 of microseconds: it wraps every 71.6 minutes."""
+
+INACTIVE, STANDING_UP, ACTIVE, ESTOPPED, TRIPPED = LOOP_MODES
+"""The loop's modes (their meaning: :data:`a1_robot.interfaces.LOOP_MODES`)."""
+TORQUE_MODES = (STANDING_UP, ACTIVE)
+"""Modes that command torque; the safety checks trip only these."""
+
+
+@dataclass(frozen=True)
+class LoopSettings:
+    """The loop's safety and stand-up settings (``config/pd_node.yaml``; SI units).
+
+    Attributes:
+        state_timeout_s: no valid LowState this long (wall clock) -> damping.
+        damping_kd_nm_s_per_rad: the damping command's velocity gain.
+        position_protect_margin_rad: PositionProtect's margin inside the joint ranges.
+        power_limit_w: PowerProtect's limit on ``sum |tauEst dq|``.
+        power_protect_ticks: ticks over the limit (net) that trip PowerProtect.
+        stand_up_speed_rad_s: speed of the joint that moves most while standing up.
+        correction_timeout_s: an MPC correction older than this is dropped.
+    """
+
+    state_timeout_s: float
+    damping_kd_nm_s_per_rad: float
+    position_protect_margin_rad: float
+    power_limit_w: float
+    power_protect_ticks: int
+    stand_up_speed_rad_s: float
+    correction_timeout_s: float
+
+    @classmethod
+    def from_params(cls, params: Mapping[str, object]) -> LoopSettings:
+        """Take the fields from pd_node's parameters (same names; ``dtau_timeout_s``)."""
+        return cls(
+            state_timeout_s=float(params["state_timeout_s"]),
+            damping_kd_nm_s_per_rad=float(params["damping_kd_nm_s_per_rad"]),
+            position_protect_margin_rad=float(params["position_protect_margin_rad"]),
+            power_limit_w=float(params["power_limit_w"]),
+            power_protect_ticks=int(params["power_protect_ticks"]),
+            stand_up_speed_rad_s=float(params["stand_up_speed_rad_s"]),
+            correction_timeout_s=float(params["dtau_timeout_s"]),
+        )
+
+
+class TickClock:
+    """Robot time from the LowState tick: unwrapped, plus an offset fixed at the first tick.
+
+    Args:
+        origin_s: robot time of the first tick seen (``None``: the tick itself, as in the
+            simulator, whose tick is simulated time).
+    """
+
+    def __init__(self, origin_s: float | None = None) -> None:
+        self._origin_s = origin_s
+        self._offset_s = 0.0
+        self._last_tick: int | None = None
+        self._unwrapped_us = 0
+
+    def time_s(self, tick_us: int) -> float:
+        """Return the robot time of ``tick_us``; a tick that went backwards is a wrap."""
+        tick = int(tick_us) % TICK_WRAP_US
+        if self._last_tick is None:
+            self._unwrapped_us = tick
+            if self._origin_s is not None:
+                self._offset_s = self._origin_s - tick * 1e-6
+        else:
+            self._unwrapped_us += (tick - self._last_tick) % TICK_WRAP_US
+        self._last_tick = tick
+        return self._unwrapped_us * 1e-6 + self._offset_s
+
+
+@dataclass
+class LoopEvents:
+    """Conditions of the loop: each logged once per streak, every tick counted.
+
+    ``ticks[name]`` counts the ticks a condition held, ``streaks[name]`` how often it began.
+    """
+
+    ticks: dict[str, int] = field(default_factory=dict)
+    streaks: dict[str, int] = field(default_factory=dict)
+    _active: set[str] = field(default_factory=set)
+
+    def hold(self, name: str, message: str, out: list[str]) -> None:
+        """Condition ``name`` holds this tick; ``message`` goes to ``out`` if it just began."""
+        self.ticks[name] = self.ticks.get(name, 0) + 1
+        if name not in self._active:
+            self._active.add(name)
+            self.streaks[name] = self.streaks.get(name, 0) + 1
+            out.append(message)
+
+    def clear(self, name: str, message: str | None, out: list[str]) -> None:
+        """Condition ``name`` no longer holds; ``message`` (if any) goes to ``out`` if it did."""
+        if name in self._active:
+            self._active.discard(name)
+            if message is not None:
+                out.append(message)
+
+
+@dataclass(frozen=True)
+class LoopOutput:
+    """One tick's result.
+
+    Attributes:
+        cmd: the LowCmd to send (always finite).
+        mode: the loop's mode after the tick.
+        now_s: robot time of the tick's LowState (the previous one's without a new LowState).
+        new_state: whether a new valid LowState was read this tick.
+        state: the planar state read this tick (``None``: none, or none trusted).
+        tracker: the tick's tracker state (``None`` without a new LowState).
+        control: the jump controller's output (``None`` outside ``active``).
+        messages: events to log (each condition once per streak).
+    """
+
+    cmd: LowCmd
+    mode: str
+    now_s: float
+    new_state: bool
+    state: PlanarState | None
+    tracker: TrackerState | None
+    control: ControlOutput | None
+    messages: list[str]
+
+
+class ControlLoop:
+    """The PD side's loop for one robot and one run (module docstring). Not thread-safe.
+
+    Args:
+        controller: the jump controller (its tracker follows the run's segments).
+        state_source: reads the planar state from each LowState.
+        robot: the robot config (stance, standing gains).
+        settings: safety and stand-up settings.
+        clock: robot time from the tick (default: the tick itself).
+    """
+
+    def __init__(
+        self,
+        controller: JumpController,
+        state_source: PlanarStateSource,
+        robot: RobotConfig,
+        settings: LoopSettings,
+        clock: TickClock | None = None,
+    ) -> None:
+        self.controller = controller
+        self.state_source = state_source
+        self.settings = settings
+        self.clock = TickClock() if clock is None else clock
+        self.events = LoopEvents()
+        self.mode = INACTIVE
+        self._damping = damping_lowcmd(settings.damping_kd_nm_s_per_rad)
+        self._position_protect = PositionProtect(settings.position_protect_margin_rad)
+        self._power_protect = PowerProtect(settings.power_limit_w, settings.power_protect_ticks)
+        self._stance_q = robot.stance_joint_angles_sdk()
+        self._stance_kp, self._stance_kd = robot.standing_gains_sdk()
+        self._stance_tau = static_stance(self._stance_q, robot.variant).joint_torques_nm_sdk
+        self._last_cmd = self._damping
+        self._last_state: LowState | None = None
+        self._last_state_wall_s: float | None = None
+        self._now_s = -math.inf
+        self._pending_mode: str | None = None
+        self._activated_at_s = math.inf
+        self._stand_up_from: np.ndarray | None = None
+        self._stand_up_start_s = 0.0
+        self._stand_up_duration_s = 0.0
+        self._state_trusted = False
+        self._last_reference: JumpSegment | None = None
+        self.segments_received = 0
+        """References queued on the controller's tracker since construction."""
+
+    # ---- transitions (the lifecycle's, and the estop)
+    def activate(self) -> None:
+        """Stand up from the measured pose at the next tick, then follow the references."""
+        if self.mode == INACTIVE:
+            self._pending_mode = STANDING_UP
+
+    def deactivate(self) -> None:
+        """Damping from the next tick; a tripped loop is reset (not an estopped one)."""
+        if self.mode in (STANDING_UP, ACTIVE, TRIPPED):
+            self._pending_mode = INACTIVE
+
+    def estop(self) -> None:
+        """Damping from the next tick, latched: only a new loop (reconfigure) leaves it."""
+        self._pending_mode = ESTOPPED
+
+    def expected_contact(self) -> tuple[bool, bool]:
+        """The reference's ``(front, rear)`` stance expectation now, for the state estimator."""
+        return expected_pair_contact(self.controller.tracker, self._now_s)
+
+    @property
+    def now_s(self) -> float:
+        """Robot time of the last LowState read."""
+        return self._now_s
+
+    @property
+    def last_low_state(self) -> LowState | None:
+        """The last valid LowState read."""
+        return self._last_state
+
+    # ---- the tick
+    def tick(
+        self,
+        low_state: LowState | None,
+        wall_s: float,
+        reference: JumpSegment | None = None,
+        correction: TorqueCorrection | None = None,
+    ) -> LoopOutput:
+        """Run one tick (module docstring); never raises for bad input, never returns NaN.
+
+        Args:
+            low_state: the newest LowState since the last tick (``None``: none arrived).
+            wall_s: the caller's monotonic clock, for the watchdog (the harness: robot time).
+            reference: the newest reference segment received (queued once, when new).
+            correction: the newest MPC correction received.
+        """
+        messages: list[str] = []
+        if low_state is None:
+            self._apply_pending(messages)
+            return self._without_state(wall_s, messages)
+        now_s = self.clock.time_s(low_state.tick)
+        self._now_s = now_s
+        self._last_state = low_state
+        self._last_state_wall_s = wall_s
+        self.events.clear("watchdog_hold", None, messages)
+        self._apply_pending(messages)
+        state = self._read_state(low_state, messages)
+        self._state_trusted = state is not None
+        if self.mode in TORQUE_MODES:
+            self._check_safety(low_state, messages)
+        control: ControlOutput | None = None
+        if self.mode == STANDING_UP:
+            cmd = self._stand_up_cmd(now_s)
+        elif self.mode == ACTIVE:
+            control = self._active_cmd(now_s, state, reference, correction, messages)
+            cmd = control.cmd
+        else:
+            cmd = self._damping
+        if not lowcmd_is_finite(cmd):
+            self.events.hold("non_finite_cmd", "a non-finite command was replaced by damping",
+                             messages)
+            cmd = self._damping
+        self._last_cmd = cmd
+        tracker = self._tracker_state(now_s, state, control)
+        return LoopOutput(cmd, self.mode, now_s, True, state, tracker, control, messages)
+
+    def _apply_pending(self, messages: list[str]) -> None:
+        pending, self._pending_mode = self._pending_mode, None
+        if pending is None or pending == self.mode or self.mode == ESTOPPED:
+            return
+        if pending == STANDING_UP:
+            if self._last_state is None:
+                self._pending_mode = pending  # no pose measured yet: wait for one
+                return
+            self._begin_stand_up(messages)
+            return
+        if pending == INACTIVE:
+            self._position_protect.reset()
+            self._power_protect.reset()
+            messages.append("deactivated: damping")
+        elif pending == ESTOPPED:
+            self.events.hold("estop", "estop: damping, latched until reconfigured", messages)
+        self.mode = pending
+
+    def _begin_stand_up(self, messages: list[str]) -> None:
+        assert self._last_state is not None
+        start = self._last_state.q[:NUM_MOTORS].astype(np.float64)
+        self._stand_up_from = start
+        self._stand_up_start_s = self._now_s
+        self._stand_up_duration_s = float(
+            np.max(np.abs(self._stance_q - start)) / self.settings.stand_up_speed_rad_s)
+        self._activated_at_s = self._now_s
+        self._position_protect.reset()
+        self._power_protect.reset()
+        self.mode = STANDING_UP
+        messages.append(f"activated: standing up over {self._stand_up_duration_s:.2f} s")
+
+    def _without_state(self, wall_s: float, messages: list[str]) -> LoopOutput:
+        last = self._last_state_wall_s
+        timed_out = last is None or wall_s - last > self.settings.state_timeout_s
+        if timed_out and self.mode in TORQUE_MODES:
+            age = "none yet" if last is None else f"{1e3 * (wall_s - last):.0f} ms"
+            self._trip(f"watchdog: no valid LowState for {age} (timeout "
+                       f"{1e3 * self.settings.state_timeout_s:.0f} ms)", "watchdog", messages)
+        if timed_out:
+            self._last_cmd = self._damping
+        else:
+            self.events.hold("watchdog_hold", "no new LowState this tick: previous command held",
+                             messages)
+        return LoopOutput(self._last_cmd, self.mode, self._now_s, False, None, None, None,
+                          messages)
+
+    def _trip(self, why: str, name: str, messages: list[str]) -> None:
+        self.events.hold(name, f"{why}: damping, latched until deactivated", messages)
+        self.mode = TRIPPED
+
+    def _read_state(self, low_state: LowState, messages: list[str]) -> PlanarState | None:
+        try:
+            state = self.state_source.read(low_state)
+        except StateError as error:
+            self.events.hold("state_invalid", f"no trusted state: {error}", messages)
+            return None
+        self.events.clear("state_invalid", "trusted state again", messages)
+        return state
+
+    def _check_safety(self, low_state: LowState, messages: list[str]) -> None:
+        for name, protect in (("position_protect", self._position_protect),
+                              ("power_protect", self._power_protect)):
+            why = protect.check(low_state)
+            if why is not None:
+                self._trip(why, name, messages)
+                return
+
+    def _stand_up_cmd(self, now_s: float) -> LowCmd:
+        assert self._stand_up_from is not None
+        duration = self._stand_up_duration_s
+        progress = 1.0 if duration <= 0.0 else min((now_s - self._stand_up_start_s) / duration,
+                                                   1.0)
+        blend = 0.5 - 0.5 * math.cos(math.pi * progress)
+        cmd = LowCmd()
+        cmd.q[:NUM_MOTORS] = self._stand_up_from + blend * (self._stance_q - self._stand_up_from)
+        cmd.dq[:NUM_MOTORS] = 0.0
+        cmd.kp[:NUM_MOTORS] = self._stance_kp
+        cmd.kd[:NUM_MOTORS] = self._stance_kd
+        cmd.tau[:NUM_MOTORS] = blend * self._stance_tau
+        if progress >= 1.0 and self._state_trusted:
+            self.mode = ACTIVE
+        return cmd
+
+    def _active_cmd(
+        self,
+        now_s: float,
+        state: PlanarState | None,
+        reference: JumpSegment | None,
+        correction: TorqueCorrection | None,
+        messages: list[str],
+    ) -> ControlOutput:
+        controller = self.controller
+        if reference is not None and reference is not self._last_reference:
+            self._last_reference = reference
+            if reference.nominal_start_s < self._activated_at_s:
+                self.events.hold("old_reference", f"reference {reference.kind} from stone "
+                                 f"{reference.jump_index} refused: planned for "
+                                 f"{reference.nominal_start_s:.3f} s, before this activation",
+                                 messages)
+            else:
+                controller.add_segment(reference)
+                self.segments_received += 1
+        if state is None:
+            self.events.hold("state_fallback", "stance PD until the state is trusted again",
+                             messages)
+            return controller.fallback("no trusted state")
+        self.events.clear("state_fallback", None, messages)
+        try:
+            for event in controller.observe(now_s, state):
+                messages.append(event.message)
+        except ValueError as error:  # SegmentError: a clock or support height it refuses
+            self.events.hold("tracker", f"segment tracker refused the tick: {error}", messages)
+            return controller.fallback(f"tracker: {error}")
+        active = controller.tracker.active
+        if correction is not None and active is not None and correction.serial < active.serial:
+            correction = None  # solved for the previous segment: none yet for this one
+        output = controller.command(now_s, state, correction)
+        if output.fault is not None:
+            self.events.hold("control_fault", f"controller fallback: {output.fault}", messages)
+        else:
+            self.events.clear("control_fault", None, messages)
+        if output.correction_dropped is not None and output.contact_legs.any():
+            self.events.hold("correction_dropped", f"MPC correction dropped: "
+                             f"{output.correction_dropped}; PD + feed-forward alone", messages)
+        elif output.correction_used:
+            self.events.clear("correction_dropped", "MPC correction used again", messages)
+        return output
+
+    def _tracker_state(
+        self, now_s: float, state: PlanarState | None, control: ControlOutput | None
+    ) -> TrackerState:
+        tracker = self.controller.tracker
+        active = tracker.active
+        jumping = tracker.phase is TrackerPhase.JUMPING and active is not None
+        valid = state is not None
+        q = state.q if valid else np.zeros(7)
+        v = state.v if valid else np.zeros(7)
+        contact = state.pair_contact_any if valid else np.zeros(2, dtype=bool)
+        mpc_active = bool(valid and control is not None and control.fault is None and jumping
+                          and self.controller.mpc_input(now_s, state) is not None)
+        return TrackerState(
+            stamp_s=now_s, loop_mode=self.mode, state_valid=valid,
+            phase=tracker.phase.value, segments_received=self.segments_received,
+            pending_segments=tracker.pending,
+            serial=active.serial if jumping else -1,
+            jump_index=active.segment.jump_index if jumping else -1,
+            kind=active.segment.kind if jumping else "start",
+            nominal_start_s=active.segment.nominal_start_s if jumping else 0.0,
+            time_in_segment_s=now_s - active.start_s if jumping else 0.0,
+            takeoff_time_s=active.segment.takeoff_time_s if jumping else None,
+            support_z_m=active.support_z_m if jumping else 0.0,
+            mpc_active=mpc_active, contact_front=bool(contact[0]),
+            contact_rear=bool(contact[1]), q=q, v=v,
+        )
+
