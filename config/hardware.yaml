@@ -9,6 +9,7 @@ pd_node:
     robot_host: 192.168.123.10  # the A1's motion controller
     robot_port: 8007            # its low-level UDP port
     local_port: 8080            # the port the SDK binds on the PC
+    lockstep: false             # the robot does not wait: 1 kHz deadlines whatever arrives
 # gait_library_node: without the simulator nothing publishes /terrain/stones, so the stones' x
 # come from a course file: the paper's hardware experiment (config/courses/experiment_box.yaml).
 gait_library_node:

@@ -9,10 +9,14 @@ pd_node:
     robot_port: 8007           # its UDP port
     local_port: 0              # UDP port this node binds; 0 = any free port
     dtau_timeout_s: 0.1        # drop an MPC torque older than this and run PD + feed-forward alone
-    publish_decimation: 10     # publish ROS state topics every N-th loop tick (100 Hz at 1 kHz)
+    publish_decimation: 10     # publish /a1/odom, /a1/contacts, /joint_states every N-th loop tick (100 Hz at 1 kHz)
     state_timeout_s: 0.02      # no valid LowState this long (wall clock) while torque is commanded -> damping, latched
     damping_kd_nm_s_per_rad: 2.0   # the damping command's velocity gain (inactive, estop, tripped)
     position_protect_margin_rad: -0.15  # PositionProtect margin inside the ranges; < 0: beyond (jumps press the front calves 0.05 rad past their stop)
     power_limit_w: 3000.0      # PowerProtect limit on sum |tauEst dq| (the SDK's formula caps at 1 kW; a jump needs ~1.8 kW)
     power_protect_ticks: 5     # net ticks over the power limit that trip it (the SDK's)
     stand_up_speed_rad_s: 0.5  # stand-up ramp speed of the joint that moves most
+    tracker_state_decimation: 2  # publish /jump/tracker_state every N-th tick (500 Hz) and at each segment start
+    lockstep: true             # wait for each command's LowState before the next tick (the simulator); hardware.yaml: false
+    arm_on_start: false        # configure and activate at startup (a1-jump run activates through the lifecycle instead)
+    state_source: estimator    # estimator (the robot's own) or ground_truth (/a1/ground_truth/odom; simulation, comparison only)

@@ -1,7 +1,10 @@
 """The gait library node as a process: references over DDS, height-blind, and its stop policy.
 
-The test plays the simulator's part: it publishes ``/terrain/stones`` (latched CUBE markers, with
-heights) and ``/a1/odom``, and records ``/jump/reference`` and ``/jump/planner_events``.
+The test plays the simulator's and pd_node's parts: it publishes ``/terrain/stones`` (latched CUBE
+markers, with heights) and ``/jump/tracker_state`` (a loop that is active and standing on the
+first stone, then one that takes each reference at once and is past its take-off, so the node
+releases the next one straight away), and records ``/jump/reference`` and
+``/jump/planner_events``.
 """
 
 import itertools
@@ -25,11 +28,10 @@ DEADLINE_S = 40.0
 
 
 class CourseClient:
-    """Publishes stones and odometry, collects references and events (own rclpy context)."""
+    """Publishes stones and tracker states, collects references and events (own rclpy context)."""
 
     def __init__(self, domain_id, course):
         import rclpy
-        from nav_msgs.msg import Odometry
         from std_msgs.msg import Float64MultiArray, String
         from visualization_msgs.msg import Marker, MarkerArray
 
@@ -51,10 +53,10 @@ class CourseClient:
         self.node.create_publisher(
             MarkerArray, interfaces.TERRAIN_STONES.name, qos_profile(interfaces.TERRAIN_STONES)
         ).publish(markers)
-        self.odom_pub = self.node.create_publisher(
-            Odometry, interfaces.A1_ODOM.name, qos_profile(interfaces.A1_ODOM))
-        self.odom = Odometry()
-        self.odom.pose.pose.position.x = course.stones(SPAN)[0].center_x_m
+        self.tracker_pub = self.node.create_publisher(
+            Float64MultiArray, interfaces.JUMP_TRACKER_STATE.name,
+            qos_profile(interfaces.JUMP_TRACKER_STATE))
+        self.trunk_x_m = course.stones(SPAN)[0].center_x_m
         self.node.create_subscription(
             Float64MultiArray, interfaces.JUMP_REFERENCE.name, self.references.append,
             qos_profile(interfaces.JUMP_REFERENCE))
@@ -66,12 +68,30 @@ class CourseClient:
         executor = self.rclpy.executors.SingleThreadedExecutor(context=self.context)
         executor.add_node(self.node)
         deadline = time.monotonic() + DEADLINE_S
+        stamp = 0.0
         while not done() and time.monotonic() < deadline:
-            self.odom_pub.publish(self.odom)
+            stamp += 0.02
+            self.tracker_pub.publish(self.tracker_state(stamp))
             executor.spin_once(timeout_sec=0.02)
             if process.process.poll() is not None:
                 pytest.fail(f"node exited:\n{process.output()}")
         executor.shutdown()
+
+    def tracker_state(self, stamp_s):
+        """A loop standing on the first stone until the first reference, then one that has
+        taken every reference and is past the take-off of the last."""
+        from a1_robot.ros.arrays import channels_message
+
+        taken = len(self.references)
+        q = np.zeros(7)
+        q[0] = self.trunk_x_m
+        state = interfaces.TrackerState(
+            stamp_s=stamp_s, loop_mode="active", state_valid=True,
+            phase="jumping" if taken else "waiting", segments_received=taken,
+            pending_segments=0, serial=taken - 1, jump_index=max(taken - 1, 0), kind="periodic",
+            nominal_start_s=0.0, time_in_segment_s=1.0, takeoff_time_s=0.5, support_z_m=0.0,
+            mpc_active=False, contact_front=False, contact_rear=False, q=q, v=np.zeros(7))
+        return channels_message(interfaces.TRACKER_STATE_LAYOUT, state.to_array())
 
     def decoded(self):
         out = []
@@ -124,7 +144,7 @@ def test_references_ignore_stone_heights(node_runner, tmp_path, ros_domain_id):
             assert ha[key] == hb[key]
         np.testing.assert_array_equal(sa, sb)
     assert [h["distance_m"] for h, _ in a] == pytest.approx([0.67, 0.78, 0.71, 0.71])
-    # Consecutive segments are chained in time (start times differ between runs: wall clock).
+    # Consecutive segments are chained in time (start times: the test's tracker clock).
     for (h0, s0), (h1, _) in itertools.pairwise(a):
         assert h1["start_time_s"] == pytest.approx(h0["start_time_s"] + s0[-1, 0], abs=1e-6)
 
@@ -152,7 +172,7 @@ def test_hardware_mode_reads_the_stones_from_a_course_file(node_runner, tmp_path
         tmp_path, "gait_library_node")
     # No stones on /terrain/stones this time: an empty course for the client's marker topic.
     client = CourseClient(ros_domain_id, course_from_mapping({"distances_m": [0.7]}, "none"))
-    client.odom.pose.pose.position.x = 0.0
+    client.trunk_x_m = 0.0
     try:
         client.spin_until(lambda: len(client.references) >= 3, started)
         refs = client.decoded()
@@ -175,7 +195,7 @@ def test_the_hardware_graph_gives_the_node_its_course(node_runner, tmp_path, ros
          "-p", "start_delay_s:=0.2"],
         tmp_path, "gait_library_node")
     client = CourseClient(ros_domain_id, course_from_mapping({"distances_m": [0.7]}, "none"))
-    client.odom.pose.pose.position.x = 0.0
+    client.trunk_x_m = 0.0
     try:
         client.spin_until(lambda: is_stop(client), started)
         refs = client.decoded()

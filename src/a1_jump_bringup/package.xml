@@ -12,6 +12,10 @@
   <exec_depend>jump_mpc</exec_depend>
   <exec_depend>joint_pd_bridge</exec_depend>
   <exec_depend>a1_sim_bridge</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>python3-mujoco-pip</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>

@@ -13,6 +13,8 @@
   <exec_depend>example-robot-data</exec_depend>
   <exec_depend>python3-casadi-pip</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
 

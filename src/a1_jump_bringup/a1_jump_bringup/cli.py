@@ -17,7 +17,9 @@ import sys
 
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     # name: (module, one-line help)
+    "run": ("a1_jump_bringup.run_cli", "run a course: the node graph (default) or headless"),
     "launch": ("a1_jump_bringup.runner", "start a node graph (sim, hardware) like its launch file"),
+    "lifecycle": ("a1_jump_bringup.lifecycle_cli", "get or change a managed node's state"),
     "sim-course": ("a1_jump_bringup.sim_course", "simulate a course, hold the stance"),
     "harness": ("a1_jump_bringup.harness_cli", "run a course closed loop in the lockstep harness"),
     "trajopt": ("jump_planner.trajopt_cli", "optimize periodic/start/stop jumps, write gait files"),

@@ -46,11 +46,14 @@ class Graph:
     nodes: tuple[GraphNode, ...]
 
 
+SIM_TIME = "sim_time.yaml"
+"""``use_sim_time: true`` for every node but the simulator, which publishes ``/clock``."""
 SIM_NODE = GraphNode("a1_sim_bridge", "sim_node")
-PD_NODE = GraphNode("joint_pd_bridge", "pd_node")
+PD_NODE = GraphNode("joint_pd_bridge", "pd_node", params_files=(SIM_TIME,))
 PD_NODE_HARDWARE = GraphNode("joint_pd_bridge", "pd_node", params_files=("hardware.yaml",))
 MPC_NODE = GraphNode("jump_mpc", "mpc_node")
-GAIT_LIBRARY_NODE = GraphNode("jump_planner", "gait_library_node")
+MPC_NODE_SIM = GraphNode("jump_mpc", "mpc_node", params_files=(SIM_TIME,))
+GAIT_LIBRARY_NODE = GraphNode("jump_planner", "gait_library_node", params_files=(SIM_TIME,))
 GAIT_LIBRARY_NODE_HARDWARE = GraphNode(
     "jump_planner", "gait_library_node", params_files=("hardware.yaml",)
 )
@@ -62,7 +65,7 @@ GRAPHS: dict[str, Graph] = {
         Graph(
             "sim",
             "MuJoCo A1 on the stones behind the UDP protocol on loopback, and the controllers",
-            (SIM_NODE, PD_NODE, MPC_NODE, GAIT_LIBRARY_NODE),
+            (SIM_NODE, PD_NODE, MPC_NODE_SIM, GAIT_LIBRARY_NODE),
         ),
         Graph(
             "hardware",
@@ -105,3 +108,35 @@ def ros_arguments(params_files: list[Path]) -> list[str]:
     for path in params_files:
         arguments += ["--params-file", str(path)]
     return ["--ros-args", *arguments] if arguments else []
+
+
+def node_parameter_names(node: GraphNode, config_directory: Path) -> set[str]:
+    """Return the parameters ``node`` declares (its defaults file ``<executable>.yaml``)."""
+    from a1_robot.param_schema import load_param_file
+
+    return set(load_param_file(config_directory / f"{node.executable}.yaml", node.executable))
+
+
+def parameter_overrides(
+    graph: Graph, config_directory: Path, arguments: dict[str, str]
+) -> dict[str, list[str]]:
+    """Return each node's ``-p name:=value`` overrides for ``name:=value`` launch arguments.
+
+    As ``ros2 launch <graph>.launch.py name:=value`` does with the launch files: an argument goes
+    to every node of the graph that declares a parameter of that name.
+
+    Raises:
+        KeyError: an argument no node of the graph declares; the message lists what they do.
+    """
+    declared = {node.name: node_parameter_names(node, config_directory) for node in graph.nodes}
+    unknown = sorted(name for name in arguments
+                     if not any(name in names for names in declared.values()))
+    if unknown:
+        known = sorted(set().union(*declared.values()))
+        raise KeyError(f"no node of graph {graph.name!r} declares {unknown}; they declare "
+                       f"{known}")
+    return {
+        node: [item for name, value in arguments.items() if name in names
+               for item in ("-p", f"{name}:={value}")]
+        for node, names in declared.items()
+    }

@@ -27,7 +27,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TextIO
 
-from a1_jump_bringup.graphs import GRAPHS, Graph, get_graph, params_file_paths, ros_arguments
+from a1_jump_bringup.graphs import (
+    GRAPHS,
+    Graph,
+    get_graph,
+    parameter_overrides,
+    params_file_paths,
+    ros_arguments,
+)
 
 STOP_GRACE_S = 5.0
 """Time each stop step (SIGINT, then SIGTERM) gets before the next, harsher one [s]."""
@@ -69,22 +76,33 @@ def executable_path(package: str, executable: str) -> Path:
 
 
 def graph_children(
-    graph: Graph, config_directory: Path, extra_params_file: Path | None = None
+    graph: Graph,
+    config_directory: Path,
+    extra_params_file: Path | None = None,
+    arguments: dict[str, str] | None = None,
 ) -> list[ChildSpec]:
     """Return the command line of each node of ``graph`` (the launch files' equivalent).
 
+    ``arguments`` are ``name:=value`` launch arguments: each goes as ``-p name:=value`` to every
+    node declaring that parameter (:func:`a1_jump_bringup.graphs.parameter_overrides`).
+
     Raises:
         FileNotFoundError: an executable or a parameter file is missing.
+        KeyError: an argument no node declares.
     """
+    overrides = parameter_overrides(graph, config_directory, arguments or {})
     children = []
     for node in graph.nodes:
         files = params_file_paths(node, config_directory, extra_params_file)
-        argv = [str(executable_path(node.package, node.executable)), *ros_arguments(files)]
+        ros_args = ros_arguments(files)
+        if overrides[node.name]:
+            ros_args = (ros_args or ["--ros-args"]) + overrides[node.name]
+        argv = [str(executable_path(node.package, node.executable)), *ros_args]
         children.append(ChildSpec(node.name, tuple(argv)))
     return children
 
 
-class _Child:
+class Child:
     """A running child process and the thread that prefixes its output."""
 
     def __init__(self, spec: ChildSpec, out: TextIO, out_lock: threading.Lock) -> None:
@@ -120,7 +138,8 @@ class _Child:
         self._reader.join(timeout=1.0)
 
 
-def _status(returncode: int) -> int:
+def exit_status(returncode: int) -> int:
+    """Return a child's exit status as a shell reports it (killed by signal N: 128 + N)."""
     return 128 - returncode if returncode < 0 else returncode
 
 
@@ -142,16 +161,16 @@ def run_children(
         stop_requested.set()
 
     previous = {s: signal.signal(s, request_stop) for s in (signal.SIGINT, signal.SIGTERM)}
-    children: list[_Child] = []
-    first_ended: _Child | None = None
+    children: list[Child] = []
+    first_ended: Child | None = None
     try:
         for spec in specs:
-            children.append(_Child(spec, out, out_lock))
+            children.append(Child(spec, out, out_lock))
         while not stop_requested.is_set() and first_ended is None:
             first_ended = next((c for c in children if c.process.poll() is not None), None)
             time.sleep(POLL_PERIOD_S)
     finally:
-        _stop_all(children, stop_grace_s)
+        stop_children(children, stop_grace_s)
         for signum, handler in previous.items():
             signal.signal(signum, handler)
     ordered = ([first_ended] if first_ended else []) + [c for c in children if c is not first_ended]
@@ -161,11 +180,12 @@ def run_children(
         for child in ordered:
             out.write(f"[runner] {child.spec.name} exited with {child.process.returncode}\n")
         out.flush()
-    statuses = [_status(c.process.returncode) for c in ordered]
+    statuses = [exit_status(c.process.returncode) for c in ordered]
     return next((s for s in statuses if s != 0), 0)
 
 
-def _stop_all(children: list[_Child], grace_s: float) -> None:
+def stop_children(children: list[Child], grace_s: float) -> None:
+    """Stop every child still running: SIGINT, then SIGTERM, then SIGKILL, ``grace_s`` apart."""
     for signum in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
         running = [c for c in children if c.process.poll() is None]
         if not running:
@@ -190,17 +210,40 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--dry-run", action="store_true", help="print the command lines instead of running them"
     )
+    parser.add_argument(
+        "arguments", nargs="*", metavar="name:=value",
+        help="launch arguments, as ros2 launch takes them: params_file:=FILE, or a parameter "
+             "given to every node that declares it (course_file:=case2)",
+    )
+
+
+def launch_arguments(items: list[str]) -> dict[str, str]:
+    """Parse ``name:=value`` items (ros2 launch's syntax).
+
+    Raises:
+        ValueError: an item without ``:=`` or with an empty name.
+    """
+    parsed = {}
+    for item in items:
+        name, sep, value = item.partition(":=")
+        if not sep or not name:
+            raise ValueError(f"launch argument {item!r} is not name:=value")
+        parsed[name] = value
+    return parsed
 
 
 def run(args: argparse.Namespace) -> int:
     """Start the chosen graph and return its exit status (see the module docstring)."""
     from a1_robot.config_paths import config_dir
 
-    extra = args.params_file.resolve() if args.params_file is not None else None
     try:
-        children = graph_children(get_graph(args.graph), config_dir(), extra)
-    except FileNotFoundError as error:
-        print(f"a1-jump launch: {error}", file=sys.stderr)
+        arguments = launch_arguments(args.arguments)
+        params_file = arguments.pop("params_file", None)
+        extra = args.params_file or (Path(params_file) if params_file else None)
+        children = graph_children(get_graph(args.graph), config_dir(),
+                                  extra.resolve() if extra is not None else None, arguments)
+    except (FileNotFoundError, KeyError, ValueError) as error:
+        print(f"a1-jump launch: {error.args[0]}", file=sys.stderr)
         return 2
     if args.dry_run:
         for child in children:

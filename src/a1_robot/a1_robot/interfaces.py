@@ -285,11 +285,16 @@ JUMP_MPC_TORQUE = Topic(
     "The MPC's torque correction (eq. 7), stamped on the robot clock with the segment serial "
     "it was solved for; layout MPC_TORQUE_LAYOUT.",
 )
+EVALUATION_SUMMARY = Topic(
+    "/evaluation/summary", "std_msgs/msg/String", QosKind.LATCHED,
+    "Simulator only, for evaluation; controllers must not read it: the run as judged from the "
+    "ground truth (JSON: jumps, landings, body contacts, torque, drift, falls).",
+)
 
 ALL_TOPICS: tuple[Topic, ...] = (
     GROUND_TRUTH_ODOM, TERRAIN_STONES, TERRAIN_TRUE_COURSE, DIAGNOSTICS, CLOCK,
     A1_ODOM, A1_CONTACTS, JOINT_STATES, A1_ESTOP, JUMP_TRACKER_STATE, JUMP_MPC_TORQUE,
-    JUMP_REFERENCE, JUMP_PLANNER_EVENTS,
+    JUMP_REFERENCE, JUMP_PLANNER_EVENTS, EVALUATION_SUMMARY,
 )
 """Every topic of the graph; modules that add topics append them here (keep it the only list)."""
 

@@ -35,3 +35,13 @@ def rpy_from_quaternion(quaternion_wxyz: Sequence[float] | np.ndarray) -> np.nda
     """Return ``[roll, pitch, yaw]`` (3,) [rad]."""
     return np.array([roll_from_quaternion(quaternion_wxyz), pitch_from_quaternion(quaternion_wxyz),
                      yaw_from_quaternion(quaternion_wxyz)])
+
+
+def rotation_from_quaternion(quaternion_wxyz: Sequence[float] | np.ndarray) -> np.ndarray:
+    """Return the (3, 3) rotation (body to world) of a unit quaternion (w, x, y, z)."""
+    w, x, y, z = (float(c) for c in quaternion_wxyz)
+    return np.array([
+        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
+        [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
+        [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)],
+    ])

@@ -57,7 +57,7 @@ REAR_LEGS = [i for i, leg in enumerate(LEGS_SDK) if leg[0] == "R"]
 _PITCH = JUMP_REFERENCE_CHANNELS.index("pitch_rad")
 
 
-@dataclass
+@dataclass(eq=False)
 class JumpRecord:
     """One jump from stone ``from_stone`` to ``from_stone + 1`` (world x, m).
 
@@ -180,8 +180,10 @@ class RunJudge:
         self._current: JumpRecord | None = None
         self._landing: list[JumpRecord] = []
         self._lowest_top_m = min(s.top_z_m for s in self.stones)
-        self._body_geoms = frozenset(int(g) for g in sim.body_geom_ids)
-        self._terrain_geoms = frozenset(int(g) for g in sim.terrain_geom_ids)
+        self._is_body = np.zeros(sim.model.ngeom, dtype=bool)
+        self._is_body[list(sim.body_geom_ids)] = True
+        self._is_terrain = np.zeros(sim.model.ngeom, dtype=bool)
+        self._is_terrain[list(sim.terrain_geom_ids)] = True
         self._foot_of_body = {int(sim.model.geom_bodyid[g]): int(g)
                               for g in sim.foot_geom_ids_sdk_legs}
 
@@ -235,6 +237,11 @@ class RunJudge:
         if self.fallen is None and trunk_z < self._lowest_top_m + FALLEN_TRUNK_HEIGHT_M:
             self.fallen = f"fallen: trunk at z = {trunk_z:.3f} m"
         return self.fallen
+
+    def jump_dicts(self) -> list[dict[str, object]]:
+        """Every jump record as data, with ``final``: no foot of it can still land."""
+        landing = {id(jump) for jump in self._landing}
+        return [{**jump.to_dict(), "final": id(jump) not in landing} for jump in self.jumps]
 
     def standing_on_last_stone(self) -> bool:
         """Whether all four feet are on the last stone, the trunk up and still."""
@@ -292,19 +299,21 @@ class RunJudge:
     def _body_contacts(self, current: JumpRecord) -> None:
         """Add this step's non-foot robot-terrain contacts to the jump (calf tips apart)."""
         sim, data = self.sim, self.core.data
+        if data.ncon == 0:
+            return
+        pairs = np.asarray(data.contact.geom)[: data.ncon]
+        first, second = pairs[:, 0], pairs[:, 1]
+        hits = np.flatnonzero((self._is_body[second] & self._is_terrain[first])
+                              | (self._is_body[first] & self._is_terrain[second]))
         model = sim.model
-        for contact in data.contact[: data.ncon]:
-            first, second = int(contact.geom[0]), int(contact.geom[1])
-            if second in self._body_geoms and first in self._terrain_geoms:
-                geom = second
-            elif first in self._body_geoms and second in self._terrain_geoms:
-                geom = first
-            else:
-                continue
+        for index in hits:
+            a, b = int(first[index]), int(second[index])
+            geom = b if self._is_body[b] else a
             name = model.geom(geom).name
             foot = self._foot_of_body.get(int(model.geom_bodyid[geom]))
+            position = data.contact[int(index)].pos
             if foot is not None and np.linalg.norm(
-                contact.pos - data.geom_xpos[foot]
+                position - data.geom_xpos[foot]
             ) <= CALF_TIP_RADIUS_M:
                 current.calf_tip_contacts.add(name)
             else:

@@ -10,7 +10,7 @@ lockstep never waits on DDS. ROS is only for evaluation and monitoring:
   (``child_frame_id``): the velocity of the trunk origin and the angular velocity, both
   expressed in the trunk's axes (rotate by the pose's orientation for world-frame values).
   Sampled by the UDP thread every ``1 / odom_rate_hz`` of simulated time, stamped with the
-  wall clock of that step, published by a ROS timer every :data:`ODOM_PUBLISH_PERIOD_S`;
+  simulated time of that step, published by a ROS timer every :data:`ODOM_PUBLISH_PERIOD_S`;
   reliable, keep-last with the topic's QoS depth (50 in ``a1_robot.interfaces``). The node
   buffers at most that depth between two timer ticks (a longer burst would overflow the
   writer's history anyway), so no sample is lost while the timer keeps its period and
@@ -19,6 +19,14 @@ lockstep never waits on DDS. ROS is only for evaluation and monitoring:
   about 16 times real time on the development machine, the UDP lockstep slower). Beyond that
   the oldest samples are dropped, counted (``odom_dropped``) and reported (WARN); a
   subscriber that falls more than the depth behind loses samples too (keep-last).
+- ``/clock`` (rosgraph_msgs/Clock): simulated time, published with the odometry every
+  :data:`ODOM_PUBLISH_PERIOD_S` of wall time; the graph's other nodes run with
+  ``use_sim_time``. Every stamp this node writes is simulated time.
+- ``/evaluation/summary`` (std_msgs/String, latched, JSON): the run as
+  :class:`~a1_sim_bridge.run_judge.RunJudge` judges it from MuJoCo's truth after every step,
+  fed by ``/jump/tracker_state`` and ``/jump/reference`` (which segment the loop follows, the
+  reference pitch): jumps, landings, body contacts, torque, drift, falls; republished when it
+  changes. ``a1-jump run`` reads it; evaluation only, controllers never do.
 - ``/terrain/stones`` (visualization_msgs/MarkerArray, latched): one CUBE per stone column.
 - ``/terrain/true_course`` (std_msgs/String, latched): the course as built, JSON; evaluation only.
 - ``/diagnostics`` (diagnostic_msgs/DiagnosticArray): steps, dropped frames by reason, receive
@@ -44,9 +52,9 @@ from __future__ import annotations
 
 import collections
 import json
+import math
 import os
 import sys
-import time
 from collections.abc import Callable
 
 import mujoco
@@ -54,9 +62,11 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from std_msgs.msg import String
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64MultiArray, String
 from visualization_msgs.msg import Marker, MarkerArray
 
+from a1_robot import interfaces
 from a1_robot.course import CourseError, load_course, resolve_course_path
 from a1_robot.interfaces import (
     BASE_FRAME,
@@ -68,11 +78,13 @@ from a1_robot.interfaces import (
 )
 from a1_robot.param_schema import ParamValue, ipv4_address_problem
 from a1_robot.robot_description import VARIANTS
+from a1_robot.ros.arrays import channels_of, multi_array_parts
 from a1_robot.ros.node_main import run_node
 from a1_robot.ros.params import ParameterConfigError, ParamSpec, declare_node_parameters
 from a1_robot.ros.qos import qos_profile
-from a1_robot.ros.topics import create_publisher
+from a1_robot.ros.topics import create_publisher, create_subscription
 from a1_sim_bridge.mujoco_model import STONE_RGBA, TIMESTEP_S, build_sim_model
+from a1_sim_bridge.run_judge import RunJudge
 from a1_sim_bridge.sim_core import GroundTruth, SimCore, SimHealth, StoneBox, true_course
 from a1_sim_bridge.state_mirror import StateMirror
 from a1_sim_bridge.udp_server import LockstepUdpServer, ServerCounters
@@ -83,6 +95,8 @@ VIEWER_RATE_HZ = 30.0
 ODOM_PUBLISH_PERIOD_S = 0.01
 """Wall-clock period of the timer that publishes the buffered ground-truth samples; at most the
 odometry topic's QoS depth is buffered in between (module docstring)."""
+EVALUATION_PERIOD_S = 0.25
+"""Wall-clock period of the check whether ``/evaluation/summary`` changed."""
 DIAGNOSTIC_NAME = "sim_node: A1 low-level UDP lockstep"
 DIAGNOSTIC_HARDWARE_ID = "mujoco_a1"
 GIL_SWITCH_INTERVAL_S = 0.0002
@@ -177,6 +191,22 @@ def odometry_message(truth: GroundTruth, stamp_ns: int) -> Odometry:
     twist.linear.x, twist.linear.y, twist.linear.z = (float(v) for v in linear)
     twist.angular.x, twist.angular.y, twist.angular.z = (float(v) for v in angular)
     return msg
+
+
+def evaluation_summary(judge: RunJudge, core: SimCore) -> dict[str, object]:
+    """Return the judge's view of the run now (``/evaluation/summary``'s JSON; time-free)."""
+    return {
+        "jumps": judge.jump_dicts(),
+        "max_abs_law_nm": judge.max_abs_law_nm,
+        "saturated_fraction": judge.saturated_fraction,
+        "lateral_drift_m": judge.max_lateral_m,
+        "pitch_rmse_rad": judge.pitch_rmse_rad if math.isfinite(judge.pitch_rmse_rad) else None,
+        "fallen": judge.fallen,
+        "fault": core.fault,
+        "run_ended_s": judge.run_ended_s,
+        "standing_on_last_stone": judge.standing_on_last_stone(),
+        "jumps_planned": len(judge.stones) - 1,
+    }
 
 
 def stone_markers(boxes: tuple[StoneBox, ...], stamp_ns: int) -> MarkerArray:
@@ -325,14 +355,21 @@ class SimNode(Node):
         self._odom_dropped = 0
         """Samples dropped from the full buffer (module docstring); under the server lock."""
 
+        self._judge = RunJudge(sim, self._core)
+        self._evaluation_text = ""
         self._odom_pub = create_publisher(self, GROUND_TRUTH_ODOM)
+        self._clock_pub = create_publisher(self, interfaces.CLOCK)
+        self._evaluation_pub = create_publisher(self, interfaces.EVALUATION_SUMMARY)
+        create_subscription(self, interfaces.JUMP_TRACKER_STATE, self._on_tracker_state)
+        create_subscription(self, interfaces.JUMP_REFERENCE, self._on_reference)
         self._diagnostics_pub = create_publisher(self, DIAGNOSTICS)
         stones_pub = create_publisher(self, TERRAIN_STONES)
         course_pub = create_publisher(self, TERRAIN_TRUE_COURSE)
-        now_ns = time.time_ns()
+        now_ns = self._sim_time_ns()
         stones_pub.publish(stone_markers(self._core.stone_boxes(), now_ns))
         course_pub.publish(String(data=json.dumps(true_course(sim))))
         self._odom_samples.append((now_ns, self._core.ground_truth()))
+        self._clock_pub.publish(Clock(clock=_stamp(now_ns)))
 
         try:
             self._server = LockstepUdpServer(
@@ -360,6 +397,7 @@ class SimNode(Node):
         # DDS or for these callbacks. What the two threads share (the core, the odometry
         # buffer) is touched only under the server lock, and only for copies.
         self.create_timer(ODOM_PUBLISH_PERIOD_S, self._publish_odom)
+        self.create_timer(EVALUATION_PERIOD_S, self._publish_evaluation)
         self.create_timer(1.0 / float(p["diagnostics_rate_hz"]), self._publish_diagnostics)
         if p["viewer"]:
             self._open_viewer()
@@ -375,12 +413,16 @@ class SimNode(Node):
         """MuJoCo's warning handler (any thread, usually the UDP one inside a step)."""
         self.get_logger().warning(f"MuJoCo: {text}")
 
+    def _sim_time_ns(self) -> int:
+        return round(self._core.sim_time_s * 1e9)
+
     def _on_step(self, core: SimCore) -> None:
-        """In the UDP thread, under the server lock: sample the ground truth every N steps."""
+        """In the UDP thread, under the server lock: judge the step; sample the ground truth."""
+        self._judge.after_step()
         if core.steps % self._decimation == 0:
             if len(self._odom_samples) == self._odom_samples.maxlen:
                 self._odom_dropped += 1  # the append below drops the oldest
-            self._odom_samples.append((time.time_ns(), core.ground_truth()))
+            self._odom_samples.append((self._sim_time_ns(), core.ground_truth()))
 
     def _publish_odom(self) -> None:
         if self._server is None:
@@ -388,8 +430,42 @@ class SimNode(Node):
         with self._server.lock:
             samples = list(self._odom_samples)
             self._odom_samples.clear()
+            now_ns = self._sim_time_ns()
+        self._clock_pub.publish(Clock(clock=_stamp(now_ns)))
         for stamp_ns, truth in samples:
             self._odom_pub.publish(odometry_message(truth, stamp_ns))
+
+    def _on_tracker_state(self, msg: Float64MultiArray) -> None:
+        try:
+            tracker = interfaces.TrackerState.from_array(
+                channels_of(interfaces.TRACKER_STATE_LAYOUT, msg))
+        except interfaces.ArrayLayoutError:
+            return  # pd_node's; nothing here to judge it by
+        if self._server is not None:
+            with self._server.lock:
+                self._judge.observe(tracker)
+
+    def _on_reference(self, msg: Float64MultiArray) -> None:
+        try:
+            header, samples = interfaces.decode_jump_reference(*multi_array_parts(msg))
+            key = (int(header["jump_index"]),
+                   interfaces.JUMP_REFERENCE_KINDS[int(header["kind"])])
+        except (interfaces.ArrayLayoutError, IndexError, ValueError):
+            return
+        if self._server is not None:
+            with self._server.lock:
+                self._judge.add_reference(key, samples)
+
+    def _publish_evaluation(self) -> None:
+        """Publish the judge's view of the run when it changed (latched)."""
+        if self._server is None:
+            return
+        with self._server.lock:
+            summary = evaluation_summary(self._judge, self._core)
+        text = json.dumps(summary, sort_keys=True)
+        if text != self._evaluation_text:
+            self._evaluation_text = text
+            self._evaluation_pub.publish(String(data=text))
 
     def _publish_diagnostics(self) -> None:
         if self._server is None:

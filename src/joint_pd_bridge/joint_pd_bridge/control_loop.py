@@ -241,6 +241,10 @@ class ControlLoop:
         """Damping from the next tick, latched: only a new loop (reconfigure) leaves it."""
         self._pending_mode = ESTOPPED
 
+    def damping_cmd(self) -> LowCmd:
+        """The damping command of these settings (what the node sends when it stops)."""
+        return self._damping
+
     def expected_contact(self) -> tuple[bool, bool]:
         """The reference's ``(front, rear)`` stance expectation now, for the state estimator."""
         return expected_pair_contact(self.controller.tracker, self._now_s)
