@@ -22,11 +22,12 @@ command, up to ``state_timeout_s``: a loop slower than 1 ms then slows simulated
 commanding stale states, and never runs faster than the deadlines; without it (the robot) a
 tick takes whatever arrived, and a tick without a new LowState holds the previous command.
 Subscription callbacks (the executor thread) only decode and hand over the newest reference and
-correction (one reference each: an attribute swap under the GIL) and queue transitions. The loop thread publishes the tracker
-state (every ``tracker_state_decimation`` ticks and at each segment start) and the state topics
-(every ``publish_decimation`` ticks, one topic per tick in turn), after the command is sent, so
-publishing never delays a command. Timing (period, compute: receive to send) goes to
-``/diagnostics`` once a second, with every safety event's count.
+correction (one reference each: an attribute swap under the GIL) and queue transitions. The
+loop thread publishes the tracker state (every ``tracker_state_decimation`` ticks and at each
+segment start) and the state topics (every ``publish_decimation`` ticks, one topic per tick in
+turn), after the command is sent, so publishing never delays a command. Timing (period; compute:
+LowState received to command sent) goes to ``/diagnostics`` once a second, with every safety
+event's count.
 
 Clock: with ``use_sim_time`` (the simulator's graph) robot time is the LowState tick itself,
 which is simulated time; on hardware the tick is offset to the ROS clock at the first LowState.
