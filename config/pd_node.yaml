@@ -18,5 +18,6 @@ pd_node:
     stand_up_speed_rad_s: 0.5  # stand-up ramp speed of the joint that moves most
     tracker_state_decimation: 2  # publish /jump/tracker_state every N-th tick (500 Hz) and at each segment start
     lockstep: true             # wait for each command's LowState before the next tick (the simulator); hardware.yaml: false
+    lockstep_timeout_s: 1.0    # with lockstep, the watchdog's timeout instead: simulated time waits for a late answer
     arm_on_start: false        # configure and activate at startup (a1-jump run activates through the lifecycle instead)
     state_source: estimator    # estimator (the robot's own) or ground_truth (/a1/ground_truth/odom; simulation, comparison only)

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Set up if needed, then run the main job: the simulated stepping-stone run of Case I.
+# Set up if needed, then run the main job: Case I on the stepping stones in the node graph
+# (sim_node, pd_node, mpc_node, gait_library_node as separate processes; `a1-jump run`).
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 bash scripts/setup.sh
-exec .venv/bin/a1-jump sim-course --course config/courses/case1.yaml "$@"
+exec .venv/bin/a1-jump run --course config/courses/case1.yaml "$@"

@@ -142,6 +142,8 @@ class GraphRun:
         self.log_dir = log_dir or Path(tempfile.mkdtemp(prefix="a1-jump-run-"))
         self.out = out or sys.stdout
         self.udp_port = free_udp_port()
+        self.jumps: list[dict] = []
+        """The judge's per-jump records at the end of :meth:`run`."""
 
     def node_arguments(self) -> dict[str, list[str]]:
         """Return each node's extra ``-p`` overrides for this run."""
@@ -196,6 +198,7 @@ class GraphRun:
         failures += [f"{name} exited with status {status}"
                      for name, status in statuses.items() if status != 0]
         print(f"exit statuses: {statuses}", file=self.out)
+        self.jumps = (outcome.evaluation or {}).get("jumps", [])
         return outcome.summary(self, failures)
 
 

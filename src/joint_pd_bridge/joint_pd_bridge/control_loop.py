@@ -19,9 +19,10 @@ lockstep harness runs the same object after every MuJoCo step. One tick:
      stance of ``config/robot.yaml`` at ``stand_up_speed_rad_s`` on the joint that moves most,
      the gravity feed-forward ramping in with them; then ``active``, once the state is trusted;
    - ``active``: the newest reference segment is queued if it is new (a segment planned before
-     this activation is refused), the jump controller observes the state (touchdowns) and
-     commands with the newest MPC correction; a state it cannot trust means the controller's
-     fallback (stance PD) for that tick.
+     this activation is refused: each activation starts a new run, with a new segment
+     tracker), the jump controller observes the state (touchdowns) and commands with the
+     newest MPC correction; a state it cannot trust means the controller's fallback (stance
+     PD) for that tick.
 
 6. The command is checked finite before it is returned (damping otherwise).
 
@@ -55,7 +56,7 @@ from joint_pd_bridge.safety import (
     damping_lowcmd,
     lowcmd_is_finite,
 )
-from joint_pd_bridge.segment_tracker import JumpSegment, TrackerPhase
+from joint_pd_bridge.segment_tracker import JumpSegment, SegmentTracker, TrackerPhase
 
 TICK_WRAP_US = 2**32
 """The LowState tick is a u32 of microseconds: it wraps every 71.6 minutes."""
@@ -331,6 +332,8 @@ class ControlLoop:
         self._stand_up_duration_s = float(
             np.max(np.abs(self._stance_q - start)) / self.settings.stand_up_speed_rad_s)
         self._activated_at_s = self._now_s
+        # A new activation is a new run: nothing of a segment followed before it goes on.
+        self.controller.tracker = SegmentTracker(self.controller.tracker.min_airborne_s)
         self._position_protect.reset()
         self._power_protect.reset()
         self.mode = STANDING_UP

@@ -35,6 +35,7 @@ which is simulated time; on hardware the tick is offset to the ROS clock at the 
 
 from __future__ import annotations
 
+import dataclasses
 import queue
 import sys
 import threading
@@ -158,6 +159,11 @@ PARAM_SPECS: dict[str, ParamSpec] = {
         "stand-up ramp speed of the joint that moves most [rad/s]", read_only=True,
         min_value=0.05, max_value=5.0,
     ),
+    "lockstep_timeout_s": ParamSpec(
+        "with lockstep: no LowState this long [s] means the simulator is gone (damping, "
+        "latched); a late answer is no stale state there, simulated time waits for it",
+        read_only=True, min_value=0.002, max_value=10.0,
+    ),
     "arm_on_start": ParamSpec("configure and activate at startup", read_only=True),
     "lockstep": ParamSpec(
         "wait for each command's LowState before the next tick (the simulator, which steps "
@@ -274,6 +280,7 @@ class PdNode(LifecycleNode):
             self._loop = None
             return TransitionCallbackReturn.FAILURE
         self._reference = self._correction = None
+        self._timing = LoopTiming()
         self._estop_requested_tick = self._estop_latency_ticks = None
         self._stop.clear()
         self._thread = threading.Thread(target=self._run_loop, name="pd_loop", daemon=True)
@@ -312,6 +319,9 @@ class PdNode(LifecycleNode):
         robot = load_robot_config()
         model = PlanarModel()
         settings = LoopSettings.from_params(self.params)
+        if self.params["lockstep"]:
+            settings = dataclasses.replace(
+                settings, state_timeout_s=float(self.params["lockstep_timeout_s"]))
         controller = JumpController(model, robot, load_controller_config(),
                                     settings.correction_timeout_s)
         if self.params["state_source"] == "ground_truth":
@@ -382,7 +392,7 @@ class PdNode(LifecycleNode):
         decimation = int(self.params["publish_decimation"])
         tracker_decimation = int(self.params["tracker_state_decimation"])
         lockstep = bool(self.params["lockstep"])
-        state_timeout_s = float(self.params["state_timeout_s"])
+        state_timeout_s = loop.settings.state_timeout_s
         sent = False
         deadline = time.monotonic()
         previous_start: float | None = None

@@ -1,0 +1,138 @@
+"""The node graph's timing on this machine, and where the 1 kHz loop's time goes.
+
+Part 1 runs a course (default case1) in graph mode: ``sim_node``, ``pd_node``, ``mpc_node`` and
+``gait_library_node`` as separate processes (``a1-jump run``), and prints pd_node's loop period
+(p50, p99, max) and compute time (LowState received to command sent; p50, p99) over the whole
+run, the graph's real-time factor, and the MPC's solve time, each with its ratio to the 1 ms
+period. Targets (issue 7): period p99 within 1000 +- 100 us, compute p99 <= 250 us, real-time
+factor >= 0.95.
+
+Part 2 measures, in one process on the same course (the headless harness), what one tick of
+each process costs: pd_node's loop tick (state estimator + jump controller + safety), the
+simulator's step (``SimCore.step``: the motor model and MuJoCo) and its judge, each against one
+bare ``mj_step`` of the same model: ratios that hold across machines.
+
+    .venv/bin/python benchmarks/bench_graph.py [--course case1] [--state estimator]
+        [--skip-graph] [--skip-ticks]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import io
+import time
+
+import mujoco
+import numpy as np
+
+from a1_jump_bringup.harness import HarnessSettings, LockstepHarness
+from a1_jump_bringup.run_cli import GraphRun
+from a1_robot.config_paths import data_dir
+from a1_robot.course import load_course, resolve_course_path
+from a1_sim_bridge.mujoco_model import build_sim_model
+from jump_planner.gait_library import GaitLibrary
+
+PERIOD_US = 1000.0
+
+
+def _timed(owner: object, name: str, times: list[float]) -> None:
+    """Wrap ``owner.name`` so each call's wall time is appended to ``times``."""
+    inner = getattr(owner, name)
+
+    def wrapper(*args: object, **kwargs: object) -> object:
+        start = time.perf_counter()
+        value = inner(*args, **kwargs)
+        times.append(time.perf_counter() - start)
+        return value
+
+    setattr(owner, name, wrapper)
+
+
+def _us(values: list[float]) -> tuple[float, float]:
+    p50, p99 = np.percentile(np.asarray(values) * 1e6, [50, 99])
+    return float(p50), float(p99)
+
+
+def bare_mj_step_us(course_name: str, steps: int = 3000) -> float:
+    """Median wall time of one bare ``mj_step`` of the course's model (robot standing)."""
+    sim = build_sim_model(load_course(resolve_course_path(course_name)))
+    data = mujoco.MjData(sim.model)
+    mujoco.mj_forward(sim.model, data)
+    times = []
+    for _ in range(steps):
+        start = time.perf_counter()
+        mujoco.mj_step(sim.model, data)
+        times.append(time.perf_counter() - start)
+    return float(np.median(times) * 1e6)
+
+
+def graph_figures(course_name: str, state: str) -> None:
+    """Run the graph on the course and print its timing."""
+    course = load_course(resolve_course_path(course_name))
+    summary = GraphRun(course, use_mpc=True, state=state, out=io.StringIO()).run()
+    if summary is None:
+        print("graph: could not start")
+        return
+    period, compute, mpc = (summary["pd_period_us"], summary["pd_compute_us"],
+                            summary["mpc_solve_ms"])
+    print(f"graph run {course_name} ({state}): {summary['jumps_completed']} of "
+          f"{summary['jumps_planned']} jumps landed, success {summary['success']}")
+    if period and compute:
+        print(f"  pd_node period  p50 {period['p50']:7.0f} us  p99 {period['p99']:7.0f} us  "
+              f"max {period['max']:7.0f} us   (p99 / 1 ms period = "
+              f"{period['p99'] / PERIOD_US:.2f}; target 0.9-1.1)")
+        print(f"  pd_node compute p50 {compute['p50']:7.0f} us  p99 {compute['p99']:7.0f} us"
+              f"   (p99 / 1 ms period = {compute['p99'] / PERIOD_US:.2f}; target <= 0.25)")
+    print(f"  real-time factor {summary['real_time_factor']}  (target >= 0.95)")
+    if mpc:
+        print(f"  mpc_node solve p50 {mpc['p50']:.2f} ms  p99 {mpc['p99']:.2f} ms")
+
+
+def tick_figures(course_name: str, state: str) -> None:
+    """Time one tick of each process's core in the headless harness; print ratios."""
+    course = load_course(resolve_course_path(course_name))
+    library = GaitLibrary.load(data_dir("gaits", "jump_planner", "*.npz"))
+    settings = dataclasses.replace(
+        HarnessSettings.from_config(use_mpc=True, state_source=state),
+        start_delay_s=0.1)
+    harness = LockstepHarness(course, settings, library)
+    loop_times: list[float] = []
+    step_times: list[float] = []
+    judge_times: list[float] = []
+    _timed(harness.loop, "tick", loop_times)
+    _timed(harness.core, "step", step_times)
+    _timed(harness.judge, "after_step", judge_times)
+    start = time.perf_counter()
+    result = harness.run()
+    wall = time.perf_counter() - start
+    bare = bare_mj_step_us(course_name)
+    print(f"headless {course_name} ({state}): {result.sim_time_s:.2f} s simulated in {wall:.2f} s "
+          f"(real-time factor {result.sim_time_s / wall:.2f}); one bare mj_step {bare:.0f} us")
+    for name, times in (("pd_node loop tick", loop_times), ("SimCore.step", step_times),
+                        ("RunJudge.after_step", judge_times)):
+        p50, p99 = _us(times)
+        print(f"  {name:20s} p50 {p50:6.0f} us  p99 {p99:6.0f} us  = {p50 / bare:5.1f} bare "
+              f"mj_steps, {p50 / PERIOD_US:.2f} of the 1 ms period")
+    per_tick = wall / max(len(loop_times), 1) * 1e6
+    print(f"  whole harness tick {per_tick:6.0f} us = {per_tick / bare:.1f} bare mj_steps")
+
+
+def main() -> int:
+    """Run the benchmark and print the figures."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--course", default="case1")
+    parser.add_argument("--state", choices=("estimator", "ground-truth"), default="estimator")
+    parser.add_argument("--skip-graph", action="store_true")
+    parser.add_argument("--skip-ticks", action="store_true")
+    args = parser.parse_args()
+    if not args.skip_ticks:
+        tick_figures(args.course, args.state)
+    if not args.skip_graph:
+        graph_figures(args.course, args.state)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
+

@@ -1,0 +1,119 @@
+"""The node graph runs a course: outcomes, compared with the headless harness on the same cores.
+
+- The first three jumps of Case I in graph mode (four processes over Fast DDS and the A1 UDP
+  protocol, ``a1-jump run``) land every jump the headless harness lands with the same state
+  source, each foot's landing within :data:`GRAPH_VS_HARNESS_M` of the harness's; the run's
+  summary has the contract's keys and pd_node's timing figures. The full Case I comparison is
+  the ``slow`` test (CI runs it too).
+- Killing mpc_node in the middle of a run leaves pd_node on PD + feed-forward alone: it logs the
+  dropped correction once, stays active and takes the next references.
+"""
+
+from __future__ import annotations
+
+import io
+import signal
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from a1_jump_bringup.harness import HarnessSettings, LockstepHarness, summary_of
+from a1_jump_bringup.run_cli import GraphRun
+from a1_jump_bringup.run_report import SUMMARY_KEYS
+from a1_robot.course import load_course, resolve_course_path
+from jump_planner.gait_library import GaitLibrary
+
+pytestmark = pytest.mark.integration
+
+REPO = Path(__file__).resolve().parents[1]
+GRAPH_VS_HARNESS_M = 0.02
+"""The issue's bound: each landing within 2 cm of the harness's."""
+
+
+def first_jumps_course(tmp_path: Path, jumps: int) -> Path:
+    case1 = yaml.safe_load((REPO / "config" / "courses" / "case1.yaml").read_text())
+    path = tmp_path / f"case1_first{jumps}.yaml"
+    path.write_text(yaml.safe_dump({"distances_m": case1["distances_m"][:jumps]}))
+    return path
+
+
+def landed_x(jumps: list[dict]) -> np.ndarray:
+    return np.array([[np.nan if x is None else x for x in j["landed_x_m"]] for j in jumps])
+
+
+def compare_graph_with_harness(tmp_path: Path, course_path: Path, ros_env) -> None:
+    course = load_course(course_path)
+    library = GaitLibrary.load(REPO / "gaits")
+    harness = LockstepHarness(course, HarnessSettings.from_config(
+        use_mpc=True, state_source="estimator"), library).run()
+    headless = summary_of(harness)
+    out = io.StringIO()
+    run = GraphRun(course, use_mpc=True, state="estimator", log_dir=tmp_path / "graph", out=out)
+    graph = run.run()
+    log = (tmp_path / "graph" / "graph.log").read_text()
+    assert graph is not None, out.getvalue()
+    assert tuple(graph) == SUMMARY_KEYS
+    assert "exit statuses: {'sim_node': 0, 'pd_node': 0, 'mpc_node': 0, " in out.getvalue(), log
+    landed_by_harness = [j.landed and not j.body_contacts for j in harness.jumps]
+    jumps = run.jumps
+    for index, landed in enumerate(landed_by_harness):
+        if not landed:
+            break
+        assert index < len(jumps), (out.getvalue(), log[-3000:])
+        assert jumps[index]["landed"] and not jumps[index]["body_contacts"], out.getvalue()
+        difference = landed_x([jumps[index]]) - np.array([harness.jumps[index].landed_x_m])
+        assert np.max(np.abs(difference)) < GRAPH_VS_HARNESS_M, (
+            index, difference, out.getvalue())
+    assert graph["pd_period_us"] is not None and graph["pd_compute_us"] is not None
+    assert graph["mpc_solve_ms"] is not None
+    assert graph["real_time_factor"] > 0.0
+    assert graph["jumps_completed"] >= headless["jumps_completed"]
+
+
+def test_three_case1_jumps_in_the_graph_land_as_in_the_harness(tmp_path, ros_env):
+    compare_graph_with_harness(tmp_path, first_jumps_course(tmp_path, 3), ros_env)
+
+
+@pytest.mark.slow
+def test_case1_in_the_graph_lands_every_jump_the_harness_lands(tmp_path, ros_env):
+    compare_graph_with_harness(tmp_path, resolve_course_path("case1"), ros_env)
+
+
+def venv_executable(name: str) -> str:
+    return str(Path(sys.prefix) / "bin" / name)
+
+
+def test_killing_mpc_node_leaves_pd_and_feed_forward_alone(node_runner, tmp_path, udp_port):
+    sim_time = ["--params-file", str(REPO / "config" / "sim_time.yaml")]
+    course = first_jumps_course(tmp_path, 4)
+    sim = node_runner.start([venv_executable("sim_node"), "--ros-args", "-p",
+                             f"udp_port:={udp_port}", "-p", f"course_file:={course}"],
+                            tmp_path, "sim_node")
+    node_runner.wait_for_output(sim, ["waiting for the first command"])
+    mpc = node_runner.start([venv_executable("mpc_node"), "--ros-args", *sim_time],
+                            tmp_path, "mpc_node")
+    planner = node_runner.start([venv_executable("gait_library_node"), "--ros-args", *sim_time],
+                                tmp_path, "gait_library_node")
+    node_runner.wait_for_nodes(["sim_node", "mpc_node", "gait_library_node"],
+                               [sim, mpc, planner])
+    pd = node_runner.start([venv_executable("pd_node"), "--ros-args", "-p",
+                            f"robot_port:={udp_port}", "-p", "arm_on_start:=true", *sim_time],
+                           tmp_path, "pd_node")
+    # the first periodic segment has started: corrections are flowing
+    node_runner.wait_for_output(pd, ["touchdown", "periodic D=0.780"], timeout_s=180.0)
+    assert "MPC correction dropped" not in pd.output()
+    mpc.process.send_signal(signal.SIGKILL)
+    mpc.process.wait(timeout=10)
+    output = node_runner.wait_for_output(pd, ["MPC correction dropped"], timeout_s=60.0)
+    # the loop goes on without the MPC: the next touchdown starts the next segment
+    node_runner.wait_for_output(pd, ["periodic D=0.710 m from stone 2"], timeout_s=180.0)
+    output = pd.output()
+    assert output.count("MPC correction dropped") == 1, output  # once, not every tick
+    assert "tripped" not in output and "watchdog" not in output, output
+    time.sleep(0.1)
+    for process in (pd, planner, sim):
+        node_runner.stop_cleanly(process)
