@@ -20,6 +20,8 @@ SUMMARY_KEYS = (
 )
 """The summary JSON's keys, in order (``a1-jump run --summary``)."""
 
+TABLE_WIDTH = 120
+"""Columns a row may take (a terminal's default 120); body contacts beyond it are counted."""
 TABLE_HEADER = (
     "jump kind       D_m front_x  FR_cm  FL_cm  rear_x  RR_cm  RL_cm max_cm pitch_deg "
     "law_Nm  sat landed body / calf tips"
@@ -37,15 +39,30 @@ def jump_row(jump: dict) -> str:
     errors = [x[0] - front, x[1] - front, x[2] - rear, x[3] - rear]
     pitch = jump["takeoff_pitch_error_rad"]
     pitch_text = "      nan" if pitch is None else f"{math.degrees(pitch):+9.1f}"
-    tips = sorted({name.split("_")[0] for name in jump["calf_tip_contacts"]})
-    contacts = ",".join(jump["body_contacts"]) or "-"
-    return (
+    tips = ",".join(sorted({name.split("_")[0] for name in jump["calf_tip_contacts"]})) or "-"
+    row = (
         f"{jump['from_stone']:4d} {jump['kind']:8s} {jump['distance_m']:5.3f} {front:7.3f} "
         f"{_cm(errors[0])} {_cm(errors[1])} {rear:7.3f} {_cm(errors[2])} {_cm(errors[3])} "
-        f"{_cm(jump['landing_error_m']):>6s} {pitch_text} {jump['max_abs_law_nm']:6.1f} "
+        f"{_abs_cm(jump['landing_error_m'])} {pitch_text} {jump['max_abs_law_nm']:6.1f} "
         f"{jump['saturated_ticks']:4d} {'yes' if jump['landed'] else 'NO':>6s} "
-        f"{contacts} / {','.join(tips) or '-'}"
     )
+    return row + _fitted(list(jump["body_contacts"]), TABLE_WIDTH - len(row) - len(tips) - 3) + (
+        f" / {tips}")
+
+
+def _abs_cm(value: float | None) -> str:
+    return "   nan" if value is None or not math.isfinite(value) else f"{100 * value:6.1f}"
+
+
+def _fitted(names: list[str], width: int) -> str:
+    """``names`` joined by commas within ``width`` characters, the rest counted (``+2``)."""
+    if not names:
+        return "-"
+    for shown in range(len(names), 0, -1):
+        text = ",".join(names[:shown]) + (f",+{len(names) - shown}" if shown < len(names) else "")
+        if len(text) <= width:
+            return text
+    return f"+{len(names)}"
 
 
 def percentiles(values: Sequence[float], scale: float, names: Sequence[str]) -> dict | None:
@@ -113,7 +130,7 @@ def format_summary(summary: dict) -> str:
         f"peak {torque['max_asked_nm']:.1f} N m, {100 * torque['saturated_fraction']:.2f} % of "
         f"motor-ticks beyond 33.5 N m (clamped); lateral drift "
         f"{_cm(summary['lateral_drift_m']).strip()} cm; pitch RMSE "
-        f"{summary['pitch_rmse_rad'] or math.nan:.3f} rad",
+        f"{math.nan if summary['pitch_rmse_rad'] is None else summary['pitch_rmse_rad']:.3f} rad",
     ]
     if summary["mpc_solve_ms"]:
         lines.append("MPC solve ms " + ", ".join(

@@ -236,7 +236,8 @@ def decode_jump_reference(
     """Inverse of :func:`encode_jump_reference`: ``(header, samples (N, C))``.
 
     Raises:
-        JumpReferenceLayoutError: labels, sizes, offset or data length not this layout's.
+        JumpReferenceLayoutError: labels, sizes, offset or data length not this layout's, or a
+            non-finite number (no consumer may ever follow one).
     """
     data = np.asarray(data, dtype=np.float64)
     if len(dims) != 2:
@@ -252,6 +253,8 @@ def decode_jump_reference(
         raise JumpReferenceLayoutError(
             f"data length {len(data)} / offset {data_offset} do not match {num} x {channels}"
         )
+    if not np.isfinite(data).all():
+        raise JumpReferenceLayoutError("a reference must be finite: it holds NaN or inf")
     header = dict(zip(JUMP_REFERENCE_HEADER.channels, data[:data_offset].tolist(), strict=True))
     return header, data[data_offset:].reshape(num, channels).copy()
 

@@ -4,7 +4,8 @@ pd_node runs :meth:`ControlLoop.tick` every 1 ms on the newest LowState from the
 lockstep harness runs the same object after every MuJoCo step. One tick:
 
 1. **Clock**: robot time is the LowState's ``tick`` (us, unwrapped past 2^32 by
-   :class:`TickClock`), so when the loop runs slow the graph's time slows with it.
+   :class:`TickClock`), so when the loop runs slow the graph's time slows with it; a LowState
+   whose tick is older than the last one's is no state.
 2. **Watchdog**: no new valid LowState for ``state_timeout_s`` of the caller's wall clock while
    commanding torque trips the loop into damping (latched until deactivated); without a new
    LowState but inside the timeout the previous command is sent again.
@@ -117,15 +118,22 @@ class TickClock:
         self._last_tick: int | None = None
         self._unwrapped_us = 0
 
-    def time_s(self, tick_us: int) -> float:
-        """Return the robot time of ``tick_us``; a tick that went backwards is a wrap."""
+    def time_s(self, tick_us: int) -> float | None:
+        """Return the robot time of ``tick_us``, or ``None`` for a tick older than the last.
+
+        A step forward of less than half the u32 range is time passing (across a wrap too); a
+        larger one is a tick that went backwards: an old or reordered datagram, not a state.
+        """
         tick = int(tick_us) % TICK_WRAP_US
         if self._last_tick is None:
             self._unwrapped_us = tick
             if self._origin_s is not None:
                 self._offset_s = self._origin_s - tick * 1e-6
         else:
-            self._unwrapped_us += (tick - self._last_tick) % TICK_WRAP_US
+            step = (tick - self._last_tick) % TICK_WRAP_US
+            if step >= TICK_WRAP_US // 2:
+                return None
+            self._unwrapped_us += step
         self._last_tick = tick
         return self._unwrapped_us * 1e-6 + self._offset_s
 
@@ -134,7 +142,9 @@ class TickClock:
 class LoopEvents:
     """Conditions of the loop: each logged once per streak, every tick counted.
 
-    ``ticks[name]`` counts the ticks a condition held, ``streaks[name]`` how often it began.
+    ``ticks[name]`` counts the ticks a condition held, ``streaks[name]`` how often it began. A
+    condition (:meth:`hold`) lasts until :meth:`clear`; a one-off event (:meth:`occur`) is a
+    streak of one tick.
     """
 
     ticks: dict[str, int] = field(default_factory=dict)
@@ -148,6 +158,12 @@ class LoopEvents:
             self._active.add(name)
             self.streaks[name] = self.streaks.get(name, 0) + 1
             out.append(message)
+
+    def occur(self, name: str, message: str, out: list[str]) -> None:
+        """A one-off event (a trip, an estop, a refused reference): counted, always reported."""
+        self.ticks[name] = self.ticks.get(name, 0) + 1
+        self.streaks[name] = self.streaks.get(name, 0) + 1
+        out.append(message)
 
     def clear(self, name: str, message: str | None, out: list[str]) -> None:
         """Condition ``name`` no longer holds; ``message`` (if any) goes to ``out`` if it did."""
@@ -230,16 +246,19 @@ class ControlLoop:
     # ---- transitions (the lifecycle's, and the estop)
     def activate(self) -> None:
         """Stand up from the measured pose at the next tick, then follow the references."""
-        if self.mode == INACTIVE:
+        if self.mode == INACTIVE and self._pending_mode != ESTOPPED:
             self._pending_mode = STANDING_UP
 
     def deactivate(self) -> None:
         """Damping from the next tick; a tripped loop is reset (not an estopped one)."""
-        if self.mode in (STANDING_UP, ACTIVE, TRIPPED):
+        if self.mode in (STANDING_UP, ACTIVE, TRIPPED) and self._pending_mode != ESTOPPED:
             self._pending_mode = INACTIVE
 
     def estop(self) -> None:
-        """Damping from the next tick, latched: only a new loop (reconfigure) leaves it."""
+        """Damping from the next tick, latched: only a new loop (reconfigure) leaves it.
+
+        No transition requested after it, before that tick, overrides it.
+        """
         self._pending_mode = ESTOPPED
 
     def damping_cmd(self) -> LowCmd:
@@ -281,6 +300,12 @@ class ControlLoop:
             self._apply_pending(messages)
             return self._without_state(wall_s, messages)
         now_s = self.clock.time_s(low_state.tick)
+        if now_s is None:
+            self.events.hold("old_tick", f"LowState refused: tick {low_state.tick} is older "
+                             "than the last one", messages)
+            self._apply_pending(messages)
+            return self._without_state(wall_s, messages)
+        self.events.clear("old_tick", None, messages)
         self._now_s = now_s
         self._last_state = low_state
         self._last_state_wall_s = wall_s
@@ -302,6 +327,8 @@ class ControlLoop:
             self.events.hold("non_finite_cmd", "a non-finite command was replaced by damping",
                              messages)
             cmd = self._damping
+        else:
+            self.events.clear("non_finite_cmd", None, messages)
         self._last_cmd = cmd
         tracker = self._tracker_state(now_s, state, control)
         return LoopOutput(cmd, self.mode, now_s, True, state, tracker, control, messages)
@@ -321,7 +348,7 @@ class ControlLoop:
             self._power_protect.reset()
             messages.append("deactivated: damping")
         elif pending == ESTOPPED:
-            self.events.hold("estop", "estop: damping, latched until reconfigured", messages)
+            self.events.occur("estop", "estop: damping, latched until reconfigured", messages)
         self.mode = pending
 
     def _begin_stand_up(self, messages: list[str]) -> None:
@@ -355,7 +382,7 @@ class ControlLoop:
                           messages)
 
     def _trip(self, why: str, name: str, messages: list[str]) -> None:
-        self.events.hold(name, f"{why}: damping, latched until deactivated", messages)
+        self.events.occur(name, f"{why}: damping, latched until deactivated", messages)
         self.mode = TRIPPED
 
     def _read_state(self, low_state: LowState, messages: list[str]) -> PlanarState | None:
@@ -403,7 +430,7 @@ class ControlLoop:
         if reference is not None and reference is not self._last_reference:
             self._last_reference = reference
             if reference.nominal_start_s < self._activated_at_s:
-                self.events.hold("old_reference", f"reference {reference.kind} from stone "
+                self.events.occur("old_reference", f"reference {reference.kind} from stone "
                                  f"{reference.jump_index} refused: planned for "
                                  f"{reference.nominal_start_s:.3f} s, before this activation",
                                  messages)
@@ -421,6 +448,7 @@ class ControlLoop:
         except ValueError as error:  # SegmentError: a clock or support height it refuses
             self.events.hold("tracker", f"segment tracker refused the tick: {error}", messages)
             return controller.fallback(f"tracker: {error}")
+        self.events.clear("tracker", None, messages)
         active = controller.tracker.active
         if correction is not None and active is not None and correction.serial < active.serial:
             correction = None  # solved for the previous segment: none yet for this one

@@ -71,7 +71,7 @@ from joint_pd_bridge.estimator_settings import EstimatorSettingsError, load_esti
 from joint_pd_bridge.jump_controller import JumpController, TorqueCorrection
 from joint_pd_bridge.loop_timing import LoopTiming
 from joint_pd_bridge.odometry_state import OdometryStateSource
-from joint_pd_bridge.segment_tracker import JumpSegment, SegmentError
+from joint_pd_bridge.segment_tracker import JumpSegment
 from joint_pd_bridge.state_estimator import StateEstimator
 from joint_pd_bridge.udp_client import A1UdpClient
 
@@ -352,7 +352,7 @@ class PdNode(LifecycleNode):
         try:
             header, samples = interfaces.decode_jump_reference(*multi_array_parts(msg))
             self._reference = JumpSegment.from_samples(header, samples)
-        except (interfaces.ArrayLayoutError, SegmentError, KeyError) as error:
+        except (ValueError, KeyError) as error:  # layout, segment, header errors
             self._rejected["reference"] += 1
             self.get_logger().error(f"reference refused (never commanded): {error}")
 

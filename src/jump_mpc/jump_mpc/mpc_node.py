@@ -31,7 +31,7 @@ from a1_robot.ros.params import ParameterConfigError, ParamSpec, declare_node_pa
 from a1_robot.ros.topics import create_publisher, create_subscription
 from a1_robot.ros.waiting import WaitingLog
 from jump_mpc.jumping_mpc import JumpingMpc
-from jump_mpc.mpc_runner import MpcRunner, ReferenceSamplesError
+from jump_mpc.mpc_runner import MpcRunner
 from jump_mpc.mpc_settings import MpcSettingsError, load_mpc_settings
 
 NODE_NAME = "mpc_node"
@@ -93,7 +93,7 @@ class MpcNode(Node):
         try:
             header, samples = interfaces.decode_jump_reference(*multi_array_parts(msg))
             key = self.runner.add_reference(header, samples)
-        except (interfaces.ArrayLayoutError, ReferenceSamplesError, KeyError) as error:
+        except (ValueError, KeyError) as error:  # layout, samples, header errors
             self.get_logger().error(f"reference refused: {error}")
             return
         self.get_logger().info(f"reference {key[1]} from stone {key[0]} prepared")

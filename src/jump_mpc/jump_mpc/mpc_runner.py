@@ -22,6 +22,7 @@ lockstep harness composes the same object with the same messages.
 
 from __future__ import annotations
 
+import math
 from collections import OrderedDict
 from dataclasses import dataclass, field
 
@@ -79,7 +80,8 @@ def reference_key(header: dict[str, float]) -> tuple[int, str]:
             :data:`~a1_robot.interfaces.JUMP_REFERENCE_KINDS`, or a non-integer jump index.
     """
     kind, index = header["kind"], header["jump_index"]
-    if kind != int(kind) or not 0 <= int(kind) < len(JUMP_REFERENCE_KINDS) or index != int(index):
+    if not (math.isfinite(kind) and math.isfinite(index)) or kind != int(kind) or not (
+            0 <= int(kind) < len(JUMP_REFERENCE_KINDS)) or index != int(index):
         raise ReferenceSamplesError(f"header jump_index {index} / kind {kind} is not a segment")
     return int(index), JUMP_REFERENCE_KINDS[int(kind)]
 
@@ -119,6 +121,8 @@ class MpcRunner:
             if columns != JUMP_REFERENCE_CHANNELS.size:
                 raise ReferenceSamplesError(
                     f"samples must be (N, {JUMP_REFERENCE_CHANNELS.size}), got {samples.shape}")
+            if not np.isfinite(samples).all():
+                raise ReferenceSamplesError("samples are not all finite")
             reference = JumpReference(
                 self.model, samples[:, 0], _columns(samples, "x_m", 7),
                 _columns(samples, "vx_m_s", 7), _columns(samples, "f_front_x_n", 4),
