@@ -36,7 +36,8 @@ def launch_description(graph_name: str) -> LaunchDescription:
         extra_file = Path(extra) if extra else None
         arguments = {name: value for name, value in context.launch_configurations.items()
                      if name != PARAMS_FILE_ARGUMENT}
-        overrides = parameter_overrides(graph, config_dir(), arguments)
+        overrides = (parameter_overrides(graph, config_dir(), arguments) if arguments
+                     else {node.name: [] for node in graph.nodes})
         return [
             Node(
                 package=node.package,

@@ -90,7 +90,8 @@ def graph_children(
         FileNotFoundError: an executable or a parameter file is missing.
         KeyError: an argument no node declares.
     """
-    overrides = parameter_overrides(graph, config_directory, arguments or {})
+    overrides = (parameter_overrides(graph, config_directory, arguments) if arguments
+                 else {node.name: [] for node in graph.nodes})
     children = []
     for node in graph.nodes:
         files = params_file_paths(node, config_directory, extra_params_file)

@@ -41,6 +41,7 @@ def config_directory(tmp_path):
         "pd_node:\n  ros__parameters:\n    robot_port: 8007\n"
         "gait_library_node:\n  ros__parameters:\n    course_file: experiment_box\n"
     )
+    (tmp_path / "sim_time.yaml").write_text("/**:\n  ros__parameters:\n    use_sim_time: true\n")
     return tmp_path
 
 
@@ -49,7 +50,10 @@ def test_graph_command_lines_follow_the_description(config_directory):
     assert [c.name for c in sim] == ["sim_node", "pd_node", "mpc_node", "gait_library_node"]
     for child, node in zip(sim, GRAPHS["sim"].nodes, strict=True):
         assert child.argv[0].endswith(f"lib/{node.package}/{node.executable}")
-        assert child.argv[1:] == ()
+        # the simulator publishes /clock; every other node runs on it
+        expected = () if node.executable == "sim_node" else (
+            "--ros-args", "--params-file", str(config_directory / "sim_time.yaml"))
+        assert child.argv[1:] == expected
     hardware = {c.name: c.argv for c in graph_children(get_graph("hardware"), config_directory)}
     assert sorted(hardware) == ["gait_library_node", "mpc_node", "pd_node"]
     for name in ("pd_node", "gait_library_node"):  # the robot's address; the course file
@@ -152,12 +156,20 @@ def test_ctrl_c_is_forwarded_and_the_runner_exits_zero():
 def test_dry_run_prints_the_command_lines(config_directory, monkeypatch, capsys):
     (config_directory / "robot.yaml").write_text("")
     monkeypatch.setenv("A1_JUMP_CONFIG_DIR", str(config_directory))
-    args = types.SimpleNamespace(graph="hardware", params_file=None, dry_run=True)
+    args = types.SimpleNamespace(graph="hardware", params_file=None, dry_run=True, arguments=[])
     assert runner.run(args) == 0
     lines = capsys.readouterr().out.splitlines()
     assert len(lines) == 3
     assert lines[0].endswith(f"lib/joint_pd_bridge/pd_node --ros-args --params-file "
                              f"{config_directory / 'hardware.yaml'}")
+
+
+class FakeContext(dict):
+    """A launch context: the launch arguments, as ``launch_configurations`` too."""
+
+    @property
+    def launch_configurations(self):
+        return self
 
 
 def stub_launch_modules(monkeypatch):
@@ -183,7 +195,7 @@ def stub_launch_modules(monkeypatch):
         "launch_ros.actions": types.ModuleType("launch_ros.actions"),
     }
     modules["launch"].LaunchDescription = LaunchDescription
-    modules["launch"].LaunchContext = dict
+    modules["launch"].LaunchContext = FakeContext
     modules["launch.action"].Action = Recorder
     modules["launch.actions"].DeclareLaunchArgument = Recorder
     modules["launch.actions"].OpaqueFunction = Recorder
@@ -208,7 +220,7 @@ def test_launch_files_start_what_the_runner_starts(graph, config_directory, monk
     extra = config_directory / "mine.yaml"
     extra.write_text("")
     for params_file in ("", str(extra)):
-        nodes = opaque.kwargs["function"]({"params_file": params_file})
+        nodes = opaque.kwargs["function"](FakeContext({"params_file": params_file}))
         children = graph_children(
             get_graph(graph), config_directory, extra if params_file else None
         )
@@ -220,3 +232,27 @@ def test_launch_files_start_what_the_runner_starts(graph, config_directory, monk
             files = [a for a, flag in zip(child.argv[2:], child.argv[1:], strict=False)
                      if flag == "--params-file"]
             assert node.kwargs["parameters"] == files
+
+
+def test_launch_arguments_go_to_the_nodes_that_declare_them(capsys):
+    # as ros2 launch: name:=value, the repository's own config (its nodes' defaults files)
+    args = types.SimpleNamespace(graph="sim", params_file=None, dry_run=True,
+                                 arguments=["course_file:=case2", "arm_on_start:=true"])
+    assert runner.run(args) == 0
+    lines = {line.split()[0].rsplit("/", 1)[1]: line
+             for line in capsys.readouterr().out.splitlines()}
+    assert "-p course_file:=case2" in lines["sim_node"]
+    assert "-p course_file:=case2" in lines["gait_library_node"]
+    assert "-p arm_on_start:=true" in lines["pd_node"]
+    assert "course_file" not in lines["pd_node"] and " -p " not in lines["mpc_node"]
+
+
+@pytest.mark.parametrize(("argument", "message"), [
+    ("no_such_parameter:=1", "no node of graph 'sim' declares ['no_such_parameter']"),
+    ("course_file=case2", "is not name:=value"),
+])
+def test_a_wrong_launch_argument_exits_2_naming_it(capsys, argument, message):
+    args = types.SimpleNamespace(graph="sim", params_file=None, dry_run=True,
+                                 arguments=[argument])
+    assert runner.run(args) == 2
+    assert message in capsys.readouterr().err
