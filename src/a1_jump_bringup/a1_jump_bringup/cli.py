@@ -22,6 +22,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "lifecycle": ("a1_jump_bringup.lifecycle_cli", "get or change a managed node's state"),
     "sim-course": ("a1_jump_bringup.sim_course", "simulate a course, hold the stance"),
     "harness": ("a1_jump_bringup.harness_cli", "run a course closed loop in the lockstep harness"),
+    "eval": ("a1_jump_bringup.eval_cli", "success rate over random courses, headless, parallel"),
     "trajopt": ("jump_planner.trajopt_cli", "optimize periodic/start/stop jumps, write gait files"),
     "plot-gait": ("jump_planner.plot_gait_cli", "PNG plots of a gait file"),
 }

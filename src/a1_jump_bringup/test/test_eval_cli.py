@@ -1,0 +1,80 @@
+"""`a1-jump eval`: reproducible random courses, the Wilson interval, the tallies, a real run."""
+
+import json
+import math
+
+import pytest
+
+from a1_jump_bringup.cli import main
+from a1_jump_bringup.eval_cli import (
+    failure_kinds,
+    first_failed_jump,
+    random_courses,
+    report,
+    wilson_interval,
+)
+
+
+def test_the_same_seed_draws_the_same_courses_within_the_ranges():
+    one = random_courses(5, 7, 10, (0.6, 0.9), (-0.06, 0.05), (0.0, 2.0))
+    two = random_courses(5, 7, 10, (0.6, 0.9), (-0.06, 0.05), (0.0, 2.0))
+    assert one == two
+    assert random_courses(5, 8, 10, (0.6, 0.9), (-0.06, 0.05), (0.0, 2.0)) != one
+    for course in one:
+        assert course.num_jumps == 10
+        assert all(0.6 <= d <= 0.9 for d in course.distances_m)
+        assert all(-0.06 <= h <= 0.05 for h in course.heights_m)
+        assert 0.0 <= course.payload_kg <= 2.0
+    assert len({c.name for c in one}) == 5
+
+
+@pytest.mark.parametrize(("k", "n", "low", "high"), [
+    (95, 100, 0.8883, 0.9785),   # published values of the Wilson score interval
+    (0, 10, 0.0, 0.2775),
+    (10, 10, 0.7225, 1.0),
+])
+def test_wilson_interval_matches_published_values(k, n, low, high):
+    got = wilson_interval(k, n)
+    assert got[0] == pytest.approx(low, abs=5e-4) and got[1] == pytest.approx(high, abs=5e-4)
+
+
+def test_failures_are_tallied_by_kind_and_first_jump():
+    reasons = ["jump 4: feet ['FR'] not on stone 5", "jump 6: body touched ['trunk']",
+               "fallen: trunk at z = 0.1 m", "not standing on the last stone at the end (x)",
+               "only 7 of 10 jumps started", "something new"]
+    assert failure_kinds(reasons) == ["foot off its stone", "body contact", "fallen",
+                                      "not standing at the end", "jumps not started", "other"]
+    assert first_failed_jump(reasons) == 4
+    assert first_failed_jump(["fallen: x"]) is None
+    runs = [{"summary": {"success": False, "torque": {"max_asked_nm": 40.0,
+                                                      "saturated_fraction": 0.01},
+                         "lateral_drift_m": 0.02, "real_time_factor": 1.0},
+             "reasons": reasons},
+            {"summary": {"success": True, "torque": {"max_asked_nm": 35.0,
+                                                     "saturated_fraction": 0.0},
+                         "lateral_drift_m": 0.01, "real_time_factor": 2.0}, "reasons": []}]
+    figures = report(runs)
+    assert figures["successes"] == 1 and figures["success_rate"] == 0.5
+    assert figures["failures_by_reason"]["fallen"] == 1
+    assert figures["failures_by_first_jump"] == {"jump 4": 1}
+
+
+def test_eval_runs_a_course_and_writes_its_summary(tmp_path, capsys):
+    summary = tmp_path / "eval.json"
+    plot = tmp_path / "eval.png"
+    assert main(["eval", "--random", "1", "--jumps", "1", "--seed", "3", "--state",
+                 "ground-truth", "--workers", "1", "--no-progress", "--summary", str(summary),
+                 "--plot", str(plot)]) == 0
+    figures = json.loads(summary.read_text())
+    assert figures["courses"] == 1
+    (run,) = figures["runs"]
+    assert run["summary"]["mode"] == "headless" and run["summary"]["jumps_planned"] == 1
+    assert run["summary"]["success"] == (not run["reasons"])
+    assert plot.stat().st_size > 1000
+    assert "success" in capsys.readouterr().out
+
+
+def test_eval_refuses_an_empty_range_with_exit_2(capsys):
+    assert main(["eval", "--random", "1", "--distance-range", "0.9", "0.6"]) == 2
+    assert "low above high" in capsys.readouterr().err
+    assert math.isfinite(wilson_interval(0, 0)[1])
