@@ -11,3 +11,9 @@ sim_node:
     odom_rate_hz: 200.0         # /a1/ground_truth/odom rate in simulated time; must divide 1000 Hz
     diagnostics_rate_hz: 1.0    # /diagnostics rate, wall clock
     viewer: false               # open MuJoCo's passive viewer (needs a display)
+    mocap_rate_hz: 100.0        # simulated motion capture on /mocap/pose (0: none); must divide 1000 Hz
+    mocap_latency_s: 0.015      # its latency, capture to delivery (labs' systems: 10-20 ms)
+    mocap_position_noise_m: 0.001   # std of its position noise
+    mocap_orientation_noise_rad: 0.003  # std of its orientation noise
+    mocap_dropout: 0.02         # probability that a sample is lost
+    mocap_seed: 0               # seed of its noise and dropouts

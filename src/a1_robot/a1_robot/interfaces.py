@@ -288,6 +288,11 @@ JUMP_MPC_TORQUE = Topic(
     "The MPC's torque correction (eq. 7), stamped on the robot clock with the segment serial "
     "it was solved for; layout MPC_TORQUE_LAYOUT.",
 )
+MOCAP_POSE = Topic(
+    "/mocap/pose", "geometry_msgs/msg/PoseStamped", QosKind.SENSOR,
+    "Motion capture: the trunk's pose in the world, stamped with its capture time (the "
+    "simulator's simulated system: rate, latency, noise, dropouts; or a lab's).",
+)
 EVALUATION_SUMMARY = Topic(
     "/evaluation/summary", "std_msgs/msg/String", QosKind.LATCHED,
     "Simulator only, for evaluation; controllers must not read it: the run as judged from the "
@@ -297,7 +302,7 @@ EVALUATION_SUMMARY = Topic(
 ALL_TOPICS: tuple[Topic, ...] = (
     GROUND_TRUTH_ODOM, TERRAIN_STONES, TERRAIN_TRUE_COURSE, DIAGNOSTICS, CLOCK,
     A1_ODOM, A1_CONTACTS, JOINT_STATES, A1_ESTOP, JUMP_TRACKER_STATE, JUMP_MPC_TORQUE,
-    JUMP_REFERENCE, JUMP_PLANNER_EVENTS, EVALUATION_SUMMARY,
+    JUMP_REFERENCE, JUMP_PLANNER_EVENTS, EVALUATION_SUMMARY, MOCAP_POSE,
 )
 """Every topic of the graph; modules that add topics append them here (keep it the only list)."""
 

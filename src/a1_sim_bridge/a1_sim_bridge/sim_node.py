@@ -27,6 +27,9 @@ lockstep never waits on DDS. ROS is only for evaluation and monitoring:
   fed by ``/jump/tracker_state`` and ``/jump/reference`` (which segment the loop follows, the
   reference pitch): jumps, landings, body contacts, torque, drift, falls; republished when it
   changes. ``a1-jump run`` reads it; evaluation only, controllers never do.
+- ``/mocap/pose`` (geometry_msgs/PoseStamped): a simulated motion-capture system
+  (:mod:`a1_sim_bridge.mocap`: ``mocap_rate_hz``, latency, noise, dropouts), stamped with the
+  capture time, published by the UDP thread when each sample's latency has passed.
 - ``/terrain/stones`` (visualization_msgs/MarkerArray, latched): one CUBE per stone column.
 - ``/terrain/true_course`` (std_msgs/String, latched): the course as built, JSON; evaluation only.
 - ``/diagnostics`` (diagnostic_msgs/DiagnosticArray): steps, dropped frames by reason, receive
@@ -60,6 +63,7 @@ from collections.abc import Callable
 import mujoco
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -83,6 +87,7 @@ from a1_robot.ros.node_main import run_node
 from a1_robot.ros.params import ParameterConfigError, ParamSpec, declare_node_parameters
 from a1_robot.ros.qos import qos_profile
 from a1_robot.ros.topics import create_publisher, create_subscription
+from a1_sim_bridge.mocap import MocapSample, MocapSettings, MocapSimulator
 from a1_sim_bridge.mujoco_model import STONE_RGBA, TIMESTEP_S, build_sim_model
 from a1_sim_bridge.run_judge import RunJudge
 from a1_sim_bridge.sim_core import GroundTruth, SimCore, SimHealth, StoneBox, true_course
@@ -134,7 +139,36 @@ def _divides_physics_rate(value: ParamValue) -> str | None:
     return None
 
 
+def _off_or_divides_physics_rate(value: ParamValue) -> str | None:
+    """0 (off), or a rate dividing the 1 kHz physics rate."""
+    return None if value == 0.0 else _divides_physics_rate(value)
+
+
 PARAM_SPECS: dict[str, ParamSpec] = {
+    "mocap_rate_hz": ParamSpec(
+        "simulated motion capture rate [Hz] on /mocap/pose (0: none); must divide 1000 Hz",
+        read_only=True, min_value=0.0, max_value=1000.0, check=_off_or_divides_physics_rate,
+    ),
+    "mocap_latency_s": ParamSpec(
+        "motion capture latency, capture to delivery [s]", read_only=True, min_value=0.0,
+        max_value=0.5,
+    ),
+    "mocap_position_noise_m": ParamSpec(
+        "std of the motion capture's position noise [m]", read_only=True, min_value=0.0,
+        max_value=0.1,
+    ),
+    "mocap_orientation_noise_rad": ParamSpec(
+        "std of the motion capture's orientation noise [rad]", read_only=True, min_value=0.0,
+        max_value=0.2,
+    ),
+    "mocap_dropout": ParamSpec(
+        "probability that a motion capture sample is lost", read_only=True, min_value=0.0,
+        max_value=1.0,
+    ),
+    "mocap_seed": ParamSpec(
+        "seed of the motion capture's noise and dropouts", read_only=True, min_value=0,
+        max_value=2**31 - 1,
+    ),
     "course_file": ParamSpec(
         "course file: a path, or a name in config/courses/ (e.g. case1)", read_only=True
     ),
@@ -190,6 +224,18 @@ def odometry_message(truth: GroundTruth, stamp_ns: int) -> Odometry:
     twist = msg.twist.twist
     twist.linear.x, twist.linear.y, twist.linear.z = (float(v) for v in linear)
     twist.angular.x, twist.angular.y, twist.angular.z = (float(v) for v in angular)
+    return msg
+
+
+def pose_message(sample: MocapSample) -> PoseStamped:
+    """Return ``/mocap/pose``: the sample's pose in ``world``, stamped with its capture time."""
+    msg = PoseStamped()
+    msg.header.stamp = _stamp(round(sample.stamp_s * 1e9))
+    msg.header.frame_id = WORLD_FRAME
+    pose = msg.pose
+    pose.position.x, pose.position.y, pose.position.z = (float(v) for v in sample.position_m)
+    w, x, y, z = (float(v) for v in sample.quaternion_wxyz)
+    pose.orientation.w, pose.orientation.x, pose.orientation.y, pose.orientation.z = w, x, y, z
     return msg
 
 
@@ -356,6 +402,13 @@ class SimNode(Node):
         """Samples dropped from the full buffer (module docstring); under the server lock."""
 
         self._judge = RunJudge(sim, self._core)
+        self._mocap = MocapSimulator(MocapSettings(
+            rate_hz=float(p["mocap_rate_hz"]), latency_s=float(p["mocap_latency_s"]),
+            position_noise_m=float(p["mocap_position_noise_m"]),
+            orientation_noise_rad=float(p["mocap_orientation_noise_rad"]),
+            dropout=float(p["mocap_dropout"]), seed=int(p["mocap_seed"])),
+            self._core.timestep_s)
+        self._mocap_pub = create_publisher(self, interfaces.MOCAP_POSE)
         self._evaluation_text = ""
         self._odom_pub = create_publisher(self, GROUND_TRUTH_ODOM)
         self._clock_pub = create_publisher(self, interfaces.CLOCK)
@@ -419,6 +472,8 @@ class SimNode(Node):
     def _on_step(self, core: SimCore) -> None:
         """In the UDP thread, under the server lock: judge the step; sample the ground truth."""
         self._judge.after_step()
+        for sample in self._mocap.after_step(core.steps, core.sim_time_s, core.ground_truth):
+            self._mocap_pub.publish(pose_message(sample))
         if core.steps % self._decimation == 0:
             if len(self._odom_samples) == self._odom_samples.maxlen:
                 self._odom_dropped += 1  # the append below drops the oldest
