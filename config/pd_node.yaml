@@ -12,7 +12,7 @@ pd_node:
     publish_decimation: 10     # publish /a1/odom, /a1/contacts, /joint_states every N-th loop tick (100 Hz at 1 kHz)
     state_timeout_s: 0.02      # no valid LowState this long (wall clock) while torque is commanded -> damping, latched
     damping_kd_nm_s_per_rad: 2.0   # the damping command's velocity gain (inactive, estop, tripped)
-    position_protect_margin_rad: -0.15  # PositionProtect margin inside the ranges; < 0: beyond (jumps press the front calves 0.05 rad past their stop)
+    position_protect_margin_rad: -0.3  # PositionProtect margin inside the ranges; < 0: beyond (MuJoCo's soft stops let a push take the calves 0.15 rad past)
     power_limit_w: 3000.0      # PowerProtect limit on sum |tauEst dq| (the SDK's formula caps at 1 kW; a jump needs ~1.8 kW)
     power_protect_ticks: 5     # net ticks over the power limit that trip it (the SDK's)
     stand_up_speed_rad_s: 0.5  # stand-up ramp speed of the joint that moves most
