@@ -465,6 +465,16 @@ def _build_functions(params: PlanarParams) -> dict[str, ca.Function]:
 # --------------------------------------------------------------------------------------------
 
 
+def _feet_state_function(functions: dict[str, ca.Function]) -> ca.Function:
+    """``(q, v) -> (foot_positions, foot_velocities, foot_jacobians)``, composed (one graph)."""
+    q = ca.SX.sym("q", 7)
+    v = ca.SX.sym("v", 7)
+    return ca.Function("feet_state", [q, v], [
+        functions["foot_positions"](q), functions["foot_velocities"](q, v),
+        functions["foot_jacobians"](q),
+    ])
+
+
 class _BufferedFunction:
     """Evaluates a dense ``ca.Function`` on float64 numpy arrays with little overhead.
 
@@ -478,6 +488,10 @@ class _BufferedFunction:
         self._inputs = [np.zeros(function.nnz_in(i)) for i in range(function.n_in())]
         self._outputs = [np.zeros(function.nnz_out(i)) for i in range(function.n_out())]
         self._shapes = [function.size_out(i) for i in range(function.n_out())]
+        # CasADi fills each output column-major: a transposed (cols, rows) view is the
+        # (rows, cols) matrix, so one plain copy gives it (``reshape(order="F")`` costs more)
+        self._views = [out.reshape(cols, rows).T if cols > 1 else out.reshape(rows, cols)
+                       for out, (rows, cols) in zip(self._outputs, self._shapes, strict=True)]
         self._buffer, self._evaluate = function.buffer()
         for i, array in enumerate(self._inputs):
             self._buffer.set_arg(i, memoryview(array))
@@ -493,10 +507,7 @@ class _BufferedFunction:
             self._evaluate()
             if self._buffer.ret() != 0:
                 raise PlanarModelError(f"CasADi evaluation of {self._function.name()} failed")
-            return [
-                out.reshape(shape, order="F").copy()
-                for out, shape in zip(self._outputs, self._shapes, strict=True)
-            ]
+            return [view.copy() for view in self._views]
 
 
 def _check_leg(leg: str) -> str:
@@ -535,6 +546,7 @@ class PlanarModel:
         self.total_mass_kg = self.params.total_mass_kg
         self._functions = _build_functions(self.params)
         self._numeric = {name: _BufferedFunction(fn) for name, fn in self._functions.items()}
+        self._feet_state = _BufferedFunction(_feet_state_function(self._functions))
         self._actuation = self._numeric["actuation_matrix"]()[0]
         self._actuation.setflags(write=False)
 
@@ -680,6 +692,17 @@ class PlanarModel:
         """Return the feet's world-frame velocities ``J v`` (2, 2)."""
         out = self._numeric["foot_velocities"](_array("q", q, (7,)), _array("v", v, (7,)))
         return out[0].reshape(2, 2)
+
+    def feet_state(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return :meth:`foot_positions`, :meth:`foot_velocities` and :meth:`foot_jacobians`.
+
+        One CasADi evaluation of the three (the same values): the 1 kHz swing law needs all
+        three, and each numeric call costs more than its evaluation.
+        """
+        positions, velocities, jacobians = self._feet_state(
+            _array("q", q, (7,)), _array("v", v, (7,))
+        )
+        return positions.reshape(2, 2), velocities.reshape(2, 2), jacobians.reshape(2, 2, 7)
 
     def knee_positions(self, q: np.ndarray) -> np.ndarray:
         """Return the calf joint axes (2, 2)."""

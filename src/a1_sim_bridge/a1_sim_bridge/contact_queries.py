@@ -4,14 +4,15 @@ These are the simulator's ground truth for the run criteria ("all four feet on t
 "the trunk touches nothing") and for the LowState ``footForce`` field. Call after
 ``mj_step``/``mj_forward`` so ``data.contact`` is current. Leg order is SDK (FR, FL, RR, RL).
 
-Speed: :func:`foot_contact_forces_n` runs once per simulated millisecond, so the geom roles are
-looked up in a per-geom table (:class:`GeomRoles`, built once per :class:`SimModel` and cached)
-instead of searched in the geom id lists on every call.
+Speed: :func:`foot_contact_forces_n` and :func:`feet_in_contact` run once per simulated
+millisecond, so the geom roles are looked up in a per-geom table (:class:`GeomRoles`, built once
+per :class:`SimModel` and cached) instead of searched in the geom id lists on every call.
 """
 
 from __future__ import annotations
 
 import weakref
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import mujoco
@@ -77,10 +78,29 @@ def foot_positions_m(sim: SimModel, data: mujoco.MjData) -> np.ndarray:
     return data.geom_xpos[sim.foot_geom_ids_sdk_legs].copy()
 
 
+def _foot_terrain_contacts(sim: SimModel, data: mujoco.MjData) -> Iterator[tuple[int, int]]:
+    """Yield ``(contact index, SDK leg)`` of every foot-terrain contact.
+
+    A plain loop over the (few) contacts: for 4-8 contacts it is several times faster than
+    vectorized numpy, whose per-call overhead dominates at this size.
+    """
+    ncon = data.ncon
+    if not ncon:
+        return
+    role = geom_roles(sim).role
+    for index, (first, second) in enumerate(role[data.contact.geom[:ncon]].tolist()):
+        if first == TERRAIN_ROLE and second >= 0:
+            yield index, second
+        elif second == TERRAIN_ROLE and first >= 0:
+            yield index, first
+
+
 def feet_in_contact(sim: SimModel, data: mujoco.MjData) -> np.ndarray:
     """Return a (4,) bool: does each foot touch any terrain geom."""
-    _, robot_geoms = _terrain_contacts(sim, data)
-    return np.isin(sim.foot_geom_ids_sdk_legs, robot_geoms)
+    touching = [False] * len(sim.foot_geom_ids_sdk_legs)
+    for _, leg in _foot_terrain_contacts(sim, data):
+        touching[leg] = True
+    return np.array(touching)
 
 
 def feet_on_stone(sim: SimModel, data: mujoco.MjData, stone_index: int) -> np.ndarray:
@@ -103,24 +123,11 @@ def body_geoms_touching_terrain(sim: SimModel, data: mujoco.MjData) -> tuple[str
 
 
 def foot_contact_forces_n(sim: SimModel, data: mujoco.MjData) -> np.ndarray:
-    """Return the (4,) total normal contact force on each foot from the terrain, N.
-
-    A plain loop over the (few) contacts: for 4-8 contacts it is several times faster than
-    vectorized numpy, whose per-call overhead dominates at this size.
-    """
+    """Return the (4,) total normal contact force on each foot from the terrain, N."""
     forces = [0.0] * len(sim.foot_geom_ids_sdk_legs)
-    ncon = data.ncon
-    if ncon:
-        role = geom_roles(sim).role
-        model = sim.model
-        wrench = np.zeros(6)
-        for index, (first, second) in enumerate(role[data.contact.geom[:ncon]].tolist()):
-            if first == TERRAIN_ROLE and second >= 0:
-                leg = second
-            elif second == TERRAIN_ROLE and first >= 0:
-                leg = first
-            else:
-                continue
-            mujoco.mj_contactForce(model, data, index, wrench)
-            forces[leg] += wrench[0]  # the contact frame's x axis is the normal
+    model = sim.model
+    wrench = np.zeros(6)
+    for index, leg in _foot_terrain_contacts(sim, data):
+        mujoco.mj_contactForce(model, data, index, wrench)
+        forces[leg] += wrench.item(0)  # the contact frame's x axis is the normal
     return np.array(forces)

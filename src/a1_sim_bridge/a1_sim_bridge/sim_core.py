@@ -56,8 +56,8 @@ LowState, after each step (SDK order; legs FR, FL, RR, RL):
   are uncalibrated raw values that drift; only the simulator has this scale.
 - ``tick``: simulated time in microseconds (u32, wraps after ~71.6 min); ``mode``: the
   commanded modes; ``ddq``, ``ddq_raw``: 0 (raw, unscaled on the real robot); temperatures:
-  :data:`SIM_TEMPERATURE_C` (``motor_temperature`` is one read-only array shared by every
-  state, as it never changes).
+  :data:`SIM_TEMPERATURE_C` (``motor_temperature``, ``ddq``, ``ddq_raw`` and the zero
+  ``wireless_remote`` are read-only arrays shared by every state, as they never change).
 
 Health: after every step the core checks that MuJoCo neither warned of an instability
 (:data:`FAULT_WARNINGS`: a singular or unsolvable inertia matrix, a NaN/huge position, velocity,
@@ -183,26 +183,33 @@ def motor_targets(
     Raises:
         CommandValueError: if a q or dq of motors 0..11 is NaN (a target no motor can follow).
     """
-    q_des = cmd.q[:NUM_MOTORS]
-    dq_des = cmd.dq[:NUM_MOTORS]
-    for name, values in (("q", q_des), ("dq", dq_des)):
-        if np.isnan(values).any():
+    for name, values in (("q", cmd.q[:NUM_MOTORS]), ("dq", cmd.dq[:NUM_MOTORS])):
+        if any(map(math.isnan, values.tolist())):
             motors = np.flatnonzero(np.isnan(values)).tolist()
             raise CommandValueError(f"LowCmd {name} of motors {motors} is NaN")
-    servo = cmd.mode[:NUM_MOTORS] == MODE_SERVO
-    position_on = servo & (np.abs(q_des) < POS_STOP_F)
-    velocity_on = servo & (np.abs(dq_des) < VEL_STOP_F)
-    kp = np.where(position_on, cmd.kp[:NUM_MOTORS], 0.0)
-    kd = np.where(velocity_on, cmd.kd[:NUM_MOTORS], 0.0)
-    law = (
-        np.where(servo, cmd.tau[:NUM_MOTORS], 0.0)
-        + kp * np.where(position_on, q_des - q, 0.0)
-        + kd * np.where(velocity_on, dq_des - dq, 0.0)
-    )
-    kd_implicit = np.maximum(kd, 0.0)
-    bound = LAW_CLIP_FACTOR * torque_limit_nm
-    ctrl = np.minimum(np.maximum(law, -bound), bound) + kd_implicit * dq
-    return MotorTargets(law_nm=law, ctrl_nm=ctrl, kd_implicit=kd_implicit)
+    # Plain floats, motor by motor: two dozen numpy calls on (12,) arrays cost more than the
+    # loop, and each element goes through the same operations (a disabled term is numpy's
+    # 0.0 * 0.0; the clip's min/max give numpy's minimum/maximum, NaN included).
+    law, ctrl, kd_implicit = [], [], []
+    for mode, q_des, dq_des, tau, kp, kd, q_m, dq_m, limit in zip(
+        cmd.mode[:NUM_MOTORS].tolist(), cmd.q[:NUM_MOTORS].tolist(),
+        cmd.dq[:NUM_MOTORS].tolist(), cmd.tau[:NUM_MOTORS].tolist(),
+        cmd.kp[:NUM_MOTORS].tolist(), cmd.kd[:NUM_MOTORS].tolist(), q.tolist(), dq.tolist(),
+        torque_limit_nm.tolist(), strict=True,
+    ):
+        servo = mode == MODE_SERVO
+        position = kp * (q_des - q_m) if servo and abs(q_des) < POS_STOP_F else 0.0
+        velocity_on = servo and abs(dq_des) < VEL_STOP_F
+        kd = kd if velocity_on else 0.0
+        value = (tau if servo else 0.0) + position + (kd * (dq_des - dq_m) if velocity_on else 0.0)
+        implicit = kd if kd > 0.0 or math.isnan(kd) else 0.0  # np.maximum(kd, 0.0): -0.0 -> 0.0
+        bound = LAW_CLIP_FACTOR * limit
+        clipped = value if -bound <= value <= bound else min(max(value, -bound), bound)
+        law.append(value)
+        ctrl.append(clipped + implicit * dq_m)
+        kd_implicit.append(implicit)
+    return MotorTargets(law_nm=np.array(law), ctrl_nm=np.array(ctrl),
+                        kd_implicit=np.array(kd_implicit))
 
 
 def rotation_matrix(quaternion_wxyz: np.ndarray) -> np.ndarray:
@@ -246,6 +253,18 @@ class StoneBox:
     index: int
     center_m: np.ndarray
     size_m: np.ndarray
+
+
+def _as_index(ids: np.ndarray | list[int]) -> slice | np.ndarray:
+    """Return ``ids`` as a slice if they are consecutive and ascending, else as an index array.
+
+    The A1 model's motors, joints and dofs are consecutive: a slice indexes a MuJoCo array
+    several times faster than an index array, and selects the same elements.
+    """
+    array = np.asarray(ids, dtype=np.intp)
+    if array.size and np.array_equal(array, np.arange(array[0], array[0] + array.size)):
+        return slice(int(array[0]), int(array[0]) + array.size)
+    return array
 
 
 def _sensor_slice(model: mujoco.MjModel, name: str) -> slice:
@@ -293,13 +312,17 @@ class SimCore:
         """
         self.sim = sim
         self.model = sim.model
-        self._actuators = np.asarray(sim.actuator_id_sdk)
-        self._qpos = np.asarray(sim.qpos_adr_sdk)
-        self._dof = np.asarray(sim.dof_adr_sdk)
+        self._actuators = _as_index(sim.actuator_id_sdk)
+        self._qpos = _as_index(sim.qpos_adr_sdk)
+        self._dof = _as_index(sim.dof_adr_sdk)
         self._torque_limit_nm = np.asarray(sim.torque_limit_nm_sdk)
-        _use_motor_driver_law(self.model, self._actuators, self._torque_limit_nm)
+        _use_motor_driver_law(self.model, np.asarray(sim.actuator_id_sdk), self._torque_limit_nm)
         self._motor_temperature_c = np.full(NUM_MOTOR_SLOTS, SIM_TEMPERATURE_C, dtype=np.int8)
-        self._motor_temperature_c.setflags(write=False)
+        self._zero_ddq = np.zeros(NUM_MOTOR_SLOTS, dtype=np.int16)
+        self._zero_remote = LowState().wireless_remote
+        for constant in (self._motor_temperature_c, self._zero_ddq, self._zero_remote):
+            constant.setflags(write=False)
+        self._imu_velocity = np.empty(6)  # mj_objectVelocity's output: [angular; linear]
         self._quat = _sensor_slice(self.model, IMU_QUAT_SENSOR)
         self._gyro = _sensor_slice(self.model, IMU_GYRO_SENSOR)
         self.data = mujoco.MjData(self.model)
@@ -367,8 +390,7 @@ class SimCore:
         model.actuator_biasprm[self._actuators, 2] = -targets.kd_implicit
         data.ctrl[self._actuators] = targets.ctrl_nm
         time_before_s = data.time
-        site = self.sim.imu_site_id
-        imu_rotation = data.site_xmat[site].reshape(3, 3).copy()
+        imu_rotation = data.site_xmat[self.sim.imu_site_id].tolist()  # (9,) R, row-major
         imu_velocity_before = self._imu_site_linear_velocity()
         # The previous mj_step1 (or reset's mj_forward) computed positions, velocities and
         # contacts at time t; mj_step2 applies the command, solves contacts and integrates to
@@ -379,25 +401,33 @@ class SimCore:
         tau_est = np.zeros(NUM_MOTOR_SLOTS)
         tau_est[:NUM_MOTORS] = data.actuator_force[self._actuators]
         mujoco.mj_step1(model, data)
-        acceleration = (self._imu_site_linear_velocity() - imu_velocity_before) / (
-            model.opt.timestep
-        )
-        accelerometer = imu_rotation.T @ (acceleration - model.opt.gravity)
+        timestep_s = model.opt.timestep
+        # R^T (a - g) in plain floats, a = (v(t + dt) - v(t)) / dt (the same operations as
+        # the numpy expression, without its calls on 3-vectors)
+        specific_force = [
+            (after - before) / timestep_s - gravity
+            for after, before, gravity in zip(self._imu_site_linear_velocity(),
+                                              imu_velocity_before, model.opt.gravity.tolist(),
+                                              strict=True)
+        ]
+        fx, fy, fz = specific_force
+        accelerometer = [imu_rotation[j] * fx + imu_rotation[3 + j] * fy
+                         + imu_rotation[6 + j] * fz for j in range(3)]
         if data.time <= time_before_s or data.warning.number.tobytes() != self._warnings_seen_bytes:
             self._check_health(time_before_s, when="a step")
-        if not (np.isfinite(data.sensordata).all() and np.isfinite(accelerometer).all()
-                and np.isfinite(foot_force_n).all()):
+        if not all(map(math.isfinite, [*data.sensordata.tolist(), *accelerometer,
+                                       *foot_force_n.tolist()])):
             self._fail("a step produced a non-finite sensor reading")
         self.steps += 1
-        return self._low_state(cmd, tau_est, accelerometer, foot_force_n)
+        return self._low_state(cmd, tau_est, np.array(accelerometer), foot_force_n)
 
-    def _imu_site_linear_velocity(self) -> np.ndarray:
+    def _imu_site_linear_velocity(self) -> list[float]:
         """The IMU site's linear velocity (3,) in the world, from the last velocity stage."""
-        velocity = np.empty(6)  # [angular; linear], world orientation, at the site
+        velocity = self._imu_velocity  # [angular; linear], world orientation, at the site
         mujoco.mj_objectVelocity(
             self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self.sim.imu_site_id, velocity, 0
         )
-        return velocity[3:]
+        return velocity[3:].tolist()
 
     def _check_health(self, time_before_s: float, when: str) -> None:
         """Count new MuJoCo warnings; fault on an instability or a reset (module docstring)."""
@@ -443,17 +473,20 @@ class SimCore:
             imu_quaternion=quaternion,
             imu_gyroscope=data.sensordata[self._gyro].copy(),
             imu_accelerometer=accelerometer,
-            imu_rpy=rpy_from_quaternion(quaternion),
+            imu_rpy=rpy_from_quaternion(quaternion.tolist()),
             imu_temperature=SIM_TEMPERATURE_C,
             mode=np.array(cmd.mode, dtype=np.uint8),
             q=q,
             dq=dq,
+            ddq=self._zero_ddq,
             tau_est=tau_est,
             q_raw=q.copy(),
             dq_raw=dq.copy(),
+            ddq_raw=self._zero_ddq,
             motor_temperature=self._motor_temperature_c,
             foot_force=np.multiply(foot_force_n, FOOT_FORCE_COUNTS_PER_NEWTON, out=foot_force_n),
             tick=round(data.time * MICROSECONDS_PER_SECOND) % _U32,
+            wireless_remote=self._zero_remote,
         )
 
     def ground_truth(self) -> GroundTruth:

@@ -28,16 +28,48 @@ never commanded from garbage.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from a1_robot.joint_order import LEGS_SDK, NUM_MOTORS
 from a1_robot.lowlevel import LowCmd
 from a1_robot.planar_model import PlanarModel
+from joint_pd_bridge.planar_state import all_finite
 
 PAIR_JOINTS = 2
 """Actuated planar joints per leg pair (thigh, calf)."""
 JOINT_COLUMNS: tuple[slice, slice] = (slice(3, 5), slice(5, 7))
 """Columns of each pair's joints in the planar ``q`` (front, rear)."""
+_HIP_COLUMN = 2 * PAIR_JOINTS
+"""Column of the hips' value after the four per-pair values (:data:`_SDK_FROM_PAIRS`)."""
+_SDK_FROM_PAIRS = np.array(
+    [_HIP_COLUMN if joint == 0 else 2 * (0 if leg[0] == "F" else 1) + joint - 1
+     for leg in LEGS_SDK for joint in range(3)],
+    dtype=np.intp,
+)
+"""(12,) for each SDK motor, its column in ``[front thigh, front calf, rear thigh, rear calf,
+hip]``: one fancy index maps per-pair values to the motors (both legs of a pair alike)."""
+_LOWCMD_ROWS = ("q", "dq", "kp", "kd", "tau")
+"""The LowCmd fields :func:`lowcmd_from_pairs` fills, in the row order of its table."""
+_PAIR_ARGUMENTS = ("q_des", "dq_des", "kp", "kd", "tau_nm")
+""":func:`lowcmd_from_pairs`' per-pair arguments, the same order (their names in errors)."""
+_LOWCMD_DEFAULT_ROWS = np.array([getattr(LowCmd(), name) for name in _LOWCMD_ROWS])
+"""(5, 20) those fields of a default LowCmd (the unused slots 12..19 keep them)."""
+_LOWCMD_DEFAULT_MODE = LowCmd().mode
+"""A default LowCmd's modes (every slot servo), copied per command (cheaper than np.full)."""
+_ROW_SLOTS = _LOWCMD_DEFAULT_ROWS.shape[1]
+_PAIR_VALUES = len(_LOWCMD_ROWS) * _HIP_COLUMN
+"""Where the hips' values start in :func:`_lowcmd_values`' flat layout (after 4 per field)."""
+_MOTOR_SLOTS = np.array([row * _ROW_SLOTS + motor for row in range(len(_LOWCMD_ROWS))
+                         for motor in range(NUM_MOTORS)], dtype=np.intp)
+"""Flat positions of motors 0..11 of every field in the (5, 20) rows of a LowCmd."""
+_MOTOR_SOURCES = np.array([_PAIR_VALUES + row if column == _HIP_COLUMN
+                           else row * _HIP_COLUMN + column
+                           for row in range(len(_LOWCMD_ROWS)) for column in _SDK_FROM_PAIRS],
+                          dtype=np.intp)
+"""For each of :data:`_MOTOR_SLOTS`, its value's position in :func:`_lowcmd_values`' layout:
+two flat fancy indexes map every field to the motors at once (a 2D one costs four times more)."""
 
 
 class ControlLawError(ValueError):
@@ -48,9 +80,35 @@ def _finite(name: str, value: object, shape: tuple[int, ...]) -> np.ndarray:
     array = np.asarray(value, dtype=np.float64)
     if array.shape != shape:
         raise ControlLawError(f"{name} must have shape {shape}, got {array.shape}")
-    if not np.all(np.isfinite(array)):
+    if not all_finite(array):
         raise ControlLawError(f"{name} is not finite: {array.tolist()}")
     return array
+
+
+def _finite_fields(*fields: tuple[str, object, tuple[int, ...]]) -> list[np.ndarray]:
+    """Return :func:`_finite` of each ``(name, value, shape)``, with one finiteness test for all.
+
+    A bad field (shape or value) goes through :func:`_finite` one field at a time, which refuses
+    the first bad one by name, as checking them in turn does.
+    """
+    try:
+        arrays = [np.asarray(value, dtype=np.float64) for _, value, _ in fields]
+        if all(array.shape == shape for array, (_, _, shape) in zip(arrays, fields, strict=True)):
+            if all_finite([x for array in arrays for x in array.ravel().tolist()]):
+                return arrays
+    except (TypeError, ValueError):
+        pass
+    return [_finite(name, value, shape) for name, value, shape in fields]
+
+
+def _clip(value: float, low: float, high: float) -> float:
+    """``float(np.clip(value, low, high))`` of one float, without the numpy call.
+
+    Plain ``min(max())`` is numpy's result for any numbers; a NaN goes through numpy.
+    """
+    if math.isnan(value) or math.isnan(low) or math.isnan(high):
+        return float(np.clip(value, low, high))
+    return float(min(max(value, low), high))
 
 
 def pairs_to_sdk(per_pair: np.ndarray, hip_value: float = 0.0) -> np.ndarray:
@@ -61,11 +119,10 @@ def pairs_to_sdk(per_pair: np.ndarray, hip_value: float = 0.0) -> np.ndarray:
     values = np.asarray(per_pair, dtype=np.float64)
     if values.shape != (2 * PAIR_JOINTS,):
         raise ControlLawError(f"per-pair values must have shape (4,), got {values.shape}")
-    out = np.full(NUM_MOTORS, float(hip_value))
-    for leg_index, leg in enumerate(LEGS_SDK):
-        pair = 0 if leg[0] == "F" else 1
-        out[3 * leg_index + 1 : 3 * leg_index + 3] = values[2 * pair : 2 * pair + 2]
-    return out
+    with_hip = np.empty(_HIP_COLUMN + 1)
+    with_hip[:_HIP_COLUMN] = values
+    with_hip[_HIP_COLUMN] = float(hip_value)
+    return with_hip[_SDK_FROM_PAIRS]
 
 
 def cartesian_pd_torques(
@@ -91,20 +148,24 @@ def cartesian_pd_torques(
     Raises:
         ControlLawError: a wrong shape or a non-finite input.
     """
-    q = _finite("q", q, (7,))
-    v = _finite("v", v, (7,))
-    target = _finite("foot_target_m", foot_target_m, (2, 2))
-    target_velocity = _finite("foot_target_velocity_mps", foot_target_velocity_mps, (2, 2))
-    kp = _finite("kp_n_per_m", kp_n_per_m, (2,))
-    kd = _finite("kd_n_s_per_m", kd_n_s_per_m, (2,))
-    force = kp * (target - model.foot_positions(q)) + kd * (
-        target_velocity - model.foot_velocities(q, v)
+    q, v, *fields = _finite_fields(
+        ("q", q, (7,)), ("v", v, (7,)), ("foot_target_m", foot_target_m, (2, 2)),
+        ("foot_target_velocity_mps", foot_target_velocity_mps, (2, 2)),
+        ("kp_n_per_m", kp_n_per_m, (2,)), ("kd_n_s_per_m", kd_n_s_per_m, (2,)),
     )
-    jacobians = model.foot_jacobians(q)
-    torques = np.empty(2 * PAIR_JOINTS)
+    target, target_velocity, kp, kd = (field.tolist() for field in fields)
+    feet, feet_velocity, jacobians = (value.tolist() for value in model.feet_state(q, v))
+    # plain floats over 2 feet x 2 axes (the same products and sums as the numpy expressions
+    # ``kp (p_d - p) + kd (v_d - v)`` and ``J[:, joints].T @ F``, without a dozen numpy calls)
+    torques = []
     for pair, columns in enumerate(JOINT_COLUMNS):
-        torques[2 * pair : 2 * pair + 2] = jacobians[pair][:, columns].T @ force[pair]
-    return torques
+        force = [kp[axis] * (target[pair][axis] - feet[pair][axis])
+                 + kd[axis] * (target_velocity[pair][axis] - feet_velocity[pair][axis])
+                 for axis in range(2)]
+        jx, jz = jacobians[pair]
+        torques += [jx[column] * force[0] + jz[column] * force[1]
+                    for column in range(columns.start, columns.stop)]
+    return np.array(torques)
 
 
 def contact_feedforward(
@@ -121,7 +182,8 @@ def contact_feedforward(
     if delta_tau_nm is None:
         return tau_d.copy()
     delta = _finite("delta_tau_nm", delta_tau_nm, (4,))
-    return tau_d + np.clip(delta, -max_delta_tau_nm, max_delta_tau_nm)
+    return np.array([tau + _clip(d, -max_delta_tau_nm, max_delta_tau_nm)
+                     for tau, d in zip(tau_d.tolist(), delta.tolist(), strict=True)])
 
 
 def yaw_differential_nm(
@@ -140,10 +202,9 @@ def yaw_differential_nm(
         ControlLawError: a non-finite input.
     """
     _finite("lateral state", [y_m, yaw_rad, yaw_rate_radps], (3,))
-    yaw_target = float(np.clip(-lateral_to_yaw_rad_per_m * y_m, -max_yaw_target_rad,
-                               max_yaw_target_rad))
+    yaw_target = _clip(-lateral_to_yaw_rad_per_m * y_m, -max_yaw_target_rad, max_yaw_target_rad)
     delta = yaw_kp_nm_per_rad * (yaw_target - yaw_rad) - yaw_kd_nm_s_per_rad * yaw_rate_radps
-    return float(np.clip(delta, -max_differential_nm, max_differential_nm))
+    return _clip(delta, -max_differential_nm, max_differential_nm)
 
 
 def yaw_differential_torques(contact_legs: np.ndarray, delta_nm: float) -> np.ndarray:
@@ -154,11 +215,12 @@ def yaw_differential_torques(contact_legs: np.ndarray, delta_nm: float) -> np.nd
     contact = np.asarray(contact_legs, dtype=bool)
     if contact.shape != (2,):
         raise ControlLawError(f"contact_legs must be (2,) bool, got {contact.shape}")
-    out = np.zeros(NUM_MOTORS)
+    in_contact = contact.tolist()
+    out = [0.0] * NUM_MOTORS
     for leg_index, leg in enumerate(LEGS_SDK):
-        if contact[0 if leg[0] == "F" else 1]:
+        if in_contact[0 if leg[0] == "F" else 1]:
             out[3 * leg_index + 1] = delta_nm if leg[1] == "R" else -delta_nm
-    return out
+    return np.array(out)
 
 
 def lowcmd_from_pairs(
@@ -181,24 +243,38 @@ def lowcmd_from_pairs(
     Raises:
         ControlLawError: a wrong shape or a non-finite value (nothing is commanded).
     """
-    fields = {
-        "q_des": _finite("q_des", q_des, (4,)),
-        "dq_des": _finite("dq_des", dq_des, (4,)),
-        "kp": _finite("kp", kp, (4,)),
-        "kd": _finite("kd", kd, (4,)),
-        "tau_nm": _finite("tau_nm", tau_nm, (4,)),
-    }
-    _finite("hip gains", [hip_kp_nm_per_rad, hip_kd_nm_s_per_rad], (2,))
-    limit = float(_finite("torque_limit_nm", [torque_limit_nm], (1,))[0])
+    values, limit = _lowcmd_values((q_des, dq_des, kp, kd, tau_nm), hip_kp_nm_per_rad,
+                                   hip_kd_nm_s_per_rad, torque_limit_nm)
     if limit <= 0.0:
         raise ControlLawError(f"torque_limit_nm must be > 0, got {limit}")
-    cmd = LowCmd()
-    cmd.q[:NUM_MOTORS] = pairs_to_sdk(fields["q_des"], 0.0)
-    cmd.dq[:NUM_MOTORS] = pairs_to_sdk(fields["dq_des"], 0.0)
-    cmd.kp[:NUM_MOTORS] = pairs_to_sdk(fields["kp"], hip_kp_nm_per_rad)
-    cmd.kd[:NUM_MOTORS] = pairs_to_sdk(fields["kd"], hip_kd_nm_s_per_rad)
-    cmd.tau[:NUM_MOTORS] = pairs_to_sdk(fields["tau_nm"], 0.0)
+    rows = _LOWCMD_DEFAULT_ROWS.copy()
+    rows.ravel()[_MOTOR_SLOTS] = values[_MOTOR_SOURCES]
+    q_sdk, dq_sdk, kp_sdk, kd_sdk, tau_sdk = rows
+    tau = tau_sdk[:NUM_MOTORS]
     if extra_tau_sdk_nm is not None:
-        cmd.tau[:NUM_MOTORS] += _finite("extra_tau_sdk_nm", extra_tau_sdk_nm, (NUM_MOTORS,))
-    np.clip(cmd.tau[:NUM_MOTORS], -limit, limit, out=cmd.tau[:NUM_MOTORS])
-    return cmd
+        tau += _finite("extra_tau_sdk_nm", extra_tau_sdk_nm, (NUM_MOTORS,))
+    # = np.clip for these finite values, without its wrapper
+    np.minimum(np.maximum(tau, -limit, out=tau), limit, out=tau)
+    return LowCmd(mode=_LOWCMD_DEFAULT_MODE.copy(), q=q_sdk, dq=dq_sdk, kp=kp_sdk, kd=kd_sdk,
+                  tau=tau_sdk)
+
+
+def _lowcmd_values(
+    per_pair: tuple[object, ...],
+    hip_kp_nm_per_rad: float,
+    hip_kd_nm_s_per_rad: float,
+    torque_limit_nm: float,
+) -> tuple[np.ndarray, float]:
+    """Return :func:`lowcmd_from_pairs`' validated values and torque limit.
+
+    The values (25,): the five per-pair fields (:data:`_LOWCMD_ROWS`, 4 each), then each
+    field's hip value (0 but for the hip gains).
+    """
+    *arrays, hips, limit = _finite_fields(
+        *[(name, value, (2 * PAIR_JOINTS,))
+          for name, value in zip(_PAIR_ARGUMENTS, per_pair, strict=True)],
+        ("hip gains", [hip_kp_nm_per_rad, hip_kd_nm_s_per_rad], (2,)),
+        ("torque_limit_nm", [torque_limit_nm], (1,)),
+    )
+    hip_kp, hip_kd = hips.tolist()
+    return np.concatenate((*arrays, (0.0, 0.0, hip_kp, hip_kd, 0.0))), float(limit[0])

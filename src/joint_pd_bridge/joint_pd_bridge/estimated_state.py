@@ -39,21 +39,23 @@ ExpectedContact = Callable[[], tuple[bool, bool] | None]
 """Returns the controller's ``(front, rear)`` stance expectation now, or ``None``."""
 
 
-def world_yaw_rate(quaternion_wxyz: np.ndarray, gyroscope_body_radps: np.ndarray) -> float:
+def world_yaw_rate(
+    quaternion_wxyz: np.ndarray | list[float], gyroscope_body_radps: np.ndarray | list[float]
+) -> float:
     """Return the world-z component [rad/s] of the body rate ``R(q) omega_body``."""
-    w, x, y, z = (float(c) for c in quaternion_wxyz)
-    gx, gy, gz = (float(c) for c in gyroscope_body_radps)
+    w, x, y, z = map(float, quaternion_wxyz)
+    gx, gy, gz = map(float, gyroscope_body_radps)
     return (2.0 * (x * z - w * y) * gx + 2.0 * (y * z + w * x) * gy
             + (1.0 - 2.0 * (x * x + y * y)) * gz)
 
 
 def lateral_from_estimate(estimate: StateEstimate) -> LateralState:
     """Return the heading-hold lateral state of an estimate (module docstring: ``y`` is 0)."""
-    quaternion = estimate.quaternion_wxyz
+    quaternion = estimate.quaternion_wxyz.tolist()  # plain floats for the per-element maths
     return LateralState(
         y_m=0.0,
         yaw_rad=yaw_from_quaternion(quaternion),
-        yaw_rate_radps=world_yaw_rate(quaternion, estimate.angular_velocity_body_radps),
+        yaw_rate_radps=world_yaw_rate(quaternion, estimate.angular_velocity_body_radps.tolist()),
     )
 
 
@@ -67,8 +69,8 @@ def expected_pair_contact(tracker: SegmentTracker, now_s: float) -> tuple[bool, 
     if tracker.phase is not TrackerPhase.JUMPING or active is None:
         return (True, True)
     segment = active.segment
-    flags = segment.contact[segment.sample_index(now_s - active.start_s)]
-    return (bool(flags[0]), bool(flags[1]))
+    front, rear = segment.contact[segment.sample_index(now_s - active.start_s)].tolist()
+    return (front, rear)
 
 
 class EstimatedStateSource:

@@ -30,6 +30,7 @@ reason (:attr:`ControlOutput.fault`). The caller turns a state it cannot trust i
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,6 +40,7 @@ from a1_robot.planar_model import PlanarModel, PlanarModelError
 from a1_robot.robot_config import RobotConfig
 from a1_robot.urdf import foot_collision_radius_m
 from joint_pd_bridge.control_laws import (
+    PAIR_JOINTS,
     ControlLawError,
     cartesian_pd_torques,
     contact_feedforward,
@@ -47,7 +49,7 @@ from joint_pd_bridge.control_laws import (
     yaw_differential_torques,
 )
 from joint_pd_bridge.controller_config import ControllerConfig
-from joint_pd_bridge.planar_state import PlanarState
+from joint_pd_bridge.planar_state import PlanarState, all_finite
 from joint_pd_bridge.segment_tracker import (
     ActiveSegment,
     JumpSegment,
@@ -135,6 +137,32 @@ class JumpController:
         self.tracker = SegmentTracker(config.touchdown_min_airborne_s)
         self._stance = stance_lowcmd(robot)
         self._foot_radius_m = foot_collision_radius_m()
+        self._gains_of: dict[tuple[bool, bool], tuple[np.ndarray, np.ndarray]] = {}
+        self._gains_config: ControllerConfig | None = None
+
+    def _joint_gains(self, contact_legs: tuple[bool, bool]) -> tuple[np.ndarray, np.ndarray]:
+        """Return the motors' ``(kp, kd)`` (4,) for pairs on the contact law or the swing law.
+
+        Cached per contact pattern (four of them; rebuilt if :attr:`config` is replaced): the
+        same arrays the per-tick ``np.where`` of the gains gave, without those numpy calls.
+        """
+        if self._gains_config is not self.config:
+            self._gains_of.clear()
+            self._gains_config = self.config
+        gains = self._gains_of.get(contact_legs)
+        if gains is None:
+            config = self.config
+            contact_joints = np.repeat(contact_legs, PAIR_JOINTS)
+            gains = (
+                np.where(contact_joints, np.tile(config.contact_kp_nm_per_rad, 2),
+                         np.tile(config.swing_joint_kp_nm_per_rad, 2)),
+                np.where(contact_joints, np.tile(config.contact_kd_nm_s_per_rad, 2),
+                         np.tile(config.swing_joint_kd_nm_s_per_rad, 2)),
+            )
+            for array in gains:
+                array.setflags(write=False)
+            self._gains_of[contact_legs] = gains
+        return gains
 
     # ---- segments and phase
     def add_segment(self, segment: JumpSegment) -> None:
@@ -147,10 +175,11 @@ class JumpController:
         Waiting (the run's first segment): the mean of both pairs' feet, the robot standing.
         Later (a touchdown): the front pair's feet, the ones that just landed.
         """
-        feet_z = self.model.foot_positions(state.q)[:, 1] - self._foot_radius_m
+        (_, front_z), (_, rear_z) = self.model.foot_positions(state.q).tolist()
+        front_z -= self._foot_radius_m
         if self.tracker.phase is TrackerPhase.WAITING:
-            return float(feet_z.mean())
-        return float(feet_z[0])
+            return (front_z + (rear_z - self._foot_radius_m)) / 2  # numpy's mean of the two
+        return front_z
 
     def observe(self, now_s: float, state: PlanarState) -> list[TrackerEvent]:
         """Advance the segment tracker to ``now_s`` (touchdown detection); returns its events."""
@@ -181,10 +210,9 @@ class JumpController:
                              fault=reason)
 
     def _stance_cmd(self) -> LowCmd:
-        cmd = LowCmd()
-        for name in ("q", "dq", "tau", "kp", "kd"):
-            getattr(cmd, name)[:] = getattr(self._stance, name)
-        return cmd
+        stance = self._stance
+        return LowCmd(q=stance.q.copy(), dq=stance.dq.copy(), tau=stance.tau.copy(),
+                      kp=stance.kp.copy(), kd=stance.kd.copy())
 
     def _usable_correction(
         self, now_s: float, correction: TorqueCorrection | None, serial: int
@@ -194,13 +222,13 @@ class JumpController:
         if correction.serial != serial:
             return None, f"solved for segment {correction.serial}, active is {serial}"
         age = now_s - correction.stamp_s
-        if not np.isfinite(age):  # a NaN stamp would pass both comparisons below
+        if not math.isfinite(age):  # a NaN stamp would pass both comparisons below
             return None, f"stamp {correction.stamp_s} is not finite"
         if age > self.correction_timeout_s + 1e-12 or age < -1e-12:
             timeout_ms = 1e3 * self.correction_timeout_s
             return None, f"stale: {1e3 * age:.1f} ms old (timeout {timeout_ms:.0f} ms)"
         delta = np.asarray(correction.delta_tau_nm, dtype=np.float64)
-        if delta.shape != (4,) or not np.all(np.isfinite(delta)):
+        if delta.shape != (4,) or not all_finite(delta):
             return None, f"not 4 finite torques: {delta.tolist()}"
         return delta, None
 
@@ -229,29 +257,32 @@ class JumpController:
         config = self.config
         segment = active.segment
         i = segment.sample_index(now_s - active.start_s)
-        contact_legs = segment.contact[i] & self.tracker.landed
+        reference_contact = segment.contact[i].tolist()
+        landed = self.tracker.landed.tolist()
+        contact_pattern = (reference_contact[0] and landed[0], reference_contact[1] and landed[1])
+        contact_legs = np.array(contact_pattern)
         q_d, dq_d, tau_d = segment.q[i], segment.dq[i], segment.tau[i]
         q = self._in_reference_frame(state.q, active)
-        feedforward = contact_feedforward(tau_d, delta, config.max_delta_tau_nm)
-        swing = np.zeros(4)
-        if not contact_legs.all():
+        feedforward = contact_feedforward(tau_d, delta, config.max_delta_tau_nm).tolist()
+        # per motor (4,), plain floats: the per-pair choices below are two-way selections
+        tau = feedforward
+        if not all(contact_pattern):
+            target, target_velocity, _ = self.model.feet_state(q_d, dq_d)
             swing = cartesian_pd_torques(
-                self.model, q, state.v, self.model.foot_positions(q_d),
-                self.model.foot_velocities(q_d, dq_d), config.swing_kp_n_per_m,
+                self.model, q, state.v, target, target_velocity, config.swing_kp_n_per_m,
                 config.swing_kd_n_s_per_m,
-            )
+            ).tolist()
             if config.swing_reference_feedforward:
                 # tau_d is a swing torque only where the reference itself swings; where it has
                 # the leg down (a late landing) tau_d is a stance torque, not for a leg in the air
-                swing = swing + np.where(np.repeat(segment.contact[i], 2), 0.0, tau_d)
-        contact_joints = np.repeat(contact_legs, 2)
-        tau = np.where(contact_joints, feedforward, swing)
-        kp = np.where(contact_joints, np.tile(config.contact_kp_nm_per_rad, 2),
-                      np.tile(config.swing_joint_kp_nm_per_rad, 2))
-        kd = np.where(contact_joints, np.tile(config.contact_kd_nm_s_per_rad, 2),
-                      np.tile(config.swing_joint_kd_nm_s_per_rad, 2))
+                reference = tau_d.tolist()
+                swing = [torque + (0.0 if reference_contact[j // PAIR_JOINTS] else reference[j])
+                         for j, torque in enumerate(swing)]
+            tau = [feedforward[j] if contact_pattern[j // PAIR_JOINTS] else swing[j]
+                   for j in range(len(swing))]
+        kp, kd = self._joint_gains(contact_pattern)
         extra = None
-        if state.lateral is not None and contact_legs.any():
+        if state.lateral is not None and any(contact_pattern):
             lateral = state.lateral
             delta_yaw = yaw_differential_nm(
                 lateral.y_m, lateral.yaw_rad, lateral.yaw_rate_radps, config.yaw_kp_nm_per_rad,
@@ -261,6 +292,6 @@ class JumpController:
             extra = yaw_differential_torques(contact_legs, delta_yaw)
         cmd = lowcmd_from_pairs(q_d[3:], dq_d[3:], kp, kd, tau, config.hip_kp_nm_per_rad,
                                 config.hip_kd_nm_s_per_rad, self._torque_limit_nm, extra)
-        used = delta is not None and bool(contact_legs.any())
+        used = delta is not None and any(contact_pattern)
         return ControlOutput(cmd, TrackerPhase.JUMPING, contact_legs, correction_used=used,
                              correction_dropped=dropped)

@@ -16,6 +16,7 @@ measure it leaves it ``None`` and the stabilizer does nothing.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -29,8 +30,26 @@ FRONT_LEGS_SDK: tuple[int, ...] = tuple(i for i, leg in enumerate(LEGS_SDK) if l
 REAR_LEGS_SDK: tuple[int, ...] = tuple(i for i, leg in enumerate(LEGS_SDK) if leg[0] == "R")
 
 
+_PAIR_MOTORS_SDK: tuple[tuple[int, ...], ...] = tuple(
+    tuple(3 * leg + joint for leg in pair)
+    for pair in (FRONT_LEGS_SDK, REAR_LEGS_SDK) for joint in (1, 2)
+)
+"""The two SDK motors (one per leg) of each planar joint: front thigh, front calf, rear thigh,
+rear calf."""
+
+
 class StateError(ValueError):
     """A state that cannot drive the robot (wrong shape, not finite); names the field."""
+
+
+def all_finite(values: np.ndarray | list[float] | tuple[float, ...]) -> bool:
+    """Whether every value (an array of any shape, or a flat sequence of numbers) is finite.
+
+    ``np.isfinite(values).all()`` in plain floats: on the handful of values of a tick, two numpy
+    calls cost several times more than the per-element test.
+    """
+    flat = values.ravel().tolist() if isinstance(values, np.ndarray) else values
+    return all(map(math.isfinite, flat))
 
 
 @dataclass(frozen=True)
@@ -49,7 +68,7 @@ class LateralState:
 
     def __post_init__(self) -> None:
         values = [self.y_m, self.yaw_rad, self.yaw_rate_radps]
-        if not np.all(np.isfinite(values)):
+        if not all_finite(values):
             raise StateError(f"lateral state is not finite: {values}")
 
 
@@ -74,7 +93,7 @@ class PlanarState:
             value = np.asarray(getattr(self, name), dtype=np.float64)
             if value.shape != (PLANAR_DOF,):
                 raise StateError(f"state {name} must have shape ({PLANAR_DOF},), got {value.shape}")
-            if not np.all(np.isfinite(value)):
+            if not all_finite(value):
                 raise StateError(f"state {name} is not finite: {value.tolist()}")
             object.__setattr__(self, name, value)
         contact = np.asarray(self.foot_contact)
@@ -84,14 +103,14 @@ class PlanarState:
     @property
     def pair_contact_any(self) -> np.ndarray:
         """(2,) bool [front, rear]: at least one foot of the pair touches."""
-        c = self.foot_contact
-        return np.array([c[list(FRONT_LEGS_SDK)].any(), c[list(REAR_LEGS_SDK)].any()])
+        c = self.foot_contact.tolist()
+        return np.array([any([c[i] for i in FRONT_LEGS_SDK]), any([c[i] for i in REAR_LEGS_SDK])])
 
     @property
     def pair_contact_all(self) -> np.ndarray:
         """(2,) bool [front, rear]: both feet of the pair touch."""
-        c = self.foot_contact
-        return np.array([c[list(FRONT_LEGS_SDK)].all(), c[list(REAR_LEGS_SDK)].all()])
+        c = self.foot_contact.tolist()
+        return np.array([all([c[i] for i in FRONT_LEGS_SDK]), all([c[i] for i in REAR_LEGS_SDK])])
 
 
 class PlanarStateSource(Protocol):
@@ -111,7 +130,9 @@ def planar_joints_from_sdk(values_sdk: np.ndarray) -> np.ndarray:
     Args:
         values_sdk: (12,) or more (motor slots) joint values in SDK order; only 0..11 are read.
     """
-    values = np.asarray(values_sdk, dtype=np.float64)[:NUM_MOTORS].reshape(len(LEGS_SDK), 3)
-    front = values[list(FRONT_LEGS_SDK), 1:].mean(axis=0)
-    rear = values[list(REAR_LEGS_SDK), 1:].mean(axis=0)
-    return np.concatenate((front, rear))
+    values = np.asarray(values_sdk, dtype=np.float64)
+    if values.ndim != 1 or len(values) < NUM_MOTORS:  # the general case, and its errors
+        values = values[:NUM_MOTORS].reshape(len(LEGS_SDK), 3).ravel()
+    motors = values.tolist()
+    # plain floats: the same sums and halvings as numpy's mean over the two legs
+    return np.array([(motors[a] + motors[b]) / 2 for a, b in _PAIR_MOTORS_SDK])

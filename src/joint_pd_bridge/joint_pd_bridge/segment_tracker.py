@@ -27,6 +27,7 @@ jump_sequencer`), each as it arrives on ``/jump/reference`` (:class:`JumpSegment
 from __future__ import annotations
 
 import enum
+import math
 from collections import deque
 from dataclasses import dataclass, field
 
@@ -235,7 +236,7 @@ class SegmentTracker:
                 to another sample), contacts not of shape (2,), or a non-finite support
                 height; the tracker is left as it was.
         """
-        if not np.isfinite(now_s) or now_s < self._last_now_s:
+        if not math.isfinite(now_s) or now_s < self._last_now_s:
             raise SegmentError(
                 f"the clock must be finite and never go backwards: {now_s} after "
                 f"{self._last_now_s}"
@@ -244,7 +245,7 @@ class SegmentTracker:
         if contact.shape != (2,):
             raise SegmentError(f"pair_contact must have shape (2,), got {contact.shape}")
         contact = contact.astype(bool)
-        if not np.isfinite(support_z_m):
+        if not math.isfinite(support_z_m):
             raise SegmentError(f"support_z_m must be finite, got {support_z_m}")
         self._last_now_s = float(now_s)
         events: list[TrackerEvent] = []

@@ -87,6 +87,7 @@ from __future__ import annotations
 
 import enum
 import math
+import operator
 from dataclasses import dataclass
 
 import casadi as ca
@@ -102,6 +103,12 @@ from a1_robot.orientation import (
 from a1_robot.planar_model import PIN_SIDES, PLANAR_JOINTS, PlanarModel
 from a1_robot.urdf import foot_collision_radius_m
 from joint_pd_bridge.estimator_settings import EstimatorSettings
+from joint_pd_bridge.planar_state import all_finite
+
+try:  # np.linalg.solve's own LAPACK gufunc (numpy >= 1.8), for the fast path of _solve
+    from numpy.linalg._umath_linalg import solve as _lapack_solve
+except ImportError:  # pragma: no cover - a numpy without it: the public wrapper
+    _lapack_solve = None
 
 NX = 8
 """Filter state size: trunk position (2), velocity (2), two footholds (2 each)."""
@@ -111,15 +118,22 @@ _POS = slice(0, 2)
 _VEL = slice(2, 4)
 _FOOT = (slice(4, 6), slice(6, 8))
 _MAX_CACHED_PERIODS = 64
-# Layout of the input buffer a LowState is copied into.
+# Layout of the input values a LowState is read into.
 _B_QUAT = slice(0, 4)
 _B_GYRO = slice(4, 7)
 _B_ACC = slice(7, 10)
 _B_Q = 10
 _B_DQ = _B_Q + NUM_MOTORS
 _B_FORCE = slice(_B_DQ + NUM_MOTORS, _B_DQ + NUM_MOTORS + NUM_LEGS)
-_B_LEN = _B_FORCE.stop
 _PATTERNS = ((False, False), (True, False), (False, True), (True, True))
+# Layout of the one float array a StateEstimate's float fields are views of.
+_E_Q = slice(0, 7)
+_E_V = slice(7, 14)
+_E_QUAT = slice(14, 18)
+_E_GYRO = slice(18, 21)
+_E_FOOTHOLDS = slice(21, 25)
+_E_POS_STD = slice(25, 27)
+_E_VEL_STD = slice(27, 29)
 
 
 class UpdateStatus(enum.Enum):
@@ -279,9 +293,12 @@ class _FootKinematics:
 
     The planar model's own ``foot_positions`` and ``foot_velocities`` functions, composed into
     one and bound to fixed buffers once (the model's numeric methods validate and copy per call,
-    which the 1 kHz loop need not pay twice). Set :attr:`q` and :attr:`v` (trunk at the origin),
-    call, read :attr:`r` and :attr:`r_dot` ((4,) = ``[front x, front z, rear x, rear z]``).
+    which the 1 kHz loop need not pay twice): one numpy assignment in, one list out.
     """
+
+    _SET = np.r_[2:7, 9:14]
+    """Where ``(pitch, joints (4), pitch rate, joint rates (4))`` go in ``[q (7), v (7)]``; the
+    trunk stays at the origin, at rest."""
 
     def __init__(self, model: PlanarModel) -> None:
         functions = model.casadi_functions()
@@ -291,20 +308,53 @@ class _FootKinematics:
             "foot_kinematics", [q, v],
             [functions["foot_positions"](q), functions["foot_velocities"](q, v)],
         )
-        self.q = np.zeros(7)
-        self.v = np.zeros(7)
-        self.r = np.zeros(4)
-        self.r_dot = np.zeros(4)
+        self._inputs = np.zeros(14)  # [q (7), v (7)]
+        self._outputs = np.zeros(8)  # [r (4), r_dot (4)]
         self._buffer, self._evaluate = self._function.buffer()
-        self._buffer.set_arg(0, memoryview(self.q))
-        self._buffer.set_arg(1, memoryview(self.v))
-        self._buffer.set_res(0, memoryview(self.r))
-        self._buffer.set_res(1, memoryview(self.r_dot))
+        self._buffer.set_arg(0, memoryview(self._inputs[:7]))
+        self._buffer.set_arg(1, memoryview(self._inputs[7:]))
+        self._buffer.set_res(0, memoryview(self._outputs[:4]))
+        self._buffer.set_res(1, memoryview(self._outputs[4:]))
 
-    def __call__(self) -> bool:
-        """Evaluate; return whether CasADi succeeded."""
+    def __call__(
+        self,
+        pitch: float,
+        joints: tuple[float, ...],
+        pitch_rate: float,
+        joint_rates: tuple[float, ...],
+    ) -> list[float] | None:
+        """Return ``[r (4), r_dot (4)]``, each ``[front x, front z, rear x, rear z]``.
+
+        ``None`` if CasADi failed.
+        """
+        self._inputs[self._SET] = (pitch, *joints, pitch_rate, *joint_rates)
         self._evaluate()
-        return self._buffer.ret() == 0
+        if self._buffer.ret() != 0:
+            return None
+        return self._outputs.tolist()
+
+
+def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.linalg.solve(a, b)`` for a square float64 ``a``: its LAPACK gufunc, called directly.
+
+    The public wrapper's argument checks and error-state context cost twice the solve itself on
+    the filter's 4 x 4 and 8 x 8 systems. ``a`` is the innovation covariance ``H P H^T + R``,
+    positive definite (``R > 0``), never singular; if it were, the result would be NaN and the
+    update rejected as diverged (the public wrapper would raise).
+    """
+    if _lapack_solve is None:
+        return np.linalg.solve(a, b)
+    return _lapack_solve(a, b, signature="dd->d")
+
+
+def _std(variance: float) -> float:
+    """``np.sqrt(np.maximum(variance, 0.0))`` of one float (numpy's maximum makes -0.0 0.0)."""
+    return math.sqrt(variance) if variance > 0.0 or math.isnan(variance) else 0.0
+
+
+def _shape(value: object) -> tuple[int, ...]:
+    """``np.shape``, without its dispatch for the ndarrays a decoded LowState holds."""
+    return value.shape if type(value) is np.ndarray else np.shape(value)
 
 
 def _sdk_motor(planar_joint: str, side: int) -> int:
@@ -313,7 +363,7 @@ def _sdk_motor(planar_joint: str, side: int) -> int:
     return SDK_JOINT_NAMES.index(f"{PIN_SIDES[pair][side]}_{part}_joint")
 
 
-def _measurement_matrix(pattern: tuple[bool, bool]) -> tuple[np.ndarray, np.ndarray]:
+def _measurement_matrix(pattern: tuple[bool, bool]) -> tuple[np.ndarray, tuple[int, ...]]:
     """Return ``H`` and the rows of the measurement vector of a contact pattern.
 
     Per stance pair: ``r = foot - trunk`` (2 rows), then ``v`` (2 rows). The measurement
@@ -335,7 +385,7 @@ def _measurement_matrix(pattern: tuple[bool, bool]) -> tuple[np.ndarray, np.ndar
             row[_VEL.start + k] = 1.0
             h_rows.append(row)
             picked.append(4 + 2 * leg + k)
-    return np.array(h_rows).reshape(-1, NX), np.array(picked, dtype=np.intp)
+    return np.array(h_rows).reshape(-1, NX), tuple(picked)
 
 
 # --------------------------------------------------------------------------------------------
@@ -366,19 +416,17 @@ class StateEstimator:
         self._kinematics = _FootKinematics(self.model)
         self._gravity = self.model.params.gravity_m_s2
         self._foot_radius_m = foot_collision_radius_m()
-        # (8, buffer) map to the pair means: rows [joints (4), joint rates (4)].
-        self._pair_mean = np.zeros((8, _B_LEN))
-        for i, name in enumerate(PLANAR_JOINTS):
-            for side in (0, 1):
-                self._pair_mean[i, _B_Q + _sdk_motor(name, side)] = 0.5
-                self._pair_mean[4 + i, _B_DQ + _sdk_motor(name, side)] = 0.5
-        self._front_feet = [i for i, leg in enumerate(LEGS_SDK) if leg in PIN_SIDES["front"]]
-        self._rear_feet = [i for i, leg in enumerate(LEGS_SDK) if leg in PIN_SIDES["rear"]]
+        # Each planar joint's (left, right) SDK motors, as positions in the input values, for
+        # the pair means: plain float arithmetic, ``(a + b) * 0.5``, the same value a (8, 38)
+        # averaging matrix product gives, without the numpy call.
+        motors = [(_sdk_motor(name, 0), _sdk_motor(name, 1)) for name in PLANAR_JOINTS]
+        self._joint_values = tuple((_B_Q + left, _B_Q + right) for left, right in motors)
+        self._rate_values = tuple((_B_DQ + left, _B_DQ + right) for left, right in motors)
+        self._front_feet = tuple(i for i, leg in enumerate(LEGS_SDK) if leg in PIN_SIDES["front"])
+        self._rear_feet = tuple(i for i, leg in enumerate(LEGS_SDK) if leg in PIN_SIDES["rear"])
         self._h = {pattern: _measurement_matrix(pattern) for pattern in _PATTERNS}
         self._noise: dict[tuple[tuple[bool, bool], tuple[bool, bool]], np.ndarray] = {}
-        self._measured = np.zeros(8)
         self._period_cache: dict[tuple[float, tuple[bool, bool]], tuple[np.ndarray, ...]] = {}
-        self._buffer = np.zeros(_B_LEN)
         self._counts = dict.fromkeys(REJECTIONS, 0)
         self._rejected_total = 0
         self.reset()
@@ -389,8 +437,8 @@ class StateEstimator:
         self._initialized = False
         self._x = np.zeros(NX)
         self._p = np.zeros((NX, NX))
-        self._joints = np.zeros(4)
-        self._joint_rates = np.zeros(4)
+        self._joints: tuple[float, ...] = (0.0,) * 4
+        self._joint_rates: tuple[float, ...] = (0.0,) * 4
         self._heading_inv: Quaternion = (1.0, 0.0, 0.0, 0.0)
         self._quat: Quaternion = (1.0, 0.0, 0.0, 0.0)  # heading removed once initialized
         self._gyro: tuple[float, ...] = (0.0, 0.0, 0.0)
@@ -404,7 +452,7 @@ class StateEstimator:
         self._ref_tick: int | None = None
         self._ref_predicted_s = 0.0
         self._ref_age_s = 0.0  # the age when _ref_tick was adopted (0: an accepted state's)
-        self._ref_q_sdk = np.zeros(NUM_MOTORS)
+        self._ref_q_sdk: list[float] = [0.0] * NUM_MOTORS
         self._ref_quat: Quaternion = (1.0, 0.0, 0.0, 0.0)  # raw IMU frame
         self._time_s = 0.0
         self._age_s = 0.0
@@ -435,45 +483,43 @@ class StateEstimator:
             expected_contact: the controller's ``(front, rear)`` stance expectation, or
                 ``None`` to trust the foot sensors alone.
         """
-        status, quat_raw, elapsed_s = self._check(state)
+        status, quat_raw, elapsed_s, values = self._check(state)
         if status is not None:
             return self._reject(status, int(state.tick) if status is UpdateStatus.TICK_JUMP
                                 else None)
         s = self.settings
-        buffer = self._buffer
-        pair_means = self._pair_mean @ buffer
-        joints, joint_rates = pair_means[:4], pair_means[4:]
+        joints = tuple([(values[left] + values[right]) * 0.5
+                        for left, right in self._joint_values])
+        joint_rates = tuple([(values[left] + values[right]) * 0.5
+                             for left, right in self._rate_values])
         contact_list = [
             force >= s.liftoff_counts if was else force > s.touchdown_counts
-            for force, was in zip(buffer[_B_FORCE].tolist(), self._foot_contact, strict=True)
+            for force, was in zip(values[_B_FORCE], self._foot_contact, strict=True)
         ]
-        sensed = (any(contact_list[i] for i in self._front_feet),
-                  any(contact_list[i] for i in self._rear_feet))
-        gyro = tuple(buffer[_B_GYRO].tolist())
+        sensed = (any([contact_list[i] for i in self._front_feet]),
+                  any([contact_list[i] for i in self._rear_feet]))
+        gyro = tuple(values[_B_GYRO])
         heading_inv = self._heading_inv if self._initialized else _heading_inverse(quat_raw)
         quat = _multiply(heading_inv, quat_raw)
         pitch = pitch_from_quaternion(quat)
         pitch_rate = pitch_rate_from_gyroscope(quat, gyro)
-        kinematics = self._kinematics
-        kinematics.q[2] = pitch
-        kinematics.q[3:] = joints
-        kinematics.v[2] = pitch_rate
-        kinematics.v[3:] = joint_rates
-        if not kinematics():
+        kinematics = self._kinematics(pitch, joints, pitch_rate, joint_rates)
+        if kinematics is None:
             return self._reject(UpdateStatus.DIVERGED, None)
+        r_centres = kinematics[:4]
         r, r_dot = self._rolling_compensated(
-            kinematics.r, kinematics.r_dot, pitch, pitch_rate, joints, joint_rates
+            r_centres, kinematics[4:], pitch, pitch_rate, joints, joint_rates
         )
 
         if self._initialized:
             dt_s = max(0.0, elapsed_s - self._ref_predicted_s)
-            acc_world = _rotate_xz(quat, buffer[_B_ACC].tolist())
+            acc_world = _rotate_xz(quat, values[_B_ACC])
             acc_world = (acc_world[0], acc_world[1] - self._gravity)
             x, p = self._predict(self._x, self._p, acc_world, dt_s, self._used)
             used = self._gate(x, p, sensed, expected_contact, r_dot, dt_s)
             x, p = self._latch(x, p, used, r)
             x, p = self._correct(x, p, used, expected_contact, r, r_dot)
-            if not math.isfinite(float(x.sum() + p.sum())):
+            if not (all_finite(x) and all_finite(p)):
                 return self._reject(UpdateStatus.DIVERGED, None)
             self._x, self._p, self._used = x, p, used
             self._acc_world = acc_world
@@ -481,7 +527,7 @@ class StateEstimator:
             status = UpdateStatus.ACCEPTED
         elif all(sensed) and self._at_rest(r_dot):
             self._heading_inv = heading_inv
-            self._initialize(kinematics.r, r, r_dot)
+            self._initialize(r_centres, r, r_dot)
             self._used = sensed
             status = UpdateStatus.ACCEPTED
         else:
@@ -492,7 +538,7 @@ class StateEstimator:
         self._ref_tick = int(state.tick)
         self._ref_predicted_s = 0.0
         self._ref_age_s = 0.0
-        self._ref_q_sdk = buffer[_B_Q:_B_DQ].copy()
+        self._ref_q_sdk = values[_B_Q:_B_DQ]
         self._ref_quat = quat_raw
         self._age_s = 0.0
         self._last = self._estimate(status)
@@ -510,13 +556,13 @@ class StateEstimator:
 
     def _rolling_compensated(
         self,
-        r: np.ndarray,
-        r_dot: np.ndarray,
+        r: list[float],
+        r_dot: list[float],
         pitch: float,
         pitch_rate: float,
-        joints: np.ndarray,
-        joint_rates: np.ndarray,
-    ) -> tuple[np.ndarray, np.ndarray]:
+        joints: tuple[float, ...],
+        joint_rates: tuple[float, ...],
+    ) -> tuple[list[float], list[float]]:
         """Return ``r``, ``r_dot`` (4,) of the point that stays put while a foot rolls.
 
         A foot sphere of radius ``R`` rolling on the ground without slipping moves its centre
@@ -524,78 +570,81 @@ class StateEstimator:
         the centre minus ``(R theta, 0)`` is fixed. The filter's footholds are that point.
         """
         if not self.settings.foot_rolling:
-            return r.copy(), r_dot.copy()
+            return r, r_dot
         radius = self._foot_radius_m
-        ft, fc, rt, rc = joints.tolist()
-        dft, dfc, drt, drc = joint_rates.tolist()
-        r = r.copy()
-        r_dot = r_dot.copy()
-        r[0] -= radius * (pitch + ft + fc)
-        r[2] -= radius * (pitch + rt + rc)
-        r_dot[0] -= radius * (pitch_rate + dft + dfc)
-        r_dot[2] -= radius * (pitch_rate + drt + drc)
-        return r, r_dot
+        ft, fc, rt, rc = joints
+        dft, dfc, drt, drc = joint_rates
+        return (
+            [r[0] - radius * (pitch + ft + fc), r[1], r[2] - radius * (pitch + rt + rc), r[3]],
+            [r_dot[0] - radius * (pitch_rate + dft + dfc), r_dot[1],
+             r_dot[2] - radius * (pitch_rate + drt + drc), r_dot[3]],
+        )
 
     # ---- checks
-    def _check(self, state: LowState) -> tuple[UpdateStatus | None, Quaternion, float]:
-        """Copy ``state`` into the input buffer; return ``(rejection or None, quat, elapsed)``."""
+    def _check(
+        self, state: LowState
+    ) -> tuple[UpdateStatus | None, Quaternion, float, list[float]]:
+        """Check ``state``; return ``(rejection or None, quat, elapsed, values)``.
+
+        ``values`` are the fields as floats in the input layout (``_B_*``; empty on a rejection
+        before they are read): one numpy conversion gives every field numpy's conversion rules,
+        and everything after works on the list: on a few dozen values, plain float arithmetic
+        is several times cheaper than numpy calls and gives the same numbers.
+        """
         s = self.settings
-        buffer = self._buffer
         unit: Quaternion = (1.0, 0.0, 0.0, 0.0)
+        none: list[float] = []
         try:
             # exact sizes first: the copies below would broadcast a single value to every slot
-            if (np.shape(state.imu_quaternion) != (4,) or np.shape(state.imu_gyroscope) != (3,)
-                    or np.shape(state.imu_accelerometer) != (3,)
-                    or np.shape(state.foot_force) != (NUM_LEGS,)
-                    or np.ndim(state.q) != 1 or len(state.q) < NUM_MOTORS
-                    or np.ndim(state.dq) != 1 or len(state.dq) < NUM_MOTORS):
-                return UpdateStatus.MALFORMED, unit, 0.0
-            buffer[_B_QUAT] = state.imu_quaternion
-            buffer[_B_GYRO] = state.imu_gyroscope
-            buffer[_B_ACC] = state.imu_accelerometer
-            buffer[_B_Q:_B_DQ] = state.q[:NUM_MOTORS]
-            buffer[_B_DQ:_B_FORCE.start] = state.dq[:NUM_MOTORS]
-            buffer[_B_FORCE] = state.foot_force
+            if (_shape(state.imu_quaternion) != (4,) or _shape(state.imu_gyroscope) != (3,)
+                    or _shape(state.imu_accelerometer) != (3,)
+                    or _shape(state.foot_force) != (NUM_LEGS,)
+                    or len(_shape(state.q)) != 1 or len(state.q) < NUM_MOTORS
+                    or len(_shape(state.dq)) != 1 or len(state.dq) < NUM_MOTORS):
+                return UpdateStatus.MALFORMED, unit, 0.0, none
+            values = np.concatenate(
+                (state.imu_quaternion, state.imu_gyroscope, state.imu_accelerometer,
+                 state.q[:NUM_MOTORS], state.dq[:NUM_MOTORS], state.foot_force),
+                dtype=np.float64, casting="unsafe",
+            ).tolist()
             tick = int(state.tick)
         except (TypeError, ValueError, OverflowError, AttributeError):
-            return UpdateStatus.MALFORMED, unit, 0.0
-        if not math.isfinite(float(buffer.sum())):  # any NaN or inf makes the sum non-finite
-            return UpdateStatus.NON_FINITE, unit, 0.0
-        w, x, y, z = buffer[_B_QUAT].tolist()
+            return UpdateStatus.MALFORMED, unit, 0.0, none
+        if not all_finite(values):
+            return UpdateStatus.NON_FINITE, unit, 0.0, none
+        w, x, y, z = values[_B_QUAT]
         norm = math.sqrt(w * w + x * x + y * y + z * z)
         if abs(norm - 1.0) > s.quaternion_norm_tolerance:
-            return UpdateStatus.BAD_QUATERNION, unit, 0.0
+            return UpdateStatus.BAD_QUATERNION, unit, 0.0, values
         quat = (w / norm, x / norm, y / norm, z / norm)
         elapsed_s = 0.0
         if self._ref_tick is not None:
             ticks = (tick - self._ref_tick) % _TICK_MODULUS
             if ticks == 0:
-                return UpdateStatus.STALE, quat, 0.0
+                return UpdateStatus.STALE, quat, 0.0, values
             elapsed_s = ticks / TICKS_PER_SECOND
             if elapsed_s > s.max_tick_gap_s:
-                return UpdateStatus.TICK_JUMP, quat, 0.0
-        gx, gy, gz = buffer[_B_GYRO].tolist()
-        ax, ay, az = buffer[_B_ACC].tolist()
+                return UpdateStatus.TICK_JUMP, quat, 0.0, values
+        gx, gy, gz = values[_B_GYRO]
+        ax, ay, az = values[_B_ACC]
         if (gx * gx + gy * gy + gz * gz > s.max_angular_speed_rad_s**2
                 or ax * ax + ay * ay + az * az > s.max_specific_force_m_s2**2):
-            return UpdateStatus.IMPLAUSIBLE_IMU, quat, 0.0
-        rates = buffer[_B_DQ:_B_FORCE.start]
-        if max(rates.max(), -rates.min()) > s.max_joint_speed_rad_s:
-            return UpdateStatus.IMPLAUSIBLE_JOINT_SPEED, quat, 0.0
+            return UpdateStatus.IMPLAUSIBLE_IMU, quat, 0.0, values
+        if max(map(abs, values[_B_DQ:_B_FORCE.start])) > s.max_joint_speed_rad_s:
+            return UpdateStatus.IMPLAUSIBLE_JOINT_SPEED, quat, 0.0, values
         if self._ref_tick is not None:
             # the joints and orientation may have moved since the last accepted state: the
             # elapsed ticks, plus, if the tick was re-adopted after a jump, the time the
             # estimate had been predicting by then (rejections in between are already in
             # ``elapsed_s``: adding the age too would count them twice)
             window_s = elapsed_s + self._ref_age_s
-            change = buffer[_B_Q:_B_DQ] - self._ref_q_sdk
-            step = max(change.max(), -change.min())
+            step = max(map(abs, map(operator.sub, values[_B_Q:_B_DQ], self._ref_q_sdk)))
             if step > s.max_joint_speed_rad_s * window_s + s.joint_step_margin_rad:
-                return UpdateStatus.JOINT_JUMP, quat, 0.0
+                return UpdateStatus.JOINT_JUMP, quat, 0.0, values
             turn = _rotation_angle(quat, self._ref_quat)
             if turn > s.max_angular_speed_rad_s * window_s + s.orientation_step_margin_rad:
-                return UpdateStatus.ORIENTATION_JUMP, quat, 0.0
-        return None, quat, elapsed_s
+                return UpdateStatus.ORIENTATION_JUMP, quat, 0.0, values
+        return None, quat, elapsed_s, values
 
     def _reject(self, status: UpdateStatus, new_tick: int | None) -> StateEstimate:
         """Count a rejection, predict one period; adopt ``new_tick`` (a jumping clock)."""
@@ -612,7 +661,7 @@ class StateEstimator:
         return self._last
 
     # ---- filter steps
-    def _initialize(self, r_centres: np.ndarray, r: np.ndarray, r_dot: np.ndarray) -> None:
+    def _initialize(self, r_centres: list[float], r: list[float], r_dot: list[float]) -> None:
         """Set the world frame from the standing robot (module docstring).
 
         ``r_centres`` are the foot sphere centres (they define the frame), ``r`` and ``r_dot``
@@ -639,10 +688,10 @@ class StateEstimator:
         self._initialized = True
         self._time_s = 0.0
 
-    def _at_rest(self, r_dot: np.ndarray) -> bool:
+    def _at_rest(self, r_dot: list[float]) -> bool:
         """Whether both pairs' feet are still relative to the trunk (initialization)."""
         limit2 = self.settings.max_foot_speed_m_s**2
-        fx, fz, rx, rz = r_dot.tolist()
+        fx, fz, rx, rz = r_dot
         return fx * fx + fz * fz <= limit2 and rx * rx + rz * rz <= limit2
 
     def _transition(self, dt_s: float, stance: tuple[bool, bool]) -> tuple[np.ndarray, ...]:
@@ -682,11 +731,9 @@ class StateEstimator:
         f, f_t, q = self._transition(dt_s, stance)
         ax, az = acc_world
         half_dt2 = 0.5 * dt_s * dt_s
-        x = x.copy()
-        x[0] += x[2] * dt_s + ax * half_dt2
-        x[1] += x[3] * dt_s + az * half_dt2
-        x[2] += ax * dt_s
-        x[3] += az * dt_s
+        px, pz, vx, vz, *footholds = x.tolist()
+        x = np.array([px + (vx * dt_s + ax * half_dt2), pz + (vz * dt_s + az * half_dt2),
+                      vx + ax * dt_s, vz + az * dt_s, *footholds])
         return x, f @ p @ f_t + q
 
     def _noise_scale(self, expected: tuple[bool, bool] | None, leg: int) -> float:
@@ -700,7 +747,7 @@ class StateEstimator:
         p: np.ndarray,
         sensed: tuple[bool, bool],
         expected: tuple[bool, bool] | None,
-        r_dot: np.ndarray,
+        r_dot: list[float],
         dt_s: float,
     ) -> tuple[bool, bool]:
         """Return the sensed pairs whose feet are still (the velocity innovation gate)."""
@@ -708,17 +755,16 @@ class StateEstimator:
             self._gated_s = 0.0
             return sensed
         s = self.settings
-        vx, vz = float(x[2]), float(x[3])
-        pxx, pxz, pzz = float(p[2, 2]), float(p[2, 3]), float(p[3, 3])
-        r_dot_list = r_dot.tolist()
+        vx, vz = x.item(2), x.item(3)
+        pxx, pxz, pzz = p.item(2, 2), p.item(2, 3), p.item(3, 3)
         used = [False, False]
         for leg in (0, 1):
             if not sensed[leg]:
                 continue
             noise = (self._noise_scale(expected, leg) * s.leg_velocity_noise_m_s) ** 2
             a, b, c = pxx + noise, pxz, pzz + noise
-            ex = -r_dot_list[2 * leg] - vx
-            ez = -r_dot_list[2 * leg + 1] - vz
+            ex = -r_dot[2 * leg] - vx
+            ez = -r_dot[2 * leg + 1] - vz
             distance2 = (c * ex * ex - 2.0 * b * ex * ez + a * ez * ez) / (a * c - b * b)
             used[leg] = (distance2 <= s.velocity_gate_chi2
                          and ex * ex + ez * ez <= s.max_foot_speed_m_s**2)
@@ -732,7 +778,7 @@ class StateEstimator:
         return (False, False)
 
     def _latch(
-        self, x: np.ndarray, p: np.ndarray, used: tuple[bool, bool], r: np.ndarray
+        self, x: np.ndarray, p: np.ndarray, used: tuple[bool, bool], r: list[float]
     ) -> tuple[np.ndarray, np.ndarray]:
         """Latch the foothold of each pair that starts a stance now (state augmentation)."""
         new = [u and not w for u, w in zip(used, self._used, strict=True)]
@@ -756,31 +802,27 @@ class StateEstimator:
         p: np.ndarray,
         used: tuple[bool, bool],
         expected: tuple[bool, bool] | None,
-        r: np.ndarray,
-        r_dot: np.ndarray,
+        r: list[float],
+        r_dot: list[float],
     ) -> tuple[np.ndarray, np.ndarray]:
         """Kalman update with the kinematics of every used stance pair."""
         h, rows = self._h[used]
-        if rows.size == 0:
+        if not rows:
             return x, p
         unexpected = (False, False) if expected is None else (
             used[0] and not expected[0], used[1] and not expected[1])
         noise = self._noise.get((used, unexpected))
         if noise is None:
             noise = self._measurement_noise(used, unexpected)
-        measured = self._measured
-        measured[0:4] = r
-        np.negative(r_dot, out=measured[4:8])
-        y = measured[rows]
+        measured = r + [-c for c in r_dot]
+        y = np.array([measured[i] for i in rows])
         hp = h @ p
         innovation_cov = hp @ h.T
         innovation_cov += noise
-        gain_t = np.linalg.solve(innovation_cov, hp)  # K^T = S^-1 H P (S, P symmetric)
+        gain_t = _solve(innovation_cov, hp)  # K^T = S^-1 H P (S, P symmetric)
         x = x + (y - h @ x) @ gain_t
         p = p - hp.T @ gain_t
-        p += p.T
-        p *= 0.5
-        return x, p
+        return x, (p + p.T) * 0.5
 
     def _measurement_noise(
         self, used: tuple[bool, bool], unexpected: tuple[bool, bool]
@@ -806,55 +848,65 @@ class StateEstimator:
         self._quat = _integrate(self._quat, self._gyro, dt_s)
         self._pitch = pitch_from_quaternion(self._quat)
         self._pitch_rate = pitch_rate_from_gyroscope(self._quat, self._gyro)
-        self._joints = self._joints + self._joint_rates * dt_s
+        self._joints = tuple(
+            joint + rate * dt_s for joint, rate in zip(self._joints, self._joint_rates, strict=True)
+        )
         self._time_s += dt_s
         self._age_s += dt_s
 
     # ---- output
     def _estimate(self, status: UpdateStatus) -> StateEstimate:
+        """Return the estimate now.
+
+        Its arrays are views into two arrays of its own (layout ``_E_*``): one numpy call
+        each instead of one per field.
+        """
         s = self.settings
         if self._initialized:
             radius = self._foot_radius_m
             roll = radius if s.foot_rolling else 0.0
             px, pz, vx, vz, ffx, ffz, frx, frz = self._x.tolist()
-            joints = self._joints.tolist()
-            q = np.array([px, pz, self._pitch, *joints])
-            v = np.array([vx, vz, self._pitch_rate, *self._joint_rates.tolist()])
-            footholds = np.array([
-                [ffx + roll * (self._pitch + joints[0] + joints[1]), ffz - radius],
-                [frx + roll * (self._pitch + joints[2] + joints[3]), frz - radius],
-            ])
+            joints = self._joints
             p = self._p
             var = p.diagonal().tolist()
-            pos_std = np.sqrt(np.maximum(var[0:2], 0.0))
-            vel_std = np.sqrt(np.maximum(var[2:4], 0.0))
-            relative_var = min(
-                max(var[k] + var[foot.start + k] - 2.0 * float(p[k, foot.start + k])
-                    for k in (0, 1))
+            relative_var = min([
+                max([var[k] + var[foot.start + k] - 2.0 * p.item(k, foot.start + k)
+                     for k in (0, 1)])
                 for foot in _FOOT
-            )
+            ])
             relative_std = math.sqrt(max(relative_var, 0.0))
             valid = bool(
                 self._age_s <= s.max_age_s
                 and relative_std <= s.max_foothold_relative_std_m
                 and max(var[2], var[3]) <= s.max_velocity_std_m_s**2
             )
+            floats = np.array([
+                px, pz, self._pitch, *joints,
+                vx, vz, self._pitch_rate, *self._joint_rates,
+                *self._quat, *self._gyro,
+                ffx + roll * (self._pitch + joints[0] + joints[1]), ffz - radius,
+                frx + roll * (self._pitch + joints[2] + joints[3]), frz - radius,
+                *[_std(variance) for variance in var[0:4]],
+            ])
         else:
-            q, v, footholds = np.zeros(7), np.zeros(7), np.zeros((2, 2))
-            pos_std, vel_std, valid = np.zeros(2), np.zeros(2), False
+            floats = np.zeros(_E_VEL_STD.stop)
+            floats[_E_QUAT.start] = 1.0  # identity
+            floats[_E_GYRO] = self._gyro
+            valid = False
             relative_std = 0.0
+        flags = np.array([*self._sensed, *self._used, *self._foot_contact])
         return StateEstimate(
-            q=q,
-            v=v,
-            contact=np.array(self._sensed),
-            stance_used=np.array(self._used),
-            foot_contact_sdk=np.array(self._foot_contact),
-            quaternion_wxyz=np.array(self._quat if self._initialized else (1.0, 0.0, 0.0, 0.0)),
-            angular_velocity_body_radps=np.array(self._gyro),
-            footholds_m=footholds,
-            position_std_m=pos_std,
+            q=floats[_E_Q],
+            v=floats[_E_V],
+            contact=flags[0:2],
+            stance_used=flags[2:4],
+            foot_contact_sdk=flags[4:],
+            quaternion_wxyz=floats[_E_QUAT],
+            angular_velocity_body_radps=floats[_E_GYRO],
+            footholds_m=floats[_E_FOOTHOLDS].reshape(2, 2),
+            position_std_m=floats[_E_POS_STD],
             foothold_relative_std_m=relative_std,
-            velocity_std_m_s=vel_std,
+            velocity_std_m_s=floats[_E_VEL_STD],
             time_s=self._time_s,
             age_s=self._age_s,
             valid=valid,
