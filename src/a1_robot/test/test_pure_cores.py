@@ -1,7 +1,8 @@
 """No core module imports rclpy, directly or through anything it imports.
 
 Cores are every module of the six packages except the ROS adapters: ``*_node.py``, the ``ros/``
-sub-packages, the launch-description builder, the process runner and the CLI. Each module is
+sub-packages, the launch-description builder, the process runner, the lifecycle client and the
+CLI. Each module is
 imported in a fresh interpreter (one interpreter serves a run of modules until one of them pulls
 rclpy in; the next module then starts a fresh one, so no module is judged with rclpy preloaded).
 """
@@ -15,7 +16,10 @@ REPO = Path(__file__).resolve().parents[3]
 PACKAGES = (
     "a1_robot", "jump_planner", "jump_mpc", "joint_pd_bridge", "a1_sim_bridge", "a1_jump_bringup",
 )
-ADAPTER_MODULES = {"a1_jump_bringup.cli", "a1_jump_bringup.runner", "a1_jump_bringup.launch_graph"}
+ADAPTER_MODULES = {
+    "a1_jump_bringup.cli", "a1_jump_bringup.runner", "a1_jump_bringup.launch_graph",
+    "a1_jump_bringup.lifecycle_cli", "a1_jump_bringup.lifecycle_client",
+}
 
 PROBE = """
 import importlib, json, sys

@@ -20,6 +20,7 @@ on the PC, and so do ours, every tick, in the control loop (:mod:`joint_pd_bridg
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -41,12 +42,16 @@ def damping_lowcmd(kd_nm_s_per_rad: float) -> LowCmd:
 
 
 def lowcmd_is_finite(cmd: LowCmd) -> bool:
-    """Whether every commanded number of motors 0..11 is finite (``POS_STOP_F`` is)."""
-    return bool(
-        np.isfinite(cmd.q[:NUM_MOTORS]).all() and np.isfinite(cmd.dq[:NUM_MOTORS]).all()
-        and np.isfinite(cmd.tau[:NUM_MOTORS]).all() and np.isfinite(cmd.kp[:NUM_MOTORS]).all()
-        and np.isfinite(cmd.kd[:NUM_MOTORS]).all()
-    )
+    """Whether every commanded number of motors 0..11 is finite (``POS_STOP_F`` is).
+
+    One test on the sum of all 60 values: a NaN or an inf anywhere makes it NaN or inf, and
+    finite values of float32 wire fields cannot overflow a float64 sum; a few microseconds on
+    the 1 kHz path, where element-wise numpy checks of five fields cost tens.
+    """
+    total = 0.0
+    for values in (cmd.q, cmd.dq, cmd.tau, cmd.kp, cmd.kd):
+        total += sum(values[:NUM_MOTORS].tolist())
+    return math.isfinite(total)
 
 
 def joint_limits_sdk() -> tuple[np.ndarray, np.ndarray]:
