@@ -18,6 +18,15 @@ process_noise:
   # Random walk of a latched foothold while its leg is in stance (slip, soft ground).
   foothold_drift_m_per_sqrt_s: 0.01
 
+# An external pose (motion capture, /mocap/pose): the trunk position it measured at its capture
+# time is compared with the estimate of that time (kept over the last max_age_s) and the
+# correction applied now. Leg odometry alone drifts ~1 cm per jump in x and z; this pulls it back.
+external_pose:
+  # Std of the measured trunk position (x, z): the system's noise plus the frame calibration's.
+  position_noise_m: 0.003
+  # A pose older than this (capture to fusion) is dropped, counted.
+  max_age_s: 0.1
+
 # Leg-kinematics measurement noise of a stance leg pair (standard deviations per update).
 measurement_noise:
   # Trunk-to-foot vector from the joint encoders through the planar leg model (left and right

@@ -45,6 +45,7 @@ from a1_robot.orientation import rpy_from_quaternion
 from a1_robot.param_schema import load_param_file
 from a1_robot.planar_model import PlanarModel
 from a1_robot.robot_config import RobotConfig, load_robot_config
+from a1_sim_bridge.mocap import MocapSettings, MocapSimulator, mocap_settings
 from a1_sim_bridge.mujoco_model import build_sim_model
 from a1_sim_bridge.run_judge import JumpRecord, RunJudge
 from a1_sim_bridge.sim_core import SimCore, SimulationFaultError
@@ -93,6 +94,8 @@ class HarnessSettings:
         state_source: one of :data:`STATE_SOURCES`.
         loop_period_s: the PD loop period (``1 / loop_rate_hz`` of ``config/pd_node.yaml``).
         estimator_config: the estimator's settings file (``None``: ``config/estimator.yaml``).
+        mocap: the simulated motion capture fused by the estimator (``config/sim_node.yaml``'s
+            ``mocap_*``, as sim_node publishes it); ``None``: proprioception alone.
     """
 
     use_mpc: bool
@@ -106,6 +109,7 @@ class HarnessSettings:
     state_source: str = DEFAULT_STATE_SOURCE
     loop_period_s: float = 0.001
     estimator_config: Path | None = None
+    mocap: MocapSettings | None = None
 
     def __post_init__(self) -> None:
         if self.state_source not in STATE_SOURCES:
@@ -118,10 +122,16 @@ class HarnessSettings:
         use_mpc: bool,
         directory: Path | None = None,
         state_source: str = DEFAULT_STATE_SOURCE,
+        mocap: bool = True,
     ) -> HarnessSettings:
-        """Read the rates from the nodes' parameter files in ``directory`` (default config/)."""
+        """Read the rates from the nodes' parameter files in ``directory`` (default config/).
+
+        ``mocap``: simulate sim_node's motion capture (its ``mocap_*`` parameters; a rate of 0
+        there means none either way).
+        """
         directory = config_dir() if directory is None else directory
         mpc = load_param_file(directory / "mpc_node.yaml", "mpc_node")
+        sim = load_param_file(directory / "sim_node.yaml", "sim_node")
         pd = load_param_file(directory / "pd_node.yaml", "pd_node")
         planner = load_param_file(directory / "gait_library_node.yaml", "gait_library_node")
         return cls(
@@ -134,6 +144,7 @@ class HarnessSettings:
             state_source=state_source,
             loop_period_s=1.0 / float(pd["loop_rate_hz"]),
             estimator_config=directory / ESTIMATOR_CONFIG_FILE,
+            mocap=mocap_settings(sim) if mocap and float(sim["mocap_rate_hz"]) > 0 else None,
         )
 
 
@@ -241,9 +252,14 @@ class LockstepHarness:
                 StateEstimator(estimator_settings, settings.loop_period_s, self.model))
         else:
             self.state_source = GroundTruthStateSource(self.core)
+        self.mocap = (MocapSimulator(settings.mocap, self.core.timestep_s)
+                      if settings.mocap is not None and settings.state_source == "estimator"
+                      else None)
+        """The simulated motion capture the estimator fuses (``None``: proprioception alone)."""
         self.loop = ControlLoop(controller, self.state_source, self.robot, settings.loop)
         if isinstance(self.state_source, EstimatedStateSource):
             self.state_source.expected_contact = self.loop.expected_contact
+            self.state_source.robot_time = lambda: self.loop.now_s
         self.controller = controller
         self.runner: MpcRunner | None = None
         if settings.use_mpc:
@@ -301,6 +317,10 @@ class LockstepHarness:
                 fault = str(error)
                 end_reason = "simulation fault"
                 break
+            if self.mocap is not None:
+                for sample in self.mocap.after_step(core.steps, core.sim_time_s,
+                                                    core.ground_truth):
+                    self.state_source.add_pose(sample.stamp_s, sample.position_m)
             fallen = judge.after_step()
             if fallen is not None:
                 end_reason = fallen

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,6 +47,15 @@ class MocapSettings:
                   self.orientation_noise_rad, self.dropout)
         if not all(math.isfinite(v) and v >= 0.0 for v in values) or self.dropout > 1.0:
             raise ValueError(f"mocap settings must be finite, >= 0, dropout <= 1: {self}")
+
+
+def mocap_settings(params: Mapping[str, object]) -> MocapSettings:
+    """Return the settings of sim_node's ``mocap_*`` parameters (the node's and the harness's)."""
+    return MocapSettings(
+        rate_hz=float(params["mocap_rate_hz"]), latency_s=float(params["mocap_latency_s"]),
+        position_noise_m=float(params["mocap_position_noise_m"]),
+        orientation_noise_rad=float(params["mocap_orientation_noise_rad"]),
+        dropout=float(params["mocap_dropout"]), seed=int(params["mocap_seed"]))
 
 
 @dataclass(frozen=True)

@@ -87,7 +87,7 @@ from a1_robot.ros.node_main import run_node
 from a1_robot.ros.params import ParameterConfigError, ParamSpec, declare_node_parameters
 from a1_robot.ros.qos import qos_profile
 from a1_robot.ros.topics import create_publisher, create_subscription
-from a1_sim_bridge.mocap import MocapSample, MocapSettings, MocapSimulator
+from a1_sim_bridge.mocap import MocapSample, MocapSimulator, mocap_settings
 from a1_sim_bridge.mujoco_model import STONE_RGBA, TIMESTEP_S, build_sim_model
 from a1_sim_bridge.run_judge import RunJudge
 from a1_sim_bridge.sim_core import GroundTruth, SimCore, SimHealth, StoneBox, true_course
@@ -402,12 +402,7 @@ class SimNode(Node):
         """Samples dropped from the full buffer (module docstring); under the server lock."""
 
         self._judge = RunJudge(sim, self._core)
-        self._mocap = MocapSimulator(MocapSettings(
-            rate_hz=float(p["mocap_rate_hz"]), latency_s=float(p["mocap_latency_s"]),
-            position_noise_m=float(p["mocap_position_noise_m"]),
-            orientation_noise_rad=float(p["mocap_orientation_noise_rad"]),
-            dropout=float(p["mocap_dropout"]), seed=int(p["mocap_seed"])),
-            self._core.timestep_s)
+        self._mocap = MocapSimulator(mocap_settings(p), self._core.timestep_s)
         self._mocap_pub = create_publisher(self, interfaces.MOCAP_POSE)
         self._evaluation_text = ""
         self._odom_pub = create_publisher(self, GROUND_TRUTH_ODOM)

@@ -118,6 +118,11 @@ class TickClock:
         self._last_tick: int | None = None
         self._unwrapped_us = 0
 
+    @property
+    def offset_s(self) -> float:
+        """Robot time minus the tick's time in s (0 in the simulator)."""
+        return self._offset_s
+
     def time_s(self, tick_us: int) -> float | None:
         """Return the robot time of ``tick_us``, or ``None`` for a tick older than the last.
 

@@ -12,9 +12,10 @@ the PD node does, so the lockstep harness can close its loop on what the robot w
 - **Expected contact**: an optional callable gives the estimator the controller's stance
   expectation each tick (:func:`expected_pair_contact`: the active reference segment's contact
   flags), so a contact the reference does not expect moves the estimate less.
-- **Lateral state**: the estimator measures no lateral position, so ``y_m`` is 0: the
-  lateral stabilizer becomes a drift-free **heading hold** on the initial heading (its
-  ``-lateral_to_yaw y`` target term vanishes). ``yaw_rad`` is the Z-Y-X yaw of the estimate's
+- **Lateral state**: the estimator measures no lateral position: without an external pose
+  ``y_m`` is 0 and the lateral stabilizer becomes a drift-free **heading hold** on the initial
+  heading (its ``-lateral_to_yaw y`` target term vanishes); with one (motion capture) ``y_m`` is
+  its latest lateral position. ``yaw_rad`` is the Z-Y-X yaw of the estimate's
   quaternion (initial heading removed by the estimator), ``yaw_rate_radps`` the world-z
   component of the gyroscope's rate rotated to the world (as the ground truth's).
 - **Not valid** (not initialized, too old, too uncertain; :attr:`StateEstimate.valid`):
@@ -25,6 +26,7 @@ the PD node does, so the lockstep harness can close its loop on what the robot w
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Callable
 
 import numpy as np
@@ -35,6 +37,8 @@ from joint_pd_bridge.planar_state import LateralState, PlanarState, StateError
 from joint_pd_bridge.segment_tracker import SegmentTracker, TrackerPhase
 from joint_pd_bridge.state_estimator import StateEstimate, StateEstimator
 
+POSES_KEPT = 16
+"""External poses queued between two reads at most (the newest kept)."""
 ExpectedContact = Callable[[], tuple[bool, bool] | None]
 """Returns the controller's ``(front, rear)`` stance expectation now, or ``None``."""
 
@@ -76,23 +80,43 @@ def expected_pair_contact(tracker: SegmentTracker, now_s: float) -> tuple[bool, 
 class EstimatedStateSource:
     """Planar state from a :class:`StateEstimator` fed every LowState (module docstring).
 
+    External poses (motion capture; :meth:`add_pose`, from any thread) are fused at the next
+    read, with their latency (:meth:`StateEstimator.fuse_position`), and give the lateral
+    state its ``y``: with them the lateral stabilizer steers back to the centre line instead of
+    only holding the heading.
+
     Args:
         estimator: the estimator (one per robot; this source calls its ``update`` once per
             :meth:`read`).
         expected_contact: the controller's stance expectation, called once per read; ``None``
             trusts the foot sensors alone.
+        robot_time: returns the robot time of the LowState being read (the clock of the poses'
+            stamps); required for poses.
     """
 
     def __init__(
-        self, estimator: StateEstimator, expected_contact: ExpectedContact | None = None
+        self,
+        estimator: StateEstimator,
+        expected_contact: ExpectedContact | None = None,
+        robot_time: Callable[[], float] | None = None,
     ) -> None:
         self.estimator = estimator
         self.expected_contact = expected_contact
+        self.robot_time = robot_time
         self.last: StateEstimate | None = None
         """The estimate of the last read (valid or not)."""
+        self._poses: deque[tuple[float, float, float, float]] = deque(maxlen=POSES_KEPT)
+        self._lateral_y_m: float | None = None
+        self.poses_fused = 0
+        self.poses_dropped = 0
+
+    def add_pose(self, stamp_s: float, position_m: np.ndarray) -> None:
+        """Queue an external trunk position (world, m) captured at ``stamp_s`` (robot time)."""
+        x, y, z = (float(c) for c in position_m)
+        self._poses.append((float(stamp_s), x, y, z))
 
     def read(self, low_state: LowState) -> PlanarState:
-        """Fuse ``low_state`` and return the planar state.
+        """Fuse ``low_state`` (and the queued poses) and return the planar state.
 
         Raises:
             joint_pd_bridge.planar_state.StateError: the estimate is not valid (the message
@@ -100,6 +124,8 @@ class EstimatedStateSource:
         """
         expected = None if self.expected_contact is None else self.expected_contact()
         estimate = self.estimator.update(low_state, expected)
+        if self._poses and self.robot_time is not None:
+            estimate = self._fuse_poses(self.robot_time())
         self.last = estimate
         if not estimate.valid:
             raise StateError(
@@ -108,5 +134,18 @@ class EstimatedStateSource:
                 f"position std {np.round(estimate.position_std_m, 4).tolist()} m, velocity std "
                 f"{np.round(estimate.velocity_std_m_s, 3).tolist()} m/s)"
             )
+        lateral = lateral_from_estimate(estimate)
+        if self._lateral_y_m is not None:
+            lateral = LateralState(self._lateral_y_m, lateral.yaw_rad, lateral.yaw_rate_radps)
         return PlanarState(q=estimate.q, v=estimate.v, foot_contact=estimate.foot_contact_sdk,
-                           lateral=lateral_from_estimate(estimate))
+                           lateral=lateral)
+
+    def _fuse_poses(self, now_s: float) -> StateEstimate:
+        while self._poses:
+            stamp_s, x, y, z = self._poses.popleft()
+            if self.estimator.fuse_position(now_s - stamp_s, x, z):
+                self.poses_fused += 1
+                self._lateral_y_m = y
+            else:
+                self.poses_dropped += 1
+        return self.estimator.last

@@ -32,6 +32,7 @@ _SECTIONS: dict[str, set[str]] = {
         "max_tick_gap_s",
     },
     "validity": {"max_foothold_relative_std_m", "max_velocity_std_m_s", "max_age_s"},
+    "external_pose": {"position_noise_m", "max_age_s"},
 }
 
 
@@ -74,6 +75,8 @@ class EstimatorSettings:
             grows without bound: no absolute measurement).
         max_velocity_std_m_s: the estimate is not valid with a larger velocity std.
         max_age_s: the estimate is not valid this long after the last accepted state.
+        external_position_noise_m: std of an external pose's trunk position (motion capture).
+        external_pose_max_age_s: an external pose older than this is dropped.
     """
 
     acceleration_noise_m_s2_per_sqrt_hz: float
@@ -99,6 +102,8 @@ class EstimatorSettings:
     max_foothold_relative_std_m: float
     max_velocity_std_m_s: float
     max_age_s: float
+    external_position_noise_m: float
+    external_pose_max_age_s: float
 
 
 def default_estimator_config_path() -> Path:
@@ -171,4 +176,6 @@ def load_estimator_settings(path: str | Path | None = None) -> EstimatorSettings
         values[name] = positive(f"plausibility.{name}")
     for name in sorted(_SECTIONS["validity"]):
         values[name] = positive(f"validity.{name}")
+    values["external_position_noise_m"] = positive("external_pose.position_noise_m")
+    values["external_pose_max_age_s"] = positive("external_pose.max_age_s")
     return EstimatorSettings(**values)

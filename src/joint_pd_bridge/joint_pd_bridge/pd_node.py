@@ -31,6 +31,10 @@ event's count.
 
 Clock: with ``use_sim_time`` (the simulator's graph) robot time is the LowState tick itself,
 which is simulated time; on hardware the tick is offset to the ROS clock at the first LowState.
+
+Motion capture (``/mocap/pose``, with the estimator): each pose goes to the estimator with its
+capture stamp put on the tick clock, fused with its latency (the mocap frame must be the
+course's: x along the stones from the first stone's centre, z up from its top).
 """
 
 from __future__ import annotations
@@ -43,6 +47,7 @@ import time
 
 import numpy as np
 from builtin_interfaces.msg import Time as TimeMsg
+from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
@@ -255,6 +260,8 @@ class PdNode(LifecycleNode):
         create_subscription(self, interfaces.A1_ESTOP, self._on_estop)
         if self.params["state_source"] == "ground_truth":
             create_subscription(self, interfaces.GROUND_TRUTH_ODOM, self._on_ground_truth)
+        else:
+            create_subscription(self, interfaces.MOCAP_POSE, self._on_pose)
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
         self.create_timer(0.05, self._log_loop_messages, clock=steady)
         self._waiting = WaitingLog(self, self._waiting_for)
@@ -336,6 +343,7 @@ class PdNode(LifecycleNode):
         loop = ControlLoop(controller, source, robot, settings, clock)
         if isinstance(source, EstimatedStateSource):
             source.expected_contact = loop.expected_contact
+            source.robot_time = lambda: loop.now_s
         return loop
 
     def _stop_loop(self) -> None:
@@ -371,6 +379,16 @@ class PdNode(LifecycleNode):
             self._estop_requested_tick = self._ticks
         self._transitions.put("estop")
         self.get_logger().warning("estop received: damping at the next tick")
+
+    def _on_pose(self, msg: PoseStamped) -> None:
+        """Motion capture: queued for the estimator, its stamp put on the loop's tick clock."""
+        loop = self._loop
+        if loop is None or not isinstance(loop.state_source, EstimatedStateSource):
+            return
+        stamp_s = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        position = msg.pose.position
+        loop.state_source.add_pose(stamp_s - loop.clock.offset_s,
+                                   np.array([position.x, position.y, position.z]))
 
     def _on_ground_truth(self, msg: Odometry) -> None:
         source = self._odometry_source
@@ -509,6 +527,9 @@ class PdNode(LifecycleNode):
             counters = client.counters
             values.update({f"udp_{k}": v for k, v in vars(counters).items()})
         values.update({f"rejected_{k}": v for k, v in self._rejected.items()})
+        if loop is not None and isinstance(loop.state_source, EstimatedStateSource):
+            values.update(poses_fused=loop.state_source.poses_fused,
+                          poses_dropped=loop.state_source.poses_dropped)
         if self._estop_latency_ticks is not None:
             values["estop_latency_ticks"] = self._estop_latency_ticks
         window, run = self._timing.window(), self._timing.run()

@@ -88,6 +88,7 @@ from __future__ import annotations
 import enum
 import math
 import operator
+from collections import deque
 from dataclasses import dataclass
 
 import casadi as ca
@@ -456,6 +457,8 @@ class StateEstimator:
         self._ref_quat: Quaternion = (1.0, 0.0, 0.0, 0.0)  # raw IMU frame
         self._time_s = 0.0
         self._age_s = 0.0
+        self._history: deque[tuple[float, float, float]] = deque()
+        """(estimator time, trunk x, trunk z) of the recent estimates, for delayed poses."""
         self._last = self._estimate(UpdateStatus.NOT_INITIALIZED)
 
     def rejection_counts(self) -> dict[str, int]:
@@ -541,8 +544,53 @@ class StateEstimator:
         self._ref_q_sdk = values[_B_Q:_B_DQ]
         self._ref_quat = quat_raw
         self._age_s = 0.0
+        self._remember()
         self._last = self._estimate(status)
         return self._last
+
+    def fuse_position(self, age_s: float, x_m: float, z_m: float) -> bool:
+        """Correct the estimate with an external trunk position measured ``age_s`` ago.
+
+        Motion capture arrives late: its position is compared with the estimate of its capture
+        time (the recent estimates are kept over ``external_pose_max_age_s``) and the Kalman
+        correction of that innovation is applied to the estimate now, and to the kept ones (a
+        later pose must not see the same error again). The common approximation for a short
+        delay: the current covariance stands in for the one at the capture time.
+
+        Returns:
+            whether it was fused (not before initialization, nor for a pose too old, from the
+            future or not finite).
+        """
+        values = (age_s, x_m, z_m)
+        if not (self._initialized and all(math.isfinite(v) for v in values)):
+            return False
+        if not 0.0 <= age_s <= self.settings.external_pose_max_age_s or not self._history:
+            return False
+        captured_s = self._time_s - age_s
+        _, past_x, past_z = min(self._history, key=lambda entry: abs(entry[0] - captured_s))
+        innovation = np.array([x_m - past_x, z_m - past_z])
+        p = self._p
+        noise = self.settings.external_position_noise_m ** 2
+        innovation_cov = p[_POS, _POS] + noise * np.eye(2)
+        gain_t = _solve(innovation_cov, p[_POS, :])  # K^T = S^-1 H P
+        correction = innovation @ gain_t
+        self._x = self._x + correction
+        self._p = p - p[_POS, :].T @ gain_t
+        self._p = (self._p + self._p.T) * 0.5
+        dx, dz = float(correction[0]), float(correction[1])
+        self._history = deque((t, x + dx, z + dz) for t, x, z in self._history)
+        self._last = self._estimate(self._last.status)
+        return True
+
+    def _remember(self) -> None:
+        """Keep the trunk position of now; forget what is older than any pose may be."""
+        if not self._initialized:
+            return
+        history = self._history
+        history.append((self._time_s, float(self._x[0]), float(self._x[1])))
+        oldest = self._time_s - self.settings.external_pose_max_age_s
+        while history and history[0][0] < oldest:
+            history.popleft()
 
     def predict(self) -> StateEstimate:
         """Advance the estimate by one period without a LowState (a missed cycle).
@@ -853,6 +901,7 @@ class StateEstimator:
         )
         self._time_s += dt_s
         self._age_s += dt_s
+        self._remember()
 
     # ---- output
     def _estimate(self, status: UpdateStatus) -> StateEstimate:
