@@ -14,7 +14,8 @@ by default, with a progress bar, and prints:
 
 ``--summary FILE`` writes all of it with every course's parameters and summary (the contract of
 :func:`a1_jump_bringup.run_report.run_summary`); ``--plot FILE`` a PNG of success against
-distance, height and payload. The state defaults to the estimator, what the robot has.
+distance, height and payload. The state defaults to the estimator, what the robot has, with the
+simulated motion capture sim_node publishes (``--no-mocap``: proprioception alone).
 """
 
 from __future__ import annotations
@@ -103,12 +104,13 @@ def first_failed_jump(reasons: list[str]) -> int | None:
 _WORKER: dict = {}
 
 
-def _init_worker(use_mpc: bool, state: str) -> None:
+def _init_worker(use_mpc: bool, state: str, mocap: bool) -> None:
     from a1_jump_bringup.harness import HarnessSettings
     from a1_robot.config_paths import data_dir
     from jump_planner.gait_library import GaitLibrary
 
-    _WORKER["settings"] = HarnessSettings.from_config(use_mpc=use_mpc, state_source=state)
+    _WORKER["settings"] = HarnessSettings.from_config(use_mpc=use_mpc, state_source=state,
+                                                      mocap=mocap)
     _WORKER["library"] = GaitLibrary.load(data_dir("gaits", "jump_planner", "*.npz"))
 
 
@@ -125,15 +127,15 @@ def _run_course(course: Course) -> dict:
 
 
 def evaluate(courses: list[Course], use_mpc: bool, state: str, workers: int,
-             progress: bool = True) -> list[dict]:
+             progress: bool = True, mocap: bool = True) -> list[dict]:
     """Run every course headless in ``workers`` processes; returns the runs in course order."""
     if workers <= 1:
-        _init_worker(use_mpc, state)
+        _init_worker(use_mpc, state, mocap)
         iterator = map(_run_course, courses)
         runs = list(_progress(iterator, len(courses), progress))
         return runs
     context = multiprocessing.get_context("fork")
-    with context.Pool(workers, initializer=_init_worker, initargs=(use_mpc, state)) as pool:
+    with context.Pool(workers, initializer=_init_worker, initargs=(use_mpc, state, mocap)) as pool:
         runs = list(_progress(pool.imap(_run_course, courses), len(courses), progress))
     return runs
 
@@ -290,6 +292,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--state", choices=("estimator", "ground-truth"), default="estimator",
                         help="the controller's state (default: %(default)s, the robot's)")
     parser.add_argument("--no-mpc", action="store_true", help="PD + feed-forward alone")
+    parser.add_argument("--no-mocap", action="store_true",
+                        help="the estimator on proprioception alone (no motion capture)")
     parser.add_argument("--workers", type=_positive_int, default=os.cpu_count() or 1,
                         help="processes (default: one per core, %(default)s)")
     parser.add_argument("--summary", type=Path, default=None, help="write the figures as JSON")
@@ -312,7 +316,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"a1-jump eval: {error}", file=sys.stderr)
         return 2
     runs = evaluate(courses, not args.no_mpc, args.state, min(args.workers, len(courses)),
-                    progress=not args.no_progress)
+                    progress=not args.no_progress, mocap=not args.no_mocap)
     figures = report(runs)
     print(format_report(figures))
     if args.summary is not None:

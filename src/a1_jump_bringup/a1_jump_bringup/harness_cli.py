@@ -74,6 +74,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--state", choices=STATE_SOURCES, default=DEFAULT_STATE_SOURCE,
                         help="the controller's state: the PD node's estimator or MuJoCo's "
                              "ground truth (default: %(default)s)")
+    parser.add_argument("--no-mocap", action="store_true",
+                        help="the estimator on proprioception alone (no motion capture)")
     parser.add_argument("--seed", type=_seed, default=None,
                         help="draw the distances at random with this seed (60-90 cm)")
     parser.add_argument("--jumps", type=_positive_int, default=None,
@@ -117,7 +119,8 @@ def run(args: argparse.Namespace) -> int:
         robot = load_robot_config()
         library = GaitLibrary.load(data_dir("gaits", "jump_planner", "*.npz"))
         settings = HarnessSettings.from_config(use_mpc=not args.no_mpc,
-                                               state_source=args.state)
+                                               state_source=args.state,
+                                               mocap=not args.no_mocap)
         harness = LockstepHarness(course, settings, library, robot=robot,
                                   controller_config=load_controller_config(),
                                   mpc_settings=load_mpc_settings())

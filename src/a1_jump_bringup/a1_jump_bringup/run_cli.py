@@ -58,6 +58,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--headless", action="store_true",
                         help="the same cores in one process, on simulated time")
     parser.add_argument("--no-mpc", action="store_true", help="PD + feed-forward alone")
+    parser.add_argument("--no-mocap", action="store_true",
+                        help="no motion capture: the estimator on proprioception alone")
     parser.add_argument("--state", choices=STATE_CHOICES, default=None,
                         help="the controller's state (graph default: estimator; headless: "
                              "the harness's default)")
@@ -87,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
         summary = _run_headless(course, args)
     else:
         summary = GraphRun(course, use_mpc=not args.no_mpc, state=args.state or "estimator",
-                           log_dir=args.log_dir).run()
+                           log_dir=args.log_dir, mocap=not args.no_mocap).run()
     if summary is None:
         return 2
     print(format_summary(summary))
@@ -107,7 +109,8 @@ def _run_headless(course: Course, args: argparse.Namespace) -> dict | None:
     from jump_planner.gait_library import GaitLibrary
 
     settings = HarnessSettings.from_config(use_mpc=not args.no_mpc,
-                                           state_source=args.state or DEFAULT_STATE_SOURCE)
+                                           state_source=args.state or DEFAULT_STATE_SOURCE,
+                                           mocap=not args.no_mocap)
     library = GaitLibrary.load(data_dir("gaits", "jump_planner", "*.npz"))
     result = LockstepHarness(course, settings, library).run()
     print(TABLE_HEADER)
@@ -132,11 +135,14 @@ class GraphRun:
         state: ``estimator`` or ``ground-truth`` (pd_node's ``state_source``).
         log_dir: where ``graph.log`` goes (``None``: a new temporary directory).
         out: where the rows and progress go.
+        mocap: sim_node's simulated motion capture on (its ``mocap_rate_hz``) or off.
     """
 
     def __init__(self, course: Course, use_mpc: bool, state: str,
-                 log_dir: Path | None = None, out: TextIO | None = None) -> None:
+                 log_dir: Path | None = None, out: TextIO | None = None,
+                 mocap: bool = True) -> None:
         self.course = course
+        self.mocap = mocap
         self.use_mpc = use_mpc
         self.state = state
         self.log_dir = log_dir or Path(tempfile.mkdtemp(prefix="a1-jump-run-"))
@@ -151,6 +157,8 @@ class GraphRun:
         course_path = str((self.course.path or resolve_course_path(self.course.name)).resolve())
         sim = ["-p", f"course_file:={course_path}", "-p", f"udp_port:={port}"]
         pd = ["-p", f"robot_port:={port}"]
+        if not self.mocap:
+            sim += ["-p", "mocap_rate_hz:=0.0"]
         if self.state == "ground-truth":
             pd += ["-p", "state_source:=ground_truth"]
             sim += ["-p", f"odom_rate_hz:={GROUND_TRUTH_RATE_HZ}"]

@@ -210,3 +210,25 @@ def test_mpc_solves_do_not_burst_after_ticks_without_a_state(library):
     # grid 0.1 + k / 30 s: k = 2, 3 fall in the window; the state is back at 0.22 s (k = 3)
     assert intervals[:4] == [0, 1, 3, 4]
     assert solve_times[2] == pytest.approx(0.22, abs=1e-6)
+
+
+def test_motion_capture_keeps_the_estimate_on_the_truth_over_three_jumps(library):
+    # Proprioception alone drifts about 1 cm per jump in x and z; fused with the simulated
+    # motion capture (100 Hz, 15 ms late, 1 mm noise, 2 % dropouts) the estimate stays within
+    # millimetres of the truth at every touchdown.
+    course = course_variant(load_course(resolve_course_path("case1")), seed=None, jumps=3)
+    errors = {}
+    for mocap in (False, True):
+        settings = HarnessSettings.from_config(use_mpc=True, state_source="estimator",
+                                               mocap=mocap)
+        harness = LockstepHarness(course, settings, library)
+        assert (harness.mocap is not None) == mocap
+        result = harness.run()
+        assert_three_jumps_landed_on_their_footholds(result)
+        errors[mocap] = result.state_error
+    with_mocap, alone = errors[True], errors[False]
+    x = with_mocap.channels.index("x")
+    assert with_mocap.max_abs[x] < 0.006
+    assert np.max(np.abs(with_mocap.touchdown_z)) < 0.003
+    assert with_mocap.rms[x] < 0.5 * alone.rms[x]
+    assert harness.state_source.poses_fused > 250 and harness.state_source.poses_dropped == 0
