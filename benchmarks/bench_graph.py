@@ -71,9 +71,6 @@ def graph_figures(course_name: str, state: str) -> None:
     """Run the graph on the course and print its timing."""
     course = load_course(resolve_course_path(course_name))
     summary = GraphRun(course, use_mpc=True, state=state, out=io.StringIO()).run()
-    if summary is None:
-        print("graph: could not start")
-        return
     period, compute, mpc = (summary["pd_period_us"], summary["pd_compute_us"],
                             summary["mpc_solve_ms"])
     print(f"graph run {course_name} ({state}): {summary['jumps_completed']} of "

@@ -46,6 +46,8 @@ STARTUP_TIMEOUT_S = 90.0
 """Wall time the graph gets to come up (Python start-up, DDS discovery, a loaded machine)."""
 MIN_REAL_TIME_FACTOR = 0.25
 """The wall-clock timeout assumes the graph runs at least this fast."""
+PLANNER_ENDS = ("no jump", "planner stopped")
+"""Planner events after which no run follows (``jump_planner.jump_sequencer``'s wording)."""
 GROUND_TRUTH_RATE_HZ = 1000.0
 """sim_node's odometry rate when pd_node closes its loop on the truth (the loop's rate)."""
 
@@ -90,15 +92,13 @@ def run(args: argparse.Namespace) -> int:
     else:
         summary = GraphRun(course, use_mpc=not args.no_mpc, state=args.state or "estimator",
                            log_dir=args.log_dir, mocap=not args.no_mocap).run()
-    if summary is None:
-        return 2
     print(format_summary(summary))
     if args.summary is not None:
         args.summary.write_text(json.dumps(summary, indent=2) + "\n")
     return 0 if summary["success"] else 1
 
 
-def _run_headless(course: Course, args: argparse.Namespace) -> dict | None:
+def _run_headless(course: Course, args: argparse.Namespace) -> dict:
     from a1_jump_bringup.harness import (
         DEFAULT_STATE_SOURCE,
         HarnessSettings,
@@ -180,8 +180,8 @@ class GraphRun:
             specs.append(ChildSpec(spec.name, tuple(argv)))
         return specs
 
-    def run(self) -> dict | None:
-        """Run the graph; returns the summary (``None``: it could not start)."""
+    def run(self) -> dict:
+        """Run the graph; returns the summary (a graph that did not start fails it)."""
         from a1_jump_bringup.runner import Child, exit_status, stop_children
 
         self.log_dir.mkdir(parents=True, exist_ok=True)
@@ -224,19 +224,8 @@ class RunOutcome:
         """Return the run summary (the contract of :mod:`a1_jump_bringup.run_report`)."""
         evaluation = self.evaluation or {}
         jumps = evaluation.get("jumps", [])
-        if not evaluation.get("standing_on_last_stone", False):
-            failures.append("not standing still on the last stone at the end")
-        for jump in jumps:
-            if not jump["landed"]:
-                missed = [leg for leg, ok in zip(("FR", "FL", "RR", "RL"),
-                                                 jump["landed_on_stone"], strict=True) if not ok]
-                failures.append(f"jump {jump['from_stone']}: feet {missed} not on stone "
-                                f"{jump['from_stone'] + 1}")
-            if jump["body_contacts"]:
-                failures.append(f"jump {jump['from_stone']}: body touched "
-                                f"{jump['body_contacts']}")
-        if len(jumps) < run.course.num_jumps:
-            failures.append(f"only {len(jumps)} of {run.course.num_jumps} jumps started")
+        # the judge's reasons (sim_node's RunJudge.failures, the headless harness's rule)
+        failures = list(evaluation.get("failures", ["no evaluation from sim_node"])) + failures
         pd = self.diagnostics.get("pd_node", {})
         mpc = self.diagnostics.get("mpc_node", {})
 
@@ -357,8 +346,14 @@ class RunMonitor:
             if (ended is not None and self.tracker is not None
                     and self.tracker.stamp_s >= ended + SETTLE_S):
                 break
-            if self.tracker is not None and self.tracker.loop_mode in ("tripped", "estopped"):
+            mode = None if self.tracker is None else self.tracker.loop_mode
+            if mode in ("tripped", "estopped") or (
+                    mode == "inactive" and self.tracker.stamp_s > start_robot + 1.0):
                 outcome.failures.append(f"pd_node's loop {self.tracker.loop_mode}")
+                break
+            ending = [e for e in self.events if e.startswith(PLANNER_ENDS)]
+            if ending and ended is None:
+                outcome.failures.append(f"planner: {ending[0]}")
                 break
             if time.monotonic() - start_wall > timeout_s:
                 outcome.failures.append(f"timeout after {timeout_s:.0f} s of wall time")

@@ -241,7 +241,13 @@ def pose_message(sample: MocapSample) -> PoseStamped:
 
 def evaluation_summary(judge: RunJudge, core: SimCore) -> dict[str, object]:
     """Return the judge's view of the run now (``/evaluation/summary``'s JSON; time-free)."""
+    ended = judge.run_ended_s is not None
+    standing = judge.standing_on_last_stone()
+    failures = ([f"fault: {core.fault}"] if core.fault else []) + judge.failures(
+        len(judge.stones) - 1, ended and standing and core.fault is None,
+        "the run ended" if ended else "the run did not end")
     return {
+        "failures": failures,
         "jumps": judge.jump_dicts(),
         "max_abs_law_nm": judge.max_abs_law_nm,
         "saturated_fraction": judge.saturated_fraction,
@@ -250,7 +256,7 @@ def evaluation_summary(judge: RunJudge, core: SimCore) -> dict[str, object]:
         "fallen": judge.fallen,
         "fault": core.fault,
         "run_ended_s": judge.run_ended_s,
-        "standing_on_last_stone": judge.standing_on_last_stone(),
+        "standing_on_last_stone": standing,
         "jumps_planned": len(judge.stones) - 1,
     }
 

@@ -5,7 +5,8 @@ lockstep harness runs the same object after every MuJoCo step. One tick:
 
 1. **Clock**: robot time is the LowState's ``tick`` (us, unwrapped past 2^32 by
    :class:`TickClock`), so when the loop runs slow the graph's time slows with it; a LowState
-   whose tick is older than the last one's is no state.
+   whose tick did not advance, or with a non-finite joint or IMU value, is no state (it does
+   not feed the watchdog).
 2. **Watchdog**: no new valid LowState for ``state_timeout_s`` of the caller's wall clock while
    commanding torque trips the loop into damping (latched until deactivated); without a new
    LowState but inside the timeout the previous command is sent again.
@@ -38,7 +39,7 @@ harness alike.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -55,12 +56,18 @@ from joint_pd_bridge.safety import (
     PositionProtect,
     PowerProtect,
     damping_lowcmd,
+    low_state_is_finite,
     lowcmd_is_finite,
 )
 from joint_pd_bridge.segment_tracker import JumpSegment, SegmentTracker, TrackerPhase
 
 TICK_WRAP_US = 2**32
 """The LowState tick is a u32 of microseconds: it wraps every 71.6 minutes."""
+TICK_RESTART_US = 1_000_000
+"""A tick this much older than the last one or more is a restarted motion controller, not a
+late datagram."""
+TICK_RESTART_STEP_US = 1000
+"""Robot time's step over such a restart (one 1 kHz period)."""
 
 INACTIVE, STANDING_UP, ACTIVE, ESTOPPED, TRIPPED = LOOP_MODES
 """The loop's modes (their meaning: :data:`a1_robot.interfaces.LOOP_MODES`)."""
@@ -108,15 +115,19 @@ class TickClock:
     """Robot time from the LowState tick: unwrapped, plus an offset fixed at the first tick.
 
     Args:
-        origin_s: robot time of the first tick seen (``None``: the tick itself, as in the
-            simulator, whose tick is simulated time).
+        origin: returns the robot time to give the first tick seen (the ROS clock on hardware,
+            read when that tick arrives); ``None``: the tick itself, as in the simulator, whose
+            tick is simulated time.
     """
 
-    def __init__(self, origin_s: float | None = None) -> None:
-        self._origin_s = origin_s
+    def __init__(self, origin: Callable[[], float] | None = None) -> None:
+        self._origin = origin
         self._offset_s = 0.0
         self._last_tick: int | None = None
         self._unwrapped_us = 0
+        self.restarts = 0
+        """Times the tick went back by more than :data:`TICK_RESTART_US` (a restarted motion
+        controller): robot time then goes on from where it was."""
 
     @property
     def offset_s(self) -> float:
@@ -124,20 +135,27 @@ class TickClock:
         return self._offset_s
 
     def time_s(self, tick_us: int) -> float | None:
-        """Return the robot time of ``tick_us``, or ``None`` for a tick older than the last.
+        """Return the robot time of ``tick_us``, or ``None`` for a tick that did not advance.
 
         A step forward of less than half the u32 range is time passing (across a wrap too); a
-        larger one is a tick that went backwards: an old or reordered datagram, not a state.
+        repeated tick, or one a little older than the last (an old or reordered datagram), is
+        no new state; one far older is a restarted motion controller: robot time goes on
+        monotonic, one period later.
         """
         tick = int(tick_us) % TICK_WRAP_US
         if self._last_tick is None:
             self._unwrapped_us = tick
-            if self._origin_s is not None:
-                self._offset_s = self._origin_s - tick * 1e-6
+            if self._origin is not None:
+                self._offset_s = self._origin() - tick * 1e-6
         else:
             step = (tick - self._last_tick) % TICK_WRAP_US
-            if step >= TICK_WRAP_US // 2:
+            if step == 0:
                 return None
+            if step >= TICK_WRAP_US // 2:
+                if TICK_WRAP_US - step <= TICK_RESTART_US:
+                    return None
+                self.restarts += 1
+                step = TICK_RESTART_STEP_US
             self._unwrapped_us += step
         self._last_tick = tick
         return self._unwrapped_us * 1e-6 + self._offset_s
@@ -238,7 +256,9 @@ class ControlLoop:
         self._last_state: LowState | None = None
         self._last_state_wall_s: float | None = None
         self._now_s = -math.inf
-        self._pending_mode: str | None = None
+        self._requested: str | None = None
+        """The latest lifecycle request not yet acted on (``active`` or ``inactive``)."""
+        self._estop_requested = False
         self._activated_at_s = math.inf
         self._stand_up_from: np.ndarray | None = None
         self._stand_up_start_s = 0.0
@@ -246,25 +266,38 @@ class ControlLoop:
         self._state_trusted = False
         self._last_reference: JumpSegment | None = None
         self.segments_received = 0
-        """References queued on the controller's tracker since construction."""
+        """References queued on the controller's tracker since the activation (this run)."""
 
     # ---- transitions (the lifecycle's, and the estop)
     def activate(self) -> None:
-        """Stand up from the measured pose at the next tick, then follow the references."""
-        if self.mode == INACTIVE and self._pending_mode != ESTOPPED:
-            self._pending_mode = STANDING_UP
+        """Stand up from the measured pose at a next tick, then follow the references.
+
+        Requests are resolved at the next tick against the mode then, the latest one winning:
+        an activate and a deactivate before the same tick leave the loop inactive.
+        """
+        self._requested = ACTIVE
 
     def deactivate(self) -> None:
         """Damping from the next tick; a tripped loop is reset (not an estopped one)."""
-        if self.mode in (STANDING_UP, ACTIVE, TRIPPED) and self._pending_mode != ESTOPPED:
-            self._pending_mode = INACTIVE
+        self._requested = INACTIVE
 
     def estop(self) -> None:
         """Damping from the next tick, latched: only a new loop (reconfigure) leaves it.
 
-        No transition requested after it, before that tick, overrides it.
+        No request before or after it overrides it.
         """
-        self._pending_mode = ESTOPPED
+        self._estop_requested = True
+
+    def trip(self, why: str) -> list[str]:
+        """Damping from the next command on, latched until deactivated; returns what to log.
+
+        For a fault found outside the tick, e.g. a command the encoder refused.
+        """
+        messages: list[str] = []
+        if self.mode != ESTOPPED:
+            self._trip(why, "external_trip", messages)
+        self._last_cmd = self._damping
+        return messages
 
     def damping_cmd(self) -> LowCmd:
         """The damping command of these settings (what the node sends when it stops)."""
@@ -304,10 +337,16 @@ class ControlLoop:
         if low_state is None:
             self._apply_pending(messages)
             return self._without_state(wall_s, messages)
+        if not low_state_is_finite(low_state):
+            self.events.hold("bad_low_state", "LowState refused: a non-finite joint or IMU "
+                             "value", messages)
+            self._apply_pending(messages)
+            return self._without_state(wall_s, messages)
+        self.events.clear("bad_low_state", None, messages)
         now_s = self.clock.time_s(low_state.tick)
         if now_s is None:
-            self.events.hold("old_tick", f"LowState refused: tick {low_state.tick} is older "
-                             "than the last one", messages)
+            self.events.hold("old_tick", f"LowState refused: tick {low_state.tick} did not "
+                             "advance", messages)
             self._apply_pending(messages)
             return self._without_state(wall_s, messages)
         self.events.clear("old_tick", None, messages)
@@ -339,22 +378,27 @@ class ControlLoop:
         return LoopOutput(cmd, self.mode, now_s, True, state, tracker, control, messages)
 
     def _apply_pending(self, messages: list[str]) -> None:
-        pending, self._pending_mode = self._pending_mode, None
-        if pending is None or pending == self.mode or self.mode == ESTOPPED:
-            return
-        if pending == STANDING_UP:
-            if self._last_state is None:
-                self._pending_mode = pending  # no pose measured yet: wait for one
-                return
-            self._begin_stand_up(messages)
-            return
-        if pending == INACTIVE:
-            self._position_protect.reset()
-            self._power_protect.reset()
-            messages.append("deactivated: damping")
-        elif pending == ESTOPPED:
+        """Act on the estop and the latest lifecycle request (see :meth:`activate`)."""
+        if self._estop_requested and self.mode != ESTOPPED:
             self.events.occur("estop", "estop: damping, latched until reconfigured", messages)
-        self.mode = pending
+            self.mode = ESTOPPED
+        if self.mode == ESTOPPED or self._requested is None:
+            return
+        if self._requested == INACTIVE:
+            self._requested = None
+            if self.mode in (STANDING_UP, ACTIVE, TRIPPED):
+                self._position_protect.reset()
+                self._power_protect.reset()
+                self.mode = INACTIVE
+                messages.append("deactivated: damping")
+            return
+        if self.mode != INACTIVE:  # active already, standing up, or tripped: nothing to do
+            self._requested = None
+            return
+        if self._last_state is None:
+            return  # no pose measured yet to stand up from: the request waits for one
+        self._requested = None
+        self._begin_stand_up(messages)
 
     def _begin_stand_up(self, messages: list[str]) -> None:
         assert self._last_state is not None
@@ -366,6 +410,7 @@ class ControlLoop:
         self._activated_at_s = self._now_s
         # A new activation is a new run: nothing of a segment followed before it goes on.
         self.controller.tracker = SegmentTracker(self.controller.tracker.min_airborne_s)
+        self.segments_received = 0
         self._position_protect.reset()
         self._power_protect.reset()
         self.mode = STANDING_UP
@@ -378,7 +423,7 @@ class ControlLoop:
             age = "none yet" if last is None else f"{1e3 * (wall_s - last):.0f} ms"
             self._trip(f"watchdog: no valid LowState for {age} (timeout "
                        f"{1e3 * self.settings.state_timeout_s:.0f} ms)", "watchdog", messages)
-        if timed_out:
+        if timed_out or self.mode not in TORQUE_MODES:
             self._last_cmd = self._damping
         else:
             self.events.hold("watchdog_hold", "no new LowState this tick: previous command held",

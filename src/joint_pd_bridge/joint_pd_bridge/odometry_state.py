@@ -11,6 +11,8 @@ robot has.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from a1_robot.lowlevel import LowState
@@ -24,6 +26,9 @@ from joint_pd_bridge.planar_state import (
 
 CONTACT_FORCE_N = 5.0
 """A foot pushing at least this is in contact (foot force, N)."""
+MAX_AGE_S = 0.015
+"""A sample older than this (robot time) is no state: sim_node publishes the truth in bursts
+every 10 ms of wall time, so in lockstep a sample is a few ms old at most."""
 
 
 class OdometryStateSource:
@@ -33,27 +38,46 @@ class OdometryStateSource:
     threads: the sample is one tuple, replaced and taken whole.
     """
 
-    def __init__(self, contact_force_n: float = CONTACT_FORCE_N) -> None:
+    def __init__(
+        self,
+        contact_force_n: float = CONTACT_FORCE_N,
+        robot_time: Callable[[], float] | None = None,
+        max_age_s: float = MAX_AGE_S,
+    ) -> None:
         self.contact_force_n = contact_force_n
+        self.robot_time = robot_time
+        """Returns the robot time of the LowState being read (with it, a stale sample is none)."""
+        self.max_age_s = max_age_s
         self._sample: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._stamp_s: float | None = None
 
     def set_odometry(self, position_m: np.ndarray, quaternion_wxyz: np.ndarray,
-                     linear_body_m_s: np.ndarray, angular_body_rad_s: np.ndarray) -> None:
-        """Take a sample: world position, orientation, and the twist in the trunk frame."""
-        self._sample = (np.asarray(position_m, dtype=np.float64),
-                        np.asarray(quaternion_wxyz, dtype=np.float64),
-                        np.asarray(linear_body_m_s, dtype=np.float64),
-                        np.asarray(angular_body_rad_s, dtype=np.float64))
+                     linear_body_m_s: np.ndarray, angular_body_rad_s: np.ndarray,
+                     stamp_s: float | None = None) -> None:
+        """Take a sample: world position, orientation, the twist in the trunk frame.
+
+        ``stamp_s``: the robot time it was taken at (``None``: no staleness check).
+        """
+        self._sample = (np.array(position_m, dtype=np.float64),
+                        np.array(quaternion_wxyz, dtype=np.float64),
+                        np.array(linear_body_m_s, dtype=np.float64),
+                        np.array(angular_body_rad_s, dtype=np.float64))
+        self._stamp_s = stamp_s
 
     def read(self, low_state: LowState) -> PlanarState:
         """Return the state from the newest sample and ``low_state``'s joints.
 
         Raises:
-            StateError: no sample yet, or a non-finite one.
+            StateError: no sample yet, a stale one, or a non-finite one.
         """
-        sample = self._sample
+        sample, stamp_s = self._sample, self._stamp_s
         if sample is None:
             raise StateError("no ground-truth odometry received yet")
+        if stamp_s is not None and self.robot_time is not None:
+            age_s = self.robot_time() - stamp_s
+            if age_s > self.max_age_s:
+                raise StateError(f"ground-truth odometry {1e3 * age_s:.1f} ms old (at most "
+                                 f"{1e3 * self.max_age_s:.0f} ms)")
         position, quaternion, linear_body, angular_body = sample
         rotation = rotation_from_quaternion(quaternion)
         linear, angular = rotation @ linear_body, rotation @ angular_body

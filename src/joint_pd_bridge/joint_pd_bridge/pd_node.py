@@ -238,6 +238,8 @@ class PdNode(LifecycleNode):
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self._transitions: queue.SimpleQueue[str] = queue.SimpleQueue()
+        self._loop_failure: str | None = None
+        """Why the loop thread died (it sent damping last), or ``None``."""
         self._reference: JumpSegment | None = None
         self._correction: TorqueCorrection | None = None
         self._odometry_source: OdometryStateSource | None = None
@@ -287,6 +289,8 @@ class PdNode(LifecycleNode):
             self._loop = None
             return TransitionCallbackReturn.FAILURE
         self._reference = self._correction = None
+        self._transitions = queue.SimpleQueue()  # nothing from a previous configuration
+        self._loop_failure = None
         self._timing = LoopTiming()
         self._estop_requested_tick = self._estop_latency_ticks = None
         self._stop.clear()
@@ -310,6 +314,7 @@ class PdNode(LifecycleNode):
     def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Damping, stop the loop, close the socket."""
         self._stop_loop()
+        self._loop = None
         return TransitionCallbackReturn.SUCCESS
 
     def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -339,17 +344,18 @@ class PdNode(LifecycleNode):
                 load_estimator_settings(config_dir() / "estimator.yaml"),
                 1.0 / LOOP_RATE_HZ, model))
         use_sim_time = bool(self.get_parameter("use_sim_time").value)
-        clock = TickClock(None if use_sim_time else self._ros_now_s())
+        clock = TickClock(None if use_sim_time else self._ros_now_s)
         loop = ControlLoop(controller, source, robot, settings, clock)
+        source.robot_time = lambda: loop.now_s
         if isinstance(source, EstimatedStateSource):
             source.expected_contact = loop.expected_contact
-            source.robot_time = lambda: loop.now_s
         return loop
 
     def _stop_loop(self) -> None:
         self._stop.set()
         if self._thread is not None:
-            self._thread.join(timeout=2.0)
+            # a lockstep tick waits up to its timeout for a LowState, then damping is sent
+            self._thread.join(timeout=float(self.params["lockstep_timeout_s"]) + 2.0)
             self._thread = None
         if self._client is not None:
             self._client.close()
@@ -395,17 +401,33 @@ class PdNode(LifecycleNode):
         if source is None:
             return
         pose, twist = msg.pose.pose, msg.twist.twist
+        loop = self._loop
+        stamp_s = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
         source.set_odometry(
             np.array([pose.position.x, pose.position.y, pose.position.z]),
             np.array([pose.orientation.w, pose.orientation.x, pose.orientation.y,
                       pose.orientation.z]),
             np.array([twist.linear.x, twist.linear.y, twist.linear.z]),
-            np.array([twist.angular.x, twist.angular.y, twist.angular.z]))
+            np.array([twist.angular.x, twist.angular.y, twist.angular.z]),
+            stamp_s - loop.clock.offset_s if loop is not None else None)
 
     # ---- the loop thread
     def _run_loop(self) -> None:
+        """The loop thread: ticks until stopped; whatever ends it, damping is sent last."""
         loop, client = self._loop, self._client
         assert loop is not None and client is not None
+        try:
+            self._ticks_until_stopped(loop, client)
+        except Exception as error:  # noqa: BLE001 - the thread boundary: damp, report, stop
+            self._loop_failure = f"{type(error).__name__}: {error}"
+            self._messages.put(f"the loop thread failed, damping: {self._loop_failure}")
+        finally:
+            damping = loop.damping_cmd()
+            for _ in range(SHUTDOWN_DAMPING_TICKS):
+                client.send(damping)
+                time.sleep(1.0 / LOOP_RATE_HZ)
+
+    def _ticks_until_stopped(self, loop: ControlLoop, client: A1UdpClient) -> None:
         period = 1.0 / LOOP_RATE_HZ
         decimation = int(self.params["publish_decimation"])
         tracker_decimation = int(self.params["tracker_state_decimation"])
@@ -431,10 +453,11 @@ class PdNode(LifecycleNode):
             output = loop.tick(low_state, time.monotonic(), self._reference, self._correction)
             try:
                 sent = client.send(output.cmd)
-            except CommandValueError as error:  # the loop's output is checked; never here
-                sent = False
+            except CommandValueError as error:  # the loop checks its commands: a last guard
                 self._rejected["send"] += 1
-                self._messages.put(f"command refused by the encoder: {error}")
+                for message in loop.trip(f"command refused by the encoder: {error}"):
+                    self._messages.put(message)
+                sent = client.send(loop.damping_cmd())
             compute = time.perf_counter() - received
             if previous_start is not None:
                 self._timing.record(start - previous_start, compute, period)
@@ -466,10 +489,6 @@ class PdNode(LifecycleNode):
                 time.sleep(delay)
             elif delay < -period:
                 deadline = time.monotonic()  # far behind: restart the grid, no burst
-        damping = loop.damping_cmd()
-        for _ in range(SHUTDOWN_DAMPING_TICKS):
-            client.send(damping)
-            time.sleep(period)
 
     def _publish_state(self, output: LoopOutput, phase: int) -> None:
         """One state topic per tick, in turn, at ``publish_decimation`` each."""
@@ -518,11 +537,14 @@ class PdNode(LifecycleNode):
         if loop is not None:
             values.update(mode=loop.mode, robot_time_s=f"{loop.now_s:.3f}",
                           segments_received=loop.segments_received)
-            values.update({f"ticks_{k}": v for k, v in loop.events.ticks.items()})
-            values.update({f"events_{k}": v for k, v in loop.events.streaks.items()})
+            # copies: the loop thread may add a key meanwhile
+            values.update({f"ticks_{k}": v for k, v in loop.events.ticks.copy().items()})
+            values.update({f"events_{k}": v for k, v in loop.events.streaks.copy().items()})
             message = loop.mode
             if loop.mode in ("tripped", "estopped"):
                 level = "error"
+            if self._loop_failure is not None:
+                level, message = "error", f"loop thread dead: {self._loop_failure}"
         if client is not None:
             counters = client.counters
             values.update({f"udp_{k}": v for k, v in vars(counters).items()})

@@ -15,7 +15,8 @@ on the PC, and so do ours, every tick, in the control loop (:mod:`joint_pd_bridg
   trips. The SDK's limit is ``1000 W * factor / 10``, at most 1 kW; the jumps' planned
   mechanical power peaks at 1.3-1.8 kW (``tau_d * dq_d`` of the gait files), so the limit is a
   parameter (``config/pd_node.yaml``);
-- :func:`lowcmd_is_finite`: the last check before the wire.
+- :func:`lowcmd_is_finite`: the last check before the wire; :func:`low_state_is_finite`: the
+  first after it.
 """
 
 from __future__ import annotations
@@ -28,6 +29,9 @@ import numpy as np
 from a1_robot.joint_order import NUM_MOTORS, SDK_JOINT_NAMES
 from a1_robot.lowlevel import POS_STOP_F, LowCmd, LowState
 from a1_robot.urdf import urdf_joint_limits
+
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+"""The wire's float fields are float32 (``A1_LOWLEVEL.md``)."""
 
 
 def damping_lowcmd(kd_nm_s_per_rad: float) -> LowCmd:
@@ -42,15 +46,24 @@ def damping_lowcmd(kd_nm_s_per_rad: float) -> LowCmd:
 
 
 def lowcmd_is_finite(cmd: LowCmd) -> bool:
-    """Whether every commanded number of motors 0..11 is finite (``POS_STOP_F`` is).
+    """Whether every commanded number of motors 0..11 is finite and fits its float32 field.
 
-    One test on the sum of all 60 values: a NaN or an inf anywhere makes it NaN or inf, and
-    finite values of float32 wire fields cannot overflow a float64 sum; a few microseconds on
+    One comparison on the sum of the 60 magnitudes: a NaN or an inf anywhere makes it fail, and
+    so does a value past float32's range (the encoder would refuse it); a few microseconds on
     the 1 kHz path, where element-wise numpy checks of five fields cost tens.
     """
     total = 0.0
     for values in (cmd.q, cmd.dq, cmd.tau, cmd.kp, cmd.kd):
-        total += sum(values[:NUM_MOTORS].tolist())
+        total += sum(map(abs, values[:NUM_MOTORS].tolist()))
+    return total < FLOAT32_MAX
+
+
+def low_state_is_finite(state: LowState) -> bool:
+    """Whether the joints (q, dq, tauEst of motors 0..11) and the IMU readings are finite."""
+    total = 0.0
+    for values in (state.q[:NUM_MOTORS], state.dq[:NUM_MOTORS], state.tau_est[:NUM_MOTORS],
+                   state.imu_quaternion, state.imu_gyroscope, state.imu_accelerometer):
+        total += sum(values.tolist())
     return math.isfinite(total)
 
 
@@ -85,7 +98,7 @@ class PositionProtect:
     def check(self, state: LowState) -> str | None:
         """Return why the measured pose trips the protection, or ``None``."""
         q = state.q[:NUM_MOTORS]
-        outside = (q < self._lower) | (q > self._upper)
+        outside = ~((q >= self._lower) & (q <= self._upper))  # NaN is outside
         if not self.armed:
             self.armed = not outside.any()
             return None
@@ -116,7 +129,7 @@ class PowerProtect:
     def check(self, state: LowState) -> str | None:
         """Return why the measured power trips the protection, or ``None``."""
         power_w = float(np.abs(state.tau_est[:NUM_MOTORS] * state.dq[:NUM_MOTORS]).sum())
-        if power_w > self.limit_w:
+        if not power_w <= self.limit_w:  # NaN counts as over
             self.count += 1
         elif self.count > 0:
             self.count -= 1

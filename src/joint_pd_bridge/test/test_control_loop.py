@@ -551,17 +551,29 @@ def test_the_tick_clock_unwraps_the_u32_tick():
     assert TICK_WRAP_US == 2**32
 
 
-def test_the_tick_clock_offsets_to_its_origin():
-    clock = TickClock(origin_s=100.0)
+def test_the_tick_clock_offsets_to_its_origin_read_at_the_first_tick():
+    reads = []
+    clock = TickClock(origin=lambda: reads.append(1) or 100.0)
+    assert reads == []  # not at construction: at the first tick
     assert clock.time_s(7_000_000) == pytest.approx(100.0)
     assert clock.time_s(7_250_000) == pytest.approx(100.25)
+    assert reads == [1]
 
 
-def test_a_repeated_tick_keeps_the_time_and_a_backwards_tick_is_refused():
+def test_a_repeated_or_slightly_older_tick_is_no_new_time():
     clock = TickClock()
-    assert clock.time_s(5000) == clock.time_s(5000)
+    assert clock.time_s(5000) == pytest.approx(0.005)
+    assert clock.time_s(5000) is None  # the same state again
     assert clock.time_s(4000) is None  # an old or reordered datagram, not a wrap
     assert clock.time_s(6000) == pytest.approx(0.006)
+
+
+def test_a_restarted_motion_controller_keeps_robot_time_monotonic():
+    clock = TickClock()
+    clock.time_s(50_000_000)
+    assert clock.time_s(1000) == pytest.approx(50.001)  # the tick restarted from ~0
+    assert clock.time_s(2000) == pytest.approx(50.002)
+    assert clock.restarts == 1
 
 
 def test_the_loop_refuses_a_low_state_whose_tick_went_backwards(make_loop):
@@ -574,7 +586,7 @@ def test_the_loop_refuses_a_low_state_whose_tick_went_backwards(make_loop):
     out = loop.tick(old, 0.001)
     assert not out.new_state and out.now_s == pytest.approx(0.005)
     assert loop.last_low_state is first
-    assert any("older than the last" in m for m in out.messages)
+    assert any("did not advance" in m for m in out.messages)
 
 
 def test_the_loop_clock_runs_through_the_tick_wrap(make_loop):
@@ -600,3 +612,58 @@ def test_loop_settings_come_from_pd_node_parameters():
     assert settings == LoopSettings(0.02, 2.0, -0.15, 3000.0, 5, 0.5, 0.1)
     assert isinstance(settings.power_protect_ticks, int)
     assert isinstance(settings.damping_kd_nm_s_per_rad, float)
+
+
+# ---- the review's cases: requests resolved against the mode at the tick, no stale torque
+
+def test_activate_then_deactivate_before_the_first_low_state_stays_inactive(make_loop):
+    loop, _ = make_loop()
+    loop.tick(None, 0.0)  # configured, no LowState yet
+    loop.activate()
+    assert loop.tick(None, 0.001).mode == "inactive"  # no pose to stand up from: waits
+    loop.deactivate()
+    for i in range(5):
+        out = loop.tick(low_state(0.01 + 0.001 * i), 0.01 + 0.001 * i)
+        assert out.mode == "inactive"
+        assert_damping(out.cmd)
+
+
+def test_deactivate_then_activate_before_a_tick_stands_up(make_loop):
+    loop, _ = activated(make_loop)
+    loop.deactivate()
+    loop.activate()  # the latest request wins: the lifecycle ends active
+    out = loop.tick(low_state(1.5), 1.5)
+    assert out.mode in ("standing_up", "active")
+
+
+def test_an_estop_on_a_tick_without_a_low_state_damps_at_once(make_loop):
+    loop, _ = activated(make_loop)
+    out = loop.tick(low_state(1.2), 1.2)
+    assert out.mode == "active" and np.any(out.cmd.kp[:NUM_MOTORS] > 0)
+    loop.estop()
+    out = loop.tick(None, 1.2005)  # inside the watchdog's timeout: the estop still damps
+    assert out.mode == "estopped"
+    assert_damping(out.cmd)
+
+
+def test_a_non_finite_low_state_does_not_feed_the_watchdog(make_loop):
+    loop, _ = activated(make_loop)
+    loop.tick(low_state(1.2), 1.2)
+    for i in range(1, 40):
+        bad = low_state(1.2 + 0.001 * i)
+        bad.q[4] = np.nan
+        out = loop.tick(bad, 1.2 + 0.001 * i)
+        assert not out.new_state
+    assert out.mode == "tripped"  # 39 ms without a valid LowState > 20 ms
+    assert_damping(out.cmd)
+    assert loop.events.streaks["bad_low_state"] == 1
+
+
+def test_an_external_trip_damps_the_next_command(make_loop):
+    loop, _ = activated(make_loop)
+    loop.tick(low_state(1.2), 1.2)
+    messages = loop.trip("command refused by the encoder: tau out of range")
+    assert messages and "damping" in messages[0]
+    out = loop.tick(None, 1.2005)
+    assert out.mode == "tripped"
+    assert_damping(out.cmd)

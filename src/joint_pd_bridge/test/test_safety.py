@@ -204,3 +204,30 @@ def test_power_protect_reset_zeroes_the_counter():
     assert protect.count == 0
     for _ in range(5):
         assert protect.check(powered_state(10.0, 10.0)) is None
+
+
+def test_a_value_past_float32_range_is_refused_before_the_encoder():
+    from joint_pd_bridge.safety import damping_lowcmd, lowcmd_is_finite
+
+    cmd = damping_lowcmd(2.0)
+    assert lowcmd_is_finite(cmd)
+    cmd.tau[2] = 1e39  # finite in float64, but the float32 wire field cannot hold it
+    assert not lowcmd_is_finite(cmd)
+
+
+def test_a_nan_joint_trips_an_armed_position_protection_and_counts_as_over_power():
+    import math
+
+    from a1_robot.lowlevel import LowState
+    from joint_pd_bridge.safety import PositionProtect, PowerProtect
+
+    lower, upper = joint_limits_sdk()
+    state = LowState()
+    state.q[:12] = 0.5 * (lower + upper)
+    protect = PositionProtect(0.05)
+    assert protect.check(state) is None and protect.armed
+    state.q[5] = math.nan
+    assert protect.check(state) is not None
+    power = PowerProtect(1000.0, 2)
+    state.tau_est[:12] = math.nan
+    assert [power.check(state) is None for _ in range(3)] == [True, True, False]

@@ -287,7 +287,8 @@ def test_hardware_defaults_are_the_sdk_addresses():
     # Read only: no test ever sends to these (the netns test emulates them in isolation).
     params = load_param_file(config_dir() / "hardware.yaml", "pd_node", other_nodes=True)
     assert params == {"robot_host": "192.168.123.10", "robot_port": 8007, "local_port": 8080,
-                      "lockstep": False}  # the robot does not wait for the loop
+                      "lockstep": False,  # the robot does not wait for the loop
+                      "position_protect_margin_rad": -0.05, "power_limit_w": 2500.0}
     sim = load_param_file(config_dir() / "pd_node.yaml", "pd_node")
     assert sim["robot_host"] == "127.0.0.1"
     assert set(params) <= set(sim)  # hardware.yaml only overrides what the PD node declares
