@@ -1,6 +1,6 @@
 """The node graph's timing on this machine, and where the 1 kHz loop's time goes.
 
-Part 1 runs a course (default case1) in graph mode: ``sim_node``, ``pd_node``, ``mpc_node`` and
+Part 1 runs a course (default case1) in graph mode and, for comparison, headless: ``sim_node``, ``pd_node``, ``mpc_node`` and
 ``gait_library_node`` as separate processes (``a1-jump run``), and prints pd_node's loop period
 (p50, p99, max) and compute time (LowState received to command sent; p50, p99) over the whole
 run, the graph's real-time factor, and the MPC's solve time, each with its ratio to the 1 ms
@@ -68,9 +68,22 @@ def bare_mj_step_us(course_name: str, steps: int = 3000) -> float:
 
 
 def graph_figures(course_name: str, state: str) -> None:
-    """Run the graph on the course and print its timing."""
+    """Run the graph on the course, print its timing and its landings against the harness's."""
     course = load_course(resolve_course_path(course_name))
-    summary = GraphRun(course, use_mpc=True, state=state, out=io.StringIO()).run()
+    run = GraphRun(course, use_mpc=True, state=state, out=io.StringIO())
+    summary = run.run()
+    library = GaitLibrary.load(data_dir("gaits", "jump_planner", "*.npz"))
+    headless = LockstepHarness(course, HarnessSettings.from_config(
+        use_mpc=True, state_source=state), library).run()
+    for index, jump in enumerate(headless.jumps):
+        graph_jump = run.jumps[index] if index < len(run.jumps) else None
+        if graph_jump is None:
+            print(f"  jump {index}: harness landed {jump.landed}, graph: not started")
+            continue
+        graph_x = np.array([np.nan if x is None else x for x in graph_jump["landed_x_m"]])
+        difference = float(np.nanmax(np.abs(graph_x - jump.landed_x_m), initial=np.nan))
+        print(f"  jump {index}: landed harness {jump.landed} / graph {graph_jump['landed']}, "
+              f"largest foot difference {100 * difference:.1f} cm")
     period, compute, mpc = (summary["pd_period_us"], summary["pd_compute_us"],
                             summary["mpc_solve_ms"])
     print(f"graph run {course_name} ({state}): {summary['jumps_completed']} of "
