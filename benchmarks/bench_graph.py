@@ -1,11 +1,11 @@
 """The node graph's timing on this machine, and where the 1 kHz loop's time goes.
 
-Part 1 runs a course (default case1) in graph mode and, for comparison, headless: ``sim_node``, ``pd_node``, ``mpc_node`` and
+Part 1 runs a course (default case1) in graph mode: ``sim_node``, ``pd_node``, ``mpc_node`` and
 ``gait_library_node`` as separate processes (``a1-jump run``), and prints pd_node's loop period
 (p50, p99, max) and compute time (LowState received to command sent; p50, p99) over the whole
 run, the graph's real-time factor, and the MPC's solve time, each with its ratio to the 1 ms
-period. Targets (issue 7): period p99 within 1000 +- 100 us, compute p99 <= 250 us, real-time
-factor >= 0.95.
+period; then each jump's landings against the headless harness's on the same course. Targets
+(issue 7): period p99 within 1000 +- 100 us, compute p99 <= 250 us, real-time factor >= 0.95.
 
 Part 2 measures, in one process on the same course (the headless harness), what one tick of
 each process costs: pd_node's loop tick (state estimator + jump controller + safety), the

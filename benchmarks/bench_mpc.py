@@ -4,8 +4,9 @@ For each periodic gait, the MPC solves at every 1/30 s of the stance (touchdown 
 the reference state plus a perturbation (CoM +2 cm z, pitch +0.05 rad, vx -0.1 m/s, decaying
 linearly to 0 at the take-off, so bounds become active and the warm start is exercised), repeated
 ``--repeats`` times with a fresh MPC each time; the first solve of each run is cold. Prints p50,
-p99 and max of the whole solve (horizon + QP build + OSQP + torque map) and of OSQP alone, and
-the iterations. Target: p99 well under the 33 ms period (aim < 2 ms).
+p99 and max of the whole solve (horizon + QP build + OSQP + torque map) and of OSQP alone, their
+ratio, and the iterations. Target: p99 well under the 33 ms period (aim < 2 ms), and the whole
+solve within 2x of OSQP alone (the build must not dominate).
 
     .venv/bin/python benchmarks/bench_mpc.py [--repeats 50] [--rate-hz 30] [--horizon 10]
 """
@@ -24,6 +25,8 @@ from jump_mpc.jumping_mpc import JumpingMpc
 from jump_mpc.mpc_settings import load_mpc_settings
 
 TARGET_P99_S = 2e-3
+TARGET_RATIO = 2.0
+"""Whole solve over OSQP alone, at the median."""
 PERTURBATION = np.array([0.0, 0.02, 0.05, -0.1, 0.0, 0.0, 0.0])
 
 
@@ -65,6 +68,9 @@ def main() -> int:
     print(f"reference preparation (once per jump): {_percentiles(prepare)}")
     print(f"whole solve (build + OSQP):            {_percentiles(total)}")
     print(f"OSQP alone:                            {_percentiles(osqp_only)}")
+    ratios = np.percentile(total, [50, 99]) / np.percentile(osqp_only, [50, 99])
+    print(f"solve / OSQP alone:                    p50 {ratios[0]:6.2f}  p99 {ratios[1]:6.2f} "
+          f"(target p50 <= {TARGET_RATIO:g})")
     its = np.asarray(iterations)
     print(f"OSQP iterations: median {np.median(its):.0f}, p99 {np.percentile(its, 99):.0f}, "
           f"max {its.max()}")

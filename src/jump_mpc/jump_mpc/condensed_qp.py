@@ -27,10 +27,23 @@ QP's sparsity never does; only the bounds follow the contact schedule):
 - ``fx - mu fz <= 0`` and ``fx + mu fz >= 0`` (friction cone) and ``fz_min <= fz <= fz_max``
   for a leg in contact;
 - all three rows ``= 0`` for a leg not in contact, i.e. ``fx = fz = 0`` (the variables stay).
+
+Cost of a build (once per solve, at 30 Hz; the build, not OSQP, used to be most of a solve):
+
+- :class:`CondensedQpBuilder` keeps what depends only on N, the settings and the SRB parameters
+  (``C``, ``S``, the bounds of legs in contact, ``A_c`` and its powers).
+- ``A_qp``, ``B_qp`` and ``D`` come in closed form, vectorized over the steps, instead of the
+  recursion over them (:func:`prediction_matrices`): every ``A_k`` is ``exp(A_c dt_k)`` of the
+  same ``A_c``, so the products of the recursion are exponentials too; and ``D``, the recursion
+  of the residuals, is the reference's own prediction error ``X_d - A_qp x_d,0 - B_qp F_d`` (by
+  induction over the steps). ``H`` and ``b`` are the recursion's to rounding (~1e-15
+  relative); OSQP's solution then agrees to ~1e-8 of the forces (its iterations amplify
+  last-bit changes of ``H`` and ``b`` that much, whatever changes them).
 """
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,9 +55,9 @@ from jump_mpc.srb_model import (
     GRAVITY_INDEX,
     STATE_SIZE,
     SrbParams,
-    continuous_input_matrix,
+    ZeroOrderHold,
     continuous_state_matrix,
-    discretize,
+    input_matrices,
 )
 
 ROWS_PER_LEG = 3
@@ -63,7 +76,7 @@ class CondensedQp:
         upper: ``c_max`` (6N,), ``+inf`` where unbounded.
         a_qp: ``A_qp`` (7N, 7).
         b_qp: ``B_qp`` (7N, 4N).
-        offset: ``D`` (7N,), the stacked reference residuals (zeros without the correction).
+        free_response: ``A_qp x_0 + D`` (7N,), the prediction under ``F = 0``.
         x0: the current state (7,).
         x_d: ``X_d`` (7N,), the reference at the ends of the steps.
         f_d: ``F_d`` (4N,).
@@ -77,15 +90,23 @@ class CondensedQp:
     upper: np.ndarray
     a_qp: np.ndarray
     b_qp: np.ndarray
-    offset: np.ndarray
+    free_response: np.ndarray
     x0: np.ndarray
     x_d: np.ndarray
     f_d: np.ndarray
     contact: np.ndarray
 
+    @property
+    def offset(self) -> np.ndarray:
+        """``D`` (7N,), the stacked reference residuals (zeros without the correction).
+
+        Derived on demand: a build keeps the free response, which is what a solve uses.
+        """
+        return self.free_response - self.a_qp @ self.x0
+
     def predicted_states(self, forces: np.ndarray) -> np.ndarray:
         """Return ``X`` (N, 7) for forces ``F`` (4N,): ``A_qp x_0 + B_qp F + D``."""
-        return (self.a_qp @ self.x0 + self.b_qp @ forces + self.offset).reshape(-1, STATE_SIZE)
+        return (self.free_response + self.b_qp @ forces).reshape(-1, STATE_SIZE)
 
 
 def constraint_matrix(num_steps: int, friction_coefficient: float) -> np.ndarray:
@@ -101,73 +122,69 @@ def constraint_matrix(num_steps: int, friction_coefficient: float) -> np.ndarray
     return rows
 
 
-def force_bounds(
-    contact: np.ndarray, normal_force_min_n: float, normal_force_max_n: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """Return ``(c_min, c_max)`` (6N,) for the contact schedule ``contact`` (N, 2) bool."""
-    in_contact = np.repeat(np.asarray(contact, dtype=bool).reshape(-1), ROWS_PER_LEG)
-    lower = np.tile([-np.inf, 0.0, normal_force_min_n], 2 * len(contact))
-    upper = np.tile([0.0, np.inf, normal_force_max_n], 2 * len(contact))
-    lower[~in_contact] = 0.0
-    upper[~in_contact] = 0.0
-    return lower, upper
+def step_input_matrices(horizon: Horizon, params: SrbParams) -> np.ndarray:
+    """Return the continuous ``B_c`` (N, 7, 4) of every step, zero for legs not in contact.
+
+    A leg's force cannot act when not in contact (it is also bounded to 0), so a step in flight
+    is ballistic whatever the solver returns.
+    """
+    return input_matrices(params, horizon.pitch_gains, np.repeat(horizon.contact, 2, axis=1))
 
 
 def step_matrices(horizon: Horizon, params: SrbParams) -> tuple[np.ndarray, np.ndarray]:
     """Return the discrete ``A_k`` (N, 7, 7) and ``B_k`` (N, 7, 4) of every step.
 
-    ``B_k``'s columns of a leg not in contact are zero: its force cannot act (it is also
-    bounded to 0), so a step in flight is ballistic whatever the solver returns.
+    ``B_k``'s columns of a leg not in contact are zero (:func:`step_input_matrices`). The QP
+    does not need them (:func:`prediction_matrices` is their products in closed form).
     """
-    num_steps = len(horizon.step_durations_s)
-    a_c = continuous_state_matrix()
-    a_k = np.empty((num_steps, STATE_SIZE, STATE_SIZE))
-    b_k = np.empty((num_steps, STATE_SIZE, FORCE_SIZE))
-    for k in range(num_steps):
-        b_c = continuous_input_matrix(params, horizon.r_world_m[k], horizon.inertia_kg_m2[k])
-        b_c[:, np.repeat(~horizon.contact[k], 2)] = 0.0
-        a_k[k], b_k[k] = discretize(a_c, b_c, float(horizon.step_durations_s[k]))
-    return a_k, b_k
+    zoh = ZeroOrderHold(continuous_state_matrix())
+    return zoh.discretize(step_input_matrices(horizon, params), horizon.step_durations_s)
 
 
-def prediction_matrices(a_k: np.ndarray, b_k: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Return ``A_qp`` (7N, 7) and ``B_qp`` (7N, 4N) such that ``X = A_qp x_0 + B_qp F``."""
-    num_steps = len(a_k)
-    n, m = STATE_SIZE, FORCE_SIZE
-    a_qp = np.empty((n * num_steps, n))
-    b_qp = np.zeros((n * num_steps, m * num_steps))
-    a_qp[0:n] = a_k[0]
-    b_qp[0:n, 0:m] = b_k[0]
-    for k in range(1, num_steps):
-        rows, previous = slice(n * k, n * k + n), slice(n * (k - 1), n * k)
-        a_qp[rows] = a_k[k] @ a_qp[previous]
-        b_qp[rows, : m * k] = a_k[k] @ b_qp[previous, : m * k]
-        b_qp[rows, m * k : m * k + m] = b_k[k]
-    return a_qp, b_qp
+def prediction_matrices(
+    zoh: ZeroOrderHold, b_c: np.ndarray, durations_s: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Return ``A_qp`` (7N, 7) and ``B_qp`` (7N, 4N) such that ``X = A_qp x_0 + B_qp F``.
 
-
-def reference_residuals(
-    a_k: np.ndarray, b_k: np.ndarray, x_d: np.ndarray, f_d: np.ndarray
-) -> np.ndarray:
-    """Return ``d_k = x_d,k+1 - A_k x_d,k - B_k f_d,k`` (N, 7).
+    Closed form of the recursion ``x_k+1 = A_k x_k + B_k f_k`` (``A_k = exp(A_c dt_k)``, ``B_k``
+    the ZOH of ``B_c,k``), vectorized over the steps. With ``S_k = dt_0 + ... + dt_k`` the end
+    of step k, ``A_k ... A_0 = exp(A_c S_k)``, and the force held over step ``j <= k`` acts on
+    ``x_k+1`` through ``exp(A_c (S_k - S_j)) B_j = dt_j (B_c,j + (S_k - M_j) A_c B_c,j)``, with
+    ``M_j = S_j - dt_j / 2`` the middle of step j (expand the exponentials; ``A_c^2 B_c = 0``):
+    the impulse changes the velocities, which move the positions from mid-step on.
 
     Args:
-        a_k: (N, 7, 7) step matrices.
-        b_k: (N, 7, 4) step input matrices.
-        x_d: (N + 1, 7) state reference at the step boundaries.
-        f_d: (N, 4) force reference.
+        zoh: the ZOH of ``A_c``, nilpotent with every ``B_c`` (``zoh.is_nilpotent_with(b_c)``;
+            the SRB's is, :class:`CondensedQpBuilder` checks it once).
+        b_c: (N, 7, 4) the steps' continuous input matrices.
+        durations_s: (N,) the steps' durations.
     """
-    predicted = np.einsum("kij,kj->ki", a_k, x_d[:-1]) + np.einsum("kij,kj->ki", b_k, f_d)
-    return x_d[1:] - predicted
+    num_steps = len(durations_s)
+    ends = np.cumsum(durations_s)
+    # per column (j, force) of B_qp, so that the products below run along whole block rows
+    column_durations, column_middles = np.repeat(
+        (durations_s, ends - durations_s / 2.0), FORCE_SIZE, axis=1
+    )
+    impulse = np.where(_lower_block_triangle(num_steps), column_durations, 0.0)  # [k, (j, c)]
+    lever = impulse * (ends[:, np.newaxis] - column_middles)
+    b_by_state = b_c.transpose(1, 0, 2).reshape(STATE_SIZE, -1)  # (7, 4N): row i of each B_c,j
+    b_qp = impulse[:, np.newaxis, :] * b_by_state  # (N, 7, 4N): block row k
+    b_qp += lever[:, np.newaxis, :] * (zoh.a_c @ b_by_state)
+    return (
+        zoh.transition(ends).reshape(-1, STATE_SIZE),
+        b_qp.reshape(STATE_SIZE * num_steps, FORCE_SIZE * num_steps),
+    )
 
 
-def stacked_offset(a_k: np.ndarray, residuals: np.ndarray) -> np.ndarray:
-    """Return ``D`` (7N,): ``D_0 = d_0``, ``D_k = A_k D_k-1 + d_k``."""
-    offset = np.empty_like(residuals)
-    offset[0] = residuals[0]
-    for k in range(1, len(residuals)):
-        offset[k] = a_k[k] @ offset[k - 1] + residuals[k]
-    return offset.reshape(-1)
+@functools.cache
+def _lower_block_triangle(num_steps: int) -> np.ndarray:
+    """Return the (N, 4N) bool mask of the columns of steps ``j <= k`` in block row ``k``.
+
+    Kept: the same for every build.
+    """
+    mask = np.repeat(np.tri(num_steps, dtype=bool), FORCE_SIZE, axis=1)
+    mask.flags.writeable = False
+    return mask
 
 
 def state_weight_diagonal(settings: MpcSettings, num_steps: int) -> np.ndarray:
@@ -179,6 +196,95 @@ def state_weight_diagonal(settings: MpcSettings, num_steps: int) -> np.ndarray:
     return weights.reshape(-1)
 
 
+class CondensedQpBuilder:
+    """Builds the condensed QP of each solve of one MPC (N, settings and SRB parameters fixed).
+
+    What depends only on those (``C``, ``2 S``, ``2 alpha``, the bounds of legs in contact, the
+    ZOH of ``A_c``) is computed here once, so a build does only what the horizon and ``x0``
+    change.
+
+    Args:
+        num_steps: N.
+        params: SRB mass and gravity.
+        settings: weights and force limits.
+        constraints: ``C`` if the caller keeps it (it depends only on N and mu), else built.
+    """
+
+    def __init__(
+        self,
+        num_steps: int,
+        params: SrbParams,
+        settings: MpcSettings,
+        constraints: np.ndarray | None = None,
+    ) -> None:
+        self.num_steps = num_steps
+        self.params = params
+        self.settings = settings
+        if constraints is None:
+            constraints = constraint_matrix(num_steps, settings.friction_coefficient)
+        self.constraint_matrix = constraints
+        self._zoh = ZeroOrderHold(continuous_state_matrix())
+        every_input = input_matrices(params, np.ones((1, FORCE_SIZE)), np.ones((1, FORCE_SIZE)))
+        if not self._zoh.is_nilpotent_with(every_input):
+            raise ValueError("the SRB's M = [[A_c, B_c], [0, 0]] must be nilpotent")
+        self._twice_state_weights = 2.0 * state_weight_diagonal(settings, num_steps)
+        self._twice_force_weight = 2.0 * settings.force_weight
+        self._twice_force_weight_identity = np.diag(
+            np.full(FORCE_SIZE * num_steps, self._twice_force_weight)
+        )
+        legs = 2 * num_steps
+        self._bounds_in_contact = np.stack((
+            np.tile([-np.inf, 0.0, settings.normal_force_min_n], legs),
+            np.tile([0.0, np.inf, settings.normal_force_max_n], legs),
+        ))
+        """``(c_min, c_max)`` of every leg in contact (2, 6N)."""
+
+    def force_bounds(self, contact: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return ``(c_min, c_max)`` (6N,) for the contact schedule ``contact`` (N, 2) bool."""
+        in_contact = np.repeat(np.asarray(contact, dtype=bool).reshape(-1), ROWS_PER_LEG)
+        lower, upper = np.where(in_contact, self._bounds_in_contact, 0.0)
+        return lower, upper
+
+    def build(self, horizon: Horizon, x0: np.ndarray) -> CondensedQp:
+        """Return the condensed QP of ``horizon`` from the current SRB state ``x0`` (7,).
+
+        Raises:
+            ValueError: a horizon of another length than N.
+        """
+        num_steps = len(horizon.step_durations_s)
+        if num_steps != self.num_steps:
+            raise ValueError(f"horizon of {num_steps} steps for a QP of {self.num_steps}")
+        b_c = step_input_matrices(horizon, self.params)
+        a_qp, b_qp = prediction_matrices(self._zoh, b_c, horizon.step_durations_s)
+        x_d = horizon.x_d[1:].reshape(-1)
+        f_d = horizon.f_d.reshape(-1)
+        if self.settings.reference_residual_correction:
+            # A_qp x_0 + D - X_d with D = X_d - A_qp x_d,0 - B_qp F_d (module doc)
+            error = a_qp @ (x0 - horizon.x_d[0]) - b_qp @ f_d
+            free_response = x_d + error
+        else:
+            free_response = a_qp @ x0
+            error = free_response - x_d
+        weighted_b = b_qp.T * self._twice_state_weights
+        hessian = weighted_b @ b_qp + self._twice_force_weight_identity
+        gradient = weighted_b @ error - self._twice_force_weight * f_d
+        lower, upper = self.force_bounds(horizon.contact)
+        return CondensedQp(
+            hessian=hessian,
+            gradient=gradient,
+            constraint_matrix=self.constraint_matrix,
+            lower=lower,
+            upper=upper,
+            a_qp=a_qp,
+            b_qp=b_qp,
+            free_response=free_response,
+            x0=np.array(x0, dtype=np.float64),
+            x_d=x_d,
+            f_d=f_d,
+            contact=horizon.contact.copy(),
+        )
+
+
 def build_qp(
     horizon: Horizon,
     x0: np.ndarray,
@@ -188,6 +294,8 @@ def build_qp(
 ) -> CondensedQp:
     """Return the condensed QP of ``horizon`` from the current SRB state ``x0`` (7,).
 
+    A one-off :class:`CondensedQpBuilder`; a caller that builds repeatedly keeps one instead.
+
     Args:
         horizon: the reference horizon (steps, contacts, lever arms, inertias).
         x0: current SRB state.
@@ -195,39 +303,8 @@ def build_qp(
         settings: weights and force limits.
         constraints: ``C`` if the caller keeps it (it depends only on N and mu), else built.
     """
-    num_steps = len(horizon.step_durations_s)
-    a_k, b_k = step_matrices(horizon, params)
-    a_qp, b_qp = prediction_matrices(a_k, b_k)
-    if settings.reference_residual_correction:
-        offset = stacked_offset(a_k, reference_residuals(a_k, b_k, horizon.x_d, horizon.f_d))
-    else:
-        offset = np.zeros(STATE_SIZE * num_steps)
-    s_diag = state_weight_diagonal(settings, num_steps)
-    x_d = horizon.x_d[1:].reshape(-1)
-    f_d = horizon.f_d.reshape(-1)
-    weighted_b = b_qp.T * s_diag
-    hessian = 2.0 * weighted_b @ b_qp
-    hessian[np.diag_indices_from(hessian)] += 2.0 * settings.force_weight
-    gradient = 2.0 * weighted_b @ (a_qp @ x0 + offset - x_d) - 2.0 * settings.force_weight * f_d
-    if constraints is None:
-        constraints = constraint_matrix(num_steps, settings.friction_coefficient)
-    lower, upper = force_bounds(
-        horizon.contact, settings.normal_force_min_n, settings.normal_force_max_n
-    )
-    return CondensedQp(
-        hessian=hessian,
-        gradient=gradient,
-        constraint_matrix=constraints,
-        lower=lower,
-        upper=upper,
-        a_qp=a_qp,
-        b_qp=b_qp,
-        offset=offset,
-        x0=np.asarray(x0, dtype=np.float64).copy(),
-        x_d=x_d,
-        f_d=f_d,
-        contact=horizon.contact.copy(),
-    )
+    builder = CondensedQpBuilder(len(horizon.step_durations_s), params, settings, constraints)
+    return builder.build(horizon, x0)
 
 
 def project_to_bounds(
@@ -241,13 +318,17 @@ def project_to_bounds(
 
     Legs not in contact get exactly 0; a leg in contact gets ``fz`` clipped to its bounds, then
     ``fx`` to the cone ``|fx| <= mu fz``. OSQP meets the bounds only to its tolerance; the
-    robot is commanded from forces that meet them exactly.
+    robot is commanded from forces that meet them exactly. (Plain Python over the 2N legs: at
+    this size cheaper than numpy's per-call cost; ``forces`` must be finite.)
     """
-    out = np.asarray(forces, dtype=np.float64).reshape(-1, 2, 2).copy()
-    mask = np.asarray(contact, dtype=bool)
-    out[~mask] = 0.0
-    fz = np.clip(out[..., 1], normal_force_min_n, normal_force_max_n)
-    limit = friction_coefficient * fz
-    out[..., 1] = np.where(mask, fz, 0.0)
-    out[..., 0] = np.where(mask, np.clip(out[..., 0], -limit, limit), 0.0)
-    return out.reshape(-1)
+    values = np.asarray(forces, dtype=np.float64).tolist()
+    projected: list[float] = []
+    for leg, in_contact in enumerate(np.asarray(contact, dtype=bool).reshape(-1).tolist()):
+        if not in_contact:
+            projected += (0.0, 0.0)
+            continue
+        fx, fz = values[2 * leg], values[2 * leg + 1]
+        fz = min(max(fz, normal_force_min_n), normal_force_max_n)
+        limit = friction_coefficient * fz
+        projected += (min(max(fx, -limit), limit), fz)
+    return np.array(projected)

@@ -30,16 +30,33 @@ the CoM, and the locked-joint pitch inertia. A solve then only slices numpy arra
   for the inertia).
 - State references at the step boundaries are interpolated linearly between samples; samples
   of a step are ``[round(s_k), round(s_k+1))`` in sample units.
+
+Cost of a horizon (one per solve, at 30 Hz): everything of a step but its duration and its
+boundary states depends only on its sample range ``[first, stop)`` (and whether it is clamped),
+not on ``t0`` itself, and the solves of one jump cut mostly the same ranges (consecutive solves
+share all steps but one). So :class:`JumpReference` keeps each range's force mean, contacts,
+lever arms, inertia and SRB pitch gains once computed, and a solve looks them up (the same
+numbers, computed once). The boundaries' times and sample indices are a dozen scalars, computed
+on Python floats (the same IEEE operations numpy would do, without its per-call cost); their
+states are interpolated in one vectorized pass.
 """
 
 from __future__ import annotations
 
+import itertools
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from a1_robot.planar_model import PlanarModel
-from jump_mpc.srb_model import FORCE_SIZE, GRAVITY_INDEX, STATE_SIZE, composite_pitch_inertia
+from jump_mpc.srb_model import (
+    FORCE_SIZE,
+    GRAVITY_INDEX,
+    STATE_SIZE,
+    composite_pitch_inertia,
+    pitch_input_gains,
+)
 
 SAMPLE_STEP_TOLERANCE_S = 1e-9
 TIME_TOLERANCE_S = 1e-9
@@ -60,6 +77,8 @@ class Horizon:
         contact: (N, 2) bool ``[front, rear]`` legs whose force may act in each step.
         r_world_m: (N, 2, 2) foot pair minus CoM of each step, rows ``[front, rear]``.
         inertia_kg_m2: (N,) pitch inertia of each step.
+        pitch_gains: (N, 4) :func:`~jump_mpc.srb_model.pitch_input_gains` of each step's lever
+            arms and inertia (1 / (kg m)).
         takeoff_clamped: (N,) bool, steps at or after the take-off clamp (0 s long).
     """
 
@@ -69,6 +88,7 @@ class Horizon:
     contact: np.ndarray
     r_world_m: np.ndarray
     inertia_kg_m2: np.ndarray
+    pitch_gains: np.ndarray
     takeoff_clamped: np.ndarray
 
 
@@ -91,6 +111,31 @@ def _checked(name: str, value: object, shape: tuple[int | None, ...], dtype: typ
         bad = np.argwhere(~np.isfinite(array))[0].tolist()
         raise ReferenceError(f"reference {name} has a non-finite value at index {bad}")
     return array
+
+
+_LEVER_ARMS_SIZE = 2 * 2  # legs x (x, z)
+_F_D = slice(0, FORCE_SIZE)
+_R_WORLD = slice(FORCE_SIZE, FORCE_SIZE + _LEVER_ARMS_SIZE)
+_INERTIA = _R_WORLD.stop
+_PITCH_GAINS = slice(_INERTIA + 1, _INERTIA + 1 + FORCE_SIZE)
+_STEP_VALUES = _PITCH_GAINS.stop
+"""Layout of a step's values row: ``f_d`` (4), lever arms (2 x 2), inertia, pitch gains (4)."""
+
+
+@dataclass(frozen=True)
+class _StepSamples:
+    """What a horizon step takes from its sample range (see :meth:`JumpReference._step`).
+
+    Attributes:
+        values: (13,) in one row (so a horizon stacks its steps in one array operation): the
+            mean force over the range ``f_d`` (4, 0 for a clamped step), the lever arms
+            (2 x 2, each leg's at the middle of its contact samples), the pitch inertia at the
+            middle of the range and the SRB's pitch gains of those lever arms and inertia (4).
+        contact: (2,) bool, legs in contact at any sample of the range.
+    """
+
+    values: np.ndarray
+    contact: np.ndarray
 
 
 class JumpReference:
@@ -126,6 +171,8 @@ class JumpReference:
         self.contact = _checked("contact", contact, (n, 2), bool)
         steps = np.diff(self.t)
         self.sample_step_s = float(steps[0])
+        self._t_first, self._t_last = float(self.t[0]), float(self.t[-1])
+        self._last = n - 1
         if self.sample_step_s <= 0 or np.max(np.abs(steps - self.sample_step_s)) > (
             SAMPLE_STEP_TOLERANCE_S
         ):
@@ -143,10 +190,15 @@ class JumpReference:
         self.x[:, 2] = self.q[:, 2]
         self.x[:, 5] = self.dq[:, 2]
         self.x[:, GRAVITY_INDEX] = gravity
+        self._neighbours = np.stack((self.x[:-1], self.x[1:]), axis=1)
+        """``(x[i], x[i + 1])`` (N - 1, 2, 7): an interpolation gathers both in one look-up."""
         any_contact = np.any(self.contact, axis=1)
         liftoffs = np.flatnonzero(any_contact[:-1] & ~any_contact[1:]) + 1
         self.takeoff_index: int | None = int(liftoffs[0]) if len(liftoffs) else None
         """First flight sample after a contact (None: the reference never takes off)."""
+        self._steps: dict[tuple[int, int, bool], _StepSamples] = {}
+        """Per-step data by ``(first, stop, clamped)`` sample range (module doc); it holds only
+        the ranges this jump's solves cut, a few per sample at one MPC rate."""
 
     @property
     def takeoff_time_s(self) -> float | None:
@@ -155,10 +207,36 @@ class JumpReference:
 
     def state_at(self, time_s: float) -> np.ndarray:
         """Return the SRB state reference (7,) at ``time_s``, linear between samples."""
-        s = np.clip((time_s - self.t[0]) / self.sample_step_s, 0.0, len(self.t) - 1.0)
-        i = min(int(np.floor(s)), len(self.t) - 2)
-        w = s - i
-        return (1.0 - w) * self.x[i] + w * self.x[i + 1]
+        return self.states_at([time_s])[0]
+
+    def states_at(self, times_s: list[float]) -> np.ndarray:
+        """Return the SRB state references (K, 7) at ``times_s`` (K), linear between samples."""
+        _, below, weights = self._sample_positions(times_s)
+        return self._interpolated(below, weights)
+
+    def _sample_positions(
+        self, times_s: list[float]
+    ) -> tuple[list[int], list[int], list[tuple[float, float]]]:
+        """Return, per time (held at the ends), the nearest sample, the sample below, weights.
+
+        The weights ``(1 - w, w)`` are those of the sample below and the next one.
+        """
+        last = self._last
+        nearest, below, weights = [], [], []
+        for time_s in times_s:
+            position = (time_s - self._t_first) / self.sample_step_s
+            nearest.append(min(max(round(position), 0), last))
+            position = min(max(position, 0.0), float(last))
+            i = min(int(position), last - 1)
+            below.append(i)
+            weights.append((1.0 - (position - i), position - i))
+        return nearest, below, weights
+
+    def _interpolated(
+        self, below: list[int], weights: list[tuple[float, float]]
+    ) -> np.ndarray:
+        """Return the states (K, 7) ``(1 - w) x[below] + w x[below + 1]``."""
+        return (np.array(weights)[:, :, np.newaxis] * self._neighbours[below]).sum(axis=1)
 
     def check_time(self, time_s: float) -> float:
         """Return ``time_s`` as a float if it lies within the reference, else raise.
@@ -167,8 +245,8 @@ class JumpReference:
             ReferenceError: a non-finite time or one outside ``[t[0], t[-1]]``.
         """
         value = float(time_s)
-        if not np.isfinite(value) or not (
-            self.t[0] - TIME_TOLERANCE_S <= value <= self.t[-1] + TIME_TOLERANCE_S
+        if not math.isfinite(value) or not (
+            self._t_first - TIME_TOLERANCE_S <= value <= self._t_last + TIME_TOLERANCE_S
         ):
             raise ReferenceError(
                 f"time_in_reference_s {time_s} is outside the reference [{self.t[0]}, "
@@ -183,45 +261,58 @@ class JumpReference:
             ReferenceError: ``t0_s`` outside the reference, ``dt_s`` <= 0 or ``num_steps`` < 1.
         """
         t0 = self.check_time(t0_s)
-        if not (np.isfinite(dt_s) and dt_s > 0.0) or num_steps < 1:
+        dt = float(dt_s)
+        if not (math.isfinite(dt) and dt > 0.0) or num_steps < 1:
             raise ReferenceError(f"need dt_s > 0 and num_steps >= 1, got {dt_s}, {num_steps}")
-        boundaries = t0 + dt_s * np.arange(num_steps + 1)
+        boundaries = [t0 + dt * k for k in range(num_steps + 1)]
         takeoff = self.takeoff_time_s
         clamp = takeoff is not None and t0 < takeoff - TIME_TOLERANCE_S
         if clamp:
-            boundaries = np.minimum(boundaries, takeoff)
-        durations = np.diff(boundaries)
-        clamped = durations <= TIME_TOLERANCE_S if clamp else np.zeros(num_steps, dtype=bool)
-        durations[clamped] = 0.0
-        last = len(self.t) - 1
-        sample = np.clip(np.rint((boundaries - self.t[0]) / self.sample_step_s), 0, last)
-        sample = sample.astype(np.int64)
-        x_d = np.array([self.state_at(b) for b in boundaries])
-        f_d = np.zeros((num_steps, FORCE_SIZE))
-        contact = np.zeros((num_steps, 2), dtype=bool)
-        r = np.empty((num_steps, 2, 2))
-        inertia = np.empty(num_steps)
-        for k in range(num_steps):
-            first = int(sample[k])
-            stop = max(int(sample[k + 1]), first + 1) if not clamped[k] else first + 1
-            stop = min(stop, last + 1)
-            middle = (first + stop - 1) // 2
-            inertia[k] = self.inertia_kg_m2[middle]
-            r[k] = self.r_world_m[middle]
-            if clamped[k]:
-                continue
-            f_d[k] = self.f[first:stop].mean(axis=0)
+            boundaries = [min(b, takeoff) for b in boundaries]
+        durations = [end - start for start, end in itertools.pairwise(boundaries)]
+        clamped = [clamp and d <= TIME_TOLERANCE_S for d in durations]
+        sample, below, weights = self._sample_positions(boundaries)
+        steps = []
+        for k, step_clamped in enumerate(clamped):
+            first = sample[k]
+            stop = first + 1 if step_clamped else max(sample[k + 1], first + 1)
+            steps.append(self._step(first, min(stop, self._last + 1), step_clamped))
+        values = np.array([step.values for step in steps])
+        return Horizon(
+            step_durations_s=np.array(
+                [0.0 if c else d for c, d in zip(clamped, durations, strict=True)]
+            ),
+            x_d=self._interpolated(below, weights),
+            f_d=values[:, _F_D],
+            contact=np.array([step.contact for step in steps]),
+            r_world_m=values[:, _R_WORLD].reshape(num_steps, 2, 2),
+            inertia_kg_m2=values[:, _INERTIA],
+            pitch_gains=values[:, _PITCH_GAINS],
+            takeoff_clamped=np.array(clamped),
+        )
+
+    def _step(self, first: int, stop: int, clamped: bool) -> _StepSamples:
+        """Return the step data of samples ``[first, stop)`` (module doc), cached by range."""
+        key = (first, stop, clamped)
+        cached = self._steps.get(key)
+        if cached is not None:
+            return cached
+        middle = (first + stop - 1) // 2
+        r = self.r_world_m[middle].copy()
+        f_d = np.zeros(FORCE_SIZE)
+        contact = np.zeros(2, dtype=bool)
+        if not clamped:
+            f_d = self.f[first:stop].mean(axis=0)
             for leg in range(2):
                 in_contact = np.flatnonzero(self.contact[first:stop, leg])
                 if len(in_contact):
-                    contact[k, leg] = True
-                    r[k, leg] = self.r_world_m[first + in_contact[len(in_contact) // 2], leg]
-        return Horizon(
-            step_durations_s=durations,
-            x_d=x_d,
-            f_d=f_d,
-            contact=contact,
-            r_world_m=r,
-            inertia_kg_m2=inertia,
-            takeoff_clamped=clamped,
-        )
+                    contact[leg] = True
+                    r[leg] = self.r_world_m[first + in_contact[len(in_contact) // 2], leg]
+        values = np.empty(_STEP_VALUES)
+        values[_F_D] = f_d
+        values[_R_WORLD] = r.reshape(-1)
+        values[_INERTIA] = self.inertia_kg_m2[middle]
+        values[_PITCH_GAINS] = pitch_input_gains(r, values[_INERTIA])
+        step = _StepSamples(values, contact)
+        self._steps[key] = step
+        return step

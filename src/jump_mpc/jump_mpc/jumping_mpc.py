@@ -31,15 +31,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from a1_robot.planar_model import PlanarModel
-from jump_mpc.condensed_qp import (
-    ROWS_PER_STEP,
-    build_qp,
-    constraint_matrix,
-    project_to_bounds,
-)
+from jump_mpc.condensed_qp import ROWS_PER_STEP, CondensedQpBuilder, project_to_bounds
 from jump_mpc.horizon_reference import Horizon, JumpReference
 from jump_mpc.mpc_settings import MpcSettings
-from jump_mpc.osqp_solver import DenseQpSolver, QpStatus
+from jump_mpc.osqp_solver import DenseQpSolver, QpStatus, all_finite
 from jump_mpc.srb_model import FORCE_SIZE, GRAVITY_INDEX, STATE_SIZE, SrbParams, srb_state
 
 
@@ -105,7 +100,7 @@ def _measured(name: str, value: object) -> np.ndarray:
     if array.shape != (PlanarModel.NQ,):
         raise MpcInputError(f"measured {name} must have shape ({PlanarModel.NQ},), got "
                             f"{array.shape}")
-    if not np.all(np.isfinite(array)):
+    if not all_finite(array):
         raise MpcInputError(f"measured {name} is not finite: {array.tolist()}")
     return array
 
@@ -137,7 +132,8 @@ class JumpingMpc:
         self.step_s = 1.0 / float(rate_hz)
         self.horizon_steps = int(horizon_steps)
         self.params = SrbParams.from_planar_model(model)
-        self._constraints = constraint_matrix(self.horizon_steps, settings.friction_coefficient)
+        self._builder = CondensedQpBuilder(self.horizon_steps, self.params, settings)
+        self._constraints = self._builder.constraint_matrix
         self._solver = DenseQpSolver(self._constraints, settings.osqp)
         self._warm_x: np.ndarray | None = None
         self._warm_y: np.ndarray | None = None
@@ -192,7 +188,7 @@ class JumpingMpc:
                 f"{type(reference).__name__}"
             )
         x0 = np.asarray(x_measured, dtype=np.float64)
-        if x0.shape != (STATE_SIZE,) or not np.all(np.isfinite(x0)):
+        if x0.shape != (STATE_SIZE,) or not all_finite(x0):
             raise MpcInputError(f"measured SRB state must be finite (7,), got {x0.tolist()}")
         if x0[GRAVITY_INDEX] != self.params.gravity_m_s2:
             raise MpcInputError(
@@ -201,7 +197,7 @@ class JumpingMpc:
             )
         q = _measured("q", q_for_torques)
         horizon = reference.horizon(time_in_reference_s, self.step_s, self.horizon_steps)
-        qp = build_qp(horizon, x0, self.params, self.settings, self._constraints)
+        qp = self._builder.build(horizon, x0)
         warm_x, warm_y = self._warm_x, self._warm_y
         if warm_x is None:
             warm_x, warm_y = qp.f_d, None
@@ -229,7 +225,7 @@ class JumpingMpc:
         delta_tau = np.zeros(4)
         if solution.ok:
             correction = (first - reference_first).reshape(2, 2)
-            correction[~contact] = 0.0
+            correction = np.where(contact[:, np.newaxis], correction, 0.0)
             delta_tau = self.model.joint_torques_from_forces(q, correction)
         return MpcResult(
             status=status,

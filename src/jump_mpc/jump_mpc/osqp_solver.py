@@ -6,11 +6,19 @@ bounds follow the contacts) and is given once at setup. Every solve's status is 
 ``solved`` and ``solved inaccurate`` with a finite solution count as a solution; anything else
 (iteration or time cap, infeasibility, a non-finite iterate) is a failure, and the caller must
 not use the iterate.
+
+Per solve, the compiled solver behind ``osqp.OSQP`` is called directly with the very calls (and
+order) of the interface's ``update``, ``warm_start`` and ``solve``: the interface wraps them in
+Python bookkeeping (bound clipping through module look-ups, a namespace of every info field,
+the caches of its derivative feature, copies of the solution) that costs a third of the solve of
+this small QP. ``osqp`` is pinned in ``requirements.txt``; the set-up still goes through the
+interface.
 """
 
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,6 +26,17 @@ import osqp
 import scipy.sparse as sp
 
 from jump_mpc.mpc_settings import OsqpSettings
+
+OSQP_INFINITY = osqp.constant("OSQP_INFTY")
+"""OSQP's infinity: bounds are clipped to it, as the interface's ``update`` does."""
+
+
+def all_finite(values: np.ndarray) -> bool:
+    """Return whether every entry of ``values`` is finite.
+
+    In plain Python: for the few dozen entries of this MPC's vectors, cheaper than numpy's calls.
+    """
+    return all(map(math.isfinite, values.tolist()))
 
 
 class QpStatus(enum.Enum):
@@ -83,10 +102,12 @@ class DenseQpSolver:
     def __init__(self, constraint_matrix: np.ndarray, settings: OsqpSettings) -> None:
         constraints = np.asarray(constraint_matrix, dtype=np.float64)
         self.num_constraints, self.num_variables = constraints.shape
-        self._rows, self._cols, indptr = _upper_triangle_pattern(self.num_variables)
+        rows, cols, indptr = _upper_triangle_pattern(self.num_variables)
         n = self.num_variables
-        placeholder = np.where(self._rows == self._cols, 1.0, 0.0)
-        hessian = sp.csc_matrix((placeholder, self._rows, indptr), shape=(n, n))
+        self._upper_triangle = rows * n + cols
+        """Flat indices of the pattern's entries in a C-ordered ``H``: one ``take`` per solve."""
+        placeholder = np.where(rows == cols, 1.0, 0.0)
+        hessian = sp.csc_matrix((placeholder, rows, indptr), shape=(n, n))
         self._solver = osqp.OSQP()
         self._solver.setup(
             hessian,
@@ -102,6 +123,7 @@ class DenseQpSolver:
             max_iter=settings.max_iter,
             time_limit=settings.time_limit_s,
         )
+        self._native = self._solver._solver  # the compiled solver (module doc)
 
     def _vector(self, name: str, value: np.ndarray, size: int) -> np.ndarray:
         array = np.asarray(value, dtype=np.float64)
@@ -127,24 +149,27 @@ class DenseQpSolver:
         hessian = np.asarray(hessian, dtype=np.float64)
         if hessian.shape != (n, n):
             raise QpSolverError(f"hessian must have shape ({n}, {n}), got {hessian.shape}")
-        self._solver.update(
-            Px=hessian[self._rows, self._cols],
+        native = self._native
+        native.update_data_vec(
             q=self._vector("gradient", gradient, n),
-            l=self._vector("lower", lower, m),
-            u=self._vector("upper", upper, m),
+            l=np.maximum(self._vector("lower", lower, m), -OSQP_INFINITY),
+            u=np.minimum(self._vector("upper", upper, m), OSQP_INFINITY),
+        )
+        native.update_data_mat(
+            P_x=hessian.take(self._upper_triangle), P_i=None, A_x=None, A_i=None
         )
         if warm_x is not None:
-            self._solver.warm_start(
-                x=self._vector("warm_x", warm_x, n),
-                y=np.zeros(m) if warm_y is None else self._vector("warm_y", warm_y, m),
+            native.warm_start(
+                self._vector("warm_x", warm_x, n),
+                np.zeros(m) if warm_y is None else self._vector("warm_y", warm_y, m),
             )
-        result = self._solver.solve(raise_error=False)  # the status is checked below
-        info = result.info
+        native.solve()  # the status is checked below
+        info = native.info
+        solution = native.solution
+        x, y = solution.x, solution.y  # fresh arrays (copies of the solver's) at each access
         status = _ACCEPTED.get(int(info.status_val), QpStatus.FAILED)
-        x = None if result.x is None else np.array(result.x, dtype=np.float64)
-        y = None if result.y is None else np.array(result.y, dtype=np.float64)
         if status is not QpStatus.FAILED and (
-            x is None or y is None or not (np.all(np.isfinite(x)) and np.all(np.isfinite(y)))
+            x is None or y is None or not (all_finite(x) and all_finite(y))
         ):
             status = QpStatus.FAILED
         if status is QpStatus.FAILED:

@@ -27,13 +27,15 @@ from ``L / I``) is the SRB model's approximation. The CoM rows are exact for the
 
 Discretization: exact zero-order hold. The augmented matrix ``M = [[A_c, B_c], [0, 0]]`` is
 nilpotent (``M^3 = 0``: forces and gravity change velocities, velocities positions, nothing
-more), so ``expm(M dt) = I + M dt + M^2 dt^2 / 2`` exactly; :func:`discretize` uses that closed
-form (checked against ``scipy.linalg.expm`` in the tests) and falls back to ``expm`` for a
-matrix that is not nilpotent of order 3.
+more), so ``expm(M dt) = I + M dt + M^2 dt^2 / 2`` exactly; :class:`ZeroOrderHold` uses that
+closed form (checked against ``scipy.linalg.expm`` in the tests) for a whole horizon of steps at
+once, and falls back to ``expm`` per step for a matrix that is not nilpotent of order 3;
+:func:`discretize` is its one-step form.
 """
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,6 +49,7 @@ STATE_NAMES: tuple[str, ...] = (
     "com_x", "com_z", "pitch", "com_vx", "com_vz", "pitch_rate", "gravity",
 )
 """Components of the SRB state, in order."""
+PITCH_RATE_INDEX = 5
 GRAVITY_INDEX = 6
 PITCH_AXIS_VELOCITY = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0])
 """Planar velocity ``v`` rotating the whole (locked) robot about +y at 1 rad/s."""
@@ -105,6 +108,23 @@ def continuous_input_matrix(
     Raises:
         SrbModelError: wrong shape, non-finite values or a non-positive inertia.
     """
+    gains = pitch_input_gains(r_world_m, inertia_kg_m2)[np.newaxis]
+    return input_matrices(params, gains, np.ones((1, FORCE_SIZE), dtype=bool))[0]
+
+
+def pitch_input_gains(r_world_m: np.ndarray, inertia_kg_m2: float) -> np.ndarray:
+    """Return ``B_c``'s pitch-rate row (4,): each force component's moment about +y over ``I``.
+
+    The moment about +y is ``r_z f_x - r_x f_z`` per leg, so the row is ``[r_z, -r_x]`` of
+    each leg over the inertia (1 / (kg m)).
+
+    Args:
+        r_world_m: (2, 2) rows ``[front, rear]``, columns ``(x, z)``: foot pair minus CoM.
+        inertia_kg_m2: pitch inertia about the CoM, > 0.
+
+    Raises:
+        SrbModelError: wrong shape, non-finite values or a non-positive inertia.
+    """
     r = np.asarray(r_world_m, dtype=np.float64)
     if r.shape != (2, 2):
         raise SrbModelError(f"r_world_m must have shape (2, 2), got {r.shape}")
@@ -112,13 +132,116 @@ def continuous_input_matrix(
         raise SrbModelError(f"r_world_m must be finite, got {r.tolist()}")
     if not (np.isfinite(inertia_kg_m2) and inertia_kg_m2 > 0.0):
         raise SrbModelError(f"inertia_kg_m2 must be finite and > 0, got {inertia_kg_m2}")
+    return np.array([r[0, 1], -r[0, 0], r[1, 1], -r[1, 0]]) / inertia_kg_m2
+
+
+@functools.cache
+def _translation_inputs(params: SrbParams) -> np.ndarray:
+    """Return ``B_c`` without its pitch-rate row (7, 4): each force accelerates the CoM by f / m."""
     b_c = np.zeros((STATE_SIZE, FORCE_SIZE))
-    for leg in range(2):
-        b_c[3:5, 2 * leg : 2 * leg + 2] = np.eye(2) / params.mass_kg
-        # moment about +y: r_z f_x - r_x f_z
-        b_c[5, 2 * leg] = r[leg, 1] / inertia_kg_m2
-        b_c[5, 2 * leg + 1] = -r[leg, 0] / inertia_kg_m2
+    b_c[3, 0::2] = 1.0 / params.mass_kg
+    b_c[4, 1::2] = 1.0 / params.mass_kg
+    b_c.flags.writeable = False
     return b_c
+
+
+def input_matrices(params: SrbParams, pitch_gains: np.ndarray, acting: np.ndarray) -> np.ndarray:
+    """Return ``B_c`` (K, 7, 4) of K steps from their pitch-rate rows, only ``acting`` forces.
+
+    The horizon computes a step's :func:`pitch_input_gains` once per reference sample range and
+    a solve only assembles them here; a force not acting (its leg not in contact) gets a zero
+    column. The result is a view of a state-major (7, K, 4) array: the condensed QP stacks the
+    steps along the horizon, which then runs over contiguous memory.
+
+    Args:
+        params: mass of the SRB.
+        pitch_gains: (K, 4) :func:`pitch_input_gains` of each step.
+        acting: (K, 4) bool, force components ``[front fx, fz, rear fx, fz]`` that act.
+    """
+    acting = np.asarray(acting, dtype=bool)
+    by_state = _translation_inputs(params)[:, np.newaxis, :] * acting
+    by_state[PITCH_RATE_INDEX] = np.where(acting, pitch_gains, 0.0)
+    return by_state.transpose(1, 0, 2)
+
+
+class ZeroOrderHold:
+    """Exact zero-order hold of ``x_dot = A_c x + B_c f`` for many ``(B_c, dt)`` of one ``A_c``.
+
+    ``A_c`` is the same for every step of every horizon, so what depends on it alone (``A_c^2``,
+    whether ``A_c^3 = 0``, the rows of ``B_c`` that ``A_c^2`` reads) is computed once here, and a
+    horizon's steps are discretized in one vectorized pass: ``expm`` of ``M = [[A_c, B_c], [0,
+    0]]`` is ``I + M dt + M^2 dt^2 / 2`` when ``M^3 = [[A_c^3, A_c^2 B_c], [0, 0]] = 0``.
+
+    Args:
+        a_c: ``A_c`` (n, n).
+
+    Raises:
+        SrbModelError: ``a_c`` not square.
+    """
+
+    def __init__(self, a_c: np.ndarray) -> None:
+        self.a_c = np.array(a_c, dtype=np.float64)
+        n = len(self.a_c)
+        if self.a_c.shape != (n, n):
+            raise SrbModelError(f"a_c must be square, got {self.a_c.shape}")
+        self._a_squared = self.a_c @ self.a_c
+        self._a_nilpotent = not np.any(self._a_squared @ self.a_c)
+        self._taylor_terms = np.stack((np.eye(n), self.a_c, self._a_squared / 2.0)).reshape(3, -1)
+        """``exp(A_c t) = [1, t, t^2] @ [I, A_c, A_c^2 / 2]``, flattened: one product per batch."""
+        self._rows_read_by_a_squared = np.flatnonzero(np.any(self._a_squared, axis=0))
+        """``A_c^2 B_c = 0`` for sure when ``B_c`` is zero on these rows."""
+
+    def is_nilpotent_with(self, b_c: np.ndarray) -> bool:
+        """Return whether ``M^3 = 0`` for every ``B_c`` of ``b_c`` (K, n, m) (closed forms hold)."""
+        return self._a_nilpotent and not np.any(b_c[:, self._rows_read_by_a_squared])
+
+    def transition(self, dt_s: np.ndarray) -> np.ndarray:
+        """Return ``exp(A_c dt)`` (K, n, n) of the times ``dt_s`` (K,), given ``A_c^3 = 0``.
+
+        Raises:
+            SrbModelError: ``A_c^3 != 0`` (the closed form does not hold).
+        """
+        if not self._a_nilpotent:
+            raise SrbModelError("transition needs A_c^3 = 0")
+        powers = np.array([(1.0, t, t * t) for t in np.asarray(dt_s, dtype=np.float64).tolist()])
+        return (powers @ self._taylor_terms).reshape(-1, *self.a_c.shape)
+
+    def discretize(self, b_c: np.ndarray, dt_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return ``(A_d, B_d)`` (K, n, n), (K, n, m) of K steps: ``B_c`` (K, n, m), ``dt_s`` (K,).
+
+        ``f`` is held constant over each step. ``dt_s = 0`` gives ``(I, 0)``.
+
+        Raises:
+            SrbModelError: a negative or non-finite ``dt_s``, or mismatched shapes.
+        """
+        dt = np.asarray(dt_s, dtype=np.float64)
+        n = len(self.a_c)
+        if b_c.ndim != 3 or b_c.shape[1] != n or dt.shape != b_c.shape[:1]:
+            raise SrbModelError(
+                f"b_c (K, {n}, m) and dt_s (K,) must agree, got {b_c.shape} and {dt.shape}"
+            )
+        if not (np.all(np.isfinite(dt)) and np.all(dt >= 0.0)):
+            raise SrbModelError(f"dt_s must be finite and >= 0, got {dt.tolist()}")
+        if not self.is_nilpotent_with(b_c):
+            return self._discretize_by_expm(b_c, dt)
+        step = dt[:, np.newaxis, np.newaxis]
+        b_d = b_c * step + (self.a_c @ b_c) * (step * step / 2.0)
+        return self.transition(dt), b_d
+
+    def _discretize_by_expm(
+        self, b_c: np.ndarray, dt: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Return the ZOH of each step through ``scipy.linalg.expm`` (``M`` not nilpotent)."""
+        n, m = b_c.shape[1:]
+        augmented = np.zeros((n + m, n + m))
+        augmented[:n, :n] = self.a_c
+        a_d = np.empty((len(dt), n, n))
+        b_d = np.empty((len(dt), n, m))
+        for k, (b_step, dt_step) in enumerate(zip(b_c, dt, strict=True)):
+            augmented[:n, n:] = b_step
+            exponential = scipy.linalg.expm(augmented * dt_step)
+            a_d[k], b_d[k] = exponential[:n, :n], exponential[:n, n:]
+        return a_d, b_d
 
 
 def discretize(a_c: np.ndarray, b_c: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
@@ -131,18 +254,12 @@ def discretize(a_c: np.ndarray, b_c: np.ndarray, dt_s: float) -> tuple[np.ndarra
     """
     if not (np.isfinite(dt_s) and dt_s >= 0.0):
         raise SrbModelError(f"dt_s must be finite and >= 0, got {dt_s}")
-    n, m = b_c.shape
-    if a_c.shape != (n, n):
-        raise SrbModelError(f"a_c must have shape ({n}, {n}), got {a_c.shape}")
-    augmented = np.zeros((n + m, n + m))
-    augmented[:n, :n] = a_c
-    augmented[:n, n:] = b_c
-    squared = augmented @ augmented
-    if np.any(squared @ augmented):
-        exponential = scipy.linalg.expm(augmented * dt_s)
-    else:
-        exponential = np.eye(n + m) + augmented * dt_s + squared * (dt_s * dt_s / 2.0)
-    return exponential[:n, :n], exponential[:n, n:]
+    b = np.asarray(b_c, dtype=np.float64)
+    n = b.shape[0]
+    if b.ndim != 2 or np.shape(a_c) != (n, n):
+        raise SrbModelError(f"a_c must have shape ({n}, {n}), got {np.shape(a_c)}")
+    a_d, b_d = ZeroOrderHold(a_c).discretize(b[np.newaxis], np.array([dt_s]))
+    return a_d[0], b_d[0]
 
 
 def srb_state(model: PlanarModel, q: np.ndarray, v: np.ndarray) -> np.ndarray:
