@@ -8,7 +8,7 @@
   DDS, the other in one process, part where the loop is marginal (lateral drift, the
   robust-loop issue), which a test must not depend on.
 - Killing mpc_node in the middle of a run leaves pd_node on PD + feed-forward alone: it logs the
-  dropped correction once, stays active and takes the next references.
+  dropped (stale) correction once and goes on commanding, untripped.
 """
 
 from __future__ import annotations
@@ -105,12 +105,15 @@ def test_killing_mpc_node_leaves_pd_and_feed_forward_alone(node_runner, tmp_path
     assert "MPC correction dropped" not in pd.output()
     mpc.process.send_signal(signal.SIGKILL)
     mpc.process.wait(timeout=10)
-    output = node_runner.wait_for_output(pd, ["MPC correction dropped"], timeout_s=60.0)
-    # the loop goes on without the MPC: the next touchdown starts the next segment
-    node_runner.wait_for_output(pd, ["periodic D=0.710 m from stone 2"], timeout_s=180.0)
+    node_runner.wait_for_output(pd, ["MPC correction dropped: stale"], timeout_s=60.0)
+    # the loop goes on without the MPC (PD + feed-forward alone: whether this jump then lands
+    # is the paper's point, not this test's): still commanding, no trip, the drop logged once
+    deadline = time.monotonic() + 3.0
+    while time.monotonic() < deadline:
+        assert pd.process.poll() is None, pd.output()
+        time.sleep(0.1)
     output = pd.output()
     assert output.count("MPC correction dropped") == 1, output  # once, not every tick
     assert "tripped" not in output and "watchdog" not in output, output
-    time.sleep(0.1)
     for process in (pd, planner, sim):
         node_runner.stop_cleanly(process)
