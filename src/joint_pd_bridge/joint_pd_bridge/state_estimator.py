@@ -71,10 +71,15 @@ the estimate only predicted over the loop period (joints and orientation by thei
 the trunk by its last acceleration) with its covariance grown. A jumping tick becomes the new
 time reference, so a restarted motion controller costs one rejected state.
 
+External pose (:meth:`StateEstimator.fuse_position`): a trunk position measured elsewhere
+(motion capture), arriving late, is compared with this estimate's position at its capture time
+(the recent ones are kept) and its Kalman correction applied now; without it the position is
+leg odometry alone and drifts about 1 cm per jump.
+
 Validity: the estimate is flagged not ``valid`` when its age (time since the last accepted
 state), its velocity std, or its **position std relative to the footholds** exceeds the bounds
-of ``config/estimator.yaml``. Nothing measures the absolute position (leg odometry only), so
-its std (still reported, ``position_std_m``) grows without bound, the footholds' drift with it:
+of ``config/estimator.yaml``. Without an external pose nothing measures the absolute
+position (leg odometry only), so its std (still reported, ``position_std_m``) grows without bound, the footholds' drift with it:
 ~2 cm after 2 minutes standing, past any fixed bound after long enough, which would leave a
 robot that stood before its run invalid for good. What the controllers need is the trunk
 relative to the stone under it (the touchdown restart measures the support height from the
