@@ -78,14 +78,15 @@ leg odometry alone and drifts about 1 cm per jump.
 
 Validity: the estimate is flagged not ``valid`` when its age (time since the last accepted
 state), its velocity std, or its **position std relative to the footholds** exceeds the bounds
-of ``config/estimator.yaml``. Without an external pose nothing measures the absolute
-position (leg odometry only), so its std (still reported, ``position_std_m``) grows without
-bound, the footholds' drift with it: ~2 cm after 2 minutes standing, past any fixed bound
-after long enough, which would leave a robot that stood before its run invalid for good. What the controllers need is the trunk
-relative to the stone under it (the touchdown restart measures the support height from the
-feet; the swing targets are a distance ahead): the std of ``trunk - foothold``, from the
-covariance, of the best-known pair (``foothold_relative_std_m``). In stance it stays at the leg
-measurement noise; in a flight or with the legs gated it grows with the velocity uncertainty.
+of ``config/estimator.yaml``. Without an external pose nothing measures the absolute position
+(leg odometry only), so its std (still reported, ``position_std_m``) grows without bound, the
+footholds' drift with it: ~2 cm after 2 minutes standing, past any fixed bound after long
+enough, which would leave a robot that stood before its run invalid for good. What the
+controllers need is the trunk relative to the stone under it (the touchdown restart measures
+the support height from the feet; the swing targets are a distance ahead): the std of
+``trunk - foothold``, from the covariance, of the best-known pair (``foothold_relative_std_m``).
+In stance it stays at the leg measurement noise; in a flight or with the legs gated it grows
+with the velocity uncertainty.
 """
 
 from __future__ import annotations
