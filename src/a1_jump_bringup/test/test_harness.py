@@ -232,3 +232,16 @@ def test_motion_capture_keeps_the_estimate_on_the_truth_over_three_jumps(library
     assert np.max(np.abs(with_mocap.touchdown_z)) < 0.003
     assert with_mocap.rms[x] < 0.5 * alone.rms[x]
     assert harness.state_source.poses_fused > 250 and harness.state_source.poses_dropped == 0
+
+
+def test_case1_on_ground_truth_lands_all_ten_jumps_on_the_shared_cores(library):
+    # The harness's outcome before it moved onto the loop, MPC-runner and release-policy cores
+    # (10 of 10 on ground truth) holds on them.
+    course = load_course(resolve_course_path("case1"))
+    result = LockstepHarness(course, HarnessSettings.from_config(use_mpc=True), library).run()
+    assert result.success, result.failure_reasons
+    assert len(result.jumps) == 10 and all(j.landed and not j.body_contacts for j in result.jumps)
+    for jump in result.jumps:
+        front, rear = jump.landing_error_m()
+        assert abs(front) < LANDING_BOUND_M and abs(rear) < LANDING_BOUND_M, (front, rear)
+    assert result.ended_standing and result.mpc_failures == 0
