@@ -13,6 +13,7 @@ is a reliable stream. The numbers are in :data:`QOS_POLICIES` only.
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -228,6 +229,20 @@ def encode_jump_reference(
                       channels),
     ]
     return dims, len(head), np.concatenate((head, samples.ravel()))
+
+
+def jump_reference_key(header: dict[str, float]) -> tuple[int, str]:
+    """Return ``(jump_index, kind)`` of a ``/jump/reference`` header: which segment it is.
+
+    Raises:
+        JumpReferenceLayoutError: a kind that is not an index into
+            :data:`JUMP_REFERENCE_KINDS`, or a jump index that is not a whole number.
+    """
+    kind, index = header["kind"], header["jump_index"]
+    if not (math.isfinite(kind) and math.isfinite(index)) or kind != int(kind) or not (
+            0 <= int(kind) < len(JUMP_REFERENCE_KINDS)) or index != int(index):
+        raise JumpReferenceLayoutError(f"header jump_index {index} / kind {kind} is not a segment")
+    return int(index), JUMP_REFERENCE_KINDS[int(kind)]
 
 
 def decode_jump_reference(

@@ -504,10 +504,9 @@ class SimNode(Node):
     def _on_reference(self, msg: Float64MultiArray) -> None:
         try:
             header, samples = interfaces.decode_jump_reference(*multi_array_parts(msg))
-            key = (int(header["jump_index"]),
-                   interfaces.JUMP_REFERENCE_KINDS[int(header["kind"])])
-        except (interfaces.ArrayLayoutError, IndexError, ValueError):
-            return
+            key = interfaces.jump_reference_key(header)
+        except (interfaces.ArrayLayoutError, KeyError):
+            return  # the MPC and pd_node refuse it too, and log why
         if self._server is not None:
             with self._server.lock:
                 self._judge.add_reference(key, samples)

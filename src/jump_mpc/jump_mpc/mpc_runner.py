@@ -22,7 +22,6 @@ lockstep harness composes the same object with the same messages.
 
 from __future__ import annotations
 
-import math
 from collections import OrderedDict
 from dataclasses import dataclass, field
 
@@ -30,9 +29,10 @@ import numpy as np
 
 from a1_robot.interfaces import (
     JUMP_REFERENCE_CHANNELS,
-    JUMP_REFERENCE_KINDS,
+    ArrayLayoutError,
     MpcTorque,
     TrackerState,
+    jump_reference_key,
 )
 from a1_robot.planar_model import PlanarModel
 from jump_mpc.horizon_reference import JumpReference, ReferenceError
@@ -76,14 +76,13 @@ def reference_key(header: dict[str, float]) -> tuple[int, str]:
     """Return ``(jump_index, kind)`` of a ``/jump/reference`` header.
 
     Raises:
-        ReferenceSamplesError: a kind that is not an index into
-            :data:`~a1_robot.interfaces.JUMP_REFERENCE_KINDS`, or a non-integer jump index.
+        ReferenceSamplesError: a header that names no segment
+            (:func:`a1_robot.interfaces.jump_reference_key`).
     """
-    kind, index = header["kind"], header["jump_index"]
-    if not (math.isfinite(kind) and math.isfinite(index)) or kind != int(kind) or not (
-            0 <= int(kind) < len(JUMP_REFERENCE_KINDS)) or index != int(index):
-        raise ReferenceSamplesError(f"header jump_index {index} / kind {kind} is not a segment")
-    return int(index), JUMP_REFERENCE_KINDS[int(kind)]
+    try:
+        return jump_reference_key(header)
+    except ArrayLayoutError as error:
+        raise ReferenceSamplesError(str(error)) from None
 
 
 class MpcRunner:
