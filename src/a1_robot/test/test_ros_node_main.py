@@ -97,3 +97,19 @@ def test_an_rcl_failure_with_the_context_alive_still_propagates(events):
 
     with pytest.raises(RCLError, match="another reason"):
         run_node(BrokenNode, [], recording_executor(events))
+
+
+def test_a_failed_take_after_ctrl_c_is_a_clean_exit(events):
+    # rclpy's SIGINT handler shuts the context down while the executor takes a message: the
+    # take then fails with pybind11's RuntimeError, not an RCLError (seen with a 200 Hz topic)
+    class InterruptedWhileTaking(Node):
+        def __init__(self):
+            super().__init__("node_main_probe")
+            self.create_timer(0.001, self.take)
+
+        def take(self):
+            rclpy.shutdown()
+            raise RuntimeError("Unable to convert call argument '0' to Python object")
+
+    run_node(InterruptedWhileTaking, [], recording_executor(events))  # no exception
+    assert not rclpy.ok()

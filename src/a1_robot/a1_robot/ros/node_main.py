@@ -43,10 +43,11 @@ def run_node(
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except RCLError:
-        # Ctrl-C while the node was still being built: rclpy's signal handler shut the context
-        # down, so the node's next rcl call (a publisher, a timer) failed. That is a shutdown,
-        # not a crash; any other rcl failure still propagates.
+    except (RCLError, RuntimeError):
+        # Ctrl-C while the node was being built, or while the executor was taking a message:
+        # rclpy's signal handler shut the context down under the rcl call (a publisher, a
+        # timer; a take fails with pybind11's RuntimeError "Unable to convert call argument").
+        # That is a shutdown, not a crash; the same errors with the context alive propagate.
         if rclpy.ok():
             raise
     except ParameterConfigError as error:
