@@ -237,7 +237,8 @@ def plot_success(figures: dict, path: Path) -> None:
         axis.set_xlabel(label)
         axis.set_ylim(-0.1, 1.1)
     axes[0].set_ylabel("success (1) / failure (0)")
-    axes[0].legend(loc="lower left")
+    if axes[0].get_legend_handles_labels()[0]:  # no bins when every course has one value
+        axes[0].legend(loc="lower left")
     low, high = figures["wilson_95"]
     figure.suptitle(f"{figures['successes']} of {figures['courses']} courses succeeded "
                     f"(95 % interval {100 * low:.0f}-{100 * high:.0f} %)")
