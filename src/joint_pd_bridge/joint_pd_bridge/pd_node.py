@@ -18,7 +18,8 @@ Lifecycle (``rclpy.lifecycle``, the ros2_control convention):
 Threads: the loop runs in its own thread with absolute 1 ms deadlines and never waits on DDS:
 newest LowState -> :meth:`ControlLoop.tick` -> LowCmd out. With ``lockstep`` (the simulator,
 which steps once per command) each tick first waits for the LowState answering the previous
-command, up to ``state_timeout_s``: a loop slower than 1 ms then slows simulated time instead of
+command (up to :data:`LOCKSTEP_RESEND_S`, then the held command goes again; the watchdog's
+timeout is ``lockstep_timeout_s``): a loop slower than 1 ms then slows simulated time instead of
 commanding stale states, and never runs faster than the deadlines; without it (the robot) a
 tick takes whatever arrived, and a tick without a new LowState holds the previous command.
 Subscription callbacks (the executor thread) only decode and hand over the newest reference and
@@ -89,6 +90,9 @@ LowCmd (another rate would make simulated time run slower or faster than wall ti
 A1's motor controller expects commands at about 1 kHz. The parameter exists to be visible in
 ``ros2 param``, not to be changed."""
 STATE_SOURCES = ("estimator", "ground_truth")
+LOCKSTEP_RESEND_S = 0.02
+"""In lockstep, a tick waits this long for the answer to its command, then sends again (the
+held command: a datagram lost on the way costs one extra physics step, not a trip)."""
 SHUTDOWN_DAMPING_TICKS = 20
 """Damping commands sent when the loop stops, so the robot's last command is a safe one."""
 SWITCH_INTERVAL_S = 2e-4
@@ -432,7 +436,8 @@ class PdNode(LifecycleNode):
         decimation = int(self.params["publish_decimation"])
         tracker_decimation = int(self.params["tracker_state_decimation"])
         lockstep = bool(self.params["lockstep"])
-        state_timeout_s = loop.settings.state_timeout_s
+        # a lost command or answer is recovered by sending again: the simulator answers each one
+        answer_wait_s = min(loop.settings.state_timeout_s, LOCKSTEP_RESEND_S)
         sent = False
         deadline = time.monotonic()
         previous_start: float | None = None
@@ -447,7 +452,7 @@ class PdNode(LifecycleNode):
                 except queue.Empty:
                     break
                 getattr(loop, transition)()
-            low_state = (client.wait_for_state(state_timeout_s) if lockstep and sent
+            low_state = (client.wait_for_state(answer_wait_s) if lockstep and sent
                          else client.receive())
             received = time.perf_counter()
             output = loop.tick(low_state, time.monotonic(), self._reference, self._correction)
