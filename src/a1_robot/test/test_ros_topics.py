@@ -77,3 +77,20 @@ def test_a_published_message_reaches_the_subscription(node):
         executor.spin_once(timeout_sec=0.05)
     executor.shutdown()
     assert received and received[0] == "stone 3 out of range"
+
+
+def test_publishing_from_a_thread_after_ctrl_c_is_skipped_not_raised():
+    # rclpy's SIGINT handler shuts the context down while a node's own thread still publishes
+    import rclpy
+    from std_msgs.msg import Empty
+
+    from a1_robot.ros.topics import publish_from_thread
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node("publish_from_thread_probe", context=context)
+    publisher = node.create_publisher(Empty, "/probe", 1)
+    assert publish_from_thread(node, publisher, Empty())
+    rclpy.shutdown(context=context)
+    assert not publish_from_thread(node, publisher, Empty())
+    node.destroy_node()

@@ -86,7 +86,7 @@ from a1_robot.ros.arrays import channels_of, multi_array_parts
 from a1_robot.ros.node_main import run_node
 from a1_robot.ros.params import ParameterConfigError, ParamSpec, declare_node_parameters
 from a1_robot.ros.qos import qos_profile
-from a1_robot.ros.topics import create_publisher, create_subscription
+from a1_robot.ros.topics import create_publisher, create_subscription, publish_from_thread
 from a1_sim_bridge.mocap import MocapSample, MocapSimulator, mocap_settings
 from a1_sim_bridge.mujoco_model import STONE_RGBA, TIMESTEP_S, build_sim_model
 from a1_sim_bridge.run_judge import RunJudge
@@ -474,7 +474,7 @@ class SimNode(Node):
         """In the UDP thread, under the server lock: judge the step; sample the ground truth."""
         self._judge.after_step()
         for sample in self._mocap.after_step(core.steps, core.sim_time_s, core.ground_truth):
-            self._mocap_pub.publish(pose_message(sample))
+            publish_from_thread(self, self._mocap_pub, pose_message(sample))
         if core.steps % self._decimation == 0:
             if len(self._odom_samples) == self._odom_samples.maxlen:
                 self._odom_dropped += 1  # the append below drops the oldest

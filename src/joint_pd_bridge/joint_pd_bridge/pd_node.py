@@ -50,7 +50,6 @@ import numpy as np
 from builtin_interfaces.msg import Time as TimeMsg
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from sensor_msgs.msg import JointState
@@ -68,7 +67,7 @@ from a1_robot.ros.arrays import channels_message, channels_of, multi_array_parts
 from a1_robot.ros.diagnostics import diagnostic_array
 from a1_robot.ros.node_main import run_node
 from a1_robot.ros.params import ParameterConfigError, ParamSpec, declare_node_parameters
-from a1_robot.ros.topics import create_publisher, create_subscription
+from a1_robot.ros.topics import create_publisher, create_subscription, publish_from_thread
 from a1_robot.ros.waiting import WaitingLog
 from joint_pd_bridge.control_loop import ControlLoop, LoopOutput, LoopSettings, TickClock
 from joint_pd_bridge.controller_config import ControllerConfigError, load_controller_config
@@ -473,19 +472,13 @@ class PdNode(LifecycleNode):
                     and self._estop_requested_tick is not None):
                 self._estop_latency_ticks = tick + 1 - self._estop_requested_tick
             tracker = output.tracker
-            try:
-                if tracker is not None and (tick % tracker_decimation == 0
-                                            or tracker.serial != last_serial):
-                    last_serial = tracker.serial
-                    self._tracker_pub.publish(channels_message(
-                        interfaces.TRACKER_STATE_LAYOUT, tracker.to_array()))
-                if output.new_state and output.state is not None:
-                    self._publish_state(output, tick % decimation)
-            except RCLError:
-                # Ctrl-C: rclpy's handler shut the context down before destroy_node stops this
-                # thread. Commands (damping last) go on; nothing can be published any more.
-                if self.context.ok():
-                    raise
+            if tracker is not None and (tick % tracker_decimation == 0
+                                        or tracker.serial != last_serial):
+                last_serial = tracker.serial
+                publish_from_thread(self, self._tracker_pub, channels_message(
+                    interfaces.TRACKER_STATE_LAYOUT, tracker.to_array()))
+            if output.new_state and output.state is not None:
+                self._publish_state(output, tick % decimation)
             tick += 1
             self._ticks = tick
             deadline += period
@@ -508,12 +501,13 @@ class PdNode(LifecycleNode):
             quaternion = (source.last.quaternion_wxyz
                           if isinstance(source, EstimatedStateSource) and source.last is not None
                           else low_state.imu_quaternion)
-            self._odom_pub.publish(odometry_message(output, low_state, stamp, quaternion))
+            publish_from_thread(self, self._odom_pub,
+                                odometry_message(output, low_state, stamp, quaternion))
         elif phase == 1:
-            self._contacts_pub.publish(channels_message(interfaces.A1_CONTACTS_LAYOUT,
-                                                        contacts_values(output, low_state)))
+            publish_from_thread(self, self._contacts_pub, channels_message(
+                interfaces.A1_CONTACTS_LAYOUT, contacts_values(output, low_state)))
         else:
-            self._joints_pub.publish(joint_state_message(low_state, stamp))
+            publish_from_thread(self, self._joints_pub, joint_state_message(low_state, stamp))
 
     # ---- the executor's timers
     def _log_loop_messages(self) -> None:

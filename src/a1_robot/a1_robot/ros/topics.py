@@ -14,6 +14,7 @@ import importlib
 from collections.abc import Callable
 from typing import Any
 
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.callback_groups import CallbackGroup
 from rclpy.exceptions import NoTypeSupportImportedException
 from rclpy.node import Node
@@ -91,3 +92,20 @@ def create_subscription(
         message_class(topic), topic.name, callback, qos_profile(topic),
         callback_group=callback_group,
     )
+
+
+def publish_from_thread(node: Node, publisher: Publisher, msg: object) -> bool:
+    """Publish from a node's own thread (a 1 kHz loop, a UDP server); returns whether it did.
+
+    Ctrl-C makes rclpy's signal handler shut the context down while such a thread still runs,
+    before the node is destroyed and the thread stopped: a publish then fails. That is a
+    shutdown, not an error: nothing is published, and the thread goes on to its own end. With
+    the context alive, the failure propagates.
+    """
+    try:
+        publisher.publish(msg)
+    except RCLError:
+        if node.context.ok():
+            raise
+        return False
+    return True
