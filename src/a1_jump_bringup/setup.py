@@ -18,8 +18,8 @@ setup(
     maintainer="a1-jump developers",
     maintainer_email="dev@a1-jump.invalid",
     description=(
-        "Node graphs, launch files, venv runner and the a1-jump command (lockstep harness and "
-        "MCAP replay to come)."
+        "Node graphs, launch files, venv runner, the lockstep harness and the a1-jump command "
+        "(run, eval, lifecycle)."
     ),
     license="BSD-3-Clause",
     entry_points={

@@ -1,8 +1,9 @@
 """The controller's state from MuJoCo ground truth: the stand-in for the state estimator.
 
 :class:`GroundTruthStateSource` is a :class:`joint_pd_bridge.planar_state.PlanarStateSource`:
-the lockstep harness reads the planar state through it, and the PD node's state estimator will
-be the other implementation of the same seam (from the LowState alone).
+the lockstep harness reads the planar state through it, and the PD node's state estimator is
+the other implementation of the same seam (from the LowState, :mod:`joint_pd_bridge.
+estimated_state`).
 
 From the simulator: ``x, z`` the trunk body origin (the planar model's trunk frame origin),
 ``pitch`` the quaternion's Z-Y-X pitch (positive nose-down, as ``a1_robot.planar_model``), the
