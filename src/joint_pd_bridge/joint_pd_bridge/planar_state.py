@@ -3,7 +3,8 @@
 :class:`PlanarState` is the one seam between "where the robot is" and the jumping controller
 and MPC: the lockstep harness fills it from MuJoCo ground truth
 (:mod:`a1_jump_bringup.ground_truth_state`); the PD node's state estimator fills it from the
-LowState (:mod:`joint_pd_bridge.estimated_state`). Coordinates are :mod:`a1_robot.planar_model`'s, in the **world** (course) frame:
+LowState (:mod:`joint_pd_bridge.estimated_state`). Coordinates are
+:mod:`a1_robot.planar_model`'s, in the **world** (course) frame:
 ``q = [x, z, pitch (+ nose down), front thigh, front calf, rear thigh, rear calf]``, ``v`` its
 rates; a pair's joint angle is the mean of its left and right motors.
 

@@ -1,8 +1,9 @@
 """The PD side's standing command: the robot's joint PD stance as one LowCmd.
 
 The PD node holds the robot standing with it (the jump controller's stance, before a jump and
-after the last landing; its stand-up ramps toward it); tests and benchmarks send the same command to the simulator, so every
-"robot standing" in the project is the one ``config/robot.yaml`` describes.
+after the last landing; its stand-up ramps toward it); tests and benchmarks send the same
+command to the simulator, so every "robot standing" in the project is the one
+``config/robot.yaml`` describes.
 """
 
 from __future__ import annotations
