@@ -32,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from a1_jump_bringup.harness_cli import positive_int, seed
 from a1_robot.course import Course, CourseError, course_from_mapping
 
 WILSON_Z = 1.959964
@@ -257,32 +258,12 @@ def _range(text: str) -> float:
     return value
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer >= 1")
-    return value
-
-
-def _seed(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = -1
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer >= 0")
-    return value
-
-
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add this subcommand's options."""
-    parser.add_argument("--random", type=_positive_int, required=True, metavar="N",
+    parser.add_argument("--random", type=positive_int, required=True, metavar="N",
                         help="how many random courses")
-    parser.add_argument("--seed", type=_seed, default=0, help="the generator's seed")
-    parser.add_argument("--jumps", type=_positive_int, default=DEFAULT_JUMPS,
+    parser.add_argument("--seed", type=seed, default=0, help="the generator's seed")
+    parser.add_argument("--jumps", type=positive_int, default=DEFAULT_JUMPS,
                         help="jumps per course (default: %(default)s)")
     parser.add_argument("--distance-range", type=_range, nargs=2, default=(0.6, 0.9),
                         metavar=("A", "B"), help="stone distances D [m] (default: 0.6 0.9)")
@@ -295,7 +276,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-mpc", action="store_true", help="PD + feed-forward alone")
     parser.add_argument("--no-mocap", action="store_true",
                         help="the estimator on proprioception alone (no motion capture)")
-    parser.add_argument("--workers", type=_positive_int, default=os.cpu_count() or 1,
+    parser.add_argument("--workers", type=positive_int, default=os.cpu_count() or 1,
                         help="processes (default: one per core, %(default)s)")
     parser.add_argument("--summary", type=Path, default=None, help="write the figures as JSON")
     parser.add_argument("--plot", type=Path, default=None, help="write the success plot (PNG)")

@@ -55,11 +55,12 @@ def _int_at_least(text: str, low: int) -> int:
     return value
 
 
-def _positive_int(text: str) -> int:
+def positive_int(text: str) -> int:
+    """An argparse type: an integer >= 1."""
     return _int_at_least(text, 1)
 
 
-def _seed(text: str) -> int:
+def seed(text: str) -> int:
     """A seed numpy's generator accepts (it refuses negative ones with a traceback)."""
     return _int_at_least(text, 0)
 
@@ -76,9 +77,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "ground truth (default: %(default)s)")
     parser.add_argument("--no-mocap", action="store_true",
                         help="the estimator on proprioception alone (no motion capture)")
-    parser.add_argument("--seed", type=_seed, default=None,
+    parser.add_argument("--seed", type=seed, default=None,
                         help="draw the distances at random with this seed (60-90 cm)")
-    parser.add_argument("--jumps", type=_positive_int, default=None,
+    parser.add_argument("--jumps", type=positive_int, default=None,
                         help="keep only the course's first N jumps")
     parser.add_argument("--events", action="store_true",
                         help="also print the run's events (segments, touchdowns, fallbacks)")

@@ -52,6 +52,7 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
+from rclpy.time import Time
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Empty, Float64MultiArray
 
@@ -394,7 +395,7 @@ class PdNode(LifecycleNode):
         loop = self._loop
         if loop is None or not isinstance(loop.state_source, EstimatedStateSource):
             return
-        stamp_s = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        stamp_s = Time.from_msg(msg.header.stamp).nanoseconds * 1e-9
         position = msg.pose.position
         loop.state_source.add_pose(stamp_s - loop.clock.offset_s,
                                    np.array([position.x, position.y, position.z]))
@@ -405,7 +406,7 @@ class PdNode(LifecycleNode):
             return
         pose, twist = msg.pose.pose, msg.twist.twist
         loop = self._loop
-        stamp_s = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        stamp_s = Time.from_msg(msg.header.stamp).nanoseconds * 1e-9
         source.set_odometry(
             np.array([pose.position.x, pose.position.y, pose.position.z]),
             np.array([pose.orientation.w, pose.orientation.x, pose.orientation.y,
