@@ -206,11 +206,6 @@ class HarnessResult:
         return max(self.mpc_solve_times_s, default=0.0)
 
 
-def reference_segment_of(header: dict[str, float], samples: np.ndarray) -> JumpSegment:
-    """Return the loop's segment of a decoded ``/jump/reference`` (pd_node does the same)."""
-    return JumpSegment.from_samples(header, samples)
-
-
 class LockstepHarness:
     """One run of the stack over a course (module docstring).
 
@@ -360,7 +355,7 @@ class LockstepHarness:
                 log(f"planner: {item.message}")
                 continue
             header, samples = interfaces.decode_jump_reference(*encode_reference(item))
-            reference = reference_segment_of(header, samples)
+            reference = JumpSegment.from_samples(header, samples)  # as pd_node decodes it
             if self.runner is not None:
                 self.runner.add_reference(header, samples)
             self.judge.add_reference((item.jump_index, item.kind), samples)
