@@ -39,6 +39,25 @@ lateral_stabilizer:
   max_yaw_target_rad: 0.15
   max_differential_nm: 6.0
 
+# Not in the paper either: the hips (ab/ad), which the planar laws hold at 0, control what the
+# sagittal legs cannot (joint_pd_bridge/lateral_control.py). Stance pairs: a lateral ground force
+# F_y = -y_kp y - y_kd v_y (whole robot, |F_y| <= max_force_n) and, both pairs down, a yaw
+# moment M_z = -yaw_kp yaw - yaw_kd yaw_rate as opposite front/rear forces, each foot's share
+# from its hip torque (-depth f_y); a roll moment M_x = -roll_kp roll - roll_kd roll_rate (less
+# the lateral force's own) as opposite left/right vertical forces. Swing pairs: each foot placed back on its line on the stone
+# (placement_gain of the trunk's offset, heading and roll corrected), |hip| <= max_hip_angle_rad.
+# All gains 0 = the hips at 0 as before.
+hip_lateral:
+  y_kp_n_per_m: 600.0
+  y_kd_n_s_per_m: 120.0
+  yaw_kp_nm_per_rad: 60.0
+  yaw_kd_nm_s_per_rad: 6.0
+  roll_kp_nm_per_rad: 60.0
+  roll_kd_nm_s_per_rad: 4.0
+  max_force_n: 60.0
+  placement_gain: 1.0
+  max_hip_angle_rad: 0.2
+
 # Touchdown: the next reference starts at the measured front touchdown, once the front feet
 # have been off the ground this long after the reference's take-off (a foot skimming the stone
 # at lift-off is no landing).

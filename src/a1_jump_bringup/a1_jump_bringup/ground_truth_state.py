@@ -37,7 +37,7 @@ class GroundTruthStateSource:
             joint_pd_bridge.planar_state.StateError: a non-finite state.
         """
         truth = self.core.ground_truth()
-        _, pitch, yaw = rpy_from_quaternion(truth.quaternion_wxyz)
+        roll, pitch, yaw = rpy_from_quaternion(truth.quaternion_wxyz)
         q = np.empty(7)
         q[0:2] = truth.position_m[[0, 2]]
         q[2] = pitch
@@ -48,5 +48,7 @@ class GroundTruthStateSource:
         v[3:] = planar_joints_from_sdk(low_state.dq)
         contact = feet_in_contact(self.core.sim, self.core.data)
         lateral = LateralState(y_m=float(truth.position_m[1]), yaw_rad=float(yaw),
-                               yaw_rate_radps=float(truth.angular_velocity_radps[2]))
+                               yaw_rate_radps=float(truth.angular_velocity_radps[2]),
+                               vy_mps=float(truth.linear_velocity_mps[1]), roll_rad=float(roll),
+                               roll_rate_radps=float(truth.angular_velocity_radps[0]))
         return PlanarState(q=q, v=v, foot_contact=contact, lateral=lateral)

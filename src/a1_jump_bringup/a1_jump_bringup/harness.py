@@ -22,6 +22,7 @@ simulation faulted, or at ``max_time_s``.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -76,6 +77,10 @@ STATE_SOURCES = ("estimator", "ground-truth")
 DEFAULT_STATE_SOURCE = "ground-truth"
 """Ground truth until the estimator-backed loop lands the courses (README's harness figures)."""
 STATE_ERROR_CHANNELS = ("x", "z", "pitch", "vx", "vz", "yaw")
+MPC_WALL_TIME_LIMIT_S = 10.0
+"""OSQP's wall-time cap in the harness, instead of ``config/mpc.yaml``'s: lockstep, a slow solve
+never delays the simulation, so a loaded machine must not change a run (the iteration cap
+stays). The nodes keep the file's cap: there a late correction is a stale one."""
 
 
 @dataclass(frozen=True)
@@ -258,8 +263,10 @@ class LockstepHarness:
         self.controller = controller
         self.runner: MpcRunner | None = None
         if settings.use_mpc:
-            mpc = JumpingMpc(self.model,
-                             load_mpc_settings() if mpc_settings is None else mpc_settings,
+            mpc_settings = load_mpc_settings() if mpc_settings is None else mpc_settings
+            mpc_settings = dataclasses.replace(mpc_settings, osqp=dataclasses.replace(
+                mpc_settings.osqp, time_limit_s=MPC_WALL_TIME_LIMIT_S))
+            mpc = JumpingMpc(self.model, mpc_settings,
                              rate_hz=settings.mpc_rate_hz,
                              horizon_steps=settings.mpc_horizon_steps)
             self.runner = MpcRunner(mpc, self.model)

@@ -13,7 +13,8 @@ Per leg pair (front, rear), in :mod:`a1_robot.planar_model` coordinates; each mo
   columns (= the paper's ``R J_body``, so ``J^T F = J_body^T R^T F``); ``F`` is the force the
   leg applies to move its foot, so a foot short of its target gets a torque that moves it
   there (tested). Optional motor damping (and stiffness) toward ``q_d, dq_d`` rides on top.
-- Hips: held at 0 by the motor PD.
+- Hips: the motor PD toward the out-of-plane laws' targets (:mod:`joint_pd_bridge.
+  lateral_control`; 0 without a lateral state), their torques on top.
 - Lateral stabilizer (not in the paper, whose controller is planar): the 3D robot yaws (its
   trunk CoM is off its centre line) and then drifts sideways off the stones. A contact pair's
   right thigh gets ``+delta`` and its left thigh ``-delta`` on top of the pair's torque, with
@@ -70,6 +71,10 @@ _MOTOR_SOURCES = np.array([_PAIR_VALUES + row if column == _HIP_COLUMN
                           dtype=np.intp)
 """For each of :data:`_MOTOR_SLOTS`, its value's position in :func:`_lowcmd_values`' layout:
 two flat fancy indexes map every field to the motors at once (a 2D one costs four times more)."""
+
+
+_HIP_MOTORS = np.arange(0, NUM_MOTORS, 3)
+"""The SDK motor of each leg's hip (FR, FL, RR, RL)."""
 
 
 class ControlLawError(ValueError):
@@ -233,10 +238,12 @@ def lowcmd_from_pairs(
     hip_kd_nm_s_per_rad: float,
     torque_limit_nm: float,
     extra_tau_sdk_nm: np.ndarray | None = None,
+    hip_q_rad: tuple[float, ...] | None = None,
 ) -> LowCmd:
-    """Return the LowCmd of per-pair (4,) targets, gains and feed-forward; hips held at 0.
+    """Return the LowCmd of per-pair (4,) targets, gains and feed-forward; hips at ``hip_q_rad``.
 
-    ``extra_tau_sdk_nm`` (12,) is added per motor (the lateral stabilizer's differential). Each
+    ``hip_q_rad`` (4,) per SDK leg: the hips' targets (``None``: 0).
+    ``extra_tau_sdk_nm`` (12,) is added per motor (the lateral laws' torques). Each
     motor's feed-forward is then clipped to ``+-torque_limit_nm``: neither the A1's motors nor
     the SDK's safety functions limit ``tau`` (``A1_LOWLEVEL.md``), so the client must.
 
@@ -250,6 +257,8 @@ def lowcmd_from_pairs(
     rows = _LOWCMD_DEFAULT_ROWS.copy()
     rows.ravel()[_MOTOR_SLOTS] = values[_MOTOR_SOURCES]
     q_sdk, dq_sdk, kp_sdk, kd_sdk, tau_sdk = rows
+    if hip_q_rad is not None:
+        q_sdk[_HIP_MOTORS] = _finite("hip_q_rad", hip_q_rad, (len(LEGS_SDK),))
     tau = tau_sdk[:NUM_MOTORS]
     if extra_tau_sdk_nm is not None:
         tau += _finite("extra_tau_sdk_nm", extra_tau_sdk_nm, (NUM_MOTORS,))

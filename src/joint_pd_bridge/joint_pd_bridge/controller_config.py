@@ -17,8 +17,11 @@ import numpy as np
 from a1_robot.config_paths import config_dir
 from a1_robot.lowlevel.layout import KD_MAX, KP_MAX
 from a1_robot.yaml_checks import YamlChecks, load_yaml_file
+from joint_pd_bridge.lateral_control import LateralGains
 
 CONTROLLER_CONFIG_FILE = "jump_controller.yaml"
+MAX_HIP_PLACEMENT_RAD = 0.4
+"""Bound on ``hip_lateral.max_hip_angle_rad``: well inside the URDF's hip range (+-0.8 rad)."""
 
 
 class ControllerConfigError(ValueError):
@@ -41,6 +44,7 @@ class ControllerConfig:
         hip_kd_nm_s_per_rad: motor Kd of the hips.
         yaw_kp_nm_per_rad, yaw_kd_nm_s_per_rad, lateral_to_yaw_rad_per_m, max_yaw_target_rad,
             max_differential_nm: the lateral stabilizer (:mod:`joint_pd_bridge.control_laws`).
+        hip_lateral: the hips' out-of-plane laws (:mod:`joint_pd_bridge.lateral_control`).
         touchdown_min_airborne_s: the front feet must have been off the ground this long after
             the reference's take-off before a contact counts as the touchdown.
         max_delta_tau_nm: per-motor bound on the MPC correction.
@@ -61,6 +65,7 @@ class ControllerConfig:
     lateral_to_yaw_rad_per_m: float
     max_yaw_target_rad: float
     max_differential_nm: float
+    hip_lateral: LateralGains
     touchdown_min_airborne_s: float
     max_delta_tau_nm: float
     path: Path | None = field(default=None, compare=False)
@@ -72,7 +77,10 @@ def default_controller_config_path() -> Path:
 
 
 _TOP_KEYS = {"contact_joint_pd", "swing_cartesian_pd", "hip_pd", "lateral_stabilizer",
-             "touchdown", "max_delta_tau_nm"}
+             "hip_lateral", "touchdown", "max_delta_tau_nm"}
+_HIP_LATERAL_KEYS = {"y_kp_n_per_m", "y_kd_n_s_per_m", "yaw_kp_nm_per_rad",
+                     "yaw_kd_nm_s_per_rad", "roll_kp_nm_per_rad", "roll_kd_nm_s_per_rad",
+                     "max_force_n", "placement_gain", "max_hip_angle_rad"}
 _LATERAL_KEYS = {"yaw_kp_nm_per_rad", "yaw_kd_nm_s_per_rad", "lateral_to_yaw_rad_per_m",
                  "max_yaw_target_rad", "max_differential_nm"}
 _CONTACT_KEYS = {"kp_nm_per_rad", "kd_nm_s_per_rad"}
@@ -124,6 +132,16 @@ def load_controller_config(path: str | Path | None = None) -> ControllerConfig:
     lateral = mapping(top["lateral_stabilizer"], "lateral_stabilizer", _LATERAL_KEYS)
     lateral_values = {key: non_negative(lateral[key], f"lateral_stabilizer.{key}")
                       for key in sorted(_LATERAL_KEYS)}
+    hip_lateral = mapping(top["hip_lateral"], "hip_lateral", _HIP_LATERAL_KEYS)
+    hip_lateral_values = {key: non_negative(hip_lateral[key], f"hip_lateral.{key}")
+                          for key in sorted(_HIP_LATERAL_KEYS)}
+    if hip_lateral_values["placement_gain"] > 1.0:
+        raise checks.fail("hip_lateral.placement_gain",
+                          f"must be <= 1 (a fraction), got {hip_lateral_values['placement_gain']}")
+    if hip_lateral_values["max_hip_angle_rad"] > MAX_HIP_PLACEMENT_RAD:
+        raise checks.fail("hip_lateral.max_hip_angle_rad",
+                          f"must be <= {MAX_HIP_PLACEMENT_RAD}, got "
+                          f"{hip_lateral_values['max_hip_angle_rad']}")
     feedforward = swing["reference_feedforward"]
     if not isinstance(feedforward, bool):
         raise checks.fail("swing_cartesian_pd.reference_feedforward",
@@ -149,6 +167,7 @@ def load_controller_config(path: str | Path | None = None) -> ControllerConfig:
         hip_kd_nm_s_per_rad=non_negative(hip["kd_nm_s_per_rad"], "hip_pd.kd_nm_s_per_rad",
                                          maximum=KD_MAX),
         **lateral_values,
+        hip_lateral=LateralGains(**hip_lateral_values),
         touchdown_min_airborne_s=non_negative(touchdown["min_airborne_s"],
                                               "touchdown.min_airborne_s"),
         max_delta_tau_nm=max_delta,

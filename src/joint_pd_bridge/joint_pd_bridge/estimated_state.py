@@ -12,12 +12,13 @@ the PD node does, so the lockstep harness can close its loop on what the robot w
 - **Expected contact**: an optional callable gives the estimator the controller's stance
   expectation each tick (:func:`expected_pair_contact`: the active reference segment's contact
   flags), so a contact the reference does not expect moves the estimate less.
-- **Lateral state**: the estimator measures no lateral position: without an external pose
-  ``y_m`` is 0 and the lateral stabilizer becomes a drift-free **heading hold** on the initial
-  heading (its ``-lateral_to_yaw y`` target term vanishes); with one (motion capture) ``y_m`` is
-  its latest lateral position. ``yaw_rad`` is the Z-Y-X yaw of the estimate's
-  quaternion (initial heading removed by the estimator), ``yaw_rate_radps`` the world-z
-  component of the gyroscope's rate rotated to the world (as the ground truth's).
+- **Lateral state**: the planar estimator measures no lateral position: without an external
+  pose ``y`` and ``v_y`` are 0 and the lateral laws become a drift-free **heading hold** on the
+  initial heading; with one (motion capture) they are the
+  :class:`~joint_pd_bridge.lateral_filter.LateralFilter`'s (IMU-predicted, pose-corrected).
+  ``yaw_rad`` and ``roll_rad`` are the Z-Y-X angles of the estimate's quaternion (initial
+  heading removed by the estimator), their rates the world-z and world-x components of the
+  gyroscope's rate rotated to the world (as the ground truth's).
 - **Not valid** (not initialized, too old, too uncertain; :attr:`StateEstimate.valid`):
   :meth:`EstimatedStateSource.read` raises :class:`~joint_pd_bridge.planar_state.StateError`
   naming why, and the caller commands :meth:`joint_pd_bridge.jump_controller.JumpController.
@@ -32,7 +33,8 @@ from collections.abc import Callable
 import numpy as np
 
 from a1_robot.lowlevel import LowState
-from a1_robot.orientation import yaw_from_quaternion
+from a1_robot.orientation import roll_from_quaternion, yaw_from_quaternion
+from joint_pd_bridge.lateral_filter import LateralFilter, world_lateral_acceleration
 from joint_pd_bridge.planar_state import LateralState, PlanarState, StateError
 from joint_pd_bridge.segment_tracker import SegmentTracker, TrackerPhase
 from joint_pd_bridge.state_estimator import StateEstimate, StateEstimator
@@ -53,13 +55,28 @@ def world_yaw_rate(
             + (1.0 - 2.0 * (x * x + y * y)) * gz)
 
 
-def lateral_from_estimate(estimate: StateEstimate) -> LateralState:
-    """Return the heading-hold lateral state of an estimate (module docstring: ``y`` is 0)."""
+def world_roll_rate(
+    quaternion_wxyz: np.ndarray | list[float], gyroscope_body_radps: np.ndarray | list[float]
+) -> float:
+    """Return the world-x component [rad/s] of the body rate ``R(q) omega_body``."""
+    w, x, y, z = map(float, quaternion_wxyz)
+    gx, gy, gz = map(float, gyroscope_body_radps)
+    return ((1.0 - 2.0 * (y * y + z * z)) * gx + 2.0 * (x * y - w * z) * gy
+            + 2.0 * (x * z + w * y) * gz)
+
+
+def lateral_from_estimate(estimate: StateEstimate, y_m: float = 0.0,
+                          vy_mps: float = 0.0) -> LateralState:
+    """Return the lateral state of an estimate with ``y``, ``v_y`` from elsewhere (default 0)."""
     quaternion = estimate.quaternion_wxyz.tolist()  # plain floats for the per-element maths
+    gyroscope = estimate.angular_velocity_body_radps.tolist()
     return LateralState(
-        y_m=0.0,
+        y_m=y_m,
         yaw_rad=yaw_from_quaternion(quaternion),
-        yaw_rate_radps=world_yaw_rate(quaternion, estimate.angular_velocity_body_radps.tolist()),
+        yaw_rate_radps=world_yaw_rate(quaternion, gyroscope),
+        vy_mps=vy_mps,
+        roll_rad=roll_from_quaternion(quaternion),
+        roll_rate_radps=world_roll_rate(quaternion, gyroscope),
     )
 
 
@@ -81,9 +98,9 @@ class EstimatedStateSource:
     """Planar state from a :class:`StateEstimator` fed every LowState (module docstring).
 
     External poses (motion capture; :meth:`add_pose`, from any thread) are fused at the next
-    read, with their latency (:meth:`StateEstimator.fuse_position`), and give the lateral
-    state its ``y``: with them the lateral stabilizer steers back to the centre line instead of
-    only holding the heading.
+    read, with their latency (:meth:`StateEstimator.fuse_position` for ``x, z``,
+    :class:`LateralFilter` for ``y``): with them the lateral laws steer back to the centre
+    line instead of only holding the heading.
 
     Args:
         estimator: the estimator (one per robot; this source calls its ``update`` once per
@@ -106,7 +123,10 @@ class EstimatedStateSource:
         self.last: StateEstimate | None = None
         """The estimate of the last read (valid or not)."""
         self._poses: deque[tuple[float, float, float, float]] = deque(maxlen=POSES_KEPT)
-        self._lateral_y_m: float | None = None
+        settings = estimator.settings
+        self.lateral_filter = LateralFilter(
+            estimator.period_s, settings.acceleration_noise_m_s2_per_sqrt_hz,
+            settings.external_position_noise_m, settings.external_pose_max_age_s)
         self.poses_fused = 0
         self.poses_dropped = 0
 
@@ -124,6 +144,10 @@ class EstimatedStateSource:
         """
         expected = None if self.expected_contact is None else self.expected_contact()
         estimate = self.estimator.update(low_state, expected)
+        lateral_filter = self.lateral_filter
+        if estimate.status.accepted:
+            lateral_filter.predict(estimate.time_s, world_lateral_acceleration(
+                estimate.quaternion_wxyz.tolist(), list(low_state.imu_accelerometer)))
         if self._poses and self.robot_time is not None:
             estimate = self._fuse_poses(self.robot_time())
         self.last = estimate
@@ -134,9 +158,7 @@ class EstimatedStateSource:
                 f"position std {np.round(estimate.position_std_m, 4).tolist()} m, velocity std "
                 f"{np.round(estimate.velocity_std_m_s, 3).tolist()} m/s)"
             )
-        lateral = lateral_from_estimate(estimate)
-        if self._lateral_y_m is not None:
-            lateral = LateralState(self._lateral_y_m, lateral.yaw_rad, lateral.yaw_rate_radps)
+        lateral = lateral_from_estimate(estimate, lateral_filter.y_m, lateral_filter.vy_mps)
         return PlanarState(q=estimate.q, v=estimate.v, foot_contact=estimate.foot_contact_sdk,
                            lateral=lateral)
 
@@ -145,7 +167,7 @@ class EstimatedStateSource:
             stamp_s, x, y, z = self._poses.popleft()
             if self.estimator.fuse_position(now_s - stamp_s, x, z):
                 self.poses_fused += 1
-                self._lateral_y_m = y
+                self.lateral_filter.fuse(now_s - stamp_s, y)
             else:
                 self.poses_dropped += 1
         return self.estimator.last

@@ -13,9 +13,11 @@ at the tick's time on the segment's clock:
 - otherwise: the Cartesian PD of eq. (10) toward the reference foot position and velocity (the
   planar model's feet at ``q_d, dq_d``; the last sample of a flight is the pre-landing foothold
   on the next stone), optionally with the reference torque and a light motor damping;
-- contact pairs also get the lateral stabilizer's left/right thigh differential when the state
-  carries a :class:`~joint_pd_bridge.planar_state.LateralState`;
-- hips at 0; waiting for the first segment or after the run: the stance PD of
+- when the state carries a :class:`~joint_pd_bridge.planar_state.LateralState`: contact
+  pairs also get the lateral stabilizer's left/right thigh differential, and the hips the
+  out-of-plane laws of :mod:`joint_pd_bridge.lateral_control` (stance: lateral force and yaw
+  moment; swing: foot placement back on the stone's line); without one the hips are held at 0;
+- waiting for the first segment or after the run: the stance PD of
   :func:`joint_pd_bridge.stance_command.stance_lowcmd`.
 
 MPC correction: a :class:`TorqueCorrection` is used only if it was solved for the active
@@ -38,8 +40,10 @@ import numpy as np
 from a1_robot.lowlevel import LowCmd
 from a1_robot.planar_model import PlanarModel, PlanarModelError
 from a1_robot.robot_config import RobotConfig
+from a1_robot.sagittal_leg import foot_offset_m, thigh_joint_positions_in_trunk_m
 from a1_robot.urdf import foot_collision_radius_m
 from joint_pd_bridge.control_laws import (
+    JOINT_COLUMNS,
     PAIR_JOINTS,
     ControlLawError,
     cartesian_pd_torques,
@@ -49,6 +53,12 @@ from joint_pd_bridge.control_laws import (
     yaw_differential_torques,
 )
 from joint_pd_bridge.controller_config import ControllerConfig
+from joint_pd_bridge.lateral_control import (
+    LEG_PAIR,
+    LateralControlError,
+    OutOfPlaneCommand,
+    out_of_plane_command,
+)
 from joint_pd_bridge.planar_state import PlanarState, all_finite
 from joint_pd_bridge.segment_tracker import (
     ActiveSegment,
@@ -137,6 +147,12 @@ class JumpController:
         self.tracker = SegmentTracker(config.touchdown_min_airborne_s)
         self._stance = stance_lowcmd(robot)
         self._foot_radius_m = foot_collision_radius_m()
+        thighs = thigh_joint_positions_in_trunk_m()
+        thighs_x = thighs[:, 0].tolist()
+        self._hip_x_m = (thighs_x[LEG_PAIR.index(0)], thighs_x[LEG_PAIR.index(1)])
+        """(front, rear) hips' x in the trunk frame (the thigh joints sit on the hip axes)."""
+        self._foot_half_width_m = float(np.abs(thighs[:, 1]).mean())
+        """The feet's distance from the centre line, under their thigh joints (the roll lever)."""
         self._gains_of: dict[tuple[bool, bool], tuple[np.ndarray, np.ndarray]] = {}
         self._gains_config: ControllerConfig | None = None
 
@@ -198,6 +214,33 @@ class JumpController:
             return None
         return MpcInput(active, t, self._in_reference_frame(state.q, active), state.v.copy())
 
+    def _out_of_plane_torques(self, q: np.ndarray, command: OutOfPlaneCommand) -> np.ndarray:
+        """Return (12,) SDK torques: the hips' feed-forward, each foot's vertical force ``-J^T f``.
+
+        ``J`` is the world-frame foot Jacobian of the leg's pair (the planar model's: one leg's
+        geometry), so a foot pushed down ``f`` newtons harder gets ``-J_z^T f``.
+        """
+        out = [0.0] * (3 * len(LEG_PAIR))
+        jacobians = None
+        for leg, (pair, hip_tau, force) in enumerate(zip(
+                LEG_PAIR, command.hip_tau_nm, command.vertical_force_n, strict=True)):
+            out[3 * leg] = hip_tau
+            if force != 0.0:
+                if jacobians is None:
+                    jacobians = self.model.foot_jacobians(q).tolist()
+                jz = jacobians[pair][1]
+                columns = JOINT_COLUMNS[pair]
+                out[3 * leg + 1] = -jz[columns.start] * force
+                out[3 * leg + 2] = -jz[columns.start + 1] * force
+        return np.array(out)
+
+    def _foot_depths_m(self, q: np.ndarray) -> tuple[float, float]:
+        """Return the (front, rear) feet's ground contact depth below their hip axes [m]."""
+        joints = q[3:].tolist()
+        radius = self._foot_radius_m
+        return (radius - foot_offset_m(joints[0], joints[1])[1],
+                radius - foot_offset_m(joints[2], joints[3])[1])
+
     def _in_reference_frame(self, q: np.ndarray, active: ActiveSegment) -> np.ndarray:
         shifted = q.copy()
         shifted[1] -= active.support_z_m
@@ -243,7 +286,7 @@ class JumpController:
         delta, dropped = self._usable_correction(now_s, correction, active.serial)
         try:
             return self._jump_command(now_s, state, active, delta, dropped)
-        except (ControlLawError, PlanarModelError) as error:
+        except (ControlLawError, PlanarModelError, LateralControlError) as error:
             return self.fallback(f"control law failed: {error}")
 
     def _jump_command(
@@ -282,16 +325,25 @@ class JumpController:
                    for j in range(len(swing))]
         kp, kd = self._joint_gains(contact_pattern)
         extra = None
-        if state.lateral is not None and any(contact_pattern):
-            lateral = state.lateral
-            delta_yaw = yaw_differential_nm(
-                lateral.y_m, lateral.yaw_rad, lateral.yaw_rate_radps, config.yaw_kp_nm_per_rad,
-                config.yaw_kd_nm_s_per_rad, config.lateral_to_yaw_rad_per_m,
-                config.max_yaw_target_rad, config.max_differential_nm,
-            )
-            extra = yaw_differential_torques(contact_legs, delta_yaw)
+        hip_q = None
+        lateral = state.lateral
+        if lateral is not None:
+            out_of_plane = out_of_plane_command(
+                lateral, contact_pattern, self._foot_depths_m(q), self._hip_x_m,
+                self._foot_half_width_m, config.hip_lateral)
+            hip_q = out_of_plane.hip_q_rad
+            extra = self._out_of_plane_torques(q, out_of_plane)
+            if any(contact_pattern):
+                delta_yaw = yaw_differential_nm(
+                    lateral.y_m, lateral.yaw_rad, lateral.yaw_rate_radps,
+                    config.yaw_kp_nm_per_rad, config.yaw_kd_nm_s_per_rad,
+                    config.lateral_to_yaw_rad_per_m, config.max_yaw_target_rad,
+                    config.max_differential_nm,
+                )
+                extra += yaw_differential_torques(contact_legs, delta_yaw)
         cmd = lowcmd_from_pairs(q_d[3:], dq_d[3:], kp, kd, tau, config.hip_kp_nm_per_rad,
-                                config.hip_kd_nm_s_per_rad, self._torque_limit_nm, extra)
+                                config.hip_kd_nm_s_per_rad, self._torque_limit_nm, extra,
+                                hip_q)
         used = delta is not None and any(contact_pattern)
         return ControlOutput(cmd, TrackerPhase.JUMPING, contact_legs, correction_used=used,
                              correction_dropped=dropped)

@@ -81,11 +81,13 @@ class OdometryStateSource:
         position, quaternion, linear_body, angular_body = sample
         rotation = rotation_from_quaternion(quaternion)
         linear, angular = rotation @ linear_body, rotation @ angular_body
-        _, pitch, yaw = rpy_from_quaternion(quaternion)
+        roll, pitch, yaw = rpy_from_quaternion(quaternion)
         q = np.concatenate(([position[0], position[2], pitch],
                             planar_joints_from_sdk(low_state.q)))
         v = np.concatenate(([linear[0], linear[2], angular[1]],
                             planar_joints_from_sdk(low_state.dq)))
         contact = np.asarray(low_state.foot_force, dtype=np.float64) >= self.contact_force_n
         return PlanarState(q=q, v=v, foot_contact=contact,
-                           lateral=LateralState(float(position[1]), float(yaw), float(angular[2])))
+                           lateral=LateralState(float(position[1]), float(yaw), float(angular[2]),
+                                                float(linear[1]), float(roll),
+                                                float(angular[0])))

@@ -164,14 +164,34 @@ def test_the_mpc_gets_the_state_in_the_reference_frame(model, start_segment):
     assert controller.mpc_input(start_segment.takeoff_time_s + 0.01, state) is None  # flight
 
 
-def test_the_lateral_stabilizer_only_acts_with_a_lateral_state(model, start_segment):
+def test_the_out_of_plane_laws_only_act_with_a_lateral_state(model, start_segment):
     controller = started(model, start_segment)
     plain = controller.command(0.1, state_on_reference(start_segment, 100))
+    np.testing.assert_array_equal(plain.cmd.q[0:12:3], 0.0)  # hips held at 0
+    np.testing.assert_array_equal(plain.cmd.tau[0:12:3], 0.0)
     turned = controller.command(0.1, state_on_reference(
-        start_segment, 100, lateral=LateralState(0.0, 0.1, 0.0)))
+        start_segment, 100, lateral=LateralState(0.0, 0.1, 0.0, 0.0, 0.0, 0.0)))
     difference = turned.cmd.tau - plain.cmd.tau
-    assert difference[1] < 0.0 and difference[4] == -difference[1]  # FR -, FL +: turn right
-    assert difference[7] == difference[1] and difference[10] == difference[4]
+    # FR -, FL +: turn right (less a hair: the roll law cancels the yaw forces' own roll)
+    assert difference[1] < -0.5 and difference[4] == pytest.approx(-difference[1], rel=0.01)
+    assert difference[7] == pytest.approx(difference[1], rel=0.01)
+    assert difference[10] == pytest.approx(difference[4], rel=0.01)
+    # and the ground pushes the front feet right, the rear ones left (hip tau = -depth f_y)
+    assert difference[0] > 0.0 and difference[3] > 0.0
+    assert difference[6] < 0.0 and difference[9] < 0.0
+
+
+def test_in_flight_the_hips_place_the_feet_back_on_their_line(model, start_segment):
+    controller = started(model, start_segment)
+    flight = int(np.argmin(start_segment.contact.any(axis=1)))
+    assert not start_segment.contact[flight].any()
+    t = float(start_segment.t[flight])
+    controller.observe(t, state_on_reference(start_segment, flight, np.zeros(4, dtype=bool)))
+    out = controller.command(t, state_on_reference(
+        start_segment, flight, np.zeros(4, dtype=bool),
+        lateral=LateralState(0.04, 0.0, 0.0, 0.0, 0.0, 0.0)))
+    hips = out.cmd.q[0:12:3]
+    assert np.all(hips < -0.05) and np.all(hips >= -0.2)  # 4 cm left: feet moved right
 
 
 def test_a_state_that_is_not_finite_is_refused_and_the_fallback_stands(model, start_segment):

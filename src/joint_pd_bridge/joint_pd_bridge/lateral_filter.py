@@ -1,0 +1,106 @@
+"""Lateral position and velocity of the trunk: IMU prediction, motion-capture correction.
+
+The planar estimator (:mod:`joint_pd_bridge.state_estimator`) estimates ``x``, ``z`` and pitch;
+the out-of-plane laws (:mod:`joint_pd_bridge.lateral_control`) also need ``y`` and ``v_y``.
+Proprioception cannot hold ``y`` (nothing measures it), but an external pose can: a constant
+acceleration-input Kalman filter on ``[y, v_y]`` predicts each tick with the world lateral
+acceleration (the accelerometer's specific force rotated to the world; gravity has no ``y``
+component) and corrects with each late motion-capture ``y`` the way the planar estimator
+fuses its ``x, z`` (:meth:`joint_pd_bridge.state_estimator.StateEstimator.fuse_position`):
+the innovation against the estimate of the capture time, applied now and to the kept history.
+
+Before the first pose it is not initialized and reports ``y = v_y = 0`` (the lateral law then
+holds the heading only); it is initialized at the first pose with that ``y`` and ``v_y = 0``.
+Plain floats: two states per tick.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+INITIAL_VELOCITY_STD_MPS = 0.5
+"""Std of ``v_y`` when the first pose initializes the filter (the robot may be moving)."""
+
+
+class LateralFilter:
+    """``[y, v_y]`` (world, m and m/s) of the trunk (module docstring). Not thread-safe.
+
+    Args:
+        period_s: the prediction period (the loop's).
+        acceleration_noise_m_s2_per_sqrt_hz: the accelerometer's white noise density (the
+            estimator's setting: the same sensor).
+        position_noise_m: std of one external ``y``.
+        max_age_s: a pose older than this is not fused (the history kept).
+    """
+
+    def __init__(self, period_s: float, acceleration_noise_m_s2_per_sqrt_hz: float,
+                 position_noise_m: float, max_age_s: float) -> None:
+        for name, value in (("period_s", period_s), ("position_noise_m", position_noise_m),
+                            ("max_age_s", max_age_s)):
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"{name} must be finite > 0, got {value}")
+        self.period_s = float(period_s)
+        self._q_accel = acceleration_noise_m_s2_per_sqrt_hz ** 2 / period_s  # per-tick variance
+        self._r = position_noise_m ** 2
+        self._history: deque[tuple[float, float]] = deque(
+            maxlen=max(1, math.ceil(max_age_s / period_s)) + 1)
+        self.max_age_s = float(max_age_s)
+        self.initialized = False
+        self.y_m = 0.0
+        self.vy_mps = 0.0
+        self._p = [0.0, 0.0, 0.0]  # covariance [p_yy, p_yv, p_vv]
+        self._time_s = 0.0
+
+    def predict(self, now_s: float, accel_world_y_mps2: float) -> None:
+        """Advance one tick to ``now_s`` with the world lateral acceleration."""
+        if not self.initialized:
+            self._time_s = now_s
+            return
+        dt = self.period_s
+        a = accel_world_y_mps2 if math.isfinite(accel_world_y_mps2) else 0.0
+        self.y_m += self.vy_mps * dt + 0.5 * a * dt * dt
+        self.vy_mps += a * dt
+        pyy, pyv, pvv = self._p
+        q = self._q_accel
+        self._p = [pyy + 2 * dt * pyv + dt * dt * pvv + 0.25 * dt**4 * q,
+                   pyv + dt * pvv + 0.5 * dt**3 * q,
+                   pvv + dt * dt * q]
+        self._time_s = now_s
+        self._history.append((now_s, self.y_m))
+
+    def fuse(self, age_s: float, y_m: float) -> bool:
+        """Correct with a lateral position captured ``age_s`` ago; returns whether it was fused.
+
+        Not fused: not finite, from the future, or older than ``max_age_s``.
+        """
+        if not (math.isfinite(age_s) and math.isfinite(y_m)) or not 0.0 <= age_s <= self.max_age_s:
+            return False
+        if not self.initialized:
+            self.initialized = True
+            self.y_m, self.vy_mps = y_m, 0.0
+            self._p = [self._r, 0.0, INITIAL_VELOCITY_STD_MPS**2]
+            self._history.clear()
+            self._history.append((self._time_s, y_m))
+            return True
+        captured_s = self._time_s - age_s
+        _, past_y = min(self._history, key=lambda entry: abs(entry[0] - captured_s))
+        innovation = y_m - past_y
+        pyy, pyv, pvv = self._p
+        s = pyy + self._r
+        k_y, k_v = pyy / s, pyv / s
+        self.y_m += k_y * innovation
+        self.vy_mps += k_v * innovation
+        self._p = [(1 - k_y) * pyy, (1 - k_y) * pyv, pvv - k_v * pyv]
+        dy = k_y * innovation
+        self._history = deque(((t, y + dy) for t, y in self._history), self._history.maxlen)
+        return True
+
+
+def world_lateral_acceleration(quaternion_wxyz: list[float],
+                               specific_force_body_mps2: list[float]) -> float:
+    """Return the world ``y`` of ``R(q) f`` [m/s^2]: the lateral acceleration (gravity: z only)."""
+    w, x, y, z = quaternion_wxyz
+    fx, fy, fz = specific_force_body_mps2
+    return (2.0 * (x * y + w * z) * fx + (1.0 - 2.0 * (x * x + z * z)) * fy
+            + 2.0 * (y * z - w * x) * fz)
