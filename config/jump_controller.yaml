@@ -44,7 +44,10 @@ lateral_stabilizer:
 # F_y = -y_kp y - y_kd v_y (whole robot, |F_y| <= max_force_n) and, both pairs down, a yaw
 # moment M_z = -yaw_kp yaw - yaw_kd yaw_rate as opposite front/rear forces, each foot's share
 # from its hip torque (-depth f_y); a roll moment M_x = -roll_kp roll - roll_kd roll_rate (less
-# the lateral force's own) as opposite left/right vertical forces. Swing pairs: each foot placed back on its line on the stone
+# the lateral force's own) as opposite left/right vertical forces (roll feedback off: measured
+# with roll_kp 60 / roll_kd 4, `a1-jump eval --random 16 --seed 101` landed 12 of 16 courses, 16
+# of 16 without; the legs' own stiffness holds roll, the lateral force's roll is still
+# cancelled). Swing pairs: each foot placed back on its line on the stone
 # (placement_gain of the trunk's offset, heading and roll corrected), |hip| <= max_hip_angle_rad.
 # All gains 0 = the hips at 0 as before.
 hip_lateral:
@@ -52,8 +55,8 @@ hip_lateral:
   y_kd_n_s_per_m: 120.0
   yaw_kp_nm_per_rad: 60.0
   yaw_kd_nm_s_per_rad: 6.0
-  roll_kp_nm_per_rad: 60.0
-  roll_kd_nm_s_per_rad: 4.0
+  roll_kp_nm_per_rad: 0.0
+  roll_kd_nm_s_per_rad: 0.0
   max_force_n: 60.0
   placement_gain: 1.0
   max_hip_angle_rad: 0.2
