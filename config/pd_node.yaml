@@ -21,3 +21,4 @@ pd_node:
     lockstep_timeout_s: 1.0    # with lockstep, the watchdog's timeout instead: simulated time waits for a late answer
     arm_on_start: false        # configure and activate at startup (a1-jump run activates through the lifecycle instead)
     state_source: estimator    # estimator (the robot's own) or ground_truth (/a1/ground_truth/odom; simulation, comparison only)
+    record_path: ""            # write the run's rosbag2 MCAP bag into this new directory; empty: no recording (a1-jump run sets it)

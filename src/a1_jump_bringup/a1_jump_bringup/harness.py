@@ -273,8 +273,12 @@ class LockstepHarness:
         self._touchdown_z_errors: list[float] = []
         self._last_serial = -1
 
-    def run(self) -> HarnessResult:
-        """Run the course once; returns the per-jump records and the verdict."""
+    def run(self, recorder: Callable[..., None] | None = None) -> HarnessResult:
+        """Run the course once; returns the per-jump records and the verdict.
+
+        ``recorder``: called after each tick as ``recorder(self, now_s, low_state, output,
+        reference, correction)`` (the bag of :mod:`a1_jump_bringup.headless_recorder`).
+        """
         settings, core, loop, judge = self.settings, self.core, self.loop, self.judge
         events: list[str] = []
         reference: JumpSegment | None = None
@@ -306,6 +310,8 @@ class LockstepHarness:
                 correction = self._solve(tracker, correction)
                 judge.observe(tracker)
                 self._record_state(now, output, tracker)
+            if recorder is not None:
+                recorder(self, now, low_state, output, reference, correction)
             try:
                 low_state = core.step(output.cmd)
             except SimulationFaultError as error:

@@ -14,13 +14,20 @@ each exit status. The nodes' output goes to ``<log dir>/graph.log``.
 
 Both print the same table and write the same summary (:mod:`a1_jump_bringup.run_report`);
 exit 0 when the run succeeded, 1 when it did not (or a node failed), 2 for bad input.
+
+Recording (default on): the run's rosbag2 MCAP bag goes into ``--record DIR`` or a new
+``runs/<course>-<time>/`` (pd_node writes it in graph mode, :mod:`a1_jump_bringup.
+headless_recorder` headless); the plots of :mod:`a1_jump_bringup.bag_plot` follow into
+``DIR/plots/``. SIGINT and SIGTERM end the run cleanly, the bag closed.
 """
 
 from __future__ import annotations
 
 import argparse
+import datetime
 import json
 import math
+import signal
 import socket
 import sys
 import tempfile
@@ -71,34 +78,72 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "temporary directory)")
     record = parser.add_mutually_exclusive_group()
     record.add_argument("--record", type=Path, default=None, metavar="DIR",
-                        help="record the run to a rosbag2 MCAP bag (not built yet)")
-    record.add_argument("--no-record", action="store_true", help="do not record (the default "
-                        "until recording exists)")
+                        help="write the run's rosbag2 MCAP bag into this new directory "
+                             "(default: runs/<course>-<time>/)")
+    record.add_argument("--no-record", action="store_true", help="do not record")
+    parser.add_argument("--no-plot", action="store_true",
+                        help="do not plot the recorded bag at the end")
+
+
+def default_bag_path(course_name: str, now: datetime.datetime | None = None) -> Path:
+    """Return ``runs/<course>-<YYYYmmdd-HHMMSS>`` (relative to the working directory)."""
+    now = datetime.datetime.now() if now is None else now
+    return Path("runs") / f"{course_name}-{now:%Y%m%d-%H%M%S}"
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, handled as Ctrl-C: the run ends cleanly and its bag is closed."""
+
+
+def _on_sigterm(signum: int, frame: object) -> None:
+    raise _Terminated
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the course; returns the exit status."""
-    if args.record is not None:
-        print("a1-jump run: --record: recording is not built yet (the recording issue); "
-              "use --no-record", file=sys.stderr)
-        return 2
     try:
         course = load_course(resolve_course_path(args.course))
     except CourseError as error:
         print(f"a1-jump run: {error}", file=sys.stderr)
         return 2
-    if args.headless:
-        summary = _run_headless(course, args)
-    else:
-        summary = GraphRun(course, use_mpc=not args.no_mpc, state=args.state or "estimator",
-                           log_dir=args.log_dir, mocap=not args.no_mocap).run()
+    bag = None if args.no_record else (args.record or default_bag_path(course.name))
+    if bag is not None:
+        bag = bag.resolve()
+        if bag.exists():
+            print(f"a1-jump run: --record: {bag} exists; a bag is never overwritten",
+                  file=sys.stderr)
+            return 2
+        bag.parent.mkdir(parents=True, exist_ok=True)
+    previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        if args.headless:
+            summary = _run_headless(course, args, bag)
+        else:
+            graph = GraphRun(course, use_mpc=not args.no_mpc, state=args.state or "estimator",
+                             log_dir=args.log_dir, mocap=not args.no_mocap, bag=bag)
+            summary = graph.run()
+    except KeyboardInterrupt as interrupt:
+        what = "SIGTERM" if isinstance(interrupt, _Terminated) else "interrupted"
+        print(f"a1-jump run: {what}: the run stopped"
+              + (f"; bag {bag}" if bag is not None else ""), file=sys.stderr)
+        return 130
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     print(format_summary(summary))
     if args.summary is not None:
         args.summary.write_text(json.dumps(summary, indent=2) + "\n")
+    if bag is not None and (bag / "metadata.yaml").is_file() and not args.no_plot:
+        from a1_jump_bringup.bag_plot import plot_bag
+
+        try:
+            written = plot_bag(bag, bag / "plots")
+            print(f"plots: {len(written)} PNGs in {bag / 'plots'}")
+        except Exception as error:  # noqa: BLE001 - a plot never turns a run's verdict
+            print(f"a1-jump run: plotting {bag} failed: {error}", file=sys.stderr)
     return 0 if summary["success"] else 1
 
 
-def _run_headless(course: Course, args: argparse.Namespace) -> dict:
+def _run_headless(course: Course, args: argparse.Namespace, bag: Path | None = None) -> dict:
     from a1_jump_bringup.harness import (
         DEFAULT_STATE_SOURCE,
         HarnessSettings,
@@ -112,11 +157,31 @@ def _run_headless(course: Course, args: argparse.Namespace) -> dict:
                                            state_source=args.state or DEFAULT_STATE_SOURCE,
                                            mocap=not args.no_mocap)
     library = GaitLibrary.load(data_dir("gaits", "jump_planner", "*.npz"))
-    result = LockstepHarness(course, settings, library).run()
+    harness = LockstepHarness(course, settings, library)
+    if bag is None:
+        result = harness.run()
+    else:
+        from a1_jump_bringup.headless_recorder import HeadlessRecorder
+        from a1_robot.recording import BagWriter
+
+        recorder = HeadlessRecorder(BagWriter(bag, custom_data={
+            "recorded_by": "a1-jump run --headless", "course": course.name,
+            "state_source": settings.state_source}))
+        try:
+            result = harness.run(recorder=recorder)
+        except KeyboardInterrupt:
+            recorder.finish({"interrupted": True})
+            print(f"interrupted; bag closed: {bag}", file=sys.stderr)
+            raise
     print(TABLE_HEADER)
     for jump in result.jumps:
         print(jump_row(jump.to_dict()))
-    return summary_of(result)
+    summary = summary_of(result)
+    if bag is not None:
+        summary["bag"] = str(bag)
+        counts = recorder.finish(summary)
+        print(f"bag {bag}: {sum(counts.values())} messages, {recorder.loop.ticks} loop ticks")
+    return summary
 
 
 def free_udp_port() -> int:
@@ -140,8 +205,10 @@ class GraphRun:
 
     def __init__(self, course: Course, use_mpc: bool, state: str,
                  log_dir: Path | None = None, out: TextIO | None = None,
-                 mocap: bool = True) -> None:
+                 mocap: bool = True, bag: Path | None = None) -> None:
         self.course = course
+        self.bag = bag
+        """The bag pd_node records into (``None``: no recording)."""
         self.mocap = mocap
         self.use_mpc = use_mpc
         self.state = state
@@ -157,6 +224,8 @@ class GraphRun:
         course_path = str((self.course.path or resolve_course_path(self.course.name)).resolve())
         sim = ["-p", f"course_file:={course_path}", "-p", f"udp_port:={port}"]
         pd = ["-p", f"robot_port:={port}"]
+        if self.bag is not None:
+            pd += ["-p", f"record_path:={Path(self.bag).resolve()}"]
         if not self.mocap:
             sim += ["-p", "mocap_rate_hz:=0.0"]
         if self.state == "ground-truth":
@@ -207,7 +276,16 @@ class GraphRun:
                      for name, status in statuses.items() if status != 0]
         print(f"exit statuses: {statuses}", file=self.out)
         self.jumps = (outcome.evaluation or {}).get("jumps", [])
-        return outcome.summary(self, failures)
+        summary = outcome.summary(self, failures)
+        if self.bag is not None:
+            if (self.bag / "metadata.yaml").is_file():
+                summary["bag"] = str(self.bag)
+                print(f"bag: {self.bag}", file=self.out)
+            else:
+                summary["failure"] = (summary["failure"] or []) + [
+                    f"bag {self.bag} incomplete: no metadata.yaml (see {log_path})"]
+                summary["success"] = False
+        return summary
 
 
 class RunOutcome:

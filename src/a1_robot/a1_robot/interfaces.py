@@ -321,6 +321,46 @@ ALL_TOPICS: tuple[Topic, ...] = (
 )
 """Every topic of the graph; modules that add topics append them here (keep it the only list)."""
 
+# ---- topics only in a run's bag (a1_robot.recording): never on DDS
+
+LOOP_LOW_CMD = Topic(
+    "/a1/loop/low_cmd", "std_msgs/msg/Float64MultiArray", QosKind.RELIABLE_STREAM,
+    "Bag only: every LowCmd pd_node's loop sent, decoded (LOW_CMD_LAYOUT), at the loop's rate.",
+)
+LOOP_LOW_STATE = Topic(
+    "/a1/loop/low_state", "std_msgs/msg/Float64MultiArray", QosKind.RELIABLE_STREAM,
+    "Bag only: every valid LowState the loop read, decoded (LOW_STATE_LAYOUT).",
+)
+LOOP_TRACKER_STATE = Topic(
+    "/a1/loop/tracker_state", "std_msgs/msg/Float64MultiArray", QosKind.RELIABLE_STREAM,
+    "Bag only: the tracker state (estimator state, phase; TRACKER_STATE_LAYOUT) of every tick "
+    "with a LowState, undecimated.",
+)
+LOOP_TIMING = Topic(
+    "/a1/loop/timing", "std_msgs/msg/Float64MultiArray", QosKind.RELIABLE_STREAM,
+    "Bag only: each tick's period and compute time (LOOP_TIMING_LAYOUT).",
+)
+TF = Topic(
+    "/tf", "tf2_msgs/msg/TFMessage", QosKind.RELIABLE_STREAM,
+    "Bag only: world -> base (the loop's state) and every moving joint's transform (measured "
+    "angles), at TF_RATE_HZ of robot time, for Foxglove's 3D panel.",
+)
+TF_STATIC = Topic(
+    "/tf_static", "tf2_msgs/msg/TFMessage", QosKind.LATCHED,
+    "Bag only: the URDF's fixed joints, once.",
+)
+ROBOT_DESCRIPTION = Topic(
+    "/robot_description", "std_msgs/msg/String", QosKind.LATCHED,
+    "Bag only: the A1 URDF (example-robot-data's), once.",
+)
+BAG_ONLY_TOPICS: tuple[Topic, ...] = (
+    LOOP_LOW_CMD, LOOP_LOW_STATE, LOOP_TRACKER_STATE, LOOP_TIMING, TF, TF_STATIC,
+    ROBOT_DESCRIPTION,
+)
+"""Topics a run's bag holds beside :data:`ALL_TOPICS`: written from the loop without DDS."""
+TF_RATE_HZ = 100.0
+"""``/tf``'s rate in a bag (robot time): enough to draw the robot; 1 kHz would be 10x the data."""
+
 
 # ---- flat labelled arrays: /a1/contacts, /jump/tracker_state, /jump/mpc_torque
 
@@ -367,6 +407,34 @@ TRACKER_STATE_LAYOUT = ArrayLayout((
 - ``contact_front``, ``contact_rear``: measured, at least one foot of the pair down;
 - ``q`` (7, world frame: ``z`` over the first stone's top) and ``v`` (7), planar coordinates
   (:data:`JUMP_REFERENCE_CHANNELS`' names)."""
+
+_SDK_MOTORS = tuple(f"{leg}_{joint}" for leg in _SDK_LEGS for joint in ("hip", "thigh", "calf"))
+
+LOW_CMD_LAYOUT = ArrayLayout((
+    "stamp_s",
+    *(f"q_des_{m}_rad" for m in _SDK_MOTORS), *(f"dq_des_{m}_rad_s" for m in _SDK_MOTORS),
+    *(f"kp_{m}_nm_per_rad" for m in _SDK_MOTORS), *(f"kd_{m}_nm_s_per_rad" for m in _SDK_MOTORS),
+    *(f"tau_ff_{m}_nm" for m in _SDK_MOTORS),
+))
+"""``/a1/loop/low_cmd``: the robot time of the tick that sent it, then the 12 motors' (SDK
+order) commanded position, velocity, gains and feed-forward torque as encoded on the wire
+(PosStopF / VelStopF as sent)."""
+LOW_STATE_LAYOUT = ArrayLayout((
+    "stamp_s", "tick_us",
+    *(f"q_{m}_rad" for m in _SDK_MOTORS), *(f"dq_{m}_rad_s" for m in _SDK_MOTORS),
+    *(f"tau_est_{m}_nm" for m in _SDK_MOTORS),
+    "imu_qw", "imu_qx", "imu_qy", "imu_qz", "imu_gyro_x_rad_s", "imu_gyro_y_rad_s",
+    "imu_gyro_z_rad_s", "imu_acc_x_m_s2", "imu_acc_y_m_s2", "imu_acc_z_m_s2", "imu_roll_rad",
+    "imu_pitch_rad", "imu_yaw_rad",
+    *(f"foot_force_{leg}_n" for leg in _SDK_LEGS),
+))
+"""``/a1/loop/low_state``: robot time, the LowState's ``tick`` (us), the 12 motors' measured
+q, dq, tauEst (SDK order), the IMU (quaternion w x y z, body gyroscope, specific force, rpy) and
+the foot forces (N): every field the loop reads."""
+LOOP_TIMING_LAYOUT = ArrayLayout(("stamp_s", "period_us", "compute_us", "new_state"))
+"""``/a1/loop/timing``: a tick's start-to-start period (NaN on the first), its compute time
+(LowState received to command sent; headless: the tick's own time) and whether it read a new
+LowState (1 / 0)."""
 
 MPC_TORQUE_LAYOUT = ArrayLayout(
     ("stamp_s", "serial", "dtau_front_thigh_nm", "dtau_front_calf_nm", "dtau_rear_thigh_nm",

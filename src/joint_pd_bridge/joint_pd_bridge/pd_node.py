@@ -33,6 +33,13 @@ event's count.
 Clock: with ``use_sim_time`` (the simulator's graph) robot time is the LowState tick itself,
 which is simulated time; on hardware the tick is offset to the ROS clock at the first LowState.
 
+Recording (``record_path``, set by ``a1-jump run``): the node writes the run's rosbag2 bag
+(:mod:`a1_robot.recording`): every graph topic through raw subscriptions (its own publications
+as it publishes them), and each tick's LowCmd, LowState, tracker state and timing from the loop
+thread, which only queues them for the bag's writer thread. The bag is closed (its
+``metadata.yaml`` written) when the node is destroyed, after the loop thread stopped: Ctrl-C and
+SIGTERM included.
+
 Motion capture (``/mocap/pose``, with the estimator): each pose goes to the estimator with its
 capture stamp put on the tick clock, fused with its latency (the mocap frame must be the
 course's: x along the stones from the first stone's centre, z up from its top).
@@ -41,10 +48,12 @@ course's: x along the stones from the first stone's centre, z up from its top).
 from __future__ import annotations
 
 import dataclasses
+import math
 import queue
 import sys
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 from builtin_interfaces.msg import Time as TimeMsg
@@ -63,11 +72,13 @@ from a1_robot.lowlevel import CommandValueError, LowState
 from a1_robot.orientation import rotation_from_quaternion
 from a1_robot.param_schema import ipv4_address_problem
 from a1_robot.planar_model import PlanarModel
+from a1_robot.recording import BagError, BagWriter, LoopRecorder, stamp_ns
 from a1_robot.robot_config import RobotConfigError, load_robot_config
 from a1_robot.ros.arrays import channels_message, channels_of, multi_array_parts
 from a1_robot.ros.diagnostics import diagnostic_array
 from a1_robot.ros.node_main import run_node
 from a1_robot.ros.params import ParameterConfigError, ParamSpec, declare_node_parameters
+from a1_robot.ros.recording import put_published, record_topics
 from a1_robot.ros.topics import create_publisher, create_subscription, publish_from_thread
 from a1_robot.ros.waiting import WaitingLog
 from joint_pd_bridge.control_loop import ControlLoop, LoopOutput, LoopSettings, TickClock
@@ -184,6 +195,10 @@ PARAM_SPECS: dict[str, ParamSpec] = {
         "(/a1/ground_truth/odom, simulation only, for comparison)",
         read_only=True, check=_is_a_state_source,
     ),
+    "record_path": ParamSpec(
+        "write the run's rosbag2 MCAP bag into this new directory (empty: no recording)",
+        read_only=True,
+    ),
 }
 """Description, range and read-only flag of each parameter; defaults live in the YAML file."""
 
@@ -231,6 +246,20 @@ def contacts_values(output: LoopOutput, low_state: LowState) -> np.ndarray:
     return np.concatenate(([output.now_s], contact, low_state.foot_force[:4]))
 
 
+OWN_TOPICS = (interfaces.A1_ODOM, interfaces.A1_CONTACTS, interfaces.JOINT_STATES,
+              interfaces.JUMP_TRACKER_STATE)
+"""What this node publishes and records as it publishes (every other graph topic it records
+through a raw subscription)."""
+
+
+def base_quaternion(loop: ControlLoop, low_state: LowState) -> np.ndarray:
+    """The trunk's orientation (w x y z) as the loop sees it: the estimator's, else the IMU's."""
+    source = loop.state_source
+    if isinstance(source, EstimatedStateSource) and source.last is not None:
+        return source.last.quaternion_wxyz
+    return low_state.imu_quaternion
+
+
 class PdNode(LifecycleNode):
     """The managed PD node (module docstring)."""
 
@@ -271,6 +300,10 @@ class PdNode(LifecycleNode):
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
         self.create_timer(0.05, self._log_loop_messages, clock=steady)
         self._waiting = WaitingLog(self, self._waiting_for)
+        self._bag: BagWriter | None = None
+        self._recorder: LoopRecorder | None = None
+        if self.params["record_path"]:
+            self._open_bag(Path(str(self.params["record_path"])))
         self.get_logger().info(
             f"unconfigured: robot {self.params['robot_host']}:{self.params['robot_port']}, "
             f"state {self.params['state_source']}; configure, then activate, to arm"
@@ -327,9 +360,42 @@ class PdNode(LifecycleNode):
         return TransitionCallbackReturn.SUCCESS
 
     def destroy_node(self) -> None:
-        """Stop the loop (damping last) before the node goes."""
+        """Stop the loop (damping last) and close the bag before the node goes."""
         self._stop_loop()
+        self._close_bag()
         super().destroy_node()
+
+    # ---- the bag
+    def _open_bag(self, path: Path) -> None:
+        try:
+            self._bag = BagWriter(path, custom_data={
+                "recorded_by": NODE_NAME, "state_source": str(self.params["state_source"])})
+        except BagError as error:
+            raise ParameterConfigError(f"parameter 'record_path': {error}") from None
+        self._recorder = LoopRecorder(self._bag)
+        own = {t.name for t in OWN_TOPICS}
+        record_topics(self, self._bag, [t for t in interfaces.ALL_TOPICS if t.name not in own],
+                      self._record_ns)
+        self.get_logger().info(f"recording the run to {path}")
+
+    def _record_ns(self) -> int:
+        loop = self._loop
+        if loop is not None and loop.last_low_state is not None:
+            return stamp_ns(loop.now_s)
+        return stamp_ns(self._ros_now_s())
+
+    def _close_bag(self) -> None:
+        bag, recorder = self._bag, self._recorder
+        if bag is None or recorder is None:
+            return
+        self._bag = None
+        try:
+            counts = bag.close({"loop_ticks": str(recorder.ticks)})
+        except BagError as error:
+            print(f"[pd_node] bag incomplete: {error}", file=sys.stderr, flush=True)
+            return
+        print(f"[pd_node] bag {bag.path}: {sum(counts.values())} messages, "
+              f"{recorder.ticks} loop ticks", file=sys.stderr, flush=True)
 
     def _build_loop(self) -> ControlLoop:
         robot = load_robot_config()
@@ -466,6 +532,9 @@ class PdNode(LifecycleNode):
             compute = time.perf_counter() - received
             if previous_start is not None:
                 self._timing.record(start - previous_start, compute, period)
+            if self._recorder is not None:
+                self._record_tick(loop, output, low_state, compute,
+                                  math.nan if previous_start is None else start - previous_start)
             previous_start = start
             for message in output.messages:
                 self._messages.put(message)
@@ -476,7 +545,7 @@ class PdNode(LifecycleNode):
             if tracker is not None and (tick % tracker_decimation == 0
                                         or tracker.serial != last_serial):
                 last_serial = tracker.serial
-                publish_from_thread(self, self._tracker_pub, channels_message(
+                self._publish(self._tracker_pub, interfaces.JUMP_TRACKER_STATE, channels_message(
                     interfaces.TRACKER_STATE_LAYOUT, tracker.to_array()))
             if output.new_state and output.state is not None:
                 self._publish_state(output, tick % decimation)
@@ -489,6 +558,26 @@ class PdNode(LifecycleNode):
             elif delay < -period:
                 deadline = time.monotonic()  # far behind: restart the grid, no burst
 
+    def _record_tick(self, loop: ControlLoop, output: LoopOutput, low_state: LowState | None,
+                     compute_s: float, period_s: float) -> None:
+        """Queue the tick for the bag (the writer thread converts): a few queue puts."""
+        state = output.state
+        pose = None
+        if state is not None and low_state is not None:
+            lateral_y = 0.0 if state.lateral is None else state.lateral.y_m
+            pose = (np.array([state.q[0], lateral_y, state.q[1]]),
+                    base_quaternion(loop, low_state))
+        assert self._recorder is not None
+        self._recorder.tick(output.now_s, output.cmd, low_state, output.tracker, period_s,
+                            compute_s, pose)
+
+    def _publish(self, publisher: object, topic: interfaces.Topic, msg: object) -> None:
+        """Publish from the loop thread, and queue the message for the bag."""
+        publish_from_thread(self, publisher, msg)
+        bag, loop = self._bag, self._loop
+        if bag is not None and loop is not None:
+            put_published(bag, topic, stamp_ns(loop.now_s), msg)
+
     def _publish_state(self, output: LoopOutput, phase: int) -> None:
         """One state topic per tick, in turn, at ``publish_decimation`` each."""
         loop = self._loop
@@ -498,17 +587,14 @@ class PdNode(LifecycleNode):
         assert low_state is not None
         stamp = self.get_clock().now().to_msg()
         if phase == 0:
-            source = loop.state_source
-            quaternion = (source.last.quaternion_wxyz
-                          if isinstance(source, EstimatedStateSource) and source.last is not None
-                          else low_state.imu_quaternion)
-            publish_from_thread(self, self._odom_pub,
-                                odometry_message(output, low_state, stamp, quaternion))
+            self._publish(self._odom_pub, interfaces.A1_ODOM, odometry_message(
+                output, low_state, stamp, base_quaternion(loop, low_state)))
         elif phase == 1:
-            publish_from_thread(self, self._contacts_pub, channels_message(
+            self._publish(self._contacts_pub, interfaces.A1_CONTACTS, channels_message(
                 interfaces.A1_CONTACTS_LAYOUT, contacts_values(output, low_state)))
         else:
-            publish_from_thread(self, self._joints_pub, joint_state_message(low_state, stamp))
+            self._publish(self._joints_pub, interfaces.JOINT_STATES,
+                          joint_state_message(low_state, stamp))
 
     # ---- the executor's timers
     def _log_loop_messages(self) -> None:
@@ -554,6 +640,8 @@ class PdNode(LifecycleNode):
                           poses_dropped=loop.state_source.poses_dropped)
         if self._estop_latency_ticks is not None:
             values["estop_latency_ticks"] = self._estop_latency_ticks
+        if self._bag is not None:
+            values.update(bag_backlog=self._bag.backlog(), bag_failure=self._bag.failure or "")
         window, run = self._timing.window(), self._timing.run()
         if window is not None and run is not None:
             for name, (last, whole) in zip(("period", "compute"), zip(window, run, strict=True),
