@@ -25,6 +25,9 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "eval": ("a1_jump_bringup.eval_cli", "success rate over random courses, headless, parallel"),
     "trajopt": ("jump_planner.trajopt_cli", "optimize periodic/start/stop jumps, write gait files"),
     "plot-gait": ("jump_planner.plot_gait_cli", "PNG plots of a gait file"),
+    "plot": ("a1_jump_bringup.bag_plot", "PNG plots of a run's bag"),
+    "replay": ("a1_jump_bringup.replay_cli",
+               "republish a run's bag over DDS, or re-run the MPC on it (--mpc)"),
 }
 
 DESCRIPTION = "The a1-jump command: one entry point for the project's offline and batch tools."

@@ -92,8 +92,8 @@ def offered_qos(topic: Topic) -> list[Qos]:
 
 
 def stamp_ns(seconds: float) -> int:
-    """Return robot time in seconds as a bag timestamp (ns, never negative)."""
-    return max(0, round(seconds * 1e9))
+    """Return robot time in seconds as a bag timestamp (ns; never negative, 0 if not finite)."""
+    return max(0, round(seconds * 1e9)) if math.isfinite(seconds) else 0
 
 
 def time_msg(seconds: float) -> Any:
@@ -410,6 +410,7 @@ class LoopRecorder:
         """Ticks recorded (one LowCmd each)."""
         self._next_tf_s = -math.inf
         self._started = False
+        self._last_time_s = 0.0
 
     def start(self, time_s: float) -> None:
         """Put the static topics (``/robot_description``, ``/tf_static``) at ``time_s``."""
@@ -426,6 +427,9 @@ class LoopRecorder:
         ``low_state`` ``None``: none read; ``base_pose``: the trunk's position (m) and
         quaternion (w x y z) in ``world`` for ``/tf``.
         """
+        if not math.isfinite(time_s):  # no robot time yet (before the first LowState)
+            time_s = self._last_time_s
+        self._last_time_s = time_s
         if not self._started:
             self.start(time_s)
         ns = stamp_ns(time_s)

@@ -302,6 +302,8 @@ class PdNode(LifecycleNode):
         self._waiting = WaitingLog(self, self._waiting_for)
         self._bag: BagWriter | None = None
         self._recorder: LoopRecorder | None = None
+        self._recording_failure: str | None = None
+        """Why recording the loop's ticks stopped (``None``: it did not)."""
         if self.params["record_path"]:
             self._open_bag(Path(str(self.params["record_path"])))
         self.get_logger().info(
@@ -390,7 +392,8 @@ class PdNode(LifecycleNode):
             return
         self._bag = None
         try:
-            counts = bag.close({"loop_ticks": str(recorder.ticks)})
+            counts = bag.close({"loop_ticks": str(recorder.ticks),
+                                "loop_recording_failure": self._recording_failure or ""})
         except BagError as error:
             print(f"[pd_node] bag incomplete: {error}", file=sys.stderr, flush=True)
             return
@@ -532,9 +535,14 @@ class PdNode(LifecycleNode):
             compute = time.perf_counter() - received
             if previous_start is not None:
                 self._timing.record(start - previous_start, compute, period)
-            if self._recorder is not None:
-                self._record_tick(loop, output, low_state, compute,
-                                  math.nan if previous_start is None else start - previous_start)
+            if self._recorder is not None and self._recording_failure is None:
+                try:
+                    self._record_tick(loop, output, low_state, compute, math.nan
+                                      if previous_start is None else start - previous_start)
+                except Exception as error:  # noqa: BLE001 - a recording bug never stops the loop
+                    self._recording_failure = f"{type(error).__name__}: {error}"
+                    self._messages.put("recording the loop stopped (the loop goes on): "
+                                       f"{self._recording_failure}")
             previous_start = start
             for message in output.messages:
                 self._messages.put(message)
@@ -641,7 +649,8 @@ class PdNode(LifecycleNode):
         if self._estop_latency_ticks is not None:
             values["estop_latency_ticks"] = self._estop_latency_ticks
         if self._bag is not None:
-            values.update(bag_backlog=self._bag.backlog(), bag_failure=self._bag.failure or "")
+            values.update(bag_backlog=self._bag.backlog(), bag_failure=(
+                self._bag.failure or self._recording_failure or ""))
         window, run = self._timing.window(), self._timing.run()
         if window is not None and run is not None:
             for name, (last, whole) in zip(("period", "compute"), zip(window, run, strict=True),

@@ -1,0 +1,123 @@
+"""A run's bag read back into arrays: what the plots and the replay need.
+
+Reads with ``mcap-ros2-support`` (the decoder Foxglove's own Python tools use), so reading also
+checks that the bag is readable by a tool other than its writer. Array topics are checked
+against their :mod:`a1_robot.interfaces` layout by label: a bag of another layout is refused.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from mcap_ros2.reader import read_ros2_messages
+
+from a1_robot import interfaces
+from a1_robot.interfaces import ArrayLayout, MultiArrayDim
+
+
+class BagReadError(ValueError):
+    """Not a readable bag of this project (the message says why)."""
+
+
+ARRAY_LAYOUTS: dict[str, ArrayLayout] = {
+    interfaces.LOOP_LOW_CMD.name: interfaces.LOW_CMD_LAYOUT,
+    interfaces.LOOP_LOW_STATE.name: interfaces.LOW_STATE_LAYOUT,
+    interfaces.LOOP_TRACKER_STATE.name: interfaces.TRACKER_STATE_LAYOUT,
+    interfaces.LOOP_TIMING.name: interfaces.LOOP_TIMING_LAYOUT,
+    interfaces.JUMP_TRACKER_STATE.name: interfaces.TRACKER_STATE_LAYOUT,
+    interfaces.JUMP_MPC_TORQUE.name: interfaces.MPC_TORQUE_LAYOUT,
+    interfaces.A1_CONTACTS.name: interfaces.A1_CONTACTS_LAYOUT,
+}
+"""The labelled one-sample array topics and their layouts."""
+
+
+@dataclass
+class BagData:
+    """What a bag holds, by topic.
+
+    Attributes:
+        path: the bag's directory.
+        metadata: ``metadata.yaml``'s ``rosbag2_bagfile_information``.
+        arrays: per array topic (:data:`ARRAY_LAYOUTS`), ``(log time s (n,), values (n, C))``.
+        references: each ``/jump/reference`` as ``(log time s, header, samples (N, 25))``.
+        messages: every other topic's ``(log time s, decoded message)`` list.
+    """
+
+    path: Path
+    metadata: dict
+    arrays: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+    references: list[tuple[float, dict, np.ndarray]] = field(default_factory=list)
+    messages: dict[str, list[tuple[float, Any]]] = field(default_factory=dict)
+
+    def array(self, topic: interfaces.Topic) -> tuple[np.ndarray, np.ndarray]:
+        """Return ``(times, values)`` of an array topic (empty if the bag has none)."""
+        layout = ARRAY_LAYOUTS[topic.name]
+        return self.arrays.get(topic.name, (np.zeros(0), np.zeros((0, layout.size))))
+
+    def column(self, topic: interfaces.Topic, channel: str) -> np.ndarray:
+        """Return one channel of an array topic."""
+        return self.array(topic)[1][:, ARRAY_LAYOUTS[topic.name].index(channel)]
+
+    def counts(self) -> dict[str, int]:
+        """Return the messages read per topic."""
+        out = {name: len(times) for name, (times, _) in self.arrays.items()}
+        if self.references:
+            out[interfaces.JUMP_REFERENCE.name] = len(self.references)
+        out.update({name: len(items) for name, items in self.messages.items()})
+        return out
+
+
+def _dims(msg: Any) -> list[MultiArrayDim]:
+    return [MultiArrayDim(d.label, int(d.size), int(d.stride)) for d in msg.layout.dim]
+
+
+def mcap_file(path: Path) -> Path:
+    """Return the bag's ``.mcap`` file from its ``metadata.yaml``.
+
+    Raises:
+        BagReadError: no directory, no metadata, or not an MCAP bag.
+    """
+    path = Path(path)
+    meta_path = path / "metadata.yaml"
+    if not meta_path.is_file():
+        raise BagReadError(f"{path}: no metadata.yaml (not a rosbag2 bag, or not closed)")
+    info = yaml.safe_load(meta_path.read_text())["rosbag2_bagfile_information"]
+    if info.get("storage_identifier") != "mcap":
+        raise BagReadError(f"{path}: storage {info.get('storage_identifier')!r}, not mcap")
+    return path / info["relative_file_paths"][0]
+
+
+def read_bag(path: Path, topics: set[str] | None = None) -> BagData:
+    """Read a run's bag (every topic, or ``topics``).
+
+    Raises:
+        BagReadError: see :func:`mcap_file`; an array topic of another layout.
+    """
+    file = mcap_file(path)
+    info = yaml.safe_load((Path(path) / "metadata.yaml").read_text())
+    data = BagData(Path(path), info["rosbag2_bagfile_information"])
+    rows: dict[str, list[tuple[float, np.ndarray]]] = defaultdict(list)
+    messages: dict[str, list[tuple[float, Any]]] = defaultdict(list)
+    for item in read_ros2_messages(str(file), topics=sorted(topics) if topics else None):
+        name, time_s, msg = item.channel.topic, item.log_time_ns * 1e-9, item.ros_msg
+        try:
+            if name in ARRAY_LAYOUTS:
+                rows[name].append((time_s, interfaces.decode_channels(
+                    ARRAY_LAYOUTS[name], _dims(msg), msg.layout.data_offset, msg.data)))
+            elif name == interfaces.JUMP_REFERENCE.name:
+                header, samples = interfaces.decode_jump_reference(
+                    _dims(msg), msg.layout.data_offset, msg.data)
+                data.references.append((time_s, header, samples))
+            else:
+                messages[name].append((time_s, msg))
+        except interfaces.ArrayLayoutError as error:
+            raise BagReadError(f"{path}: {name}: {error}") from None
+    for name, items in rows.items():
+        data.arrays[name] = (np.array([t for t, _ in items]), np.array([v for _, v in items]))
+    data.messages = dict(messages)
+    return data

@@ -1,0 +1,253 @@
+"""``a1-jump plot BAG --out DIR``: PNGs of a recorded run, in the manner of the paper's figures.
+
+Each figure reads only the bag (:mod:`a1_jump_bringup.bag_data`):
+
+- ``com_path.png``: the trunk's x, z (ground truth where recorded, and the loop's state)
+  against each reference's over the stones (markers), drawn to scale (equal axes). The trunk
+  frame origin stands for the CoM, as in the planar model;
+- ``pitch.png``: the loop's pitch against the reference's at the same phase clock;
+- ``torques.png``: each leg's measured motor torques (tauEst) and commanded feed-forward,
+  against the +-33.5 N m limit;
+- ``grf.png``: the reference's ground reaction forces per leg pair and the measured foot
+  forces (normal), and the reference's friction ratio |f_x| / f_z against the MPC's mu;
+- ``estimator.png``: the loop's state (the estimator's) against the ground truth;
+- ``loop_period.png``: the 1 kHz loop's period histogram (graph runs; a headless run's
+  period is the harness's wall time per simulated tick).
+
+``--video`` needs an offscreen OpenGL (MuJoCo's ``MUJOCO_GL`` egl or osmesa); rendering an MP4
+is not built yet, so it says whether GL exists and exits 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from a1_jump_bringup.bag_data import BagData, BagReadError, read_bag
+from a1_robot import interfaces
+from a1_robot.interfaces import LOOP_LOW_CMD, LOOP_LOW_STATE, LOOP_TIMING, LOOP_TRACKER_STATE
+from a1_robot.joint_order import LEGS_SDK
+from a1_robot.orientation import rpy_from_quaternion
+
+TORQUE_LIMIT_NM = 33.5
+"""The A1 motor's limit (URDF effort)."""
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add this subcommand's options."""
+    parser.add_argument("bag", type=Path, help="a run's bag directory (metadata.yaml + .mcap)")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="where the PNGs go (default: BAG/plots)")
+    parser.add_argument("--video", action="store_true",
+                        help="render an MP4 of the run (needs an offscreen OpenGL)")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Plot the bag; returns the exit status (2: not a readable bag, or --video impossible)."""
+    if args.video:
+        gl = offscreen_gl_problem()
+        print(f"a1-jump plot --video: {gl or 'offscreen GL present'}; rendering an MP4 is not "
+              "built yet", file=sys.stderr)
+        return 2
+    try:
+        written = plot_bag(args.bag, args.out or args.bag / "plots")
+    except BagReadError as error:
+        print(f"a1-jump plot: {error}", file=sys.stderr)
+        return 2
+    for path in written:
+        print(path)
+    return 0
+
+
+def offscreen_gl_problem() -> str | None:
+    """Return why MuJoCo cannot render offscreen here, or ``None`` if it can."""
+    try:
+        import mujoco
+
+        model = mujoco.MjModel.from_xml_string("<mujoco><worldbody/></mujoco>")
+        renderer = mujoco.Renderer(model, 16, 16)
+        renderer.close()
+    except Exception as error:  # noqa: BLE001 - any failure means: no GL context
+        return f"no offscreen OpenGL ({type(error).__name__}: {error})"
+    return None
+
+
+def _mu() -> float:
+    from a1_robot.config_paths import config_dir
+    from jump_mpc.mpc_settings import load_mpc_settings
+
+    return float(load_mpc_settings(config_dir() / "mpc.yaml").friction_coefficient)
+
+
+def _reference_at(data: BagData, times: np.ndarray, tracker: np.ndarray,
+                  channel: str) -> np.ndarray:
+    """The reference's ``channel`` at each tracker sample's segment and phase clock (NaN off)."""
+    layout = interfaces.TRACKER_STATE_LAYOUT
+    by_key = {}
+    for _, header, samples in data.references:
+        by_key[interfaces.jump_reference_key(header)] = samples
+    column = interfaces.JUMP_REFERENCE_CHANNELS.index(channel)
+    out = np.full(len(times), np.nan)
+    serial = tracker[:, layout.index("serial")]
+    for i in np.flatnonzero(serial >= 0):
+        key = (int(tracker[i, layout.index("jump_index")]),
+               interfaces.JUMP_REFERENCE_KINDS[int(tracker[i, layout.index("kind")])])
+        samples = by_key.get(key)
+        if samples is None:
+            continue
+        t = tracker[i, layout.index("time_in_segment_s")]
+        if samples[0, 0] <= t <= samples[-1, 0]:
+            out[i] = np.interp(t, samples[:, 0], samples[:, column])
+    return out
+
+
+def _truth(data: BagData) -> tuple[np.ndarray, np.ndarray] | None:
+    """Ground truth ``(times, [x, y, z, pitch])`` from ``/a1/ground_truth/odom``."""
+    items = data.messages.get(interfaces.GROUND_TRUTH_ODOM.name, [])
+    if not items:
+        return None
+    rows = []
+    for _, msg in items:
+        pose = msg.pose.pose
+        quaternion = np.array([pose.orientation.w, pose.orientation.x, pose.orientation.y,
+                               pose.orientation.z])
+        rows.append([pose.position.x, pose.position.y, pose.position.z,
+                     rpy_from_quaternion(quaternion)[1]])
+    stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for _, m in items])
+    return stamps, np.array(rows)
+
+
+def plot_bag(bag: Path, out: Path) -> list[Path]:
+    """Write the PNGs of the module docstring into ``out``; returns their paths.
+
+    Raises:
+        BagReadError: not a readable bag of this project, or one without the loop's topics.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    data = read_bag(bag)
+    times, tracker = data.array(LOOP_TRACKER_STATE)
+    if len(times) == 0:
+        raise BagReadError(f"{bag}: no {LOOP_TRACKER_STATE.name}: not a run's bag")
+    out.mkdir(parents=True, exist_ok=True)
+    layout = interfaces.TRACKER_STATE_LAYOUT
+    valid = tracker[:, layout.index("state_valid")] > 0.5
+    x, z, pitch = (np.where(valid, tracker[:, layout.index(c)], np.nan)
+                   for c in ("x_m", "z_m", "pitch_rad"))
+    truth = _truth(data)
+    written = []
+
+    def save(fig: object, name: str) -> None:
+        path = out / name
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        written.append(path)
+
+    # CoM path over the stones
+    fig, ax = plt.subplots(figsize=(12, 4))
+    for _, msg in data.messages.get(interfaces.TERRAIN_STONES.name, [])[-1:]:
+        for marker in msg.markers:
+            cx, cz = marker.pose.position.x, marker.pose.position.z
+            ax.add_patch(plt.Rectangle((cx - marker.scale.x / 2, cz - marker.scale.z / 2),
+                                       marker.scale.x, marker.scale.z, color="0.8"))
+    for index, (_, _, samples) in enumerate(data.references):
+        ax.plot(samples[:, 1], samples[:, 2], "k--", lw=1,
+                label="reference" if index == 0 else None)
+    ax.plot(x, z, lw=1.2, label="loop state")
+    if truth is not None:
+        ax.plot(truth[1][:, 0], truth[1][:, 2], lw=1, alpha=0.8, label="ground truth")
+    ax.set_aspect("equal")
+    ax.set_ylim(-0.3, 0.7)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("z [m]")
+    ax.set_title("trunk path over the stones (to scale)")
+    ax.legend(loc="upper left")
+    save(fig, "com_path.png")
+
+    # pitch against the reference
+    fig, ax = plt.subplots(figsize=(10, 3.5))
+    ax.plot(times, pitch, label="loop state")
+    ax.plot(times, _reference_at(data, times, tracker, "pitch_rad"), "k--", label="reference")
+    ax.set_xlabel("robot time [s]")
+    ax.set_ylabel("pitch [rad] (+ nose down)")
+    ax.legend()
+    save(fig, "pitch.png")
+
+    # joint torques per leg
+    state_t, state = data.array(LOOP_LOW_STATE)
+    cmd_t, cmd = data.array(LOOP_LOW_CMD)
+    fig, axes = plt.subplots(4, 1, figsize=(10, 9), sharex=True)
+    for leg_index, (ax, leg) in enumerate(zip(axes, LEGS_SDK, strict=True)):
+        for joint in ("hip", "thigh", "calf"):
+            motor = f"{leg}_{joint}"
+            column = interfaces.LOW_STATE_LAYOUT.index(f"tau_est_{motor}_nm")
+            line, = ax.plot(state_t, state[:, column], lw=0.8, label=f"{joint} tauEst")
+            ff = interfaces.LOW_CMD_LAYOUT.index(f"tau_ff_{motor}_nm")
+            ax.plot(cmd_t, cmd[:, ff], lw=0.6, ls=":", color=line.get_color(),
+                    label=f"{joint} feed-forward")
+        for limit in (-TORQUE_LIMIT_NM, TORQUE_LIMIT_NM):
+            ax.axhline(limit, color="r", lw=0.8)
+        ax.set_ylabel(f"{leg} [N m]")
+        if leg_index == 0:
+            ax.legend(ncol=6, fontsize=7, loc="upper left")
+    axes[-1].set_xlabel("robot time [s]")
+    save(fig, "torques.png")
+
+    # ground reaction forces and friction ratio
+    mu = _mu()
+    fig, (forces, ratio) = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
+    force = {leg: state[:, interfaces.LOW_STATE_LAYOUT.index(f"foot_force_{leg}_n")]
+             for leg in LEGS_SDK}
+    forces.plot(state_t, force["FR"] + force["FL"], lw=0.8, label="front feet, measured normal")
+    forces.plot(state_t, force["RR"] + force["RL"], lw=0.8, label="rear feet, measured normal")
+    for pair in ("front", "rear"):
+        fz = _reference_at(data, times, tracker, f"f_{pair}_z_n")
+        fx = _reference_at(data, times, tracker, f"f_{pair}_x_n")
+        forces.plot(times, fz, "--", lw=1, label=f"{pair} pair reference f_z")
+        forces.plot(times, fx, ":", lw=1, label=f"{pair} pair reference f_x")
+        with np.errstate(invalid="ignore", divide="ignore"):
+            loaded = fz > 10.0
+            ratio.plot(times, np.where(loaded, np.abs(fx) / np.where(loaded, fz, 1.0), np.nan),
+                       lw=1, label=f"{pair} |f_x| / f_z (reference)")
+    forces.set_ylabel("force [N]")
+    forces.legend(fontsize=7, ncol=3)
+    ratio.axhline(mu, color="r", label=f"mu = {mu} (MPC)")
+    ratio.set_ylim(0, 1.2 * max(mu, 0.1))
+    ratio.set_ylabel("friction ratio")
+    ratio.set_xlabel("robot time [s]")
+    ratio.legend(fontsize=7)
+    save(fig, "grf.png")
+
+    # estimator against ground truth
+    fig, axes = plt.subplots(3, 1, figsize=(10, 7), sharex=True)
+    for ax, values, name, index in zip(axes, (x, z, pitch), ("x [m]", "z [m]", "pitch [rad]"),
+                                       (0, 2, 3), strict=True):
+        ax.plot(times, values, lw=1, label="loop state (estimator)")
+        if truth is not None:
+            ax.plot(truth[0], truth[1][:, index], lw=1, ls="--", label="ground truth")
+        ax.set_ylabel(name)
+    axes[0].legend()
+    axes[-1].set_xlabel("robot time [s]")
+    save(fig, "estimator.png")
+
+    # loop period histogram
+    period = data.column(LOOP_TIMING, "period_us")
+    period = period[np.isfinite(period)]
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    if len(period):
+        top = float(np.percentile(period, 99.9))
+        ax.hist(np.clip(period, 0, top), bins=80)
+        ax.set_title(f"loop period: p50 {np.percentile(period, 50):.0f} us, p99 "
+                     f"{np.percentile(period, 99):.0f} us, max {period.max():.0f} us "
+                     f"({len(period)} ticks)")
+    ax.set_xlabel("period [us]")
+    ax.set_ylabel("ticks")
+    save(fig, "loop_period.png")
+    return written
