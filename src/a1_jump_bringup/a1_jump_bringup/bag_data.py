@@ -14,7 +14,8 @@ from typing import Any
 
 import numpy as np
 import yaml
-from mcap_ros2.reader import read_ros2_messages
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
 
 from a1_robot import interfaces
 from a1_robot.interfaces import ArrayLayout, MultiArrayDim
@@ -103,21 +104,29 @@ def read_bag(path: Path, topics: set[str] | None = None) -> BagData:
     data = BagData(Path(path), info["rosbag2_bagfile_information"])
     rows: dict[str, list[tuple[float, np.ndarray]]] = defaultdict(list)
     messages: dict[str, list[tuple[float, Any]]] = defaultdict(list)
-    for item in read_ros2_messages(str(file), topics=sorted(topics) if topics else None):
-        name, time_s, msg = item.channel.topic, item.log_time_ns * 1e-9, item.ros_msg
-        try:
-            if name in ARRAY_LAYOUTS:
-                rows[name].append((time_s, interfaces.decode_channels(
-                    ARRAY_LAYOUTS[name], _dims(msg), msg.layout.data_offset, msg.data)))
-            elif name == interfaces.JUMP_REFERENCE.name:
-                header, samples = interfaces.decode_jump_reference(
-                    _dims(msg), msg.layout.data_offset, msg.data)
-                data.references.append((time_s, header, samples))
-            else:
-                messages[name].append((time_s, msg))
-        except interfaces.ArrayLayoutError as error:
-            raise BagReadError(f"{path}: {name}: {error}") from None
+    with open(file, "rb") as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        for _, channel, message, msg in reader.iter_decoded_messages(
+                topics=sorted(topics) if topics else None, log_time_order=True):
+            _add(data, rows, messages, channel.topic, message.log_time * 1e-9, msg, path)
     for name, items in rows.items():
         data.arrays[name] = (np.array([t for t, _ in items]), np.array([v for _, v in items]))
     data.messages = dict(messages)
     return data
+
+
+def _add(data: BagData, rows: dict, messages: dict, name: str, time_s: float, msg: Any,
+         path: Path) -> None:
+    """File one decoded message under its topic (arrays decoded by their layout)."""
+    try:
+        if name in ARRAY_LAYOUTS:
+            rows[name].append((time_s, interfaces.decode_channels(
+                ARRAY_LAYOUTS[name], _dims(msg), msg.layout.data_offset, msg.data)))
+        elif name == interfaces.JUMP_REFERENCE.name:
+            header, samples = interfaces.decode_jump_reference(
+                _dims(msg), msg.layout.data_offset, msg.data)
+            data.references.append((time_s, header, samples))
+        else:
+            messages[name].append((time_s, msg))
+    except interfaces.ArrayLayoutError as error:
+        raise BagReadError(f"{path}: {name}: {error}") from None

@@ -417,8 +417,9 @@ LOW_CMD_LAYOUT = ArrayLayout((
     *(f"tau_ff_{m}_nm" for m in _SDK_MOTORS),
 ))
 """``/a1/loop/low_cmd``: the robot time of the tick that sent it, then the 12 motors' (SDK
-order) commanded position, velocity, gains and feed-forward torque as encoded on the wire
-(PosStopF / VelStopF as sent)."""
+order) commanded position, velocity, gains and feed-forward torque as the loop computed them
+(PosStopF / VelStopF as sent; the wire quantizes torques and gains, so these values encode to
+exactly the frame sent)."""
 LOW_STATE_LAYOUT = ArrayLayout((
     "stamp_s", "tick_us",
     *(f"q_{m}_rad" for m in _SDK_MOTORS), *(f"dq_{m}_rad_s" for m in _SDK_MOTORS),

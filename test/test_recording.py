@@ -1,0 +1,190 @@
+"""Every run recorded: the bag pd_node writes, read back with mcap-ros2-support; replay --mpc.
+
+- pd_node against the fake robot of ``test_pd_node`` (which decodes every LowCmd on the wire),
+  stopped by SIGINT or SIGTERM mid-run: the bag is complete (``metadata.yaml`` written, its
+  counts those of the ``.mcap``), one LowCmd per loop tick, each equal to the command the robot
+  received (the controller's output as sent), one LowState per answer with no tick missing.
+- A short graph run (``a1-jump run``, the four processes) records every graph topic and the loop.
+- ``a1-jump replay --mpc`` reproduces a fresh headless bag's corrections and fails after a
+  deliberate change of an MPC weight.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import io
+import signal
+import sys
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+
+from a1_jump_bringup.bag_data import read_bag
+from a1_jump_bringup.run_cli import GraphRun
+from a1_robot import interfaces
+from a1_robot.course import load_course
+from a1_robot.lowlevel import decode_lowcmd, encode_lowcmd
+from a1_robot.recording import low_cmd_from_values
+
+pytestmark = pytest.mark.integration
+
+
+def _load_pd_node_tests():
+    """test_pd_node's fake robot and helpers (test modules are not a package here)."""
+    spec = importlib.util.spec_from_file_location("pd_node_tests",
+                                                  Path(__file__).with_name("test_pd_node.py"))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+_pd = _load_pd_node_tests()
+fake_robot, ros_client = _pd.fake_robot, _pd.ros_client
+start_pd_node, wait_until = _pd.start_pd_node, _pd.wait_until
+
+REPO = Path(__file__).resolve().parents[1]
+SHUTDOWN_DAMPING_TICKS = 20
+"""pd_node's damping commands after its loop ends (not loop ticks, so not recorded)."""
+
+
+def read_counts(bag: Path) -> tuple[Counter, dict]:
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    with open(bag / meta["relative_file_paths"][0], "rb") as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        counts = Counter(channel.topic for _, channel, _, _ in reader.iter_decoded_messages())
+    return counts, meta
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_pd_node_records_every_tick_and_a_signal_leaves_a_complete_bag(
+    node_runner, tmp_path, fake_robot, ros_client, signum
+):
+    bag = tmp_path / "bag"
+    pd = start_pd_node(node_runner, tmp_path, fake_robot.port, "-p", "arm_on_start:=true",
+                       "-p", f"record_path:={bag}")
+    wait_until(lambda: ros_client.pd().get("mode") == "active", "pd_node active", pd)
+    wait_until(lambda: len(fake_robot.commands) > 1500, "1500 commands", pd)
+    pd.process.send_signal(signum)
+    assert pd.process.wait(timeout=30) == 0, pd.output()
+    assert "Traceback" not in pd.output(), pd.output()
+
+    counts, meta = read_counts(bag)
+    assert meta["message_count"] == sum(counts.values())
+    listed = {t["topic_metadata"]["name"]: t["message_count"]
+              for t in meta["topics_with_message_count"]}
+    assert {name: listed[name] for name in counts} == dict(counts)
+    ticks = int(meta["custom_data"]["loop_ticks"])
+    assert ticks > 1500
+    assert counts[interfaces.LOOP_LOW_CMD.name] == ticks
+    assert counts[interfaces.LOOP_TIMING.name] == ticks
+    for topic in (interfaces.ROBOT_DESCRIPTION, interfaces.TF_STATIC, interfaces.DIAGNOSTICS,
+                  interfaces.TF, interfaces.A1_ODOM, interfaces.JOINT_STATES,
+                  interfaces.JUMP_TRACKER_STATE):
+        assert counts[topic.name] > 0, topic.name
+
+    data = read_bag(bag)
+    _, cmds = data.array(interfaces.LOOP_LOW_CMD)
+    # every command the robot received came from a recorded tick, in order: the first LowCmd
+    # (and every other) is what the controller computed and sent
+    assert len(fake_robot.commands) == ticks + SHUTDOWN_DAMPING_TICKS
+    # (the bag holds the values the loop computed; the wire quantizes torques and gains, so
+    # each recorded command, encoded, is exactly the frame the robot decoded)
+    for recorded, sent in zip(cmds, fake_robot.commands, strict=False):
+        cmd = decode_lowcmd(encode_lowcmd(low_cmd_from_values(recorded)))
+        for name in ("q", "dq", "kp", "kd", "tau"):
+            np.testing.assert_array_equal(getattr(cmd, name)[:12], getattr(sent, name)[:12],
+                                          err_msg=name)
+    assert not np.array_equal(cmds[0], cmds[-1])  # damping first, then the stance PD
+    # one LowState per answer, none lost: the fake robot's ticks advance 1000 us each
+    tick_us = data.column(interfaces.LOOP_LOW_STATE, "tick_us")
+    assert len(tick_us) >= ticks - 5
+    assert np.all(np.diff(tick_us) == 1000.0)
+
+
+def test_a_short_graph_run_records_every_topic_and_the_loop(tmp_path, ros_env):
+    course_path = tmp_path / "one_jump.yaml"
+    case1 = yaml.safe_load((REPO / "config" / "courses" / "case1.yaml").read_text())
+    course_path.write_text(yaml.safe_dump({"distances_m": case1["distances_m"][:1]}))
+    bag = tmp_path / "bag"
+    out = io.StringIO()
+    run = GraphRun(load_course(course_path), use_mpc=True, state="estimator",
+                   log_dir=tmp_path / "graph", out=out, bag=bag)
+    summary = run.run()
+    log = (tmp_path / "graph" / "graph.log").read_text()
+    assert summary["bag"] == str(bag), (out.getvalue(), log[-3000:])
+    counts, meta = read_counts(bag)
+    recorded = {t.name for t in interfaces.ALL_TOPICS + interfaces.BAG_ONLY_TOPICS}
+    # every graph topic but the estop (nobody pressed it) and the ground-truth comparison mode's
+    missing = recorded - set(counts) - {interfaces.A1_ESTOP.name}
+    assert not missing, (missing, counts)
+    ticks = int(meta["custom_data"]["loop_ticks"])
+    assert counts[interfaces.LOOP_LOW_CMD.name] == ticks
+    data = read_bag(bag)
+    tick_us = data.column(interfaces.LOOP_LOW_STATE, "tick_us")
+    # lockstep: one physics step per command, one answer per step, each recorded
+    assert np.all(np.diff(tick_us) >= 1000.0)
+    assert counts[interfaces.LOOP_LOW_STATE.name] >= ticks - 50
+    tracker_t, _ = data.array(interfaces.LOOP_TRACKER_STATE)
+    assert len(tracker_t) == counts[interfaces.LOOP_LOW_STATE.name]
+
+
+@pytest.fixture(scope="module")
+def headless_bag(tmp_path_factory) -> Path:
+    """A fresh bag of a one-jump headless run of the current code."""
+    from a1_jump_bringup.cli import main
+
+    directory = tmp_path_factory.mktemp("headless")
+    course_path = directory / "one_jump.yaml"
+    case1 = yaml.safe_load((REPO / "config" / "courses" / "case1.yaml").read_text())
+    course_path.write_text(yaml.safe_dump({"distances_m": case1["distances_m"][:1]}))
+    bag = directory / "bag"
+    status = main(["run", "--headless", "--course", str(course_path), "--record", str(bag),
+                   "--no-plot"])
+    assert status == 0
+    return bag
+
+
+def test_replay_mpc_passes_on_a_fresh_bag_and_fails_after_an_mpc_weight_change(
+    headless_bag, tmp_path
+):
+    from a1_jump_bringup.cli import main
+
+    assert main(["replay", str(headless_bag), "--mpc"]) == 0
+    changed = tmp_path / "mpc.yaml"
+    settings = yaml.safe_load((REPO / "config" / "mpc.yaml").read_text())
+    settings["force_weight"] *= 2.0
+    changed.write_text(yaml.safe_dump(settings))
+    assert main(["replay", str(headless_bag), "--mpc", "--mpc-config", str(changed)]) == 1
+
+
+def test_plot_writes_every_figure_of_a_headless_bag(headless_bag, tmp_path):
+    from a1_jump_bringup.bag_plot import plot_bag
+
+    written = plot_bag(headless_bag, tmp_path / "plots")
+    assert sorted(p.name for p in written) == sorted([
+        "com_path.png", "pitch.png", "torques.png", "grf.png", "estimator.png",
+        "loop_period.png"])
+    assert all(p.stat().st_size > 10_000 for p in written)
+
+
+def test_a_headless_bag_has_the_graph_topics_names_and_types(headless_bag):
+    counts, meta = read_counts(headless_bag)
+    types = {t["topic_metadata"]["name"]: t["topic_metadata"]["type"]
+             for t in meta["topics_with_message_count"]}
+    for topic in interfaces.ALL_TOPICS + interfaces.BAG_ONLY_TOPICS:
+        assert types[topic.name] == topic.msg_type
+    ticks = int(meta["custom_data"]["loop_ticks"])
+    assert counts[interfaces.LOOP_LOW_CMD.name] == ticks
+    for topic in (interfaces.JUMP_REFERENCE, interfaces.JUMP_MPC_TORQUE, interfaces.CLOCK,
+                  interfaces.GROUND_TRUTH_ODOM, interfaces.TERRAIN_STONES, interfaces.TF,
+                  interfaces.A1_ODOM, interfaces.A1_CONTACTS, interfaces.JOINT_STATES):
+        assert counts[topic.name] > 0, topic.name
+
+
+if __name__ == "__main__":
+    sys.exit(pytest.main([__file__, "-q"]))
