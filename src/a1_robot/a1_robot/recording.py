@@ -203,8 +203,9 @@ class BagWriter:
     def __init__(self, path: Path, topics: Sequence[Topic] | None = None,
                  custom_data: dict[str, str] | None = None) -> None:
         self.path = Path(path)
-        self._writer = Writer(self.path, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
         try:
+            self._writer = Writer(self.path, version=BAG_VERSION,
+                                  storage_plugin=StoragePlugin.MCAP)
             self._writer.open()
         except Exception as error:  # rosbags' WriterError, or an OSError creating the folder
             raise BagError(f"cannot create the bag {self.path}: {error}") from error
