@@ -42,7 +42,15 @@ def test_every_topic_is_in_the_readme_with_its_type_and_qos(topic):
 
 def test_the_readme_lists_no_topic_the_code_does_not_define():
     listed = set(re.findall(r"^\| `(/[^`]+)` \|", README, flags=re.MULTILINE))
-    assert listed == {t.name for t in interfaces.ALL_TOPICS}
+    assert listed == {t.name for t in interfaces.ALL_TOPICS + interfaces.BAG_ONLY_TOPICS}
+
+
+@pytest.mark.parametrize("topic", interfaces.BAG_ONLY_TOPICS, ids=lambda t: t.name)
+def test_every_bag_only_topic_is_in_the_bag_table_with_its_type(topic):
+    rows = table_rows(f"`{topic.name}`")
+    assert len(rows) == 1, f"README has {len(rows)} rows for {topic.name}"
+    package, _, name = topic.msg_type.split("/")
+    assert rows[0][1] == f"{package}/{name}"
 
 
 @pytest.mark.parametrize("config", NODE_CONFIGS, ids=lambda p: p.name)
