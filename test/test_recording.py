@@ -91,7 +91,8 @@ def test_pd_node_records_every_tick_and_a_signal_leaves_a_complete_bag(
     _, cmds = data.array(interfaces.LOOP_LOW_CMD)
     # every command the robot received came from a recorded tick, in order: the first LowCmd
     # (and every other) is what the controller computed and sent
-    assert len(fake_robot.commands) == ticks + SHUTDOWN_DAMPING_TICKS
+    assert len(fake_robot.commands) == ticks + SHUTDOWN_DAMPING_TICKS, (
+        len(fake_robot.commands), ticks, dict(counts))
     # (the bag holds the values the loop computed; the wire quantizes torques and gains, so
     # each recorded command, encoded, is exactly the frame the robot decoded)
     for recorded, sent in zip(cmds, fake_robot.commands, strict=False):
@@ -102,8 +103,9 @@ def test_pd_node_records_every_tick_and_a_signal_leaves_a_complete_bag(
     assert not np.array_equal(cmds[0], cmds[-1])  # damping first, then the stance PD
     # one LowState per answer, none lost: the fake robot's ticks advance 1000 us each
     tick_us = data.column(interfaces.LOOP_LOW_STATE, "tick_us")
-    assert len(tick_us) >= ticks - 5
-    assert np.all(np.diff(tick_us) == 1000.0)
+    assert len(tick_us) >= ticks - 5, (len(tick_us), ticks)
+    steps = np.diff(tick_us)
+    assert np.all(steps == 1000.0), (np.unique(steps), np.flatnonzero(steps != 1000.0))
 
 
 def test_a_short_graph_run_records_every_topic_and_the_loop(tmp_path, ros_env):
