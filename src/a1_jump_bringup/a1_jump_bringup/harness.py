@@ -74,8 +74,8 @@ EXTRA_TIME_S = 2.0
 """``max_time_s`` default: the nominal run's duration plus this."""
 STATE_SOURCES = ("estimator", "ground-truth")
 """What the controller's state comes from (:class:`HarnessSettings`)."""
-DEFAULT_STATE_SOURCE = "ground-truth"
-"""Ground truth until the estimator-backed loop lands the courses (README's harness figures)."""
+DEFAULT_STATE_SOURCE = "estimator"
+"""The robot's own state, as on the robot (ground truth: a comparison mode)."""
 STATE_ERROR_CHANNELS = ("x", "z", "pitch", "vx", "vz", "yaw")
 MPC_WALL_TIME_LIMIT_S = 10.0
 """OSQP's wall-time cap in the harness, instead of ``config/mpc.yaml``'s: lockstep, a slow solve
