@@ -156,7 +156,8 @@ class JumpTrajectoryOptimizer:
         q_lo = np.concatenate((-free_base, params.joint_lower_rad))
         q_hi = np.concatenate((free_base, params.joint_upper_rad))
         v_max = np.concatenate((free_base, params.joint_velocity_limit_rad_s))
-        tau_max = np.asarray(params.joint_torque_limit_nm)
+        # planned below the motors' limit: the rest is the feedback's (MPC, PD) headroom
+        tau_max = settings.torque_limit_fraction * np.asarray(params.joint_torque_limit_nm)
         interval_contacts = problem.interval_contacts()
         knot_contacts = problem.knot_contacts()
         radius = params.foot_radius_m

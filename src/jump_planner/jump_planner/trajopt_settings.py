@@ -46,6 +46,7 @@ class TrajoptSettings:
     normal_force_min_n: float
     normal_force_max_n: float
     friction_coefficient: float
+    torque_limit_fraction: float
     trunk_clearance_m: float
     knee_clearance_m: float
     leg_separation_m: float
@@ -112,7 +113,7 @@ def load_trajopt_settings(path: str | Path | None = None) -> TrajoptSettings:
     known = {
         "knot_step_s", "periodic_phases_s", "start_phases_s", "stop_phases_s", "rest_knots",
         "prelanding_knots", "cost", "grf", "geometry", "library_distances_m",
-        "probe_distances_m", "sample_step_s", "ipopt",
+        "probe_distances_m", "sample_step_s", "ipopt", "torque_limit_fraction",
     }
     unknown = sorted(set(raw) - known)
     if unknown:
@@ -149,6 +150,10 @@ def load_trajopt_settings(path: str | Path | None = None) -> TrajoptSettings:
     if not isinstance(ipopt, dict):
         raise fail("ipopt", "must be a mapping of IPOPT options")
     friction = number("grf.friction_coefficient", 0.0, low_open=True)
+    torque_fraction = number("torque_limit_fraction", 0.0, low_open=True)
+    if torque_fraction > 1.0:
+        raise fail("torque_limit_fraction", f"must be <= 1 (of the URDF's limit), got "
+                                            f"{torque_fraction}")
     fz_min = number("grf.normal_min_n", 0.0)
     fz_max = number("grf.normal_max_n", fz_min, low_open=True)
     return TrajoptSettings(
@@ -163,6 +168,7 @@ def load_trajopt_settings(path: str | Path | None = None) -> TrajoptSettings:
         normal_force_min_n=fz_min,
         normal_force_max_n=fz_max,
         friction_coefficient=friction,
+        torque_limit_fraction=torque_fraction,
         trunk_clearance_m=number("geometry.trunk_clearance_m", 0.0),
         knee_clearance_m=number("geometry.knee_clearance_m", 0.0),
         leg_separation_m=number("geometry.leg_separation_m", 0.0),
