@@ -33,6 +33,35 @@ grf:
   normal_min_n: 0.0
   normal_max_n: 500.0
 
+# Integral action against what the model does not know (Case III's unknown payload, a heavier or
+# lighter robot, motors weaker than planned): a constant acceleration d on the velocity states
+# (com_vx, com_vz, pitch_rate) while a leg is in contact, estimated from each solve's
+# prediction error (the measured state's deviation from the reference minus the one the previous
+# solve predicted for now, over its step), low-pass filtered with this time constant, bounded,
+# kept from jump to jump and reset per run (jump_mpc.disturbance). It enters the QP's affine term
+# only. A 2 kg payload on the 12 kg robot is ~-3 m/s^2 in z under the stance's mean force.
+# Each max_* bounds |d| of its component (>= 0); 0 switches the component off, and all three 0
+# switch the estimate off. Off by default: on the whole robot the prediction error is mostly
+# what the model lacks besides the payload (the stance PD's own push, corrections clipped by the
+# loop, touchdown impacts), so the estimate follows those instead (measured on case3: with
+# 3 / 6 / 30 it saturates its pitch bound within a jump and the run falls on jump 2 instead of 4;
+# z alone, 6 m/s^2 or 3 m/s^2 with 0.3 s, no better than without).
+disturbance:
+  time_constant_s: 0.15
+  max_com_ax_m_s2: 0.0
+  max_com_az_m_s2: 0.0
+  max_pitch_acc_rad_s2: 0.0
+
+# Motor torque limits on the MPC's forces, linear QP rows: each motor's feed-forward
+# tau_d + J(q)^T (f - f_d) (tau_d the reference's torque over the step, J at the measured q)
+# within the URDF's limit (from the planar model) minus margin_nm, left for the PD, on the first
+# `steps` horizon steps of each leg in contact. A row never excludes the reference itself (a
+# reference torque beyond the limit widens that row to it), so the QP stays feasible. steps: 0
+# drops the rows.
+torque_limit:
+  margin_nm: 5.0
+  steps: 2
+
 # OSQP: a solve must finish well within the 33 ms period of the 30 Hz loop (benchmark:
 # benchmarks/bench_mpc.py). A solve that hits a cap is reported as failed (the caller falls back to
 # the reference forces).

@@ -21,12 +21,29 @@ trunk pitch moves with the legs' own motion, ~0.2 rad over one horizon of the 0.
 few mm). Without the correction the MPC fights those phantom errors even on a robot that tracks
 the reference perfectly.
 
-Constraints ``c_min <= C F <= c_max``, three rows per leg and step (``C`` never changes, so the
-QP's sparsity never does; only the bounds follow the contact schedule):
+Disturbance (integral action, :mod:`jump_mpc.disturbance`): an estimated constant acceleration
+``d`` on ``(com_vx, com_vz, pitch_rate)`` in the steps with a leg in contact adds its response
+to the prediction, an affine term like ``D`` (:func:`disturbance_response`); ``H`` does not
+change.
+
+Constraints ``c_min <= C F <= c_max``, three rows per leg and step, then four torque rows per
+step of the first ``K = settings.torque_limit.steps`` (the friction rows of ``C`` never change,
+and the torque rows' sparsity does not: the QP's sparsity never does; the bounds follow the
+contact schedule, the torque rows' values the measured configuration):
 
 - ``fx - mu fz <= 0`` and ``fx + mu fz >= 0`` (friction cone) and ``fz_min <= fz <= fz_max``
   for a leg in contact;
-- all three rows ``= 0`` for a leg not in contact, i.e. ``fx = fz = 0`` (the variables stay).
+- all three rows ``= 0`` for a leg not in contact, i.e. ``fx = fz = 0`` (the variables stay);
+- per motor of a leg in contact, ``-L <= tau_d + T (f - f_d) <= L``, with ``T`` (4, 4) the
+  massless-leg force-to-torque map at the measured ``q`` (block diagonal: a motor's torque is
+  its own leg's force), ``tau_d`` the reference's motor torque over the step and ``L`` the
+  motor's limit minus the margin, written ``T f`` within ``[-L, L] - tau_d + T f_d``; a bound
+  the reference itself violates is widened to it (``f = f_d`` stays feasible). ``T`` is only
+  known at the measured ``q``, so later steps use it too (hence few steps). Each torque row is
+  divided by its largest entry (bounds alike), so its entries are at most 1 in size, as the
+  placeholders OSQP's scaling was computed from at setup (:func:`constraint_matrix`): OSQP keeps
+  its setup scaling through updates, and rows it scaled as empty converge poorly (a 1 N m
+  error at the reference with eps 1e-5, instead of 0.1).
 
 Cost of a build (once per solve, at 30 Hz; the build, not OSQP, used to be most of a solve):
 
@@ -62,6 +79,11 @@ from jump_mpc.srb_model import (
 
 ROWS_PER_LEG = 3
 ROWS_PER_STEP = 2 * ROWS_PER_LEG
+"""Friction and normal-force rows of one step."""
+TORQUE_ROWS_PER_STEP = 4
+"""One per planar motor: front thigh, front calf, rear thigh, rear calf."""
+MOTOR_LEG = (0, 0, 1, 1)
+"""Leg (front 0, rear 1) of each motor row."""
 
 
 @dataclass(frozen=True)
@@ -71,16 +93,19 @@ class CondensedQp:
     Attributes:
         hessian: ``H`` (4N, 4N), symmetric positive definite.
         gradient: ``b`` (4N,).
-        constraint_matrix: ``C`` (6N, 4N), the same for every solve of a horizon length and mu.
-        lower: ``c_min`` (6N,), ``-inf`` where unbounded.
-        upper: ``c_max`` (6N,), ``+inf`` where unbounded.
+        constraint_matrix: ``C`` (6N + 4K, 4N): the friction rows the same for every solve of a
+            horizon length and mu, the torque rows (last 4K) the measured ``q``'s.
+        lower: ``c_min`` (6N + 4K,), ``-inf`` where unbounded.
+        upper: ``c_max`` (6N + 4K,), ``+inf`` where unbounded.
         a_qp: ``A_qp`` (7N, 7).
         b_qp: ``B_qp`` (7N, 4N).
-        free_response: ``A_qp x_0 + D`` (7N,), the prediction under ``F = 0``.
+        free_response: ``A_qp x_0 + D + W d`` (7N,), the prediction under ``F = 0`` (``W d``
+            the disturbance's response).
         x0: the current state (7,).
         x_d: ``X_d`` (7N,), the reference at the ends of the steps.
         f_d: ``F_d`` (4N,).
         contact: (N, 2) bool, legs whose force may act per step.
+        disturbance_response: ``W d`` (7N,), the disturbance's share of ``free_response``.
     """
 
     hessian: np.ndarray
@@ -96,22 +121,52 @@ class CondensedQp:
     f_d: np.ndarray
     contact: np.ndarray
 
+    disturbance_response: np.ndarray
+
     @property
     def offset(self) -> np.ndarray:
         """``D`` (7N,), the stacked reference residuals (zeros without the correction).
 
         Derived on demand: a build keeps the free response, which is what a solve uses.
         """
-        return self.free_response - self.a_qp @ self.x0
+        return self.free_response - self.a_qp @ self.x0 - self.disturbance_response
 
     def predicted_states(self, forces: np.ndarray) -> np.ndarray:
         """Return ``X`` (N, 7) for forces ``F`` (4N,): ``A_qp x_0 + B_qp F + D``."""
         return (self.free_response + self.b_qp @ forces).reshape(-1, STATE_SIZE)
 
 
-def constraint_matrix(num_steps: int, friction_coefficient: float) -> np.ndarray:
-    """Return ``C`` (6N, 4N): per step and leg, rows ``fx - mu fz``, ``fx + mu fz``, ``fz``."""
-    rows = np.zeros((ROWS_PER_STEP * num_steps, FORCE_SIZE * num_steps))
+def torque_block_pattern() -> np.ndarray:
+    """Return the (4, 4) bool entries of ``T`` that can be non-zero: a motor's own leg's force."""
+    legs = np.repeat(np.arange(2), 2)
+    return np.asarray(MOTOR_LEG)[:, np.newaxis] == legs[np.newaxis, :]
+
+
+def torque_pattern(num_steps: int, torque_steps: int) -> np.ndarray:
+    """Return the (6N + 4K, 4N) bool mask of the torque rows' entries (``T``'s blocks)."""
+    mask = np.zeros(
+        (ROWS_PER_STEP * num_steps + TORQUE_ROWS_PER_STEP * torque_steps, FORCE_SIZE * num_steps),
+        dtype=bool,
+    )
+    block = torque_block_pattern()
+    for k in range(torque_steps):
+        row = ROWS_PER_STEP * num_steps + TORQUE_ROWS_PER_STEP * k
+        mask[row : row + TORQUE_ROWS_PER_STEP, FORCE_SIZE * k : FORCE_SIZE * (k + 1)] = block
+    return mask
+
+
+def constraint_matrix(
+    num_steps: int, friction_coefficient: float, torque_steps: int = 0
+) -> np.ndarray:
+    """Return ``C`` (6N + 4K, 4N): per step and leg, rows ``fx - mu fz``, ``fx + mu fz``, ``fz``.
+
+    The ``4K`` torque rows after them hold placeholders 1 on :func:`torque_pattern` (their
+    values are each solve's ``T``, rows scaled to a largest entry of 1:
+    :meth:`CondensedQpBuilder.build`).
+    """
+    rows = np.zeros(
+        (ROWS_PER_STEP * num_steps + TORQUE_ROWS_PER_STEP * torque_steps, FORCE_SIZE * num_steps)
+    )
     for k in range(num_steps):
         for leg in range(2):
             row = ROWS_PER_STEP * k + ROWS_PER_LEG * leg
@@ -119,6 +174,7 @@ def constraint_matrix(num_steps: int, friction_coefficient: float) -> np.ndarray
             rows[row, fx : fx + 2] = (1.0, -friction_coefficient)
             rows[row + 1, fx : fx + 2] = (1.0, friction_coefficient)
             rows[row + 2, fx + 1] = 1.0
+    rows[torque_pattern(num_steps, torque_steps)] = 1.0
     return rows
 
 
@@ -176,6 +232,29 @@ def prediction_matrices(
     )
 
 
+def disturbance_response(
+    durations_s: np.ndarray, in_contact: np.ndarray, disturbance: np.ndarray
+) -> np.ndarray:
+    """Return ``W d`` (7N,): the prediction's response to ``d`` held in the contact steps.
+
+    ``d`` (3,) accelerates ``(com_vx, com_vz, pitch_rate)`` (m/s^2, m/s^2, rad/s^2) over each
+    step ``j`` with ``in_contact[j]``; as a force column of :func:`prediction_matrices`, it
+    changes the velocities at ``x_k+1`` (``j <= k``) by ``dt_j d`` and the positions by
+    ``dt_j (S_k - M_j) d``.
+    """
+    durations = np.asarray(durations_s, dtype=np.float64)
+    num_steps = len(durations)
+    ends = np.cumsum(durations)
+    held = np.where(in_contact, durations, 0.0)
+    below = np.tri(num_steps)
+    velocity_gain = below @ held
+    position_gain = (below * (ends[:, np.newaxis] - (ends - durations / 2.0))) @ held
+    response = np.zeros((num_steps, STATE_SIZE))
+    response[:, 0:3] = position_gain[:, np.newaxis] * disturbance
+    response[:, 3:6] = velocity_gain[:, np.newaxis] * disturbance
+    return response.reshape(-1)
+
+
 @functools.cache
 def _lower_block_triangle(num_steps: int) -> np.ndarray:
     """Return the (N, 4N) bool mask of the columns of steps ``j <= k`` in block row ``k``.
@@ -206,8 +285,13 @@ class CondensedQpBuilder:
     Args:
         num_steps: N.
         params: SRB mass and gravity.
-        settings: weights and force limits.
-        constraints: ``C`` if the caller keeps it (it depends only on N and mu), else built.
+        settings: weights, force limits, torque rows ``K``.
+        constraints: ``C`` if the caller keeps it (it depends only on N, mu and K), else built.
+        torque_limit_nm: (4,) each motor's limit ``L`` (the URDF's minus the margin), needed
+            when ``K > 0``.
+
+    Raises:
+        ValueError: ``K`` > N, or ``K > 0`` without a positive ``torque_limit_nm``.
     """
 
     def __init__(
@@ -216,13 +300,35 @@ class CondensedQpBuilder:
         params: SrbParams,
         settings: MpcSettings,
         constraints: np.ndarray | None = None,
+        torque_limit_nm: np.ndarray | None = None,
     ) -> None:
         self.num_steps = num_steps
         self.params = params
         self.settings = settings
+        self.torque_steps = settings.torque_limit.steps
+        if self.torque_steps > num_steps:
+            raise ValueError(
+                f"torque_limit.steps {self.torque_steps} exceeds the horizon's {num_steps}"
+            )
+        if self.torque_steps and (
+            torque_limit_nm is None or np.shape(torque_limit_nm) != (TORQUE_ROWS_PER_STEP,)
+            or not np.all(np.asarray(torque_limit_nm) > 0.0)
+        ):
+            raise ValueError(f"torque rows need a positive (4,) torque_limit_nm, got "
+                             f"{torque_limit_nm}")
+        self._torque_limit_nm = (
+            None if torque_limit_nm is None else np.asarray(torque_limit_nm, dtype=np.float64)
+        )
         if constraints is None:
-            constraints = constraint_matrix(num_steps, settings.friction_coefficient)
+            constraints = constraint_matrix(
+                num_steps, settings.friction_coefficient, self.torque_steps
+            )
         self.constraint_matrix = constraints
+        self.torque_pattern = torque_pattern(num_steps, self.torque_steps)
+        self._torque_entries = np.nonzero(self.torque_pattern)
+        """(rows, cols) of the torque rows' entries, step by step, each block row-major."""
+        self._torque_block = torque_block_pattern()
+        self._friction_rows = ROWS_PER_STEP * num_steps
         self._zoh = ZeroOrderHold(continuous_state_matrix())
         every_input = input_matrices(params, np.ones((1, FORCE_SIZE)), np.ones((1, FORCE_SIZE)))
         if not self._zoh.is_nilpotent_with(every_input):
@@ -245,11 +351,42 @@ class CondensedQpBuilder:
         lower, upper = np.where(in_contact, self._bounds_in_contact, 0.0)
         return lower, upper
 
-    def build(self, horizon: Horizon, x0: np.ndarray) -> CondensedQp:
+    def torque_bounds(
+        self, horizon: Horizon, torque_map: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Return the torque rows' ``(c_min, c_max)`` (4K,) (module doc; ``inf`` off contact).
+
+        In the rows' scale: each divided by the largest entry of its row of ``T``.
+        """
+        k = self.torque_steps
+        limit = self._torque_limit_nm
+        tau_d = horizon.tau_d[:k]
+        offset = horizon.f_d[:k] @ torque_map.T - tau_d
+        row_scale = 1.0 / np.abs(torque_map).max(axis=1)
+        lower = (np.minimum(-limit, tau_d) + offset) * row_scale
+        upper = (np.maximum(limit, tau_d) + offset) * row_scale
+        in_contact = horizon.contact[:k][:, MOTOR_LEG]
+        return (np.where(in_contact, lower, -np.inf).reshape(-1),
+                np.where(in_contact, upper, np.inf).reshape(-1))
+
+    def build(
+        self,
+        horizon: Horizon,
+        x0: np.ndarray,
+        disturbance: np.ndarray | None = None,
+        torque_map: np.ndarray | None = None,
+    ) -> CondensedQp:
         """Return the condensed QP of ``horizon`` from the current SRB state ``x0`` (7,).
 
+        Args:
+            horizon: the reference horizon.
+            x0: the measured SRB state.
+            disturbance: ``d`` (3,) (:mod:`jump_mpc.disturbance`); ``None``: 0.
+            torque_map: ``T`` (4, 4) at the measured ``q``, motor torques per force
+                ``[front fx, fz, rear fx, fz]``; needed with torque rows.
+
         Raises:
-            ValueError: a horizon of another length than N.
+            ValueError: a horizon of another length than N, or torque rows without a map.
         """
         num_steps = len(horizon.step_durations_s)
         if num_steps != self.num_steps:
@@ -265,14 +402,34 @@ class CondensedQpBuilder:
         else:
             free_response = a_qp @ x0
             error = free_response - x_d
+        response = np.zeros_like(x_d)
+        if disturbance is not None:
+            response = disturbance_response(
+                horizon.step_durations_s, horizon.contact.any(axis=1), disturbance
+            )
+            free_response = free_response + response
+            error = error + response
         weighted_b = b_qp.T * self._twice_state_weights
         hessian = weighted_b @ b_qp + self._twice_force_weight_identity
         gradient = weighted_b @ error - self._twice_force_weight * f_d
         lower, upper = self.force_bounds(horizon.contact)
+        constraints = self.constraint_matrix
+        if self.torque_steps:
+            if torque_map is None:
+                raise ValueError("torque rows need the torque map at the measured q")
+            torque_map = np.asarray(torque_map, dtype=np.float64)
+            constraints = constraints.copy()
+            scaled = torque_map / np.abs(torque_map).max(axis=1)[:, np.newaxis]
+            constraints[self._torque_entries] = np.tile(
+                scaled[self._torque_block], self.torque_steps
+            )
+            torque_lower, torque_upper = self.torque_bounds(horizon, torque_map)
+            lower = np.concatenate((lower, torque_lower))
+            upper = np.concatenate((upper, torque_upper))
         return CondensedQp(
             hessian=hessian,
             gradient=gradient,
-            constraint_matrix=self.constraint_matrix,
+            constraint_matrix=constraints,
             lower=lower,
             upper=upper,
             a_qp=a_qp,
@@ -282,6 +439,7 @@ class CondensedQpBuilder:
             x_d=x_d,
             f_d=f_d,
             contact=horizon.contact.copy(),
+            disturbance_response=response,
         )
 
 
@@ -291,6 +449,10 @@ def build_qp(
     params: SrbParams,
     settings: MpcSettings,
     constraints: np.ndarray | None = None,
+    *,
+    torque_limit_nm: np.ndarray | None = None,
+    torque_map: np.ndarray | None = None,
+    disturbance: np.ndarray | None = None,
 ) -> CondensedQp:
     """Return the condensed QP of ``horizon`` from the current SRB state ``x0`` (7,).
 
@@ -301,10 +463,15 @@ def build_qp(
         x0: current SRB state.
         params: SRB mass and gravity.
         settings: weights and force limits.
-        constraints: ``C`` if the caller keeps it (it depends only on N and mu), else built.
+        constraints: ``C`` if the caller keeps it (it depends only on N, mu and K), else built.
+        torque_limit_nm: the torque rows' limits (:class:`CondensedQpBuilder`).
+        torque_map: ``T`` at the measured ``q`` (:meth:`CondensedQpBuilder.build`).
+        disturbance: ``d`` (3,) (:meth:`CondensedQpBuilder.build`).
     """
-    builder = CondensedQpBuilder(len(horizon.step_durations_s), params, settings, constraints)
-    return builder.build(horizon, x0)
+    builder = CondensedQpBuilder(
+        len(horizon.step_durations_s), params, settings, constraints, torque_limit_nm
+    )
+    return builder.build(horizon, x0, disturbance, torque_map)
 
 
 def project_to_bounds(

@@ -22,7 +22,8 @@ the CoM, and the locked-joint pitch inertia. A solve then only slices numpy arra
   last sample at the end).
 - A step's force reference is the mean of the reference's 1 ms forces over its samples (the
   impulse the reference applies in that step, so a ZOH of it reproduces the reference's CoM
-  motion); a leg is in contact in a step if the reference has it in contact at *any* of the
+  motion), and its motor torque reference ``tau_d`` the mean of the reference's torques (the
+  QP's torque rows, :mod:`jump_mpc.condensed_qp`); a leg is in contact in a step if the reference has it in contact at *any* of the
   step's samples (a step straddling a touchdown or a lift-off keeps the leg's force variables
   free, bounded by the friction cone: a mean force of a partial contact is inside the cone when
   the normal force bound starts at 0). A leg in contact takes its lever arm and the step its
@@ -58,6 +59,8 @@ from jump_mpc.srb_model import (
     pitch_input_gains,
 )
 
+NUM_TORQUES = 4
+"""Planar motors (pairs): front thigh, front calf, rear thigh, rear calf."""
 SAMPLE_STEP_TOLERANCE_S = 1e-9
 TIME_TOLERANCE_S = 1e-9
 
@@ -79,6 +82,8 @@ class Horizon:
         inertia_kg_m2: (N,) pitch inertia of each step.
         pitch_gains: (N, 4) :func:`~jump_mpc.srb_model.pitch_input_gains` of each step's lever
             arms and inertia (1 / (kg m)).
+        tau_d: (N, 4) per-motor reference torque of each step (its samples' mean, 0 when
+            clamped), ``[front thigh, front calf, rear thigh, rear calf]`` (N m).
         takeoff_clamped: (N,) bool, steps at or after the take-off clamp (0 s long).
     """
 
@@ -89,6 +94,7 @@ class Horizon:
     r_world_m: np.ndarray
     inertia_kg_m2: np.ndarray
     pitch_gains: np.ndarray
+    tau_d: np.ndarray
     takeoff_clamped: np.ndarray
 
 
@@ -118,8 +124,10 @@ _F_D = slice(0, FORCE_SIZE)
 _R_WORLD = slice(FORCE_SIZE, FORCE_SIZE + _LEVER_ARMS_SIZE)
 _INERTIA = _R_WORLD.stop
 _PITCH_GAINS = slice(_INERTIA + 1, _INERTIA + 1 + FORCE_SIZE)
-_STEP_VALUES = _PITCH_GAINS.stop
-"""Layout of a step's values row: ``f_d`` (4), lever arms (2 x 2), inertia, pitch gains (4)."""
+_TAU_D = slice(_PITCH_GAINS.stop, _PITCH_GAINS.stop + NUM_TORQUES)
+_STEP_VALUES = _TAU_D.stop
+"""Layout of a step's values row: ``f_d`` (4), lever arms (2 x 2), inertia, pitch gains (4),
+``tau_d`` (4)."""
 
 
 @dataclass(frozen=True)
@@ -127,10 +135,11 @@ class _StepSamples:
     """What a horizon step takes from its sample range (see :meth:`JumpReference._step`).
 
     Attributes:
-        values: (13,) in one row (so a horizon stacks its steps in one array operation): the
+        values: (17,) in one row (so a horizon stacks its steps in one array operation): the
             mean force over the range ``f_d`` (4, 0 for a clamped step), the lever arms
             (2 x 2, each leg's at the middle of its contact samples), the pitch inertia at the
-            middle of the range and the SRB's pitch gains of those lever arms and inertia (4).
+            middle of the range, the SRB's pitch gains of those lever arms and inertia (4) and
+            the mean motor torque ``tau_d`` (4, 0 for a clamped step).
         contact: (2,) bool, legs in contact at any sample of the range.
     """
 
@@ -147,6 +156,10 @@ class JumpReference:
         q: (N, 7) planar coordinates; dq (N, 7) their rates.
         f: (N, 4) ground forces ``[front fx, fz, rear fx, fz]`` (world, pair totals, N).
         contact: (N, 2) bool ``[front, rear]``.
+        tau_nm: (N, 4) per-motor torques ``[front thigh, front calf, rear thigh, rear calf]``
+            (the gait's ``tau``); ``None``: the massless-leg torques of ``f`` at ``q``
+            (:meth:`~a1_robot.planar_model.PlanarModel.joint_torques_from_forces`), what the
+            legs' dynamics add to them unknown.
 
     Raises:
         ReferenceError: wrong shapes or dtypes, non-finite values, N < 2, a non-uniform time.
@@ -160,6 +173,8 @@ class JumpReference:
         dq: np.ndarray,
         f: np.ndarray,
         contact: np.ndarray,
+        *,
+        tau_nm: np.ndarray | None = None,
     ) -> None:
         self.t = _checked("t", t, (None,), float)
         n = len(self.t)
@@ -169,6 +184,13 @@ class JumpReference:
         self.dq = _checked("dq", dq, (n, PlanarModel.NQ), float)
         self.f = _checked("f", f, (n, FORCE_SIZE), float)
         self.contact = _checked("contact", contact, (n, 2), bool)
+        if tau_nm is None:
+            self.tau_nm = np.array([
+                model.joint_torques_from_forces(q_i, f_i.reshape(2, 2))
+                for q_i, f_i in zip(self.q, self.f, strict=True)
+            ])
+        else:
+            self.tau_nm = _checked("tau_nm", tau_nm, (n, NUM_TORQUES), float)
         steps = np.diff(self.t)
         self.sample_step_s = float(steps[0])
         self._t_first, self._t_last = float(self.t[0]), float(self.t[-1])
@@ -288,6 +310,7 @@ class JumpReference:
             r_world_m=values[:, _R_WORLD].reshape(num_steps, 2, 2),
             inertia_kg_m2=values[:, _INERTIA],
             pitch_gains=values[:, _PITCH_GAINS],
+            tau_d=values[:, _TAU_D],
             takeoff_clamped=np.array(clamped),
         )
 
@@ -300,9 +323,11 @@ class JumpReference:
         middle = (first + stop - 1) // 2
         r = self.r_world_m[middle].copy()
         f_d = np.zeros(FORCE_SIZE)
+        tau_d = np.zeros(NUM_TORQUES)
         contact = np.zeros(2, dtype=bool)
         if not clamped:
             f_d = self.f[first:stop].mean(axis=0)
+            tau_d = self.tau_nm[first:stop].mean(axis=0)
             for leg in range(2):
                 in_contact = np.flatnonzero(self.contact[first:stop, leg])
                 if len(in_contact):
@@ -313,6 +338,7 @@ class JumpReference:
         values[_R_WORLD] = r.reshape(-1)
         values[_INERTIA] = self.inertia_kg_m2[middle]
         values[_PITCH_GAINS] = pitch_input_gains(r, values[_INERTIA])
+        values[_TAU_D] = tau_d
         step = _StepSamples(values, contact)
         self._steps[key] = step
         return step

@@ -18,6 +18,14 @@ warm-starts from the reference forces instead of the shifted previous solution.
 Warm start: each solve starts OSQP from the previous solution shifted by one horizon step (its
 last step repeated), primal and dual, since solves come one step (``1 / rate_hz``) apart.
 
+Integral action: each solve measures the previous solve's prediction of now and updates the
+disturbance estimate (:mod:`jump_mpc.disturbance`) before it predicts; :meth:`JumpingMpc.reset`
+forgets it (a new run), a failed solve only the warm start and the prediction.
+
+Torque rows: the QP keeps each motor's ``tau_d + T(q) (f - f_d)`` within the URDF's limit (the
+planar model's) minus ``settings.torque_limit.margin_nm`` (:mod:`jump_mpc.condensed_qp`), ``T``
+at the measured ``q``.
+
 The measured state must be in the reference's coordinates (the caller shifts a course position
 into the gait's stone frame) and the time in the reference's clock.
 """
@@ -32,6 +40,7 @@ import numpy as np
 
 from a1_robot.planar_model import PlanarModel
 from jump_mpc.condensed_qp import ROWS_PER_STEP, CondensedQpBuilder, project_to_bounds
+from jump_mpc.disturbance import DisturbanceEstimator, Prediction
 from jump_mpc.horizon_reference import Horizon, JumpReference
 from jump_mpc.mpc_settings import MpcSettings
 from jump_mpc.osqp_solver import DenseQpSolver, QpStatus, all_finite
@@ -68,6 +77,8 @@ class MpcResult:
         solve_time_s: QP build plus OSQP, wall clock.
         osqp_time_s: OSQP's own run time.
         iterations: OSQP iterations.
+        disturbance: (3,) the estimate this solve predicted with (com_vx, com_vz m/s^2,
+            pitch_rate rad/s^2).
     """
 
     status: MpcStatus
@@ -82,6 +93,7 @@ class MpcResult:
     solve_time_s: float
     osqp_time_s: float
     iterations: int
+    disturbance: np.ndarray
 
     @property
     def ok(self) -> bool:
@@ -115,7 +127,8 @@ class JumpingMpc:
         horizon_steps: N, fixes the QP's size.
 
     Raises:
-        ValueError: ``rate_hz`` not finite and > 0, or ``horizon_steps`` < 1.
+        ValueError: ``rate_hz`` not finite and > 0, ``horizon_steps`` < 1, more torque rows'
+            steps than ``horizon_steps`` or a torque margin not below every motor's limit.
     """
 
     def __init__(
@@ -132,15 +145,52 @@ class JumpingMpc:
         self.step_s = 1.0 / float(rate_hz)
         self.horizon_steps = int(horizon_steps)
         self.params = SrbParams.from_planar_model(model)
-        self._builder = CondensedQpBuilder(self.horizon_steps, self.params, settings)
+        self.torque_limit_nm = (
+            np.asarray(model.params.joint_torque_limit_nm) - settings.torque_limit.margin_nm
+        )
+        """(4,) each motor's limit on the MPC's feed-forward: the URDF's minus the margin."""
+        if settings.torque_limit.steps and not np.all(self.torque_limit_nm > 0.0):
+            raise ValueError(
+                f"torque_limit.margin_nm {settings.torque_limit.margin_nm} leaves no torque "
+                f"under the motors' limits {model.params.joint_torque_limit_nm}"
+            )
+        self._builder = CondensedQpBuilder(
+            self.horizon_steps, self.params, settings, torque_limit_nm=self.torque_limit_nm
+        )
         self._constraints = self._builder.constraint_matrix
-        self._solver = DenseQpSolver(self._constraints, settings.osqp)
+        self._torque_rows = self._builder.torque_steps > 0
+        self._solver = DenseQpSolver(
+            self._constraints, settings.osqp, variable_entries=self._builder.torque_pattern
+        )
+        self._motor_share = 1.0 / model.params.motors_per_pair
+        self.disturbance = DisturbanceEstimator(settings.disturbance)
+        self._prediction: Prediction | None = None
         self._warm_x: np.ndarray | None = None
         self._warm_y: np.ndarray | None = None
 
     def reset(self) -> None:
-        """Forget the previous solution (the next solve warm-starts from the reference)."""
+        """Forget the previous solution and the disturbance estimate (a new run)."""
+        self._forget_previous_solve()
+        self.disturbance.reset()
+
+    def _forget_previous_solve(self) -> None:
+        """The next solve warm-starts from the reference and measures no prediction."""
         self._warm_x = self._warm_y = None
+        self._prediction = None
+
+    def torque_map(self, q: np.ndarray) -> np.ndarray:
+        """Return ``T`` (4, 4) at ``q``: motor torques per force ``[front fx, fz, rear fx, fz]``.
+
+        The massless-leg map of :meth:`~a1_robot.planar_model.PlanarModel.
+        joint_torques_from_forces` (``-J_leg,joints^T / motors_per_pair``), block diagonal.
+        """
+        jacobians = self.model.foot_jacobians(q)
+        torque_map = np.zeros((4, 4))
+        for leg in range(2):
+            joints = slice(3 + 2 * leg, 5 + 2 * leg)
+            block = slice(2 * leg, 2 * leg + 2)
+            torque_map[block, block] = -self._motor_share * jacobians[leg][:, joints].T
+        return torque_map
 
     def solve(
         self,
@@ -196,13 +246,21 @@ class JumpingMpc:
                 f"{x0[GRAVITY_INDEX]}"
             )
         q = _measured("q", q_for_torques)
-        horizon = reference.horizon(time_in_reference_s, self.step_s, self.horizon_steps)
-        qp = self._builder.build(horizon, x0)
+        t0 = reference.check_time(time_in_reference_s)
+        horizon = reference.horizon(t0, self.step_s, self.horizon_steps)
+        estimator = self.disturbance
+        estimator.update(self._prediction, reference, t0, x0 - horizon.x_d[0])
+        disturbance = estimator.acceleration.copy()
+        qp = self._builder.build(
+            horizon, x0, disturbance if estimator.settings.enabled else None,
+            self.torque_map(q) if self._torque_rows else None,
+        )
         warm_x, warm_y = self._warm_x, self._warm_y
         if warm_x is None:
             warm_x, warm_y = qp.f_d, None
         solution = self._solver.solve(
-            qp.hessian, qp.gradient, qp.lower, qp.upper, warm_x=warm_x, warm_y=warm_y
+            qp.hessian, qp.gradient, qp.lower, qp.upper, warm_x=warm_x, warm_y=warm_y,
+            constraint_matrix=qp.constraint_matrix if self._torque_rows else None,
         )
         settings = self.settings
         if solution.ok:
@@ -217,7 +275,7 @@ class JumpingMpc:
             status = _STATUS[solution.status]
         else:
             forces = qp.f_d.copy()
-            self.reset()
+            self._forget_previous_solve()
             status = MpcStatus.FAILED
         first = forces[:FORCE_SIZE]
         reference_first = horizon.f_d[0].copy()
@@ -227,6 +285,15 @@ class JumpingMpc:
             correction = (first - reference_first).reshape(2, 2)
             correction = np.where(contact[:, np.newaxis], correction, 0.0)
             delta_tau = self.model.joint_torques_from_forces(q, correction)
+        predicted_states = qp.predicted_states(forces)
+        first_step_s = float(horizon.step_durations_s[0])
+        if solution.ok and first_step_s > 0.0 and contact.any():
+            self._prediction = Prediction(
+                reference=reference, time_s=t0 + first_step_s, step_s=first_step_s,
+                deviation=predicted_states[0] - horizon.x_d[1],
+            )
+        else:
+            self._prediction = None
         return MpcResult(
             status=status,
             solver_status=solution.solver_status,
@@ -235,10 +302,11 @@ class JumpingMpc:
             delta_tau_nm=delta_tau,
             contact=contact,
             predicted_forces_n=forces.reshape(-1, FORCE_SIZE),
-            predicted_states=qp.predicted_states(forces),
+            predicted_states=predicted_states,
             horizon=horizon,
             solve_time_s=time.perf_counter() - started,
             osqp_time_s=solution.solve_time_s,
             iterations=solution.iterations,
+            disturbance=disturbance,
         )
 

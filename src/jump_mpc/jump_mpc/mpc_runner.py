@@ -125,7 +125,8 @@ class MpcRunner:
             reference = JumpReference(
                 self.model, samples[:, 0], _columns(samples, "x_m", 7),
                 _columns(samples, "vx_m_s", 7), _columns(samples, "f_front_x_n", 4),
-                _columns(samples, "contact_front", 2) > 0.5)
+                _columns(samples, "contact_front", 2) > 0.5,
+                tau_nm=_columns(samples, "tau_front_thigh_nm", 4))
         except (ReferenceSamplesError, ReferenceError) as error:
             self.counters.rejected_references += 1
             raise ReferenceSamplesError(str(error)) from None

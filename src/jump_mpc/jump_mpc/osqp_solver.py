@@ -1,11 +1,12 @@
 """OSQP behind a fixed sparsity: set up once, then only values change, warm-started.
 
 The Hessian is dense (condensed QP): its whole upper triangle is the pattern, zeros stored
-explicitly, so ``update(Px=...)`` always fits. The constraint matrix ``C`` is constant (only the
-bounds follow the contacts) and is given once at setup. Every solve's status is checked: only
-``solved`` and ``solved inaccurate`` with a finite solution count as a solution; anything else
-(iteration or time cap, infeasibility, a non-finite iterate) is a failure, and the caller must
-not use the iterate.
+explicitly, so ``update(Px=...)`` always fits. The constraint matrix ``C``'s pattern is fixed at
+setup: its non-zeros plus the entries that may change (the torque rows' ``T``, stored
+explicitly even while zero), whose values a solve may pass (``update(Ax=...)``). Every solve's
+status is checked: only ``solved`` and ``solved inaccurate`` with a finite solution count as a
+solution; anything else (iteration or time cap, infeasibility, a non-finite iterate) is a
+failure, and the caller must not use the iterate.
 
 Per solve, the compiled solver behind ``osqp.OSQP`` is called directly with the very calls (and
 order) of the interface's ``update``, ``warm_start`` and ``solve``: the interface wraps them in
@@ -95,13 +96,31 @@ class DenseQpSolver:
     """OSQP for ``min F^T H F / 2 + F^T b  s.t.  l <= C F <= u`` with dense ``H``, fixed ``C``.
 
     Args:
-        constraint_matrix: ``C`` (m, n); its sparsity (and values) are fixed at setup.
+        constraint_matrix: ``C`` (m, n) at setup.
         settings: tolerances and caps.
+        variable_entries: (m, n) bool, entries of ``C`` that a solve may change (its other
+            non-zeros are fixed); ``None``: none.
     """
 
-    def __init__(self, constraint_matrix: np.ndarray, settings: OsqpSettings) -> None:
+    def __init__(
+        self,
+        constraint_matrix: np.ndarray,
+        settings: OsqpSettings,
+        variable_entries: np.ndarray | None = None,
+    ) -> None:
         constraints = np.asarray(constraint_matrix, dtype=np.float64)
         self.num_constraints, self.num_variables = constraints.shape
+        pattern = constraints != 0.0
+        if variable_entries is not None:
+            pattern |= np.asarray(variable_entries, dtype=bool)
+        a_cols, a_rows = np.nonzero(pattern.T)  # column by column: CSC order
+        self._constraint_entries = a_rows * self.num_variables + a_cols
+        """Flat indices of ``C``'s pattern in a C-ordered (m, n) array, in CSC order."""
+        constraint_csc = sp.csc_matrix(
+            (constraints.take(self._constraint_entries), a_rows,
+             np.concatenate(([0], np.cumsum(pattern.sum(axis=0))))),
+            shape=constraints.shape,
+        )
         rows, cols, indptr = _upper_triangle_pattern(self.num_variables)
         n = self.num_variables
         self._upper_triangle = rows * n + cols
@@ -112,7 +131,7 @@ class DenseQpSolver:
         self._solver.setup(
             hessian,
             np.zeros(n),
-            sp.csc_matrix(constraints),
+            constraint_csc,
             np.full(self.num_constraints, -np.inf),
             np.full(self.num_constraints, np.inf),
             verbose=False,
@@ -139,8 +158,12 @@ class DenseQpSolver:
         upper: np.ndarray,
         warm_x: np.ndarray | None = None,
         warm_y: np.ndarray | None = None,
+        constraint_matrix: np.ndarray | None = None,
     ) -> QpSolution:
         """Solve with new values (``H`` only its upper triangle is read), warm-started.
+
+        ``constraint_matrix`` (m, n): new values of ``C`` on its set-up pattern (entries off
+        the pattern are not read); ``None`` keeps the current ones.
 
         Raises:
             QpSolverError: a shape that differs from the set-up problem's.
@@ -155,8 +178,16 @@ class DenseQpSolver:
             l=np.maximum(self._vector("lower", lower, m), -OSQP_INFINITY),
             u=np.minimum(self._vector("upper", upper, m), OSQP_INFINITY),
         )
+        constraint_values = None
+        if constraint_matrix is not None:
+            constraints = np.asarray(constraint_matrix, dtype=np.float64)
+            if constraints.shape != (m, n):
+                raise QpSolverError(
+                    f"constraint_matrix must have shape ({m}, {n}), got {constraints.shape}"
+                )
+            constraint_values = constraints.take(self._constraint_entries)
         native.update_data_mat(
-            P_x=hessian.take(self._upper_triangle), P_i=None, A_x=None, A_i=None
+            P_x=hessian.take(self._upper_triangle), P_i=None, A_x=constraint_values, A_i=None
         )
         if warm_x is not None:
             native.warm_start(

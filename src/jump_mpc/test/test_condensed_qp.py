@@ -36,8 +36,19 @@ def reference(model):
 
 
 @pytest.fixture(scope="module")
-def settings():
+def committed_settings():
     return load_mpc_settings()
+
+
+@pytest.fixture(scope="module")
+def settings(committed_settings):
+    """The force QP alone (no torque rows: they have their own tests), without the 10 ms wall
+    cap (a loaded test machine runs a solve past it; these tests are about the QP)."""
+    return dataclasses.replace(
+        committed_settings,
+        torque_limit=dataclasses.replace(committed_settings.torque_limit, steps=0),
+        osqp=dataclasses.replace(committed_settings.osqp, time_limit_s=10.0),
+    )
 
 
 @pytest.fixture(scope="module")

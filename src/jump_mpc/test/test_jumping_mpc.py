@@ -228,3 +228,74 @@ def test_a_failed_solve_falls_back_to_the_reference(model, settings, reference):
     np.testing.assert_array_equal(result.delta_tau_nm, np.zeros(4))
     np.testing.assert_array_equal(result.predicted_forces_n, result.horizon.f_d)
     assert np.all(np.isfinite(result.predicted_states))
+
+
+def test_the_torque_map_is_the_models_force_to_torque_map(model, settings, reference):
+    mpc = JumpingMpc(model, settings, RATE_HZ, N)
+    q = reference.q[120]
+    forces = np.array([[12.0, 150.0], [-8.0, 90.0]])
+    np.testing.assert_allclose(mpc.torque_map(q) @ forces.reshape(4),
+                               model.joint_torques_from_forces(q, forces), atol=1e-12)
+    np.testing.assert_allclose(
+        mpc.torque_limit_nm,
+        np.asarray(model.params.joint_torque_limit_nm) - settings.torque_limit.margin_nm)
+
+
+def _motor_torques(mpc, result, q):
+    """Each motor's feed-forward tau_d + T (f* - f_d) of the first step, legs in contact."""
+    torques = result.horizon.tau_d[0] + mpc.torque_map(q) @ (result.forces_n
+                                                             - result.reference_forces_n)
+    return torques[np.repeat(result.contact, 2)]
+
+
+def _with_torque_rows(settings, margin_nm, steps):
+    """Torque rows as given; no wall-time cap (these tests are about the rows, not the clock,
+    and a loaded test machine can run a first solve past 10 ms)."""
+    return dataclasses.replace(
+        settings,
+        torque_limit=dataclasses.replace(settings.torque_limit, margin_nm=margin_nm, steps=steps),
+        osqp=dataclasses.replace(settings.osqp, time_limit_s=10.0))
+
+
+def test_torque_rows_keep_the_feedforward_within_the_limit(model, settings):
+    """A perturbation that makes the MPC ask beyond a tight limit (the URDF's minus 18 N m):
+    with the rows the first step's motor torques stay within it; without them they do not."""
+    gait = np.load(GAITS / "periodic_D0.70.npz")
+    reference = JumpReference(model, gait["t"], gait["q"], gait["dq"], gait["f"],
+                              gait["contact"], tau_nm=gait["tau"])
+    i = 200  # the rear pair alone in contact, pushing off
+    q, v = _planar_state(model, reference.q[i], reference.dq[i],
+                         reference.x[i] - 3.0 * PERTURBATION)
+    free = JumpingMpc(model, _with_torque_rows(settings, 18.0, 0), RATE_HZ, N)
+    limited = JumpingMpc(model, _with_torque_rows(settings, 18.0, 2), RATE_HZ, N)
+    limit = limited.torque_limit_nm[np.repeat(reference.contact[i], 2)]
+    asked = _motor_torques(free, free.solve(reference, reference.t[i], q, v), q)
+    result = limited.solve(reference, reference.t[i], q, v)
+    assert result.ok, result.solver_status
+    kept = _motor_torques(limited, result, q)
+    print(f"limit {limit}: asked {np.round(asked, 2)}, with the rows {np.round(kept, 2)}")
+    assert np.any(np.abs(asked) > limit + 1.0)
+    assert np.all(np.abs(kept) <= limit + 0.05)
+
+
+def test_torque_rows_never_exclude_the_reference(model, settings):
+    """A limit below the reference's own torques (the URDF's minus 30 N m, 3.5 N m): each
+    solve at the reference stays feasible and keeps the reference forces."""
+    gait = np.load(GAITS / "periodic_D0.70.npz")
+    reference = JumpReference(model, gait["t"], gait["q"], gait["dq"], gait["f"],
+                              gait["contact"], tau_nm=gait["tau"])
+    mpc = JumpingMpc(model, _with_torque_rows(settings, 30.0, 3), RATE_HZ, N)
+    beyond = 0
+    for i in range(0, reference.takeoff_index, 33):
+        result = mpc.solve(reference, reference.t[i], reference.q[i], reference.dq[i])
+        assert result.ok, result.solver_status
+        beyond += int(np.any(np.abs(result.horizon.tau_d[0]) > mpc.torque_limit_nm))
+        assert np.abs(result.forces_n - result.reference_forces_n).max() < 2.0
+    assert beyond > 0
+
+
+def test_torque_settings_that_cannot_hold_are_refused(model, settings):
+    with pytest.raises(ValueError, match="leaves no torque"):
+        JumpingMpc(model, _with_torque_rows(settings, 40.0, 1), RATE_HZ, N)
+    with pytest.raises(ValueError, match="exceeds the horizon"):
+        JumpingMpc(model, _with_torque_rows(settings, 5.0, N + 1), RATE_HZ, N)

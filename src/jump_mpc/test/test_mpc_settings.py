@@ -58,6 +58,18 @@ def _write(tmp_path, mutate):
          "key 'grf.friction_coefficient': must be a finite number, got True"),
         (lambda r: r["osqp"].update(max_iter=2.5), "key 'osqp.max_iter': must be an integer"),
         (lambda r: r["osqp"].update(eps_abs=float("nan")), "key 'osqp.eps_abs': must be a finite"),
+        (lambda r: r["disturbance"].pop("max_com_az_m_s2"),
+         "key 'disturbance.max_com_az_m_s2': missing"),
+        (lambda r: r["disturbance"].update(time_constant_s=0.0),
+         "key 'disturbance.time_constant_s': must be > 0.0"),
+        (lambda r: r["disturbance"].update(max_pitch_acc_rad_s2=-1.0),
+         "key 'disturbance.max_pitch_acc_rad_s2': must be >= 0.0"),
+        (lambda r: r["torque_limit"].update(margin_nm=-0.5),
+         "key 'torque_limit.margin_nm': must be >= 0.0"),
+        (lambda r: r["torque_limit"].update(steps=1.5),
+         "key 'torque_limit.steps': must be an integer >= 0"),
+        (lambda r: r["torque_limit"].update(steps=-1),
+         "key 'torque_limit.steps': must be an integer >= 0"),
     ],
 )
 def test_malformed_settings_name_file_key_and_problem(tmp_path, mutate, message):
@@ -77,7 +89,7 @@ def test_unreadable_or_duplicate_keys(tmp_path):
 
 def test_the_core_imports_neither_rclpy_nor_the_planner():
     modules = ["srb_model", "horizon_reference", "condensed_qp", "osqp_solver", "mpc_settings",
-               "jumping_mpc"]
+               "disturbance", "jumping_mpc"]
     code = "\n".join([f"import jump_mpc.{m}" for m in modules] + [
         "import sys",
         "bad = [m for m in sys.modules if m.split('.')[0] in ('rclpy', 'jump_planner')]",
