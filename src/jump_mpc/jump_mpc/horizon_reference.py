@@ -23,12 +23,12 @@ the CoM, and the locked-joint pitch inertia. A solve then only slices numpy arra
 - A step's force reference is the mean of the reference's 1 ms forces over its samples (the
   impulse the reference applies in that step, so a ZOH of it reproduces the reference's CoM
   motion), and its motor torque reference ``tau_d`` the mean of the reference's torques (the
-  QP's torque rows, :mod:`jump_mpc.condensed_qp`); a leg is in contact in a step if the reference has it in contact at *any* of the
-  step's samples (a step straddling a touchdown or a lift-off keeps the leg's force variables
-  free, bounded by the friction cone: a mean force of a partial contact is inside the cone when
-  the normal force bound starts at 0). A leg in contact takes its lever arm and the step its
-  inertia at the middle of that leg's contact samples within the step (the middle of the step
-  for the inertia).
+  QP's torque rows, :mod:`jump_mpc.condensed_qp`); a leg is in contact in a step if the
+  reference has it in contact at *any* of the step's samples (a step straddling a touchdown or
+  a lift-off keeps the leg's force variables free, bounded by the friction cone: a mean force
+  of a partial contact is inside the cone when the normal force bound starts at 0). A leg in
+  contact takes its lever arm and the step its inertia at the middle of that leg's contact
+  samples within the step (the middle of the step for the inertia).
 - State references at the step boundaries are interpolated linearly between samples; samples
   of a step are ``[round(s_k), round(s_k+1))`` in sample units.
 
