@@ -50,7 +50,7 @@ def main() -> int:
         gait = np.load(path)
         started = time.perf_counter()
         reference = JumpReference(model, gait["t"], gait["q"], gait["dq"], gait["f"],
-                                  gait["contact"])
+                                  gait["contact"], tau_nm=gait["tau"])
         prepare.append(time.perf_counter() - started)
         takeoff = reference.takeoff_time_s
         solve_times = np.arange(0.0, takeoff, 1.0 / args.rate_hz)

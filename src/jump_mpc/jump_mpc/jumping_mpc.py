@@ -251,16 +251,16 @@ class JumpingMpc:
         estimator = self.disturbance
         estimator.update(self._prediction, reference, t0, x0 - horizon.x_d[0])
         disturbance = estimator.acceleration.copy()
+        torque_map = self.torque_map(q)
         qp = self._builder.build(
-            horizon, x0, disturbance if estimator.settings.enabled else None,
-            self.torque_map(q) if self._torque_rows else None,
+            horizon, x0, disturbance if estimator.settings.enabled else None, torque_map
         )
         warm_x, warm_y = self._warm_x, self._warm_y
         if warm_x is None:
             warm_x, warm_y = qp.f_d, None
         solution = self._solver.solve(
             qp.hessian, qp.gradient, qp.lower, qp.upper, warm_x=warm_x, warm_y=warm_y,
-            constraint_matrix=qp.constraint_matrix if self._torque_rows else None,
+            variable_values=qp.torque_values if self._torque_rows else None,
         )
         settings = self.settings
         if solution.ok:
@@ -282,9 +282,7 @@ class JumpingMpc:
         contact = horizon.contact[0].copy()
         delta_tau = np.zeros(4)
         if solution.ok:
-            correction = (first - reference_first).reshape(2, 2)
-            correction = np.where(contact[:, np.newaxis], correction, 0.0)
-            delta_tau = self.model.joint_torques_from_forces(q, correction)
+            delta_tau = torque_map @ ((first - reference_first) * np.repeat(contact, 2))
         predicted_states = qp.predicted_states(forces)
         first_step_s = float(horizon.step_durations_s[0])
         if solution.ok and first_step_s > 0.0 and contact.any():

@@ -116,8 +116,18 @@ class DenseQpSolver:
         a_cols, a_rows = np.nonzero(pattern.T)  # column by column: CSC order
         self._constraint_entries = a_rows * self.num_variables + a_cols
         """Flat indices of ``C``'s pattern in a C-ordered (m, n) array, in CSC order."""
+        self._constraint_values = constraints.take(self._constraint_entries)
+        """``C``'s values in CSC order as set up (a solve replaces the variable ones)."""
+        position = {entry: index for index, entry in enumerate(self._constraint_entries.tolist())}
+        variable_rows, variable_cols = (
+            np.nonzero(variable_entries) if variable_entries is not None else ((), ())
+        )
+        self._variable_positions = np.array(
+            [position[row * self.num_variables + col]
+             for row, col in zip(variable_rows, variable_cols, strict=True)], dtype=np.intp)
+        """Where each variable entry (row-major order) sits in ``C``'s CSC values."""
         constraint_csc = sp.csc_matrix(
-            (constraints.take(self._constraint_entries), a_rows,
+            (self._constraint_values, a_rows,
              np.concatenate(([0], np.cumsum(pattern.sum(axis=0))))),
             shape=constraints.shape,
         )
@@ -158,12 +168,12 @@ class DenseQpSolver:
         upper: np.ndarray,
         warm_x: np.ndarray | None = None,
         warm_y: np.ndarray | None = None,
-        constraint_matrix: np.ndarray | None = None,
+        variable_values: np.ndarray | None = None,
     ) -> QpSolution:
         """Solve with new values (``H`` only its upper triangle is read), warm-started.
 
-        ``constraint_matrix`` (m, n): new values of ``C`` on its set-up pattern (entries off
-        the pattern are not read); ``None`` keeps the current ones.
+        ``variable_values``: new values of ``C``'s variable entries (``variable_entries`` at
+        setup, in row-major order); ``None`` keeps the current ones.
 
         Raises:
             QpSolverError: a shape that differs from the set-up problem's.
@@ -179,13 +189,11 @@ class DenseQpSolver:
             u=np.minimum(self._vector("upper", upper, m), OSQP_INFINITY),
         )
         constraint_values = None
-        if constraint_matrix is not None:
-            constraints = np.asarray(constraint_matrix, dtype=np.float64)
-            if constraints.shape != (m, n):
-                raise QpSolverError(
-                    f"constraint_matrix must have shape ({m}, {n}), got {constraints.shape}"
-                )
-            constraint_values = constraints.take(self._constraint_entries)
+        if variable_values is not None:
+            constraint_values = self._constraint_values.copy()
+            constraint_values[self._variable_positions] = self._vector(
+                "variable_values", variable_values, len(self._variable_positions)
+            )
         native.update_data_mat(
             P_x=hessian.take(self._upper_triangle), P_i=None, A_x=constraint_values, A_i=None
         )

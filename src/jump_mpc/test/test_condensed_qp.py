@@ -157,3 +157,32 @@ def test_solver_reports_caps_as_failures_and_checks_shapes(reference, settings, 
     assert solution.x is None and "maximum iterations" in solution.solver_status
     with pytest.raises(QpSolverError, match=r"gradient must have shape \(40,\)"):
         solver.solve(qp.hessian, qp.gradient[:5], qp.lower, qp.upper)
+
+
+@pytest.mark.parametrize("t0", [0.0, 0.22, 0.3])
+def test_the_factored_qp_is_the_recursions(reference, settings, params, t0):
+    """H and b from B_qp's factors equal 2 B^T S B + 2 alpha and 2 B^T S e - 2 alpha F_d with
+    B_qp and A_qp stacked by the recursion x_k+1 = A_k x_k + B_k f_k (stance horizons clamped at
+    the take-off, and a ballistic one after it)."""
+    horizon = reference.horizon(t0, DT, N)
+    x0 = reference.state_at(t0) + PERTURBATION
+    qp = build_qp(horizon, x0, params, settings)
+    a_k, b_k = step_matrices(horizon, params)
+    a_qp = np.zeros((7 * N, 7))
+    b_qp = np.zeros((7 * N, 4 * N))
+    a_prod, b_rows = np.eye(7), np.zeros((7, 4 * N))
+    for k in range(N):
+        a_prod = a_k[k] @ a_prod
+        b_rows = a_k[k] @ b_rows
+        b_rows[:, 4 * k : 4 * k + 4] = b_k[k]
+        a_qp[7 * k : 7 * k + 7], b_qp[7 * k : 7 * k + 7] = a_prod, b_rows
+    np.testing.assert_allclose(qp.a_qp, a_qp, atol=1e-12)
+    np.testing.assert_allclose(qp.b_qp, b_qp, atol=1e-12)
+    s = _s(settings)
+    hessian = 2 * b_qp.T @ (s[:, None] * b_qp) + 2 * settings.force_weight * np.eye(4 * N)
+    np.testing.assert_allclose(qp.hessian, hessian, rtol=1e-10, atol=1e-9)
+    error = qp.free_response - qp.x_d
+    np.testing.assert_allclose(
+        qp.gradient, 2 * b_qp.T @ (s * error) - 2 * settings.force_weight * qp.f_d,
+        rtol=1e-10, atol=1e-9 * np.abs(qp.gradient).max())
+    assert horizon.takeoff_clamped.any() == (t0 < reference.takeoff_time_s)
