@@ -90,11 +90,6 @@ MOTOR_LEG = (0, 0, 1, 1)
 class CondensedQp:
     """One solve's QP (dense numpy arrays).
 
-    ``B_qp`` is kept in factors (:class:`CondensedQpBuilder`): block row ``k``, state row
-    ``i`` and force column ``c`` is ``L_i[k, c] G_i[c]``, with ``L`` the lever (positions) or
-    the impulse (velocities) of the column's step at the end of step ``k`` and ``G`` the
-    column's input gain on the state's velocity (``1/m`` or the pitch gain, 0 off contact).
-
     Attributes:
         hessian: ``H`` (4N, 4N), symmetric positive definite.
         gradient: ``b`` (4N,).
@@ -104,9 +99,7 @@ class CondensedQp:
         lower: ``c_min`` (6N + 4K,), ``-inf`` where unbounded.
         upper: ``c_max`` (6N + 4K,), ``+inf`` where unbounded.
         a_qp: ``A_qp`` (7N, 7).
-        input_gains: ``G`` (3, 4N): each force column's gain on com_vx, com_vz, pitch_rate.
-        impulse: (N, 4N) the duration of each column's step if it ends by step ``k``, else 0.
-        lever: (N, 4N) the impulse times the time from the column's mid-step to ``k``'s end.
+        b_qp: ``B_qp`` (7N, 4N).
         free_response: ``A_qp x_0 + D + W d`` (7N,), the prediction under ``F = 0`` (``W d``
             the disturbance's response).
         x0: the current state (7,).
@@ -123,31 +116,23 @@ class CondensedQp:
     lower: np.ndarray
     upper: np.ndarray
     a_qp: np.ndarray
-    input_gains: np.ndarray
-    impulse: np.ndarray
-    lever: np.ndarray
+    b_qp: np.ndarray
     free_response: np.ndarray
     x0: np.ndarray
     x_d: np.ndarray
     f_d: np.ndarray
     contact: np.ndarray
+
     disturbance_response: np.ndarray
 
     @property
     def constraint_matrix(self) -> np.ndarray:
         """``C`` (6N + 4K, 4N) of this solve (assembled on demand; OSQP takes its values)."""
         constraints = self.base_constraints.copy()
-        constraints[np.nonzero(_torque_mask(constraints.shape))] = self.torque_values
+        num_steps = constraints.shape[1] // FORCE_SIZE
+        torque_steps = (len(constraints) - ROWS_PER_STEP * num_steps) // TORQUE_ROWS_PER_STEP
+        constraints[np.nonzero(torque_pattern(num_steps, torque_steps))] = self.torque_values
         return constraints
-
-    @property
-    def b_qp(self) -> np.ndarray:
-        """``B_qp`` (7N, 4N), assembled from its factors (a solve does not need it whole)."""
-        num_steps, columns = self.impulse.shape
-        b_qp = np.zeros((num_steps, STATE_SIZE, columns))
-        b_qp[:, _POSITIONS] = self.lever[:, np.newaxis, :] * self.input_gains
-        b_qp[:, _VELOCITIES] = self.impulse[:, np.newaxis, :] * self.input_gains
-        return b_qp.reshape(STATE_SIZE * num_steps, columns)
 
     @property
     def offset(self) -> np.ndarray:
@@ -158,38 +143,8 @@ class CondensedQp:
         return self.free_response - self.a_qp @ self.x0 - self.disturbance_response
 
     def predicted_states(self, forces: np.ndarray) -> np.ndarray:
-        """Return ``X`` (N, 7) for forces ``F`` (4N,): ``A_qp x_0 + B_qp F + D + W d``."""
-        states = self.free_response.reshape(-1, STATE_SIZE).copy()
-        _by_kind(states)[...] += _input_response(
-            np.concatenate((self.lever, self.impulse)), self.input_gains * forces
-        )
-        return states
-
-
-_POSITIONS = slice(0, 3)
-"""com_x, com_z, pitch: each the integral of the velocity 3 rows below."""
-_VELOCITIES = slice(3, 6)
-"""com_vx, com_vz, pitch_rate: the rows the forces act on."""
-_POSITIONS_AND_VELOCITIES = slice(0, 6)
-
-
-def _by_kind(states: np.ndarray) -> np.ndarray:
-    """Return a (2, N, 3) view of states (N, 7): ``[positions, velocities]`` per step."""
-    return states[:, _POSITIONS_AND_VELOCITIES].reshape(len(states), 2, 3).transpose(1, 0, 2)
-
-
-def _input_response(stacked: np.ndarray, scaled: np.ndarray) -> np.ndarray:
-    """Return ``B_qp F`` as (2, N, 3) (:func:`_by_kind`), ``scaled`` = ``G * F`` (3, 4N).
-
-    ``stacked`` (2N, 4N): the lever above the impulse.
-    """
-    return (stacked @ scaled.T).reshape(2, -1, 3)
-
-
-def _torque_mask(shape: tuple[int, int]) -> np.ndarray:
-    """Return :func:`torque_pattern` of a ``C`` of ``shape`` (6N + 4K, 4N)."""
-    num_steps = shape[1] // FORCE_SIZE
-    return torque_pattern(num_steps, (shape[0] - ROWS_PER_STEP * num_steps) // TORQUE_ROWS_PER_STEP)
+        """Return ``X`` (N, 7) for forces ``F`` (4N,): ``A_qp x_0 + B_qp F + D``."""
+        return (self.free_response + self.b_qp @ forces).reshape(-1, STATE_SIZE)
 
 
 def torque_block_pattern() -> np.ndarray:
@@ -335,62 +290,6 @@ _LOWER_UPPER = np.array([-1.0, 1.0])[:, np.newaxis, np.newaxis]
 """Signs of ``(c_min, c_max)``, stacked along a first axis."""
 _NO_VALUES = np.zeros(0)
 _NO_VALUES.flags.writeable = False
-TIMINGS_KEPT = 64
-"""Step-duration schedules a builder keeps (:class:`_Timing`): a stance's solves near the
-take-off each cut another partial step, and a course repeats its few gaits."""
-
-
-@dataclass(frozen=True)
-class _Timing:
-    """What a horizon's step durations alone fix (a builder caches it by the durations).
-
-    Attributes:
-        a_qp: ``A_qp`` (N, 7, 7), ``exp(A_c S_k)``.
-        stacked: (2N, 4N) the lever above the impulse (one product gives both).
-        stacked_transposed: (4N, 2N) its transpose, contiguous.
-        impulse: (N, 4N) ``dt_j`` of each force column of step ``j <= k``, else 0.
-        lever: (N, 4N) the impulse times ``S_k - M_j`` (module doc of
-            :func:`prediction_matrices`).
-        impulse_metric: (4N, 4N) ``impulse^T T impulse``, ``T`` the diagonal of the steps'
-            terminal multipliers (1, the last step's ``terminal_weight_multiplier``).
-        lever_metric: (4N, 4N) ``lever^T T lever``.
-        step_impulse: (N, N) the impulse per step (one column per step).
-        step_lever: (N, N) the lever per step.
-    """
-
-    a_qp: np.ndarray
-    stacked: np.ndarray
-    stacked_transposed: np.ndarray
-    impulse: np.ndarray
-    lever: np.ndarray
-    impulse_metric: np.ndarray
-    lever_metric: np.ndarray
-    step_impulse: np.ndarray
-    step_lever: np.ndarray
-
-
-def _timing_of(zoh: ZeroOrderHold, durations_s: np.ndarray, multipliers: np.ndarray) -> _Timing:
-    """Return the :class:`_Timing` of ``durations_s`` (N,), ``multipliers`` (N,) per step."""
-    num_steps = len(durations_s)
-    ends = np.cumsum(durations_s)
-    step_impulse = np.tri(num_steps) * durations_s
-    step_lever = step_impulse * (ends[:, np.newaxis] - (ends - durations_s / 2.0))
-    stacked = np.repeat(np.concatenate((step_lever, step_impulse)), FORCE_SIZE, axis=1)
-    lever, impulse = stacked[:num_steps], stacked[num_steps:]
-    timing = _Timing(
-        a_qp=zoh.transition(ends),
-        stacked=stacked,
-        stacked_transposed=np.ascontiguousarray(stacked.T),
-        impulse=impulse,
-        lever=lever,
-        impulse_metric=impulse.T @ (multipliers[:, np.newaxis] * impulse),
-        lever_metric=lever.T @ (multipliers[:, np.newaxis] * lever),
-        step_impulse=step_impulse,
-        step_lever=step_lever,
-    )
-    for array in vars(timing).values():
-        array.flags.writeable = False
-    return timing
 
 
 class CondensedQpBuilder:
@@ -454,25 +353,11 @@ class CondensedQpBuilder:
         every_input = input_matrices(params, np.ones((1, FORCE_SIZE)), np.ones((1, FORCE_SIZE)))
         if not self._zoh.is_nilpotent_with(every_input):
             raise ValueError("the SRB's M = [[A_c, B_c], [0, 0]] must be nilpotent")
-        if not (np.array_equal(self._zoh.a_c, continuous_state_matrix())
-                and not np.any(np.delete(every_input[0], _VELOCITIES, axis=0))):
-            raise ValueError("the factored B_qp needs the SRB's A_c and forces on velocities only")
-        self._translation_gains = np.zeros((3, FORCE_SIZE * num_steps))
-        """``G``'s com_vx and com_vz rows with every force acting (its pitch row per solve)."""
-        self._translation_gains[0, 0::2] = self._translation_gains[1, 1::2] = 1.0 / params.mass_kg
-        weights = np.asarray(settings.state_weights, dtype=np.float64)
-        self._twice_position_weights = 2.0 * weights[_POSITIONS]
-        self._twice_velocity_weights = 2.0 * weights[_VELOCITIES]
-        self._twice_stage_weights = _by_kind(
-            2.0 * state_weight_diagonal(settings, num_steps).reshape(num_steps, STATE_SIZE)
-        ).copy()
-        """(2, N, 3) ``2 S`` per step (:func:`_by_kind`), the last step's multiplied."""
-        self._terminal_multipliers = np.ones(num_steps)
-        self._terminal_multipliers[-1] = settings.terminal_weight_multiplier
+        self._twice_state_weights = 2.0 * state_weight_diagonal(settings, num_steps)
         self._twice_force_weight = 2.0 * settings.force_weight
-        self._diagonal = slice(None, None, FORCE_SIZE * num_steps + 1)
-        """``H``'s diagonal in its flat view."""
-        self._timings: dict[bytes, _Timing] = {}
+        self._twice_force_weight_identity = np.diag(
+            np.full(FORCE_SIZE * num_steps, self._twice_force_weight)
+        )
         legs = 2 * num_steps
         self._bounds_in_contact = np.stack((
             np.tile([-np.inf, 0.0, settings.normal_force_min_n], legs),
@@ -524,39 +409,30 @@ class CondensedQpBuilder:
         Raises:
             ValueError: a horizon of another length than N, or torque rows without a map.
         """
-        durations = horizon.step_durations_s
-        num_steps = len(durations)
+        num_steps = len(horizon.step_durations_s)
         if num_steps != self.num_steps:
             raise ValueError(f"horizon of {num_steps} steps for a QP of {self.num_steps}")
-        timing = self._timing(durations)
-        acting = np.repeat(horizon.contact, 2)  # per force column
-        gains = self._translation_gains * acting
-        gains[2] = horizon.pitch_gains.reshape(-1) * acting
-        x_d = horizon.x_d[1:]
+        b_c = step_input_matrices(horizon, self.params)
+        a_qp, b_qp = prediction_matrices(self._zoh, b_c, horizon.step_durations_s)
+        x_d = horizon.x_d[1:].reshape(-1)
         f_d = horizon.f_d.reshape(-1)
         if self.settings.reference_residual_correction:
             # A_qp x_0 + D - X_d with D = X_d - A_qp x_d,0 - B_qp F_d (module doc)
-            error = timing.a_qp @ (x0 - horizon.x_d[0])
-            _by_kind(error)[...] -= _input_response(timing.stacked, gains * f_d)
+            error = a_qp @ (x0 - horizon.x_d[0]) - b_qp @ f_d
             free_response = x_d + error
         else:
-            free_response = timing.a_qp @ x0
+            free_response = a_qp @ x0
             error = free_response - x_d
         response = np.zeros_like(x_d)
         if disturbance is not None:
-            in_contact = horizon.contact.any(axis=1)
-            response[:, _POSITIONS] = np.outer(timing.step_lever @ in_contact, disturbance)
-            response[:, _VELOCITIES] = np.outer(timing.step_impulse @ in_contact, disturbance)
-            free_response += response
-            error += response
-        # H = 2 B^T S B + 2 alpha and b = 2 B^T S e - 2 alpha F_d on B_qp's factors: positions
-        # and velocities each weigh G_i G_i^T by their lever or impulse metric
-        hessian = timing.lever_metric * ((gains.T * self._twice_position_weights) @ gains)
-        hessian += timing.impulse_metric * ((gains.T * self._twice_velocity_weights) @ gains)
-        hessian.flat[self._diagonal] += self._twice_force_weight
-        weighted_error = (_by_kind(error) * self._twice_stage_weights).reshape(-1, 3)
-        gradient = np.einsum("ci,ic->c", timing.stacked_transposed @ weighted_error, gains)
-        gradient -= self._twice_force_weight * f_d
+            response = disturbance_response(
+                horizon.step_durations_s, horizon.contact.any(axis=1), disturbance
+            )
+            free_response = free_response + response
+            error = error + response
+        weighted_b = b_qp.T * self._twice_state_weights
+        hessian = weighted_b @ b_qp + self._twice_force_weight_identity
+        gradient = weighted_b @ error - self._twice_force_weight * f_d
         lower, upper = self.force_bounds(horizon.contact)
         torque_values = _NO_VALUES
         if self.torque_steps:
@@ -572,28 +448,15 @@ class CondensedQpBuilder:
             torque_values=torque_values,
             lower=lower,
             upper=upper,
-            a_qp=timing.a_qp.reshape(-1, STATE_SIZE),
-            input_gains=gains,
-            impulse=timing.impulse,
-            lever=timing.lever,
-            free_response=free_response.reshape(-1),
+            a_qp=a_qp,
+            b_qp=b_qp,
+            free_response=free_response,
             x0=np.array(x0, dtype=np.float64),
-            x_d=x_d.reshape(-1),
+            x_d=x_d,
             f_d=f_d,
             contact=horizon.contact.copy(),
-            disturbance_response=response.reshape(-1),
+            disturbance_response=response,
         )
-
-    def _timing(self, durations_s: np.ndarray) -> _Timing:
-        """Return the :class:`_Timing` of ``durations_s``, computed once per schedule kept."""
-        key = durations_s.tobytes()
-        timing = self._timings.get(key)
-        if timing is None:
-            if len(self._timings) >= TIMINGS_KEPT:
-                del self._timings[next(iter(self._timings))]
-            timing = _timing_of(self._zoh, durations_s, self._terminal_multipliers)
-            self._timings[key] = timing
-        return timing
 
 
 def build_qp(

@@ -160,8 +160,8 @@ def test_solver_reports_caps_as_failures_and_checks_shapes(reference, settings, 
 
 
 @pytest.mark.parametrize("t0", [0.0, 0.22, 0.3])
-def test_the_factored_qp_is_the_recursions(reference, settings, params, t0):
-    """H and b from B_qp's factors equal 2 B^T S B + 2 alpha and 2 B^T S e - 2 alpha F_d with
+def test_the_closed_form_qp_is_the_recursions(reference, settings, params, t0):
+    """H and b of the closed-form B_qp equal 2 B^T S B + 2 alpha and 2 B^T S e - 2 alpha F_d with
     B_qp and A_qp stacked by the recursion x_k+1 = A_k x_k + B_k f_k (stance horizons clamped at
     the take-off, and a ballistic one after it)."""
     horizon = reference.horizon(t0, DT, N)
