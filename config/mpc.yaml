@@ -57,10 +57,16 @@ disturbance:
 # within the URDF's limit (from the planar model) minus margin_nm, left for the PD, on the first
 # `steps` horizon steps of each leg in contact. A row never excludes the reference itself (a
 # reference torque beyond the limit widens that row to it), so the QP stays feasible. steps: 0
-# drops the rows.
+# drops the rows. Off by default for now: measured with margin 5 N m on 2 steps (headless,
+# estimator / ground truth), Case III lands 10 of 10 (3 / 4 without) and the saturated fraction
+# with a >= 1 kg payload halves (eval --random 16 --seed 101 --payload-range 0 2: 1.22 -> 0.61 %
+# on the estimator), but the trunk drifts sideways more often without payload (eval failures by
+# lateral drift > 20 cm: 4 -> 8 of 16 on the estimator, 6 -> 9 on ground truth; Case I on ground
+# truth falls on jump 9 at 37 cm of drift, which test_harness's Case I outcome test catches).
+# Switch on (steps: 2) once the lateral control holds the trunk.
 torque_limit:
   margin_nm: 5.0
-  steps: 2
+  steps: 0
 
 # OSQP: a solve must finish well within the 33 ms period of the 30 Hz loop (benchmark:
 # benchmarks/bench_mpc.py). A solve that hits a cap is reported as failed (the caller falls back to

@@ -236,9 +236,6 @@ def test_a_new_serial_is_due_at_once_off_the_grid(loaded, segments):
 # ---- results
 
 def test_at_the_references_own_state_the_correction_is_small(loaded, segments):
-    """The exact optimum is f_d (0 N m to 1e-13 at tight tolerances); OSQP at eps 1e-5 stops
-    within ~1 N m of it with the torque rows (0.1 N m without), well inside the loop's 15 N m
-    correction clip."""
     for segment, serial in zip(segments, (0, 1), strict=True):
         for t in (0.0, 0.1, 0.2):
             state = tracker_on(segment, t, serial=serial, stamp_s=START_S + serial + t)
@@ -246,7 +243,7 @@ def test_at_the_references_own_state_the_correction_is_small(loaded, segments):
             assert torque is not None
             assert torque.stamp_s == state.stamp_s and torque.serial == serial
             assert torque.delta_tau_nm.shape == (4,)
-            assert np.all(np.abs(torque.delta_tau_nm) < 1.5), torque.delta_tau_nm
+            assert np.all(np.abs(torque.delta_tau_nm) < 1.0), torque.delta_tau_nm
     assert loaded.counters.solves == 6 and loaded.counters.failures == 0
     assert len(loaded.counters.solve_times_s) == 6 and len(loaded.counters.iterations) == 6
     assert 0.0 < loaded.counters.max_friction_ratio < loaded.mpc.settings.friction_coefficient
