@@ -40,10 +40,10 @@ contact schedule, the torque rows' values the measured configuration):
   motor's limit minus the margin, written ``T f`` within ``[-L, L] - tau_d + T f_d``; a bound
   the reference itself violates is widened to it (``f = f_d`` stays feasible). ``T`` is only
   known at the measured ``q``, so later steps use it too (hence few steps). Each torque row is
-  divided by its largest entry (bounds alike), so its entries are at most 1 in size, as the
-  placeholders OSQP's scaling was computed from at setup (:func:`constraint_matrix`): OSQP keeps
-  its setup scaling through updates, and rows it scaled as empty converge poorly (a 1 N m
-  error at the reference with eps 1e-5, instead of 0.1).
+  divided by its largest entry (bounds alike), so its entries are at most 1 in size, like the
+  placeholders 1 that OSQP's scaling was computed from at setup (:func:`constraint_matrix`;
+  OSQP keeps its setup scaling through updates). With the rows, OSQP at eps 1e-5 stops within
+  ~1 N m of the exact optimum at the reference (0.1 N m without them; 1e-13 at eps 1e-9).
 
 Cost of a build (once per solve, at 30 Hz; the build, not OSQP, used to be most of a solve):
 
@@ -122,7 +122,6 @@ class CondensedQp:
     x_d: np.ndarray
     f_d: np.ndarray
     contact: np.ndarray
-
     disturbance_response: np.ndarray
 
     @property
@@ -143,7 +142,7 @@ class CondensedQp:
         return self.free_response - self.a_qp @ self.x0 - self.disturbance_response
 
     def predicted_states(self, forces: np.ndarray) -> np.ndarray:
-        """Return ``X`` (N, 7) for forces ``F`` (4N,): ``A_qp x_0 + B_qp F + D``."""
+        """Return ``X`` (N, 7) for forces ``F`` (4N,): ``A_qp x_0 + B_qp F + D + W d``."""
         return (self.free_response + self.b_qp @ forces).reshape(-1, STATE_SIZE)
 
 

@@ -22,9 +22,10 @@ Integral action: each solve measures the previous solve's prediction of now and 
 disturbance estimate (:mod:`jump_mpc.disturbance`) before it predicts; :meth:`JumpingMpc.reset`
 forgets it (a new run), a failed solve only the warm start and the prediction.
 
-Torque rows: the QP keeps each motor's ``tau_d + T(q) (f - f_d)`` within the URDF's limit (the
-planar model's) minus ``settings.torque_limit.margin_nm`` (:mod:`jump_mpc.condensed_qp`), ``T``
-at the measured ``q``.
+Torque rows (``settings.torque_limit.steps`` > 0): the QP keeps each motor's
+``tau_d + T(q) (f - f_d)`` within the URDF's limit (the planar model's) minus
+``settings.torque_limit.margin_nm`` (:mod:`jump_mpc.condensed_qp`), ``T`` at the measured ``q``
+(:meth:`JumpingMpc.torque_map`, which also maps the correction to ``delta_tau``).
 
 The measured state must be in the reference's coordinates (the caller shifts a course position
 into the gait's stone frame) and the time in the reference's clock.

@@ -15,6 +15,9 @@ lockstep harness composes the same object with the same messages.
 - **References, by segment**: each one is prepared (:class:`~jump_mpc.horizon_reference.
   JumpReference`, ~10 ms) when it arrives, keyed by ``(jump_index, kind)``, before the touchdown
   that starts it; the tracker state names the segment it follows by the same key.
+- **Runs**: a new serial on a ``start`` segment begins a run (every run starts from standing):
+  the MPC forgets the last run (:meth:`~jump_mpc.jumping_mpc.JumpingMpc.reset`: its warm
+  start and its disturbance estimate, which knows the last run's payload, not this one's).
 - **Result**: a solve that succeeds gives ``delta_tau`` tagged with the tracker state's stamp and
   serial; a failed solve, a missing reference or a time outside it gives nothing (the PD side
   then runs PD + feed-forward alone) and is counted in :class:`MpcCounters`.
@@ -29,6 +32,7 @@ import numpy as np
 
 from a1_robot.interfaces import (
     JUMP_REFERENCE_CHANNELS,
+    JUMP_REFERENCE_KINDS,
     ArrayLayoutError,
     MpcTorque,
     TrackerState,
@@ -41,6 +45,8 @@ from jump_mpc.jumping_mpc import JumpingMpc, MpcInputError, MpcResult
 REFERENCES_KEPT = 4
 """Prepared references kept (the active one, the next, and a margin)."""
 DUE_TOLERANCE_S = 1e-9
+RUN_START_KIND = JUMP_REFERENCE_KINDS[0]
+"""The segment kind every run begins with (from standing)."""
 MIN_NORMAL_FORCE_N = 1.0
 """A pair pushing less than this is not counted in the friction ratio (0 / 0)."""
 
@@ -152,6 +158,8 @@ class MpcRunner:
         if tracker.serial != self._serial:
             self._serial = tracker.serial
             self._next_due_s = tracker.stamp_s
+            if tracker.kind == RUN_START_KIND:
+                self.mpc.reset()
         while self._next_due_s <= tracker.stamp_s + DUE_TOLERANCE_S:
             self._next_due_s += self.period_s
         reference = self._references.get((tracker.jump_index, tracker.kind))

@@ -294,3 +294,24 @@ def test_a_failed_solve_publishes_nothing_and_is_counted(model, settings, segmen
     assert runner.counters.solves == 1 and runner.counters.failures == 1
     assert runner.counters.last_problem.startswith("solve failed")
     assert runner.last_result is not None and not runner.last_result.ok
+
+
+def test_a_new_run_forgets_the_last_runs_disturbance_estimate(model, settings, segments):
+    """The estimate (switched on here) learns within a segment; a start segment (a new run)
+    resets it, a periodic one keeps it."""
+    estimating = dataclasses.replace(settings, disturbance=dataclasses.replace(
+        settings.disturbance, max_acceleration=(3.0, 6.0, 30.0)))
+    runner = MpcRunner(JumpingMpc(model, estimating, rate_hz=RATE_HZ, horizon_steps=10), model)
+    start, periodic = segments
+    for segment in segments:
+        runner.add_reference(reference_header(segment), reference_samples(segment))
+    for k in range(4):
+        state = tracker_on(start, k / RATE_HZ)
+        state.q[1] -= 0.002 * k  # sagging more than predicted: something pulls it down
+        runner.step(state)
+    estimator = runner.mpc.disturbance
+    assert estimator.updates == 3 and estimator.acceleration[1] < 0.0
+    runner.step(tracker_on(periodic, 0.0, serial=1, stamp_s=START_S + 1.0))
+    assert estimator.updates == 3
+    runner.step(tracker_on(start, 0.0, serial=2, stamp_s=START_S + 5.0))  # the next run
+    assert estimator.updates == 0 and not estimator.acceleration.any()
