@@ -25,7 +25,7 @@ forgets it (a new run), a failed solve only the warm start and the prediction.
 Torque rows (``settings.torque_limit.steps`` > 0): the QP keeps each motor's
 ``tau_d + T(q) (f - f_d)`` within the URDF's limit (the planar model's) minus
 ``settings.torque_limit.margin_nm`` (:mod:`jump_mpc.condensed_qp`), ``T`` at the measured ``q``
-(:meth:`JumpingMpc.torque_map`, which also maps the correction to ``delta_tau``).
+(:meth:`JumpingMpc.torque_map`, which then also maps the correction to ``delta_tau``).
 
 The measured state must be in the reference's coordinates (the caller shifts a course position
 into the gait's stone frame) and the time in the reference's clock.
@@ -252,7 +252,7 @@ class JumpingMpc:
         estimator = self.disturbance
         estimator.update(self._prediction, reference, t0, x0 - horizon.x_d[0])
         disturbance = estimator.acceleration.copy()
-        torque_map = self.torque_map(q)
+        torque_map = self.torque_map(q) if self._torque_rows else None
         qp = self._builder.build(
             horizon, x0, disturbance if estimator.settings.enabled else None, torque_map
         )
@@ -283,7 +283,11 @@ class JumpingMpc:
         contact = horizon.contact[0].copy()
         delta_tau = np.zeros(4)
         if solution.ok:
-            delta_tau = torque_map @ ((first - reference_first) * np.repeat(contact, 2))
+            correction = (first - reference_first) * np.repeat(contact, 2)
+            delta_tau = (  # the rows' map when there is one, else the model's (one call each)
+                torque_map @ correction if torque_map is not None
+                else self.model.joint_torques_from_forces(q, correction.reshape(2, 2))
+            )
         predicted_states = qp.predicted_states(forces)
         first_step_s = float(horizon.step_durations_s[0])
         if solution.ok and first_step_s > 0.0 and contact.any():
