@@ -24,6 +24,9 @@ TERRAIN_ROLE = -2
 """Role of a terrain geom (floor, stone column, box) in :attr:`GeomRoles.role`."""
 OTHER_ROLE = -1
 """Role of any geom that is neither terrain nor a foot."""
+BODY_ROLE = -3
+"""Role of a robot geom that is not a foot (:attr:`SimModel.body_geom_ids`), in
+:attr:`GeomRoles.kinds` only (:attr:`GeomRoles.role` gives it :data:`OTHER_ROLE`)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -34,10 +37,13 @@ class GeomRoles:
         role: (ngeom,) the SDK leg index 0..3 of a foot geom, :data:`TERRAIN_ROLE` or
             :data:`OTHER_ROLE`.
         terrain: (ngeom,) bool, the geom is terrain.
+        kinds: ``role`` as plain ints, with the robot's non-foot geoms :data:`BODY_ROLE`: the
+            per-contact lookup, as a tuple index costs a fraction of a numpy call.
     """
 
     role: np.ndarray
     terrain: np.ndarray
+    kinds: tuple[int, ...]
 
 
 _ROLES: weakref.WeakKeyDictionary[SimModel, GeomRoles] = weakref.WeakKeyDictionary()
@@ -56,7 +62,11 @@ def geom_roles(sim: SimModel) -> GeomRoles:
         role.flags.writeable = False
         terrain = role == TERRAIN_ROLE
         terrain.flags.writeable = False
-        roles = GeomRoles(role=role, terrain=terrain)
+        kinds = role.tolist()
+        for geom in np.asarray(sim.body_geom_ids, dtype=np.intp).tolist():
+            if kinds[geom] == OTHER_ROLE:
+                kinds[geom] = BODY_ROLE
+        roles = GeomRoles(role=role, terrain=terrain, kinds=tuple(kinds))
         _ROLES[sim] = roles
     return roles
 
@@ -101,6 +111,32 @@ def feet_in_contact(sim: SimModel, data: mujoco.MjData) -> np.ndarray:
     for _, leg in _foot_terrain_contacts(sim, data):
         touching[leg] = True
     return np.array(touching)
+
+
+def terrain_touches(sim: SimModel, data: mujoco.MjData) -> tuple[list[bool], list[int]]:
+    """Return ``(feet, body)``: the feet touching terrain, and the body geoms' terrain contacts.
+
+    ``feet`` (4,) per SDK leg; ``body`` the indices (ascending) of the contacts between terrain
+    and a robot geom that is not a foot. Both of the judge's per-step questions in one plain
+    pass over the (few) contacts.
+    """
+    feet = [False] * len(sim.foot_geom_ids_sdk_legs)
+    body: list[int] = []
+    ncon = data.ncon
+    if not ncon:
+        return feet, body
+    kinds = geom_roles(sim).kinds
+    for index, (first, second) in enumerate(data.contact.geom[:ncon].tolist()):
+        first, second = kinds[first], kinds[second]
+        if first == TERRAIN_ROLE:
+            first, second = second, first
+        elif second != TERRAIN_ROLE:
+            continue
+        if first >= 0:
+            feet[first] = True
+        elif first == BODY_ROLE:
+            body.append(index)
+    return feet, body
 
 
 def feet_on_stone(sim: SimModel, data: mujoco.MjData, stone_index: int) -> np.ndarray:

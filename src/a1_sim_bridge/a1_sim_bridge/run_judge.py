@@ -29,8 +29,8 @@ import numpy as np
 from a1_robot.course import Stone
 from a1_robot.interfaces import JUMP_REFERENCE_CHANNELS, TrackerState
 from a1_robot.joint_order import LEGS_SDK, NUM_MOTORS
-from a1_robot.orientation import rpy_from_quaternion
-from a1_sim_bridge.contact_queries import feet_in_contact, feet_on_stone, foot_positions_m
+from a1_robot.orientation import pitch_from_quaternion
+from a1_sim_bridge.contact_queries import feet_on_stone, foot_positions_m, terrain_touches
 from a1_sim_bridge.mujoco_model import SimModel
 from a1_sim_bridge.sim_core import SimCore
 
@@ -176,14 +176,13 @@ class RunJudge:
         self._pitch_errors_sq = 0.0
         self._pitch_samples = 0
         self._references: dict[tuple[int, str], np.ndarray] = {}
+        self._pitch_references: dict[tuple[int, str], tuple[float, list[float]]] = {}
         self._followed: _Followed | None = None
         self._current: JumpRecord | None = None
         self._landing: list[JumpRecord] = []
         self._lowest_top_m = min(s.top_z_m for s in self.stones)
         self._is_body = np.zeros(sim.model.ngeom, dtype=bool)
         self._is_body[list(sim.body_geom_ids)] = True
-        self._is_terrain = np.zeros(sim.model.ngeom, dtype=bool)
-        self._is_terrain[list(sim.terrain_geom_ids)] = True
         self._foot_of_body = {int(sim.model.geom_bodyid[g]): int(g)
                               for g in sim.foot_geom_ids_sdk_legs}
 
@@ -191,6 +190,7 @@ class RunJudge:
     def add_reference(self, key: tuple[int, str], samples: np.ndarray) -> None:
         """Keep a reference's samples (pitch is judged against it), keyed ``(jump_index, kind)``."""
         self._references[key] = np.asarray(samples, dtype=np.float64)
+        self._pitch_references.pop(key, None)
 
     def observe(self, tracker: TrackerState) -> None:
         """Take the loop's tracker state (segment starts open jump records; the run's end)."""
@@ -220,20 +220,24 @@ class RunJudge:
         core = self.core
         law = core.last_law_nm
         if law is not None:
-            over = np.abs(law[:NUM_MOTORS]) > self.torque_limit_nm
-            law_max = float(np.max(np.abs(law[:NUM_MOTORS])))
+            # plain floats: numpy's abs, max and comparisons on 12 values, without its calls
+            # (a NaN makes the maximum NaN, as np.max does)
+            limit = self.torque_limit_nm
+            magnitudes = [abs(value) for value in law[:NUM_MOTORS].tolist()]
+            over = sum([magnitude > limit for magnitude in magnitudes])
+            total = sum(magnitudes)
+            law_max = max(magnitudes) if total == total else math.nan
             self.max_abs_law_nm = max(self.max_abs_law_nm, law_max)
-            self.saturated_motor_ticks += int(over.sum())
+            self.saturated_motor_ticks += over
             self.motor_ticks += NUM_MOTORS
             if self._current is not None:
                 self._current.max_abs_law_nm = max(self._current.max_abs_law_nm, law_max)
-                self._current.saturated_ticks += int(over.any())
-        truth = core.ground_truth()
-        self.max_lateral_m = max(self.max_lateral_m, abs(float(truth.position_m[1])))
-        self._judge_pitch(truth.quaternion_wxyz)
+                self._current.saturated_ticks += int(over > 0)
+        _, trunk_y, trunk_z, *quaternion = core.trunk_pose()
+        self.max_lateral_m = max(self.max_lateral_m, abs(trunk_y))
+        self._judge_pitch(quaternion)
         if self._current is not None:
             self._record_contacts(self._current)
-        trunk_z = float(truth.position_m[2])
         if self.fallen is None and trunk_z < self._lowest_top_m + FALLEN_TRUNK_HEIGHT_M:
             self.fallen = f"fallen: trunk at z = {trunk_z:.3f} m"
         return self.fallen
@@ -269,18 +273,28 @@ class RunJudge:
         followed = self._followed
         return None if followed is None else self.core.sim_time_s - followed.start_s
 
-    def _judge_pitch(self, quaternion_wxyz: np.ndarray) -> None:
+    def _pitch_reference(self, key: tuple[int, str]) -> tuple[float, list[float]] | None:
+        """Return a reference's ``(sample step, pitch per sample)``, read once per reference."""
+        cached = self._pitch_references.get(key)
+        if cached is None:
+            samples = self._references.get(key)
+            if samples is None:
+                return None
+            cached = (float(samples[1, 0] - samples[0, 0]), samples[:, _PITCH].tolist())
+            self._pitch_references[key] = cached
+        return cached
+
+    def _judge_pitch(self, quaternion_wxyz: list[float]) -> None:
         followed = self._followed
         if followed is None or self.run_ended_s is not None:
             return
-        samples = self._references.get((followed.jump_index, followed.kind))
-        if samples is None:
+        reference = self._pitch_reference((followed.jump_index, followed.kind))
+        if reference is None:
             return
+        step, pitches = reference
         t = self.core.sim_time_s - followed.start_s
-        step = samples[1, 0] - samples[0, 0]
-        i = min(max(round(t / step), 0), len(samples) - 1)
-        pitch = rpy_from_quaternion(quaternion_wxyz)[1]
-        error = pitch - samples[i, _PITCH]
+        i = min(max(round(t / step), 0), len(pitches) - 1)
+        error = pitch_from_quaternion(quaternion_wxyz) - pitches[i]
         self._pitch_errors_sq += error * error
         self._pitch_samples += 1
         current = self._current
@@ -296,18 +310,16 @@ class RunJudge:
             return False
         return t >= followed.takeoff_time_s - EARLY_TAKEOFF_S
 
-    def _body_contacts(self, current: JumpRecord) -> None:
-        """Add this step's non-foot robot-terrain contacts to the jump (calf tips apart)."""
-        sim, data = self.sim, self.core.data
-        if data.ncon == 0:
-            return
-        pairs = np.asarray(data.contact.geom)[: data.ncon]
-        first, second = pairs[:, 0], pairs[:, 1]
-        hits = np.flatnonzero((self._is_body[second] & self._is_terrain[first])
-                              | (self._is_body[first] & self._is_terrain[second]))
-        model = sim.model
+    def _body_contacts(self, current: JumpRecord, hits: list[int]) -> None:
+        """Add this step's non-foot robot-terrain contacts to the jump (calf tips apart).
+
+        ``hits``: their contact indices (:func:`terrain_touches`).
+        """
+        data = self.core.data
+        pairs = data.contact.geom
+        model = self.sim.model
         for index in hits:
-            a, b = int(first[index]), int(second[index])
+            a, b = pairs[index].tolist()
             geom = b if self._is_body[b] else a
             name = model.geom(geom).name
             foot = self._foot_of_body.get(int(model.geom_bodyid[geom]))
@@ -326,12 +338,13 @@ class RunJudge:
         off (a foot still in the air then never landed).
         """
         sim, data = self.sim, self.core.data
-        contact = feet_in_contact(sim, data)
-        self._body_contacts(current)
+        contact, body = terrain_touches(sim, data)
+        if body:
+            self._body_contacts(current, body)
         landing = self._landing
         if not current.airborne:
             now = self.core.sim_time_s
-            if contact.any() or not self._past_takeoff_window():
+            if any(contact) or not self._past_takeoff_window():
                 current.feet_off_since_s = math.nan
             elif math.isnan(current.feet_off_since_s):
                 current.feet_off_since_s = now
@@ -339,24 +352,31 @@ class RunJudge:
                 current.airborne = True
                 current.takeoff_s = current.feet_off_since_s
                 landing[:] = [j for j in landing if j is current]
+        if not any(contact):
+            return  # no touchdown: nothing lands (only a touchdown completes a landing)
         positions = None
+        landed = False
         for record in landing:
             if not record.airborne:
                 continue
-            new = contact & np.isnan(record.landed_x_m)
-            if not new.any():
+            new = [leg for leg, (down, x) in enumerate(zip(contact, record.landed_x_m.tolist(),
+                                                           strict=True))
+                   if down and math.isnan(x)]
+            if not new:
                 continue
+            landed = True
             if math.isnan(record.touchdown_s):
                 record.touchdown_s = self.core.sim_time_s
             if positions is None:
                 positions = foot_positions_m(sim, data)
             target = self.stones[record.from_stone + 1]
-            for leg in np.flatnonzero(new):
+            for leg in new:
                 record.landed_x_m[leg] = positions[leg, 0]
                 record.landed_xy_m[leg] = positions[leg, :2]
                 record.landed_on_stone[leg] = target.covers_xy(float(positions[leg, 0]),
                                                                float(positions[leg, 1]))
-        landing[:] = [j for j in landing if not j.landing_complete]
+        if landed:
+            landing[:] = [j for j in landing if not j.landing_complete]
 
     def failures(self, jumps_planned: int, ended_standing: bool, end_reason: str) -> list[str]:
         """Why the run is not a success (empty if it is): the DESIGN's rule."""

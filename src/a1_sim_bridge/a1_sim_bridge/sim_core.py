@@ -489,6 +489,15 @@ class SimCore:
             wireless_remote=self._zero_remote,
         )
 
+    def trunk_pose(self) -> list[float]:
+        """Return the trunk's true ``[x, y, z, qw, qx, qy, qz]`` now (world frame; m).
+
+        Plain floats: the per-step judge's read, without :meth:`ground_truth`'s copies and
+        rotation.
+        """
+        root_q = self.sim.root_qpos_adr
+        return self.data.qpos[root_q : root_q + 7].tolist()
+
     def ground_truth(self) -> GroundTruth:
         """Return the trunk's true pose and twist now (world frame)."""
         data = self.data
