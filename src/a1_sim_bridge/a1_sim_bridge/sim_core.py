@@ -183,19 +183,34 @@ def motor_targets(
     Raises:
         CommandValueError: if a q or dq of motors 0..11 is NaN (a target no motor can follow).
     """
-    for name, values in (("q", cmd.q[:NUM_MOTORS]), ("dq", cmd.dq[:NUM_MOTORS])):
-        if any(map(math.isnan, values.tolist())):
-            motors = np.flatnonzero(np.isnan(values)).tolist()
+    law, ctrl, kd_implicit = _motor_law(
+        cmd, q.tolist(), dq.tolist(),
+        [LAW_CLIP_FACTOR * limit for limit in np.asarray(torque_limit_nm).tolist()])
+    return MotorTargets(law_nm=np.array(law), ctrl_nm=np.array(ctrl),
+                        kd_implicit=np.array(kd_implicit))
+
+
+def _motor_law(
+    cmd: LowCmd, q: list[float], dq: list[float], bounds_nm: list[float]
+) -> tuple[list[float], list[float], list[float]]:
+    """:func:`motor_targets` in plain floats: ``(law, ctrl, kd_implicit)`` (12,) lists.
+
+    ``bounds_nm``: the law's clip per motor, :data:`LAW_CLIP_FACTOR` times its torque limit.
+    Two dozen numpy calls on (12,) arrays cost more than the loop, and each element goes
+    through the same operations (a disabled term is numpy's 0.0 * 0.0; the clip's min/max give
+    numpy's minimum/maximum, NaN included).
+    """
+    q_des_all = cmd.q[:NUM_MOTORS].tolist()
+    dq_des_all = cmd.dq[:NUM_MOTORS].tolist()
+    for name, values in (("q", q_des_all), ("dq", dq_des_all)):
+        if any(map(math.isnan, values)):
+            motors = [motor for motor, value in enumerate(values) if math.isnan(value)]
             raise CommandValueError(f"LowCmd {name} of motors {motors} is NaN")
-    # Plain floats, motor by motor: two dozen numpy calls on (12,) arrays cost more than the
-    # loop, and each element goes through the same operations (a disabled term is numpy's
-    # 0.0 * 0.0; the clip's min/max give numpy's minimum/maximum, NaN included).
     law, ctrl, kd_implicit = [], [], []
-    for mode, q_des, dq_des, tau, kp, kd, q_m, dq_m, limit in zip(
-        cmd.mode[:NUM_MOTORS].tolist(), cmd.q[:NUM_MOTORS].tolist(),
-        cmd.dq[:NUM_MOTORS].tolist(), cmd.tau[:NUM_MOTORS].tolist(),
-        cmd.kp[:NUM_MOTORS].tolist(), cmd.kd[:NUM_MOTORS].tolist(), q.tolist(), dq.tolist(),
-        torque_limit_nm.tolist(), strict=True,
+    for mode, q_des, dq_des, tau, kp, kd, q_m, dq_m, bound in zip(
+        cmd.mode[:NUM_MOTORS].tolist(), q_des_all, dq_des_all, cmd.tau[:NUM_MOTORS].tolist(),
+        cmd.kp[:NUM_MOTORS].tolist(), cmd.kd[:NUM_MOTORS].tolist(), q, dq, bounds_nm,
+        strict=True,
     ):
         servo = mode == MODE_SERVO
         position = kp * (q_des - q_m) if servo and abs(q_des) < POS_STOP_F else 0.0
@@ -203,13 +218,11 @@ def motor_targets(
         kd = kd if velocity_on else 0.0
         value = (tau if servo else 0.0) + position + (kd * (dq_des - dq_m) if velocity_on else 0.0)
         implicit = kd if kd > 0.0 or math.isnan(kd) else 0.0  # np.maximum(kd, 0.0): -0.0 -> 0.0
-        bound = LAW_CLIP_FACTOR * limit
         clipped = value if -bound <= value <= bound else min(max(value, -bound), bound)
         law.append(value)
         ctrl.append(clipped + implicit * dq_m)
         kd_implicit.append(implicit)
-    return MotorTargets(law_nm=np.array(law), ctrl_nm=np.array(ctrl),
-                        kd_implicit=np.array(kd_implicit))
+    return law, ctrl, kd_implicit
 
 
 def rotation_matrix(quaternion_wxyz: np.ndarray) -> np.ndarray:
@@ -316,6 +329,7 @@ class SimCore:
         self._qpos = _as_index(sim.qpos_adr_sdk)
         self._dof = _as_index(sim.dof_adr_sdk)
         self._torque_limit_nm = np.asarray(sim.torque_limit_nm_sdk)
+        self._law_bounds_nm = [LAW_CLIP_FACTOR * limit for limit in self._torque_limit_nm.tolist()]
         _use_motor_driver_law(self.model, np.asarray(sim.actuator_id_sdk), self._torque_limit_nm)
         self._motor_temperature_c = np.full(NUM_MOTOR_SLOTS, SIM_TEMPERATURE_C, dtype=np.int8)
         self._zero_ddq = np.zeros(NUM_MOTOR_SLOTS, dtype=np.int16)
@@ -383,12 +397,11 @@ class SimCore:
         if self.fault is not None:
             raise SimulationFaultError(self.fault)
         model, data = self.model, self.data
-        targets = motor_targets(
-            cmd, data.qpos[self._qpos], data.qvel[self._dof], self._torque_limit_nm
-        )
-        self.last_law_nm = targets.law_nm
-        model.actuator_biasprm[self._actuators, 2] = -targets.kd_implicit
-        data.ctrl[self._actuators] = targets.ctrl_nm
+        law, ctrl, kd_implicit = _motor_law(cmd, data.qpos[self._qpos].tolist(),
+                                            data.qvel[self._dof].tolist(), self._law_bounds_nm)
+        self.last_law_nm = np.array(law)
+        model.actuator_biasprm[self._actuators, 2] = [-kd for kd in kd_implicit]
+        data.ctrl[self._actuators] = ctrl
         time_before_s = data.time
         imu_rotation = data.site_xmat[self.sim.imu_site_id].tolist()  # (9,) R, row-major
         imu_velocity_before = self._imu_site_linear_velocity()
@@ -401,25 +414,27 @@ class SimCore:
         tau_est = np.zeros(NUM_MOTOR_SLOTS)
         tau_est[:NUM_MOTORS] = data.actuator_force[self._actuators]
         mujoco.mj_step1(model, data)
-        timestep_s = model.opt.timestep
+        opt = model.opt
+        timestep_s = opt.timestep
         # R^T (a - g) in plain floats, a = (v(t + dt) - v(t)) / dt (the same operations as
         # the numpy expression, without its calls on 3-vectors)
-        specific_force = [
-            (after - before) / timestep_s - gravity
-            for after, before, gravity in zip(self._imu_site_linear_velocity(),
-                                              imu_velocity_before, model.opt.gravity.tolist(),
-                                              strict=True)
-        ]
-        fx, fy, fz = specific_force
-        accelerometer = [imu_rotation[j] * fx + imu_rotation[3 + j] * fy
-                         + imu_rotation[6 + j] * fz for j in range(3)]
+        gx, gy, gz = opt.gravity.tolist()
+        (ax, ay, az), (bx, by, bz) = self._imu_site_linear_velocity(), imu_velocity_before
+        fx = (ax - bx) / timestep_s - gx
+        fy = (ay - by) / timestep_s - gy
+        fz = (az - bz) / timestep_s - gz
+        r = imu_rotation
+        accelerometer = [r[0] * fx + r[3] * fy + r[6] * fz, r[1] * fx + r[4] * fy + r[7] * fz,
+                         r[2] * fx + r[5] * fy + r[8] * fz]
         if data.time <= time_before_s or data.warning.number.tobytes() != self._warnings_seen_bytes:
             self._check_health(time_before_s, when="a step")
-        if not all(map(math.isfinite, [*data.sensordata.tolist(), *accelerometer,
-                                       *foot_force_n.tolist()])):
+        sensors = data.sensordata.tolist()
+        # one sum is finite exactly when every term is (short of an overflow past 1e308, a
+        # broken state anyway): one test instead of one per value
+        if not math.isfinite(sum(sensors) + sum(accelerometer) + sum(foot_force_n.tolist())):
             self._fail("a step produced a non-finite sensor reading")
         self.steps += 1
-        return self._low_state(cmd, tau_est, np.array(accelerometer), foot_force_n)
+        return self._low_state(cmd, tau_est, np.array(accelerometer), foot_force_n, sensors)
 
     def _imu_site_linear_velocity(self) -> list[float]:
         """The IMU site's linear velocity (3,) in the world, from the last velocity stage."""
@@ -461,19 +476,24 @@ class SimCore:
         tau_est: np.ndarray,
         accelerometer: np.ndarray,
         foot_force_n: np.ndarray,
+        sensors: list[float],
     ) -> LowState:
-        """Return the LowState after a step; ``tau_est`` (20,) and the arrays become its own."""
+        """Return the LowState after a step; ``tau_est`` (20,) and the arrays become its own.
+
+        ``sensors``: the model's sensor data after the step, as floats (the IMU's are read
+        from it).
+        """
         data = self.data
         q = np.zeros(NUM_MOTOR_SLOTS)
         dq = np.zeros(NUM_MOTOR_SLOTS)
         q[:NUM_MOTORS] = data.qpos[self._qpos]
         dq[:NUM_MOTORS] = data.qvel[self._dof]
-        quaternion = data.sensordata[self._quat].copy()
+        quaternion = sensors[self._quat]
         return LowState(
-            imu_quaternion=quaternion,
-            imu_gyroscope=data.sensordata[self._gyro].copy(),
+            imu_quaternion=np.array(quaternion),
+            imu_gyroscope=np.array(sensors[self._gyro]),
             imu_accelerometer=accelerometer,
-            imu_rpy=rpy_from_quaternion(quaternion.tolist()),
+            imu_rpy=rpy_from_quaternion(quaternion),
             imu_temperature=SIM_TEMPERATURE_C,
             mode=np.array(cmd.mode, dtype=np.uint8),
             q=q,
@@ -497,6 +517,11 @@ class SimCore:
         """
         root_q = self.sim.root_qpos_adr
         return self.data.qpos[root_q : root_q + 7].tolist()
+
+    def trunk_linear_velocity(self) -> list[float]:
+        """Return the trunk origin's true velocity ``[vx, vy, vz]`` now (world frame; m/s)."""
+        root_v = self.sim.root_dof_adr
+        return self.data.qvel[root_v : root_v + 3].tolist()
 
     def ground_truth(self) -> GroundTruth:
         """Return the trunk's true pose and twist now (world frame)."""
