@@ -41,7 +41,7 @@ from a1_jump_bringup.run_report import (
 from a1_robot import interfaces
 from a1_robot.config_paths import config_dir
 from a1_robot.course import Course
-from a1_robot.orientation import rpy_from_quaternion
+from a1_robot.orientation import pitch_from_quaternion, yaw_from_quaternion
 from a1_robot.param_schema import load_param_file
 from a1_robot.planar_model import PlanarModel
 from a1_robot.robot_config import RobotConfig, load_robot_config
@@ -269,7 +269,7 @@ class LockstepHarness:
         self.judge = RunJudge(self.sim, self.core)
         self.trace: list[tuple[float, np.ndarray]] = []
         """(time, the controller's q (world)) every 10 ms, for plots."""
-        self._state_errors: list[np.ndarray] = []
+        self._state_errors: list[list[float]] = []
         self._touchdown_z_errors: list[float] = []
         self._last_serial = -1
 
@@ -388,20 +388,22 @@ class LockstepHarness:
         if tracker.phase == "jumping":
             self._state_errors.append(self._truth_error(state))
         if tracker.serial > 0 and tracker.serial != self._last_serial:
-            self._touchdown_z_errors.append(
-                float(state.q[1] - self.core.ground_truth().position_m[2]))
+            self._touchdown_z_errors.append(float(state.q[1] - self.core.trunk_pose()[2]))
         self._last_serial = max(self._last_serial, tracker.serial)
 
-    def _truth_error(self, state: PlanarState) -> np.ndarray:
-        """Return the state minus the truth, :data:`STATE_ERROR_CHANNELS`."""
-        truth = self.core.ground_truth()
-        _, pitch, yaw = rpy_from_quaternion(truth.quaternion_wxyz)
-        yaw_error = 0.0 if state.lateral is None else state.lateral.yaw_rad - yaw
-        return np.array([
-            state.q[0] - truth.position_m[0], state.q[1] - truth.position_m[2],
-            state.q[2] - pitch, state.v[0] - truth.linear_velocity_mps[0],
-            state.v[1] - truth.linear_velocity_mps[2], yaw_error,
-        ])
+    def _truth_error(self, state: PlanarState) -> list[float]:
+        """Return the state minus the truth, :data:`STATE_ERROR_CHANNELS`.
+
+        Plain floats from the trunk's pose and velocity (every jumping tick: no
+        :meth:`SimCore.ground_truth` object, no numpy call per channel).
+        """
+        x, _, z, *quaternion = self.core.trunk_pose()
+        vx, _, vz = self.core.trunk_linear_velocity()
+        q, v = state.q.tolist(), state.v.tolist()
+        yaw_error = (0.0 if state.lateral is None
+                     else state.lateral.yaw_rad - yaw_from_quaternion(quaternion))
+        return [q[0] - x, q[1] - z, q[2] - pitch_from_quaternion(quaternion), v[0] - vx,
+                v[1] - vz, yaw_error]
 
     def _state_error_stats(self) -> StateErrorStats | None:
         if not self._state_errors:

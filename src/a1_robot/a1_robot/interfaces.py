@@ -101,6 +101,14 @@ class ArrayLayout:
         """Number of channels."""
         return len(self.channels)
 
+    @property
+    def label(self) -> str:
+        """The ``dim[0].label`` of a one-sample message of this layout (built once)."""
+        label = _LABELS.get(self.channels)
+        if label is None:
+            label = _LABELS[self.channels] = f"{_CHANNEL_PREFIX}{','.join(self.channels)}"
+        return label
+
     def index(self, channel: str) -> int:
         """Return the position of ``channel``; raises ``KeyError`` naming the layout."""
         try:
@@ -179,6 +187,9 @@ unknown to the controllers); ``tau`` per motor; ``f`` per leg pair; contacts 0.0
 JUMP_REFERENCE_SAMPLE_LABEL = "sample"
 _HEADER_PREFIX = "header:"
 _CHANNEL_PREFIX = "channel:"
+_LABELS: dict[tuple[str, ...], str] = {}
+""":attr:`ArrayLayout.label` by channels: encoding and decoding run per message, at 1 kHz in
+the lockstep harness, and the join of a layout's names costs more than the rest."""
 
 
 class ArrayLayoutError(ValueError):
@@ -386,8 +397,7 @@ def encode_channels(layout: ArrayLayout, values: np.ndarray) -> tuple[list[Multi
     data = np.asarray(values, dtype=np.float64)
     if data.shape != (layout.size,):
         raise ArrayLayoutError(f"values must be ({layout.size},), got {data.shape}")
-    label = f"{_CHANNEL_PREFIX}{','.join(layout.channels)}"
-    return [MultiArrayDim(label, layout.size, layout.size)], 0, data
+    return [MultiArrayDim(layout.label, layout.size, layout.size)], 0, data
 
 
 def decode_channels(
@@ -399,7 +409,7 @@ def decode_channels(
         ArrayLayoutError: labels, sizes, offset or length not ``layout``'s.
     """
     values = np.asarray(data, dtype=np.float64)
-    if len(dims) != 1 or dims[0].label != f"{_CHANNEL_PREFIX}{','.join(layout.channels)}":
+    if len(dims) != 1 or dims[0].label != layout.label:
         raise ArrayLayoutError(
             f"labels {[d.label for d in dims]} are not the layout {layout.channels}")
     if data_offset != 0 or values.shape != (layout.size,) or dims[0].size != layout.size:
@@ -446,7 +456,7 @@ class TrackerState:
             -1.0 if self.takeoff_time_s is None else self.takeoff_time_s, self.support_z_m,
             float(self.mpc_active), float(self.contact_front), float(self.contact_rear),
         ]
-        return np.concatenate((np.array(head, dtype=np.float64), self.q, self.v))
+        return np.array(head + self.q.tolist() + self.v.tolist(), dtype=np.float64)
 
     @classmethod
     def from_array(cls, values: np.ndarray) -> TrackerState:
@@ -456,22 +466,24 @@ class TrackerState:
             ArrayLayoutError: wrong length, a non-finite value, or an index that names no
                 mode, phase or kind.
         """
-        v = np.asarray(values, dtype=np.float64)
-        if v.shape != (TRACKER_STATE_LAYOUT.size,) or not np.all(np.isfinite(v)):
+        array = np.asarray(values, dtype=np.float64)
+        # the scalars as plain floats: one conversion, then no numpy call per field
+        v = array.tolist() if array.shape == (TRACKER_STATE_LAYOUT.size,) else None
+        if v is None or not all(map(math.isfinite, v)):
             raise ArrayLayoutError(
                 f"tracker state must be {TRACKER_STATE_LAYOUT.size} finite values, got "
-                f"{v.shape}")
+                f"{array.shape}")
         head = 16
         return cls(
-            stamp_s=float(v[0]), loop_mode=_named(LOOP_MODES, v[1], "loop_mode"),
-            state_valid=bool(v[2] > 0.5), phase=_named(TRACKER_PHASES, v[3], "phase"),
+            stamp_s=v[0], loop_mode=_named(LOOP_MODES, v[1], "loop_mode"),
+            state_valid=v[2] > 0.5, phase=_named(TRACKER_PHASES, v[3], "phase"),
             segments_received=int(v[4]), pending_segments=int(v[5]), serial=int(v[6]),
             jump_index=int(v[7]), kind=_named(JUMP_REFERENCE_KINDS, v[8], "kind"),
-            nominal_start_s=float(v[9]), time_in_segment_s=float(v[10]),
-            takeoff_time_s=None if v[11] < 0.0 else float(v[11]), support_z_m=float(v[12]),
-            mpc_active=bool(v[13] > 0.5), contact_front=bool(v[14] > 0.5),
-            contact_rear=bool(v[15] > 0.5), q=v[head:head + 7].copy(),
-            v=v[head + 7:head + 14].copy(),
+            nominal_start_s=v[9], time_in_segment_s=v[10],
+            takeoff_time_s=None if v[11] < 0.0 else v[11], support_z_m=v[12],
+            mpc_active=v[13] > 0.5, contact_front=v[14] > 0.5,
+            contact_rear=v[15] > 0.5, q=array[head:head + 7].copy(),
+            v=array[head + 7:head + 14].copy(),
         )
 
 
