@@ -45,13 +45,19 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from a1_robot.interfaces import LOOP_MODES, TrackerState
-from a1_robot.joint_order import NUM_MOTORS
+from a1_robot.joint_order import LEGS_SDK, NUM_MOTORS
 from a1_robot.lowlevel import LowCmd, LowState
 from a1_robot.robot_config import RobotConfig
 from a1_robot.static_stance import static_stance
 from joint_pd_bridge.estimated_state import expected_pair_contact
 from joint_pd_bridge.jump_controller import ControlOutput, JumpController, TorqueCorrection
-from joint_pd_bridge.planar_state import PlanarState, PlanarStateSource, StateError
+from joint_pd_bridge.planar_state import (
+    FRONT_LEGS_SDK,
+    REAR_LEGS_SDK,
+    PlanarState,
+    PlanarStateSource,
+    StateError,
+)
 from joint_pd_bridge.safety import (
     PositionProtect,
     PowerProtect,
@@ -523,7 +529,9 @@ class ControlLoop:
         valid = state is not None
         q = state.q if valid else np.zeros(7)
         v = state.v if valid else np.zeros(7)
-        contact = state.pair_contact_any if valid else np.zeros(2, dtype=bool)
+        # PlanarState.pair_contact_any, without its array: a foot of each pair down
+        feet = state.foot_contact.tolist() if valid else [False] * len(LEGS_SDK)
+        contact = (any([feet[i] for i in FRONT_LEGS_SDK]), any([feet[i] for i in REAR_LEGS_SDK]))
         mpc_active = bool(valid and control is not None and control.fault is None and jumping
                           and self.controller.mpc_input(now_s, state) is not None)
         return TrackerState(

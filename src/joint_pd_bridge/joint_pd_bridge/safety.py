@@ -67,6 +67,21 @@ def low_state_is_finite(state: LowState) -> bool:
     return math.isfinite(total)
 
 
+def _numpy_sum(values: list[float]) -> float:
+    """``np.sum`` of a list of up to 15 floats, in plain floats and in numpy's order.
+
+    numpy sums 8 or more values pairwise over eight partial sums (the first eight values here),
+    then adds the rest in turn: the same order gives the same rounding, without the calls.
+    """
+    if not 8 <= len(values) < 16:
+        return float(np.sum(values))
+    v = values
+    total = ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7]))
+    for value in v[8:]:
+        total += value
+    return total
+
+
 def joint_limits_sdk() -> tuple[np.ndarray, np.ndarray]:
     """Return ``(lower, upper)`` (12,) rad of the URDF's joints in SDK motor order."""
     limits = urdf_joint_limits()
@@ -90,6 +105,7 @@ class PositionProtect:
         lower, upper = joint_limits_sdk()
         self._lower = lower + self.margin_rad
         self._upper = upper - self.margin_rad
+        self._bounds = list(zip(self._lower.tolist(), self._upper.tolist(), strict=True))
 
     def reset(self) -> None:
         """Disarm (a new stand-up starts from wherever the robot lies)."""
@@ -97,14 +113,15 @@ class PositionProtect:
 
     def check(self, state: LowState) -> str | None:
         """Return why the measured pose trips the protection, or ``None``."""
-        q = state.q[:NUM_MOTORS]
-        outside = ~((q >= self._lower) & (q <= self._upper))  # NaN is outside
+        q = state.q[:NUM_MOTORS].tolist()  # plain floats: a dozen comparisons, no numpy call
+        outside = [not lower <= value <= upper  # NaN is outside
+                   for value, (lower, upper) in zip(q, self._bounds, strict=True)]
         if not self.armed:
-            self.armed = not outside.any()
+            self.armed = not any(outside)
             return None
-        if not outside.any():
+        if not any(outside):
             return None
-        motor = int(np.flatnonzero(outside)[0])
+        motor = outside.index(True)
         return (f"position protection: {SDK_JOINT_NAMES[motor]} at {q[motor]:+.3f} rad, outside "
                 f"[{self._lower[motor]:+.3f}, {self._upper[motor]:+.3f}] rad")
 
@@ -128,7 +145,8 @@ class PowerProtect:
 
     def check(self, state: LowState) -> str | None:
         """Return why the measured power trips the protection, or ``None``."""
-        power_w = float(np.abs(state.tau_est[:NUM_MOTORS] * state.dq[:NUM_MOTORS]).sum())
+        power_w = _numpy_sum([abs(tau * dq) for tau, dq in zip(
+            state.tau_est[:NUM_MOTORS].tolist(), state.dq[:NUM_MOTORS].tolist(), strict=True)])
         if not power_w <= self.limit_w:  # NaN counts as over
             self.count += 1
         elif self.count > 0:
