@@ -8,9 +8,11 @@ period; then each jump's landings against the headless harness's on the same cou
 (issue 7): period p99 within 1000 +- 100 us, compute p99 <= 250 us, real-time factor >= 0.95.
 
 Part 2 measures, in one process on the same course (the headless harness), what one tick of
-each process costs: pd_node's loop tick (state estimator + jump controller + safety), the
-simulator's step (``SimCore.step``: the motor model and MuJoCo) and its judge, each against one
-bare ``mj_step`` of the same model: ratios that hold across machines.
+each process costs: pd_node's loop tick (and in it the state source, safety, the jump
+controller, the tracker state), the simulator's step (``SimCore.step``: the motor model and
+MuJoCo), its judge, and the harness's own plumbing (the planner's releases, the MPC, the state
+record), each against one bare ``mj_step`` of the same model timed interleaved with the run:
+ratios that hold across machines (issue 8's target: the whole tick <= 3).
 
     .venv/bin/python benchmarks/bench_graph.py [--course case1] [--state estimator]
         [--skip-graph] [--skip-ticks]
@@ -54,17 +56,30 @@ def _us(values: list[float]) -> tuple[float, float]:
     return float(p50), float(p99)
 
 
-def bare_mj_step_us(course_name: str, steps: int = 3000) -> float:
-    """Median wall time of one bare ``mj_step`` of the course's model (robot standing)."""
-    sim = build_sim_model(load_course(resolve_course_path(course_name)))
-    data = mujoco.MjData(sim.model)
-    mujoco.mj_forward(sim.model, data)
-    times = []
-    for _ in range(steps):
+class InterleavedMjStep:
+    """One bare ``mj_step`` of the same model before every harness tick, timed.
+
+    The scale of the ratios, measured interleaved with what it scales: on a shared machine the
+    speed drifts by 2x within a minute, and a reference timed before or after the run does not
+    see the same machine. Its own data starts standing (motors off) and restarts so every
+    ``restart_steps``.
+    """
+
+    def __init__(self, course_name: str, restart_steps: int = 3000) -> None:
+        self.sim = build_sim_model(load_course(resolve_course_path(course_name)))
+        self.standing = mujoco.MjData(self.sim.model)
+        mujoco.mj_forward(self.sim.model, self.standing)
+        self.data = mujoco.MjData(self.sim.model)
+        self.restart_steps = restart_steps
+        self.times_s: list[float] = []
+
+    def step(self) -> None:
+        """Take one timed bare step."""
+        if len(self.times_s) % self.restart_steps == 0:
+            mujoco.mj_copyData(self.data, self.sim.model, self.standing)
         start = time.perf_counter()
-        mujoco.mj_step(sim.model, data)
-        times.append(time.perf_counter() - start)
-    return float(np.median(times) * 1e6)
+        mujoco.mj_step(self.sim.model, self.data)
+        self.times_s.append(time.perf_counter() - start)
 
 
 def graph_figures(course_name: str, state: str) -> None:
@@ -99,33 +114,71 @@ def graph_figures(course_name: str, state: str) -> None:
         print(f"  mpc_node solve p50 {mpc['p50']:.2f} ms  p99 {mpc['p99']:.2f} ms")
 
 
+TICK_PARTS = (
+    # (label, owner attribute path, method); indented labels are inside the one above
+    ("pd_node loop tick", "loop", "tick"),
+    ("  state source read", "loop.state_source", "read"),
+    ("  safety checks", "loop", "_check_safety"),
+    ("  controller observe", "controller", "observe"),
+    ("  controller command", "controller", "command"),
+    ("  tracker state", "loop", "_tracker_state"),
+    ("SimCore.step", "core", "step"),
+    ("RunJudge.after_step", "judge", "after_step"),
+    ("planner release", "", "_release"),
+    ("MPC step", "", "_solve"),
+    ("state record", "", "_record_state"),
+)
+
+
 def tick_figures(course_name: str, state: str) -> None:
-    """Time one tick of each process's core in the headless harness; print ratios."""
+    """Time one tick of each process's core in the headless harness; print ratios.
+
+    Each part's figure is its mean cost per harness tick in bare ``mj_step`` calls of the same
+    model, the bare step timed interleaved with the run (:class:`InterleavedMjStep`); the three
+    processes' rows also give the p50 per call. The issue's target: the whole tick <= 3.
+    """
     course = load_course(resolve_course_path(course_name))
     library = GaitLibrary.load(data_dir("gaits", "jump_planner", "*.npz"))
     settings = dataclasses.replace(
         HarnessSettings.from_config(use_mpc=True, state_source=state),
         start_delay_s=0.1)
     harness = LockstepHarness(course, settings, library)
-    loop_times: list[float] = []
-    step_times: list[float] = []
-    judge_times: list[float] = []
-    _timed(harness.loop, "tick", loop_times)
-    _timed(harness.core, "step", step_times)
-    _timed(harness.judge, "after_step", judge_times)
+    times: dict[str, list[float]] = {}
+    for label, path, name in TICK_PARTS:
+        owner = harness
+        for attribute in filter(None, path.split(".")):
+            owner = getattr(owner, attribute)
+        times[label] = []
+        _timed(owner, name, times[label])
+    reference = InterleavedMjStep(course_name)
+    timed_tick = harness.loop.tick
+
+    def tick(*args: object, **kwargs: object) -> object:
+        reference.step()
+        return timed_tick(*args, **kwargs)
+
+    harness.loop.tick = tick
     start = time.perf_counter()
     result = harness.run()
-    wall = time.perf_counter() - start
-    bare = bare_mj_step_us(course_name)
+    wall = time.perf_counter() - start - sum(reference.times_s)
+    bare_s = float(np.median(reference.times_s))
+    ticks = max(len(times["pd_node loop tick"]), 1)
     print(f"headless {course_name} ({state}): {result.sim_time_s:.2f} s simulated in {wall:.2f} s "
-          f"(real-time factor {result.sim_time_s / wall:.2f}); one bare mj_step {bare:.0f} us")
-    for name, times in (("pd_node loop tick", loop_times), ("SimCore.step", step_times),
-                        ("RunJudge.after_step", judge_times)):
-        p50, p99 = _us(times)
-        print(f"  {name:20s} p50 {p50:6.0f} us  p99 {p99:6.0f} us  = {p50 / bare:5.1f} bare "
-              f"mj_steps, {p50 / PERIOD_US:.2f} of the 1 ms period")
-    per_tick = wall / max(len(loop_times), 1) * 1e6
-    print(f"  whole harness tick {per_tick:6.0f} us = {per_tick / bare:.1f} bare mj_steps")
+          f"(real-time factor {result.sim_time_s / wall:.2f}); one bare mj_step "
+          f"{bare_s * 1e6:.0f} us (p50, interleaved)")
+    print("  per harness tick, mean, in bare mj_steps:")
+    for label, _, _ in TICK_PARTS:
+        values = times[label]
+        line = f"    {label:22s} {sum(values) / ticks / bare_s:5.2f}"
+        if not label.startswith(" ") and values:
+            p50, p99 = _us(values)
+            line += (f"   (p50 {p50:5.0f} us = {p50 / (bare_s * 1e6):4.1f} mj_steps, p99 "
+                     f"{p99:5.0f} us; p50 {p50 / PERIOD_US:.2f} of the 1 ms period)")
+        print(line)
+    outer = sum(sum(times[label]) for label, _, _ in TICK_PARTS if not label.startswith(" "))
+    print(f"    {'rest of the harness':22s} {(wall - outer) / ticks / bare_s:5.2f}")
+    print(f"  whole harness tick     {wall / ticks / bare_s:5.2f} bare mj_steps "
+          f"({wall / ticks * 1e6:.0f} us; target <= 3)")
 
 
 def main() -> int:
