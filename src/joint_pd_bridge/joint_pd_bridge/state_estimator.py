@@ -354,6 +354,11 @@ def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return _lapack_solve(a, b, signature="dd->d")
 
 
+_dot = np.dot
+"""``np.dot`` for the filter's products, not ``@``: the same BLAS call on these 2-D and 1-D
+float64 arrays, the same numbers, at half the overhead of the matmul ufunc on 8 x 8."""
+
+
 def _std(variance: float) -> float:
     """``np.sqrt(np.maximum(variance, 0.0))`` of one float (numpy's maximum makes -0.0 0.0)."""
     return math.sqrt(variance) if variance > 0.0 or math.isnan(variance) else 0.0
@@ -579,9 +584,9 @@ class StateEstimator:
         noise = self.settings.external_position_noise_m ** 2
         innovation_cov = p[_POS, _POS] + noise * np.eye(2)
         gain_t = _solve(innovation_cov, p[_POS, :])  # K^T = S^-1 H P
-        correction = innovation @ gain_t
+        correction = _dot(innovation, gain_t)
         self._x = self._x + correction
-        self._p = p - p[_POS, :].T @ gain_t
+        self._p = p - _dot(p[_POS, :].T, gain_t)
         self._p = (self._p + self._p.T) * 0.5
         dx, dz = float(correction[0]), float(correction[1])
         self._history = deque((t, x + dx, z + dz) for t, x, z in self._history)
@@ -788,7 +793,7 @@ class StateEstimator:
         px, pz, vx, vz, *footholds = x.tolist()
         x = np.array([px + (vx * dt_s + ax * half_dt2), pz + (vz * dt_s + az * half_dt2),
                       vx + ax * dt_s, vz + az * dt_s, *footholds])
-        return x, f @ p @ f_t + q
+        return x, _dot(_dot(f, p), f_t) + q
 
     def _noise_scale(self, expected: tuple[bool, bool] | None, leg: int) -> float:
         if expected is not None and not expected[leg]:
@@ -870,12 +875,12 @@ class StateEstimator:
             noise = self._measurement_noise(used, unexpected)
         measured = r + [-c for c in r_dot]
         y = np.array([measured[i] for i in rows])
-        hp = h @ p
-        innovation_cov = hp @ h.T
+        hp = _dot(h, p)
+        innovation_cov = _dot(hp, h.T)
         innovation_cov += noise
         gain_t = _solve(innovation_cov, hp)  # K^T = S^-1 H P (S, P symmetric)
-        x = x + (y - h @ x) @ gain_t
-        p = p - hp.T @ gain_t
+        x = x + _dot(y - _dot(h, x), gain_t)
+        p = p - _dot(hp.T, gain_t)
         return x, (p + p.T) * 0.5
 
     def _measurement_noise(
