@@ -3,9 +3,11 @@
 Run: ``.venv/bin/python benchmarks/bench_control_tick.py [--state estimator|ground-truth]
 [--jumps N]``. Runs the first ``N`` jumps of Case I in the in-process harness (PD + MPC) and
 times every :meth:`ControlLoop.tick` (state source, safety, jump controller, tracker state) and
-every :meth:`SimCore.step` (motor law, MuJoCo step, LowState), then as many bare
-``mujoco.mj_step`` of the same model for scale. Prints p50 / p99 per call in microseconds.
-Exit status 1 if the tick's median exceeds :data:`TARGET_US` (the 1 kHz loop's budget share).
+every :meth:`SimCore.step` (motor law, MuJoCo step, LowState), and for scale one bare
+``mujoco.mj_step`` of the same model before every tick (interleaved, so that it sees the same
+machine: a shared one drifts). Prints p50 / p99 per call in microseconds and each p50 in bare
+mj_steps. Exit status 1 if the tick's median exceeds :data:`TARGET_US` (the 1 kHz loop's budget
+share).
 """
 
 from __future__ import annotations
@@ -15,8 +17,8 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-import mujoco
 import numpy as np
+from bench_graph import InterleavedMjStep
 
 from a1_jump_bringup.harness import STATE_SOURCES, HarnessSettings, LockstepHarness
 from a1_jump_bringup.harness_cli import course_variant
@@ -25,7 +27,6 @@ from jump_planner.gait_library import GaitLibrary
 
 GAITS_DIR = Path(__file__).resolve().parents[1] / "gaits"
 TARGET_US = 250.0
-BARE_STEPS = 3000
 
 
 def _timed(function: Callable, times_s: list[float]) -> Callable:
@@ -38,10 +39,10 @@ def _timed(function: Callable, times_s: list[float]) -> Callable:
     return wrapper
 
 
-def _row(name: str, times_s: list[float]) -> str:
+def _row(name: str, times_s: list[float], bare_s: float) -> str:
     us = np.array(times_s) * 1e6
     return (f"  {name:12s} p50 {np.median(us):7.1f}  p99 {np.percentile(us, 99):7.1f}  "
-            f"({us.size} calls)")
+            f"({us.size} calls)  p50 = {np.median(us) / (bare_s * 1e6):5.2f} bare mj_steps")
 
 
 def main() -> int:
@@ -55,19 +56,21 @@ def main() -> int:
     harness = LockstepHarness(course, settings, GaitLibrary.load(GAITS_DIR))
     tick_s: list[float] = []
     step_s: list[float] = []
-    harness.loop.tick = _timed(harness.loop.tick, tick_s)
+    reference = InterleavedMjStep("case1")
+    timed_tick = _timed(harness.loop.tick, tick_s)
+
+    def tick(*tick_args: object, **kwargs: object) -> object:
+        reference.step()
+        return timed_tick(*tick_args, **kwargs)
+
+    harness.loop.tick = tick
     harness.core.step = _timed(harness.core.step, step_s)
     harness.run()
-    model, data = harness.core.model, harness.core.data
-    bare_s: list[float] = []
-    for _ in range(BARE_STEPS):
-        start = time.perf_counter()
-        mujoco.mj_step(model, data)
-        bare_s.append(time.perf_counter() - start)
+    bare_s = float(np.median(reference.times_s))
     print(f"Case I, first {args.jumps} jumps, state {args.state}, microseconds per call:")
-    print(_row("loop.tick", tick_s))
-    print(_row("core.step", step_s))
-    print(_row("mj_step", bare_s))
+    print(_row("loop.tick", tick_s, bare_s))
+    print(_row("core.step", step_s, bare_s))
+    print(_row("mj_step", reference.times_s, bare_s))
     median_us = float(np.median(tick_s)) * 1e6
     verdict = "OK" if median_us < TARGET_US else "TOO SLOW"
     print(f"target: loop.tick median < {TARGET_US:.0f} us -> {verdict}")

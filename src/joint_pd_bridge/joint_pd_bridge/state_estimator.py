@@ -359,14 +359,21 @@ _dot = np.dot
 float64 arrays, the same numbers, at half the overhead of the matmul ufunc on 8 x 8."""
 
 
+def _pitch_and_rate(quat: Quaternion, gyro: tuple[float, ...]) -> tuple[float, float]:
+    """Return :func:`pitch_from_quaternion` and :func:`pitch_rate_from_gyroscope` of floats.
+
+    The same formulas on the tuple the update already holds, without the per-call conversions
+    of the general functions (the same numbers).
+    """
+    w, x, y, z = quat
+    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
+    return pitch, math.cos(roll) * gyro[1] - math.sin(roll) * gyro[2]
+
+
 def _std(variance: float) -> float:
     """``np.sqrt(np.maximum(variance, 0.0))`` of one float (numpy's maximum makes -0.0 0.0)."""
     return math.sqrt(variance) if variance > 0.0 or math.isnan(variance) else 0.0
-
-
-def _shape(value: object) -> tuple[int, ...]:
-    """``np.shape``, without its dispatch for the ndarrays a decoded LowState holds."""
-    return value.shape if type(value) is np.ndarray else np.shape(value)
 
 
 def _sdk_motor(planar_joint: str, side: int) -> int:
@@ -515,8 +522,7 @@ class StateEstimator:
         gyro = tuple(values[_B_GYRO])
         heading_inv = self._heading_inv if self._initialized else _heading_inverse(quat_raw)
         quat = _multiply(heading_inv, quat_raw)
-        pitch = pitch_from_quaternion(quat)
-        pitch_rate = pitch_rate_from_gyroscope(quat, gyro)
+        pitch, pitch_rate = _pitch_and_rate(quat, gyro)
         kinematics = self._kinematics(pitch, joints, pitch_rate, joint_rates)
         if kinematics is None:
             return self._reject(UpdateStatus.DIVERGED, None)
@@ -598,7 +604,7 @@ class StateEstimator:
         if not self._initialized:
             return
         history = self._history
-        history.append((self._time_s, float(self._x[0]), float(self._x[1])))
+        history.append((self._time_s, self._x.item(0), self._x.item(1)))
         oldest = self._time_s - self.settings.external_pose_max_age_s
         while history and history[0][0] < oldest:
             history.popleft()
@@ -655,11 +661,16 @@ class StateEstimator:
         none: list[float] = []
         try:
             # exact sizes first: the copies below would broadcast a single value to every slot
-            if (_shape(state.imu_quaternion) != (4,) or _shape(state.imu_gyroscope) != (3,)
-                    or _shape(state.imu_accelerometer) != (3,)
-                    or _shape(state.foot_force) != (NUM_LEGS,)
-                    or len(_shape(state.q)) != 1 or len(state.q) < NUM_MOTORS
-                    or len(_shape(state.dq)) != 1 or len(state.dq) < NUM_MOTORS):
+            fields = (state.imu_quaternion, state.imu_gyroscope, state.imu_accelerometer,
+                      state.foot_force, state.q, state.dq)
+            quat_shape, gyro_shape, acc_shape, force_shape, q_shape, dq_shape = (
+                [field.shape for field in fields]
+                if all([type(field) is np.ndarray for field in fields])
+                else [np.shape(field) for field in fields])
+            if (quat_shape != (4,) or gyro_shape != (3,) or acc_shape != (3,)
+                    or force_shape != (NUM_LEGS,)
+                    or len(q_shape) != 1 or q_shape[0] < NUM_MOTORS
+                    or len(dq_shape) != 1 or dq_shape[0] < NUM_MOTORS):
                 return UpdateStatus.MALFORMED, unit, 0.0, none
             values = np.concatenate(
                 (state.imu_quaternion, state.imu_gyroscope, state.imu_accelerometer,
