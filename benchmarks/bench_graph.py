@@ -24,6 +24,7 @@ import argparse
 import dataclasses
 import io
 import time
+from collections.abc import Callable
 
 import mujoco
 import numpy as np
@@ -38,17 +39,28 @@ from jump_planner.gait_library import GaitLibrary
 PERIOD_US = 1000.0
 
 
-def _timed(owner: object, name: str, times: list[float]) -> None:
-    """Wrap ``owner.name`` so each call's wall time is appended to ``times``."""
+def _timed(owner: object, name: str, times: list[float],
+           clock: Callable[[], float] = time.perf_counter) -> None:
+    """Wrap ``owner.name`` so each call's time on ``clock`` is appended to ``times``."""
     inner = getattr(owner, name)
 
     def wrapper(*args: object, **kwargs: object) -> object:
-        start = time.perf_counter()
+        start = clock()
         value = inner(*args, **kwargs)
-        times.append(time.perf_counter() - start)
+        times.append(clock() - start)
         return value
 
     setattr(owner, name, wrapper)
+
+
+def _clock_read_s(clock: Callable[[], float], reads: int = 2000) -> float:
+    """Return the median cost [s] of one read of ``clock`` (taken out of the timed calls)."""
+    costs = []
+    for _ in range(reads):
+        start = time.perf_counter()
+        clock()
+        costs.append(time.perf_counter() - start)
+    return float(np.median(costs))
 
 
 def _us(values: list[float]) -> tuple[float, float]:
@@ -134,8 +146,12 @@ def tick_figures(course_name: str, state: str) -> None:
     """Time one tick of each process's core in the headless harness; print ratios.
 
     Each part's figure is its mean cost per harness tick in bare ``mj_step`` calls of the same
-    model, the bare step timed interleaved with the run (:class:`InterleavedMjStep`); the three
-    processes' rows also give the p50 per call. The issue's target: the whole tick <= 3.
+    model, the bare step timed interleaved with the run (:class:`InterleavedMjStep`, its p50).
+    Means are of thread CPU time, less the cost of the clock's own reads (measured; the
+    rest is the whole minus the parts): on a shared machine the scheduler takes the core away
+    for a time slice (4-5 ms here) now and then, which would dominate wall-time means. The
+    top-level rows also give the wall-time p50 per call. The issue's target: the whole tick
+    <= 3.
     """
     course = load_course(resolve_course_path(course_name))
     library = GaitLibrary.load(data_dir("gaits", "jump_planner", "*.npz"))
@@ -149,7 +165,10 @@ def tick_figures(course_name: str, state: str) -> None:
         for attribute in filter(None, path.split(".")):
             owner = getattr(owner, attribute)
         times[label] = []
-        _timed(owner, name, times[label])
+        _timed(owner, name, times[label], time.thread_time)
+        if not label.startswith(" "):
+            times[label + " wall"] = []
+            _timed(owner, name, times[label + " wall"])
     reference = InterleavedMjStep(course_name)
     timed_tick = harness.loop.tick
 
@@ -158,27 +177,41 @@ def tick_figures(course_name: str, state: str) -> None:
         return timed_tick(*args, **kwargs)
 
     harness.loop.tick = tick
-    start = time.perf_counter()
+    start, start_cpu = time.perf_counter(), time.thread_time()
     result = harness.run()
+    end_cpu = time.thread_time()
     wall = time.perf_counter() - start - sum(reference.times_s)
-    bare_s = float(np.median(reference.times_s))
+    read_s = _clock_read_s(time.thread_time)
+    calls = sum(len(times[label]) for label, _, _ in TICK_PARTS)
+    inner_calls = sum(len(times[label]) for label, _, _ in TICK_PARTS if label.startswith(" "))
+    wall_calls = calls - inner_calls
+    # each timed call holds about one read of its own clock, and a loop tick also the two of
+    # each call timed inside it; the whole run holds two per timed call of either clock
     ticks = max(len(times["pd_node loop tick"]), 1)
+    cpu = (end_cpu - start_cpu - sum(reference.times_s)
+           - 2 * read_s * calls - 2 * _clock_read_s(time.perf_counter) * (wall_calls + ticks))
+    corrections = {label: read_s * len(times[label]) for label, _, _ in TICK_PARTS}
+    corrections["pd_node loop tick"] += 2 * read_s * inner_calls
+    bare_s = float(np.median(reference.times_s))
     print(f"headless {course_name} ({state}): {result.sim_time_s:.2f} s simulated in {wall:.2f} s "
-          f"(real-time factor {result.sim_time_s / wall:.2f}); one bare mj_step "
-          f"{bare_s * 1e6:.0f} us (p50, interleaved)")
+          f"(real-time factor {result.sim_time_s / wall:.2f}; {cpu:.2f} s of CPU); one bare "
+          f"mj_step {bare_s * 1e6:.0f} us (p50, interleaved)")
     print("  per harness tick, mean, in bare mj_steps:")
+    outer = 0.0
     for label, _, _ in TICK_PARTS:
         values = times[label]
-        line = f"    {label:22s} {sum(values) / ticks / bare_s:5.2f}"
+        total = sum(values) - corrections[label]
+        if not label.startswith(" "):
+            outer += total
+        line = f"    {label:22s} {total / ticks / bare_s:5.2f}"
         if not label.startswith(" ") and values:
-            p50, p99 = _us(values)
+            p50, p99 = _us(times[label + " wall"])
             line += (f"   (p50 {p50:5.0f} us = {p50 / (bare_s * 1e6):4.1f} mj_steps, p99 "
                      f"{p99:5.0f} us; p50 {p50 / PERIOD_US:.2f} of the 1 ms period)")
         print(line)
-    outer = sum(sum(times[label]) for label, _, _ in TICK_PARTS if not label.startswith(" "))
-    print(f"    {'rest of the harness':22s} {(wall - outer) / ticks / bare_s:5.2f}")
-    print(f"  whole harness tick     {wall / ticks / bare_s:5.2f} bare mj_steps "
-          f"({wall / ticks * 1e6:.0f} us; target <= 3)")
+    print(f"    {'rest of the harness':22s} {(cpu - outer) / ticks / bare_s:5.2f}")
+    print(f"  whole harness tick     {cpu / ticks / bare_s:5.2f} bare mj_steps of CPU time "
+          f"({cpu / ticks * 1e6:.0f} us; wall {wall / ticks / bare_s:.2f}; target <= 3)")
 
 
 def main() -> int:
