@@ -161,9 +161,21 @@ def body_geoms_touching_terrain(sim: SimModel, data: mujoco.MjData) -> tuple[str
 def foot_contact_forces_n(sim: SimModel, data: mujoco.MjData) -> np.ndarray:
     """Return the (4,) total normal contact force on each foot from the terrain, N."""
     forces = [0.0] * len(sim.foot_geom_ids_sdk_legs)
+    ncon = data.ncon
+    if not ncon:
+        return np.array(forces)
     model = sim.model
     wrench = np.zeros(6)
-    for index, leg in _foot_terrain_contacts(sim, data):
+    kinds = geom_roles(sim).kinds
+    # the loop of _foot_terrain_contacts inline (once per step: the generator's own cost shows)
+    for index, (first, second) in enumerate(data.contact.geom[:ncon].tolist()):
+        first, second = kinds[first], kinds[second]
+        if first == TERRAIN_ROLE and second >= 0:
+            leg = second
+        elif second == TERRAIN_ROLE and first >= 0:
+            leg = first
+        else:
+            continue
         mujoco.mj_contactForce(model, data, index, wrench)
         forces[leg] += wrench.item(0)  # the contact frame's x axis is the normal
     return np.array(forces)

@@ -206,11 +206,24 @@ def _motor_law(
         if any(map(math.isnan, values)):
             motors = [motor for motor, value in enumerate(values) if math.isnan(value)]
             raise CommandValueError(f"LowCmd {name} of motors {motors} is NaN")
+    modes = cmd.mode[:NUM_MOTORS].tolist()
+    taus, kps, kds = (cmd.tau[:NUM_MOTORS].tolist(), cmd.kp[:NUM_MOTORS].tolist(),
+                      cmd.kd[:NUM_MOTORS].tolist())
+    if (modes.count(MODE_SERVO) == NUM_MOTORS and max(map(abs, q_des_all)) < POS_STOP_F
+            and max(map(abs, dq_des_all)) < VEL_STOP_F):
+        # every motor a servo with both terms on (the controller's commands): the loop below
+        # reduced to its taken branches, the same operations in the same order
+        law = [tau + kp * (q_des - q_m) + kd * (dq_des - dq_m) for tau, kp, q_des, q_m, kd,
+               dq_des, dq_m in zip(taus, kps, q_des_all, q, kds, dq_des_all, dq, strict=True)]
+        kd_implicit = [kd if kd > 0.0 or kd != kd else 0.0 for kd in kds]
+        ctrl = [(value if -bound <= value <= bound else min(max(value, -bound), bound))
+                + implicit * dq_m
+                for value, bound, implicit, dq_m in zip(law, bounds_nm, kd_implicit, dq,
+                                                        strict=True)]
+        return law, ctrl, kd_implicit
     law, ctrl, kd_implicit = [], [], []
     for mode, q_des, dq_des, tau, kp, kd, q_m, dq_m, bound in zip(
-        cmd.mode[:NUM_MOTORS].tolist(), q_des_all, dq_des_all, cmd.tau[:NUM_MOTORS].tolist(),
-        cmd.kp[:NUM_MOTORS].tolist(), cmd.kd[:NUM_MOTORS].tolist(), q, dq, bounds_nm,
-        strict=True,
+        modes, q_des_all, dq_des_all, taus, kps, kds, q, dq, bounds_nm, strict=True,
     ):
         servo = mode == MODE_SERVO
         position = kp * (q_des - q_m) if servo and abs(q_des) < POS_STOP_F else 0.0
