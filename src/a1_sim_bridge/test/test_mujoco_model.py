@@ -23,6 +23,7 @@ from a1_sim_bridge.contact_queries import (
     feet_on_stone,
     foot_contact_forces_n,
     foot_positions_m,
+    terrain_touches,
 )
 from a1_sim_bridge.mujoco_model import (
     CONTACT_SETTLE_S,
@@ -326,3 +327,23 @@ def test_imu_sensors_at_rest(case1_sim):
     np.testing.assert_allclose(
         data.sensor(IMU_ACCELEROMETER_SENSOR).data, gravity_in_site, atol=0.03
     )
+
+
+def test_terrain_touches_names_the_feet_and_the_body_contacts_of_a_fallen_robot():
+    """One pass over the contacts answers what feet_in_contact and body_geoms_touching_terrain
+    answer, here with the robot dropped limp onto its body."""
+    sim = build_sim_model(load_course(resolve_course_path("case1")))
+    data = mujoco.MjData(sim.model)
+    mujoco.mj_forward(sim.model, data)
+    seen_body = seen_foot = False
+    for _ in range(1500):  # motors off: the robot folds onto the stone
+        mujoco.mj_step(sim.model, data)
+        feet, body = terrain_touches(sim, data)
+        assert feet == feet_in_contact(sim, data).tolist()
+        names = sorted({sim.model.geom(int(g)).name for g in
+                        np.asarray(data.contact.geom)[body].ravel()
+                        if int(g) in set(np.asarray(sim.body_geom_ids).tolist())})
+        assert names == sorted(body_geoms_touching_terrain(sim, data))
+        seen_body |= bool(body)
+        seen_foot |= any(feet)
+    assert seen_body and seen_foot

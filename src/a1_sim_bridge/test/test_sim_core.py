@@ -436,3 +436,29 @@ def test_stone_boxes_and_true_course_describe_the_built_course(core):
     course = true_course(core.sim)
     assert course["distances_m"] == list(core.sim.course.distances_m)
     assert [s["top_z_m"] for s in course["stones"]] == [s.top_z_m for s in stones]
+
+
+def test_an_all_servo_command_gets_the_same_law_as_the_general_motor_loop():
+    """The all-servo fast path and the per-motor loop give the same numbers, bit for bit.
+
+    The same 12 motors are computed twice: once in an all-servo command (the fast path), and
+    once each with one other motor off (the general loop), which must not change the rest.
+    """
+    rng = np.random.default_rng(7)
+    limits = np.full(12, TORQUE_LIMIT_NM)
+    for _ in range(50):
+        cmd = LowCmd()
+        cmd.q[:12] = rng.uniform(-2.0, 2.0, 12)
+        cmd.dq[:12] = rng.uniform(-20.0, 20.0, 12)
+        cmd.tau[:12] = rng.uniform(-40.0, 40.0, 12)
+        cmd.kp[:12] = rng.uniform(-10.0, 200.0, 12)
+        cmd.kd[:12] = rng.choice([-1.0, -0.0, 0.0, 0.5, 8.0], 12)
+        q, dq = rng.uniform(-2.0, 2.0, 12), rng.uniform(-30.0, 30.0, 12)
+        fast = motor_targets(cmd, q, dq, limits)
+        for motor in range(12):
+            general_cmd = dataclasses.replace(cmd, mode=cmd.mode.copy())
+            general_cmd.mode[(motor + 1) % 12] = MODE_OFF
+            general = motor_targets(general_cmd, q, dq, limits)
+            for field in ("law_nm", "ctrl_nm", "kd_implicit"):
+                assert (getattr(fast, field)[motor].tobytes()
+                        == getattr(general, field)[motor].tobytes()), (field, motor)

@@ -11,6 +11,7 @@ from a1_robot.urdf import urdf_joint_limits
 from joint_pd_bridge.safety import (
     PositionProtect,
     PowerProtect,
+    _numpy_sum,
     damping_lowcmd,
     joint_limits_sdk,
     lowcmd_is_finite,
@@ -231,3 +232,12 @@ def test_a_nan_joint_trips_an_armed_position_protection_and_counts_as_over_power
     power = PowerProtect(1000.0, 2)
     state.tau_est[:12] = math.nan
     assert [power.check(state) is None for _ in range(3)] == [True, True, False]
+
+
+def test_power_protection_sums_the_power_in_numpys_order():
+    """The plain-float sum is numpy's, bit for bit, for the 12 motors (and any 8 to 15 values)."""
+    rng = np.random.default_rng(3)
+    for size in (8, 12, 15):
+        for _ in range(2000):
+            values = np.abs(rng.normal(0.0, 1.0, size) * 10.0 ** rng.integers(-3, 4, size))
+            assert _numpy_sum(values.tolist()) == float(np.sum(values))
