@@ -53,11 +53,15 @@ def world_yaw_rate(
             + (1.0 - 2.0 * (x * x + y * y)) * gz)
 
 
-def lateral_from_estimate(estimate: StateEstimate) -> LateralState:
-    """Return the heading-hold lateral state of an estimate (module docstring: ``y`` is 0)."""
+def lateral_from_estimate(estimate: StateEstimate, y_m: float = 0.0) -> LateralState:
+    """Return the lateral state of an estimate: its heading, and ``y_m``.
+
+    ``y_m``: the external pose's lateral position; without one 0, the heading hold of the
+    module docstring.
+    """
     quaternion = estimate.quaternion_wxyz.tolist()  # plain floats for the per-element maths
     return LateralState(
-        y_m=0.0,
+        y_m=y_m,
         yaw_rad=yaw_from_quaternion(quaternion),
         yaw_rate_radps=world_yaw_rate(quaternion, estimate.angular_velocity_body_radps.tolist()),
     )
@@ -134,9 +138,8 @@ class EstimatedStateSource:
                 f"position std {np.round(estimate.position_std_m, 4).tolist()} m, velocity std "
                 f"{np.round(estimate.velocity_std_m_s, 3).tolist()} m/s)"
             )
-        lateral = lateral_from_estimate(estimate)
-        if self._lateral_y_m is not None:
-            lateral = LateralState(self._lateral_y_m, lateral.yaw_rad, lateral.yaw_rate_radps)
+        lateral = lateral_from_estimate(
+            estimate, 0.0 if self._lateral_y_m is None else self._lateral_y_m)
         return PlanarState(q=estimate.q, v=estimate.v, foot_contact=estimate.foot_contact_sdk,
                            lateral=lateral)
 

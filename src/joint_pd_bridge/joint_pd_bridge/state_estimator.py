@@ -595,7 +595,7 @@ class StateEstimator:
         self._p = p - _dot(p[_POS, :].T, gain_t)
         self._p = (self._p + self._p.T) * 0.5
         dx, dz = float(correction[0]), float(correction[1])
-        self._history = deque((t, x + dx, z + dz) for t, x, z in self._history)
+        self._history = deque([(t, x + dx, z + dz) for t, x, z in self._history])
         self._last = self._estimate(self._last.status)
         return True
 
@@ -940,11 +940,11 @@ class StateEstimator:
             joints = self._joints
             p = self._p
             var = p.diagonal().tolist()
-            relative_var = min([
-                max([var[k] + var[foot.start + k] - 2.0 * p.item(k, foot.start + k)
-                     for k in (0, 1)])
-                for foot in _FOOT
-            ])
+            # per pair (footholds at 4 and 6), the larger of x, z; of the pairs, the smaller
+            relative_var = min(
+                max(var[0] + var[4] - 2.0 * p.item(0, 4), var[1] + var[5] - 2.0 * p.item(1, 5)),
+                max(var[0] + var[6] - 2.0 * p.item(0, 6), var[1] + var[7] - 2.0 * p.item(1, 7)),
+            )
             relative_std = math.sqrt(max(relative_var, 0.0))
             valid = bool(
                 self._age_s <= s.max_age_s
@@ -957,7 +957,7 @@ class StateEstimator:
                 *self._quat, *self._gyro,
                 ffx + roll * (self._pitch + joints[0] + joints[1]), ffz - radius,
                 frx + roll * (self._pitch + joints[2] + joints[3]), frz - radius,
-                *[_std(variance) for variance in var[0:4]],
+                _std(var[0]), _std(var[1]), _std(var[2]), _std(var[3]),
             ])
         else:
             floats = np.zeros(_E_VEL_STD.stop)
