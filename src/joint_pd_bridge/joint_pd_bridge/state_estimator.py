@@ -354,14 +354,26 @@ def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return _lapack_solve(a, b, signature="dd->d")
 
 
+_dot = np.dot
+"""``np.dot`` for the filter's products, not ``@``: the same BLAS call on these 2-D and 1-D
+float64 arrays, the same numbers, at half the overhead of the matmul ufunc on 8 x 8."""
+
+
+def _pitch_and_rate(quat: Quaternion, gyro: tuple[float, ...]) -> tuple[float, float]:
+    """Return :func:`pitch_from_quaternion` and :func:`pitch_rate_from_gyroscope` of floats.
+
+    The same formulas on the tuple the update already holds, without the per-call conversions
+    of the general functions (the same numbers).
+    """
+    w, x, y, z = quat
+    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
+    return pitch, math.cos(roll) * gyro[1] - math.sin(roll) * gyro[2]
+
+
 def _std(variance: float) -> float:
     """``np.sqrt(np.maximum(variance, 0.0))`` of one float (numpy's maximum makes -0.0 0.0)."""
     return math.sqrt(variance) if variance > 0.0 or math.isnan(variance) else 0.0
-
-
-def _shape(value: object) -> tuple[int, ...]:
-    """``np.shape``, without its dispatch for the ndarrays a decoded LowState holds."""
-    return value.shape if type(value) is np.ndarray else np.shape(value)
 
 
 def _sdk_motor(planar_joint: str, side: int) -> int:
@@ -510,8 +522,7 @@ class StateEstimator:
         gyro = tuple(values[_B_GYRO])
         heading_inv = self._heading_inv if self._initialized else _heading_inverse(quat_raw)
         quat = _multiply(heading_inv, quat_raw)
-        pitch = pitch_from_quaternion(quat)
-        pitch_rate = pitch_rate_from_gyroscope(quat, gyro)
+        pitch, pitch_rate = _pitch_and_rate(quat, gyro)
         kinematics = self._kinematics(pitch, joints, pitch_rate, joint_rates)
         if kinematics is None:
             return self._reject(UpdateStatus.DIVERGED, None)
@@ -579,12 +590,12 @@ class StateEstimator:
         noise = self.settings.external_position_noise_m ** 2
         innovation_cov = p[_POS, _POS] + noise * np.eye(2)
         gain_t = _solve(innovation_cov, p[_POS, :])  # K^T = S^-1 H P
-        correction = innovation @ gain_t
+        correction = _dot(innovation, gain_t)
         self._x = self._x + correction
-        self._p = p - p[_POS, :].T @ gain_t
+        self._p = p - _dot(p[_POS, :].T, gain_t)
         self._p = (self._p + self._p.T) * 0.5
         dx, dz = float(correction[0]), float(correction[1])
-        self._history = deque((t, x + dx, z + dz) for t, x, z in self._history)
+        self._history = deque([(t, x + dx, z + dz) for t, x, z in self._history])
         self._last = self._estimate(self._last.status)
         return True
 
@@ -593,7 +604,7 @@ class StateEstimator:
         if not self._initialized:
             return
         history = self._history
-        history.append((self._time_s, float(self._x[0]), float(self._x[1])))
+        history.append((self._time_s, self._x.item(0), self._x.item(1)))
         oldest = self._time_s - self.settings.external_pose_max_age_s
         while history and history[0][0] < oldest:
             history.popleft()
@@ -650,11 +661,16 @@ class StateEstimator:
         none: list[float] = []
         try:
             # exact sizes first: the copies below would broadcast a single value to every slot
-            if (_shape(state.imu_quaternion) != (4,) or _shape(state.imu_gyroscope) != (3,)
-                    or _shape(state.imu_accelerometer) != (3,)
-                    or _shape(state.foot_force) != (NUM_LEGS,)
-                    or len(_shape(state.q)) != 1 or len(state.q) < NUM_MOTORS
-                    or len(_shape(state.dq)) != 1 or len(state.dq) < NUM_MOTORS):
+            fields = (state.imu_quaternion, state.imu_gyroscope, state.imu_accelerometer,
+                      state.foot_force, state.q, state.dq)
+            quat_shape, gyro_shape, acc_shape, force_shape, q_shape, dq_shape = (
+                [field.shape for field in fields]
+                if all([type(field) is np.ndarray for field in fields])
+                else [np.shape(field) for field in fields])
+            if (quat_shape != (4,) or gyro_shape != (3,) or acc_shape != (3,)
+                    or force_shape != (NUM_LEGS,)
+                    or len(q_shape) != 1 or q_shape[0] < NUM_MOTORS
+                    or len(dq_shape) != 1 or dq_shape[0] < NUM_MOTORS):
                 return UpdateStatus.MALFORMED, unit, 0.0, none
             values = np.concatenate(
                 (state.imu_quaternion, state.imu_gyroscope, state.imu_accelerometer,
@@ -788,7 +804,7 @@ class StateEstimator:
         px, pz, vx, vz, *footholds = x.tolist()
         x = np.array([px + (vx * dt_s + ax * half_dt2), pz + (vz * dt_s + az * half_dt2),
                       vx + ax * dt_s, vz + az * dt_s, *footholds])
-        return x, f @ p @ f_t + q
+        return x, _dot(_dot(f, p), f_t) + q
 
     def _noise_scale(self, expected: tuple[bool, bool] | None, leg: int) -> float:
         if expected is not None and not expected[leg]:
@@ -870,12 +886,12 @@ class StateEstimator:
             noise = self._measurement_noise(used, unexpected)
         measured = r + [-c for c in r_dot]
         y = np.array([measured[i] for i in rows])
-        hp = h @ p
-        innovation_cov = hp @ h.T
+        hp = _dot(h, p)
+        innovation_cov = _dot(hp, h.T)
         innovation_cov += noise
         gain_t = _solve(innovation_cov, hp)  # K^T = S^-1 H P (S, P symmetric)
-        x = x + (y - h @ x) @ gain_t
-        p = p - hp.T @ gain_t
+        x = x + _dot(y - _dot(h, x), gain_t)
+        p = p - _dot(hp.T, gain_t)
         return x, (p + p.T) * 0.5
 
     def _measurement_noise(
@@ -924,11 +940,11 @@ class StateEstimator:
             joints = self._joints
             p = self._p
             var = p.diagonal().tolist()
-            relative_var = min([
-                max([var[k] + var[foot.start + k] - 2.0 * p.item(k, foot.start + k)
-                     for k in (0, 1)])
-                for foot in _FOOT
-            ])
+            # per pair (footholds at 4 and 6), the larger of x, z; of the pairs, the smaller
+            relative_var = min(
+                max(var[0] + var[4] - 2.0 * p.item(0, 4), var[1] + var[5] - 2.0 * p.item(1, 5)),
+                max(var[0] + var[6] - 2.0 * p.item(0, 6), var[1] + var[7] - 2.0 * p.item(1, 7)),
+            )
             relative_std = math.sqrt(max(relative_var, 0.0))
             valid = bool(
                 self._age_s <= s.max_age_s
@@ -941,7 +957,7 @@ class StateEstimator:
                 *self._quat, *self._gyro,
                 ffx + roll * (self._pitch + joints[0] + joints[1]), ffz - radius,
                 frx + roll * (self._pitch + joints[2] + joints[3]), frz - radius,
-                *[_std(variance) for variance in var[0:4]],
+                _std(var[0]), _std(var[1]), _std(var[2]), _std(var[3]),
             ])
         else:
             floats = np.zeros(_E_VEL_STD.stop)
