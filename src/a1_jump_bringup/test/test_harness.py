@@ -60,7 +60,8 @@ def assert_three_jumps_landed_on_their_footholds(result) -> None:
 
 def test_three_case1_jumps_with_mpc_land_on_their_footholds(library):
     course = course_variant(load_course(resolve_course_path("case1")), seed=None, jumps=3)
-    result = LockstepHarness(course, HarnessSettings.from_config(use_mpc=True), library).run()
+    settings = HarnessSettings.from_config(use_mpc=True, state_source="ground-truth")
+    result = LockstepHarness(course, settings, library).run()
     assert result.fault is None
     assert_three_jumps_landed_on_their_footholds(result)
     assert result.mpc_solves > 20 and result.mpc_failures == 0
@@ -238,7 +239,8 @@ def test_case1_on_ground_truth_lands_all_ten_jumps_on_the_shared_cores(library):
     # The harness's outcome before it moved onto the loop, MPC-runner and release-policy cores
     # (10 of 10 on ground truth) holds on them.
     course = load_course(resolve_course_path("case1"))
-    result = LockstepHarness(course, HarnessSettings.from_config(use_mpc=True), library).run()
+    settings = HarnessSettings.from_config(use_mpc=True, state_source="ground-truth")
+    result = LockstepHarness(course, settings, library).run()
     assert result.success, result.failure_reasons
     assert len(result.jumps) == 10 and all(j.landed and not j.body_contacts for j in result.jumps)
     for jump in result.jumps:

@@ -1,0 +1,73 @@
+"""The robust loop's outcomes on fixed courses, headless, on the robot's own senses.
+
+Every run here uses the defaults a user gets: the state estimator with the simulated motion
+capture, PD + MPC, the committed gait library (planned at ``torque_limit_fraction`` of the
+motors' limit). The courses are fixed, so each run is deterministic (the harness lifts OSQP's
+wall-time cap: a loaded machine does not change a run).
+
+- Case I lands all ten jumps and its trunk stays within LATERAL_BOUND_M of the centre line.
+- A random flat course whose trunk drifted 40 cm sideways off its stones before the hips'
+  out-of-plane laws (``random-s101-012``, ``a1-jump eval --random 16 --seed 101``) lands now.
+- Case III (an unknown 2 kg payload) lands all ten jumps; the stop after the last one is not
+  asserted (see the README's robust-loop figures: the robot lands but does not always end
+  standing).
+"""
+
+from pathlib import Path
+
+import pytest
+
+from a1_jump_bringup.eval_cli import random_courses
+from a1_jump_bringup.harness import HarnessSettings, LockstepHarness
+from a1_robot.course import load_course, resolve_course_path
+from jump_planner.gait_library import GaitLibrary
+
+GAITS = Path(__file__).resolve().parents[3] / "gaits"
+LATERAL_BOUND_M = 0.03
+"""The robust-loop issue's bound on the trunk's sideways drift over a ten-jump course."""
+LANDING_BOUND_M = 0.06
+"""A foot this far from its foothold still has 1 cm of stone (5 cm margin + 2 cm radius)."""
+
+
+@pytest.fixture(scope="module")
+def library():
+    return GaitLibrary.load(GAITS)
+
+
+def run_default(course, library):
+    settings = HarnessSettings.from_config(use_mpc=True)
+    assert settings.state_source == "estimator" and settings.mocap is not None
+    return LockstepHarness(course, settings, library).run()
+
+
+def assert_every_jump_landed(result, jumps: int) -> None:
+    assert len(result.jumps) == jumps, result.failure_reasons
+    for jump in result.jumps:
+        assert jump.landed and not jump.body_contacts, (jump.from_stone, result.failure_reasons)
+        front, rear = jump.landing_error_m()
+        assert abs(front) < LANDING_BOUND_M and abs(rear) < LANDING_BOUND_M, (front, rear)
+
+
+def test_case1_on_the_estimator_lands_every_jump_near_the_centre_line(library):
+    result = run_default(load_course(resolve_course_path("case1")), library)
+    assert result.success, result.failure_reasons
+    assert_every_jump_landed(result, 10)
+    assert result.lateral_drift_m < LATERAL_BOUND_M
+    assert result.state_fallback_ticks == 0
+
+
+def test_a_course_that_drifted_off_its_stones_sideways_now_lands(library):
+    course = random_courses(13, 101, 10, (0.6, 0.9), (0.0, 0.0), (0.0, 0.0))[12]
+    assert course.name == "random-s101-012"
+    result = run_default(course, library)
+    assert result.success, result.failure_reasons
+    assert result.lateral_drift_m < LATERAL_BOUND_M
+
+
+def test_case3_with_an_unknown_payload_lands_every_jump(library):
+    course = load_course(resolve_course_path("case3"))
+    assert course.payload_kg == pytest.approx(2.0)
+    result = run_default(course, library)
+    assert result.fault is None
+    assert_every_jump_landed(result, 10)
+    assert result.lateral_drift_m < LATERAL_BOUND_M
