@@ -23,7 +23,7 @@ swing_cartesian_pd:
   # Also send the reference's own swing torque tau_d as feed-forward (the TO's leg dynamics).
   reference_feedforward: true
 
-# Hips (not in the planar model): held at 0 rad by the motor PD.
+# Hips (not in the planar model): the motor PD toward 0, or toward hip_lateral's targets (below).
 hip_pd:
   kp_nm_per_rad: 100.0
   kd_nm_s_per_rad: 2.0

@@ -54,11 +54,12 @@ geometry:
   leg_separation_m: 0.10       # trunk-frame x gap, front foot/knee ahead of rear foot/knee
   foot_below_trunk_m: 0.08     # foot centres at least this far below the trunk frame origin
 
-# Library distances (committed) and extra distances to probe for the feasible range.
 # Plan every motor torque within this fraction of the URDF's limit (33.5 N m): the rest is
 # headroom for the feedback (MPC corrections, the joint PD), which a gait planned at the limit
 # leaves none of (the robust-loop issue's torque figures).
 torque_limit_fraction: 0.85
+
+# Library distances (committed) and extra distances to probe for the feasible range.
 library_distances_m: [0.6, 0.7, 0.8, 0.9]
 probe_distances_m: [0.5, 1.0]
 

@@ -217,6 +217,10 @@ def test_limits(gait):
     assert np.all(gait.q[:, 3:] <= np.array(p.joint_upper_rad) + LIMIT_TOL)
     assert np.abs(gait.dq[:, 3:]).max() <= 21.0 + LIMIT_TOL
     assert np.abs(gait.tau).max() <= 33.5 + LIMIT_TOL
+    # planned within the settings' fraction of it (the feedback's headroom)
+    fraction = gait.meta["settings"]["torque_limit_fraction"]
+    assert 0.0 < fraction <= 1.0
+    assert np.abs(gait.tau).max() <= fraction * 33.5 + LIMIT_TOL
 
 
 def test_ground_forces(gait):

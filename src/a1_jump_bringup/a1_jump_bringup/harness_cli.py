@@ -9,9 +9,9 @@ largest motor law, saturated ticks, body and calf-tip contacts) and DESIGN.md's 
 [``RANDOM_DISTANCE_MIN_M``, ``RANDOM_DISTANCE_MAX_M``] (the paper's 60-90 cm) with that seed,
 keeping everything else of the course (heights, payload, box). ``--jumps N`` keeps the first N.
 ``--state`` picks the controller's state: ``estimator`` (the PD node's state estimator on each
-LowState, what the robot runs) or ``ground-truth`` (MuJoCo's truth, the default until the
-estimator-backed loop lands the courses: ``harness.DEFAULT_STATE_SOURCE``); the landings are
-judged from the truth either way.
+LowState, what the robot runs, the default: ``harness.DEFAULT_STATE_SOURCE``) or
+``ground-truth`` (MuJoCo's truth, for comparison); the landings are judged from the truth
+either way.
 
 Exit code 0 on success, 1 on failure, 2 for a bad course, config or arguments.
 """

@@ -9,13 +9,16 @@ what the sagittal legs cannot:
   trunk back to the course's centre line and damps its lateral velocity, and front and rear
   forces in opposite directions turn it back to heading 0:
   ``F_y = -k_y y - d_y v_y`` (whole robot), ``M_z = -k_yaw yaw - d_yaw yaw_rate``; with both
-  pairs down the moment is split as ``+-M_z / (x_front - x_rear)``, with one pair the moment
-  is left to the thigh differential (:func:`joint_pd_bridge.control_laws.yaw_differential_nm`).
+  pairs down the moment is split as ``+-M_z / (x_front - x_rear)``, with one pair there is
+  none from the hips. The thigh differential
+  (:func:`joint_pd_bridge.control_laws.yaw_differential_nm`, toward ``-k y``) acts on every
+  stance pair on top: both kept, as measured (README, robust loop).
   A foot ``h`` below its hip axis gets the ground force ``f_y`` from the hip torque
   ``tau = -h f_y`` (the statics of a rotation about the trunk's x axis: the leg pushes the
   ground with ``-f_y``). The hip's motor PD keeps holding the leg at 0 underneath.
   Roll: the sagittal legs of a pair push alike, so nothing else holds the trunk level; the
-  left and right feet of each stance pair get vertical ground forces ``-+delta`` for the roll
+  left and right feet of each stance pair get vertical ground forces ``+delta`` (left) and
+  ``-delta`` (right) for the roll
   moment ``M_x = -k_roll roll - d_roll roll_rate``, less the moment ``h F_y`` the lateral force
   itself makes about the CoM (``M_x = sum y_i f_zi + h f_yi``), with ``delta = M_x / (2 w n)``
   over ``n`` stance pairs whose feet are ``+-w`` from the centre line. The caller turns each
@@ -56,8 +59,10 @@ class LateralGains:
         yaw_kd_nm_s_per_rad: per rad/s of yaw rate.
         roll_kp_nm_per_rad: roll moment per radian of roll.
         roll_kd_nm_s_per_rad: per rad/s of roll rate.
-        max_force_n: bound on the whole-robot lateral force (each term's sum), and on the yaw
-            and roll laws' per-pair force.
+        max_force_n: bound on the whole-robot lateral force, and twice the bound on the yaw
+            law's per-pair force and on the roll law's per-foot vertical force. A phase change
+            steps the hip target (0 in stance, the placement in swing) under the hip's motor
+            PD, whose force is bounded by ``max_hip_angle_rad`` and the PD's gains instead.
         placement_gain: fraction of the trunk's offset a swing foot corrects (0 = under its hip,
             1 = back on its line).
         max_hip_angle_rad: bound on a hip's placement target.

@@ -11,7 +11,11 @@ the innovation against the estimate of the capture time, applied now and to the 
 
 Before the first pose it is not initialized and reports ``y = v_y = 0`` (the lateral law then
 holds the heading only); it is initialized at the first pose with that ``y`` and ``v_y = 0``.
-Plain floats: two states per tick.
+When no pose has been fused for ``max_age_s`` (the motion capture lost) it forgets itself and
+reports 0 again: integrated alone, an accelerometer's bias or a tilt error of 1 degree walks
+``y`` off by decimetres within two seconds, and the laws would steer toward a line that is not
+there. Prediction steps the time since the last one (a rejected LowState skips a tick, not the
+time). Plain floats: two states per tick.
 """
 
 from __future__ import annotations
@@ -19,6 +23,8 @@ from __future__ import annotations
 import math
 from collections import deque
 
+MAX_PREDICTION_TICKS = 10
+"""A prediction spans at most this many periods (a clock jump is not integrated)."""
 INITIAL_VELOCITY_STD_MPS = 0.5
 """Std of ``v_y`` when the first pose initializes the filter (the robot may be moving)."""
 
@@ -31,7 +37,8 @@ class LateralFilter:
         acceleration_noise_m_s2_per_sqrt_hz: the accelerometer's white noise density (the
             estimator's setting: the same sensor).
         position_noise_m: std of one external ``y``.
-        max_age_s: a pose older than this is not fused (the history kept).
+        max_age_s: a pose older than this is not fused (the history kept), and the filter
+            forgets itself when no pose was fused for this long.
     """
 
     def __init__(self, period_s: float, acceleration_noise_m_s2_per_sqrt_hz: float,
@@ -46,23 +53,31 @@ class LateralFilter:
         self._history: deque[tuple[float, float]] = deque(
             maxlen=max(1, math.ceil(max_age_s / period_s)) + 1)
         self.max_age_s = float(max_age_s)
+        self._max_step_s = MAX_PREDICTION_TICKS * self.period_s
         self.initialized = False
         self.y_m = 0.0
         self.vy_mps = 0.0
         self._p = [0.0, 0.0, 0.0]  # covariance [p_yy, p_yv, p_vv]
         self._time_s = 0.0
+        self._fused_s = 0.0
+
+    def _forget(self) -> None:
+        self.initialized = False
+        self.y_m = self.vy_mps = 0.0
 
     def predict(self, now_s: float, accel_world_y_mps2: float) -> None:
-        """Advance one tick to ``now_s`` with the world lateral acceleration."""
+        """Advance to ``now_s`` with the world lateral acceleration (forget a lost stream)."""
+        if self.initialized and now_s - self._fused_s > self.max_age_s:
+            self._forget()
         if not self.initialized:
             self._time_s = now_s
             return
-        dt = self.period_s
+        dt = min(max(now_s - self._time_s, 0.0), self._max_step_s)
         a = accel_world_y_mps2 if math.isfinite(accel_world_y_mps2) else 0.0
         self.y_m += self.vy_mps * dt + 0.5 * a * dt * dt
         self.vy_mps += a * dt
         pyy, pyv, pvv = self._p
-        q = self._q_accel
+        q = self._q_accel * dt / self.period_s  # white acceleration noise over dt
         self._p = [pyy + 2 * dt * pyv + dt * dt * pvv + 0.25 * dt**4 * q,
                    pyv + dt * pvv + 0.5 * dt**3 * q,
                    pvv + dt * dt * q]
@@ -82,6 +97,7 @@ class LateralFilter:
             self._p = [self._r, 0.0, INITIAL_VELOCITY_STD_MPS**2]
             self._history.clear()
             self._history.append((self._time_s, y_m))
+            self._fused_s = self._time_s
             return True
         captured_s = self._time_s - age_s
         _, past_y = min(self._history, key=lambda entry: abs(entry[0] - captured_s))
@@ -94,6 +110,7 @@ class LateralFilter:
         self._p = [(1 - k_y) * pyy, (1 - k_y) * pyv, pvv - k_v * pyv]
         dy = k_y * innovation
         self._history = deque(((t, y + dy) for t, y in self._history), self._history.maxlen)
+        self._fused_s = self._time_s
         return True
 
 

@@ -75,3 +75,22 @@ def test_world_lateral_acceleration_rotates_the_specific_force():
 def test_bad_settings_are_refused():
     with pytest.raises(ValueError, match="period_s"):
         LateralFilter(0.0, 0.1, 0.001, 0.1)
+
+
+def test_a_lost_motion_capture_makes_it_forget_instead_of_integrating_a_bias():
+    f = lateral_filter()
+    run(f, 0.5, lambda t: 0.05, lambda t: 0.0)
+    assert f.initialized and f.y_m == pytest.approx(0.05, abs=0.002)
+    for tick in range(500, 2500):  # 2 s with no pose and a 1-degree tilt's false acceleration
+        f.predict(tick * PERIOD_S, 0.17)
+    assert not f.initialized and (f.y_m, f.vy_mps) == (0.0, 0.0)
+    assert f.fuse(0.01, 0.04) and f.y_m == 0.04  # the next pose starts it again
+
+
+def test_a_skipped_tick_is_predicted_over_its_time():
+    f = lateral_filter()
+    f.predict(0.0, 0.0)
+    f.fuse(0.0, 0.0)
+    f.predict(0.001, 1.0)
+    f.predict(0.003, 1.0)  # one LowState rejected in between
+    assert f.vy_mps == pytest.approx(0.003)

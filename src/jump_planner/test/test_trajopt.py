@@ -199,6 +199,9 @@ def test_probe_solves_each_distance_once(tmp_path, monkeypatch, capsys):
         (lambda raw: raw.update(sample_step_s=0.003), "multiple of it"),
         (lambda raw: raw["grf"].update(friction_coefficient=0.0), "friction_coefficient"),
         (lambda raw: raw.update(library_distances_m=[0.7, float("inf")]), "finite positive"),
+        (lambda raw: raw.update(torque_limit_fraction=0.0), "torque_limit_fraction"),
+        (lambda raw: raw.update(torque_limit_fraction=1.2), "of the URDF's limit"),
+        (lambda raw: raw.pop("torque_limit_fraction"), "torque_limit_fraction"),
     ],
 )
 def test_bad_settings_name_the_key(tmp_path, edit, message):
