@@ -7,6 +7,10 @@
 - A short graph run (``a1-jump run``, the four processes) records every graph topic and the loop.
 - ``a1-jump replay --mpc`` reproduces a fresh headless bag's corrections and fails after a
   deliberate change of an MPC weight.
+- ``a1-jump replay BAG --rate R --topics ...`` republishes a fresh headless bag over DDS: an
+  rclpy subscriber in this process (the test's private loopback domain) receives every recorded
+  message of each topic, byte for byte, at the recorded stamps scaled by ``1 / R``, ``/clock``
+  included; ``/tf`` is said to be left out.
 """
 
 from __future__ import annotations
@@ -15,7 +19,10 @@ import importlib.util
 import io
 import signal
 import sys
+import threading
+import time
 from collections import Counter
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -186,6 +193,100 @@ def test_a_headless_bag_has_the_graph_topics_names_and_types(headless_bag):
                   interfaces.GROUND_TRUTH_ODOM, interfaces.TERRAIN_STONES, interfaces.TF,
                   interfaces.A1_ODOM, interfaces.A1_CONTACTS, interfaces.JOINT_STATES):
         assert counts[topic.name] > 0, topic.name
+
+
+REPLAY_RATE = 2.0
+REPLAY_TOPICS = (interfaces.JUMP_TRACKER_STATE, interfaces.GROUND_TRUTH_ODOM, interfaces.CLOCK,
+                 interfaces.JUMP_REFERENCE)
+"""A best-effort 200 Hz stream, a reliable 200 Hz stream, the clock and a latched topic."""
+
+
+def recorded_messages(bag: Path, topics: set[str]) -> dict[str, list[tuple[float, bytes]]]:
+    """Each topic's ``(log time [s], CDR bytes)`` in log-time order, as replay reads them."""
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    out: dict[str, list[tuple[float, bytes]]] = {name: [] for name in topics}
+    with open(bag / meta["relative_file_paths"][0], "rb") as stream:
+        for _, channel, message in make_reader(stream).iter_messages(topics=sorted(topics)):
+            out[channel.topic].append((message.log_time * 1e-9, bytes(message.data)))
+    return out
+
+
+def test_replay_republishes_a_bag_over_dds_with_its_timing_and_clock(
+    headless_bag, node_runner, ros_domain_id, tmp_path
+):
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import QoSProfile
+
+    from a1_robot.ros.qos import qos_profile
+    from a1_robot.ros.topics import message_class
+
+    recorded = recorded_messages(headless_bag, {t.name for t in REPLAY_TOPICS})
+    for topic in REPLAY_TOPICS:  # the bag has every one (the clock too), or the test says little
+        assert recorded[topic.name], topic.name
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=ros_domain_id)
+    node = rclpy.create_node("a1_jump_test_replay_listener", context=context)
+    received: dict[str, list[tuple[float, bytes]]] = {t.name: [] for t in REPLAY_TOPICS}
+
+    def listener(name: str) -> Callable[[bytes], None]:
+        return lambda data: received[name].append((time.monotonic(), bytes(data)))
+
+    for topic in REPLAY_TOPICS:
+        # the publisher's reliability and durability, a history deep enough to keep everything
+        profile = qos_profile(topic)
+        profile = QoSProfile(history=profile.history, depth=2000, reliability=profile.reliability,
+                             durability=profile.durability)
+        node.create_subscription(message_class(topic), topic.name, listener(topic.name), profile,
+                                 raw=True)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    spinning = True
+
+    def spin() -> None:
+        while spinning:
+            executor.spin_once(timeout_sec=0.05)
+
+    thread = threading.Thread(target=spin, daemon=True)
+    thread.start()
+    try:
+        replay = node_runner.start(
+            [str(Path(sys.prefix) / "bin" / "a1-jump"), "replay", str(headless_bag), "--rate",
+             str(REPLAY_RATE), "--wait-for-subscribers", "30", "--topics", interfaces.TF.name,
+             *(t.name for t in REPLAY_TOPICS)], REPO, "replay")
+        assert node_runner.wait_exit(replay, timeout_s=60.0) == 0, replay.output()
+        time.sleep(0.5)  # the last samples' callbacks
+    finally:
+        spinning = False
+        thread.join(timeout=5.0)
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    output = replay.output()
+    assert "Traceback" not in output, output
+    assert f"{interfaces.TF.name} left out" in output, output
+    assert "every topic has a subscriber after" in output, output
+    total = sum(len(v) for v in recorded.values())
+    assert f"replayed {total} messages on {len(REPLAY_TOPICS)} topics" in output, output
+
+    for topic in REPLAY_TOPICS:
+        got, want = received[topic.name], recorded[topic.name]
+        # every message (loopback, a subscriber matched before the first one), byte for byte
+        assert len(got) == len(want), (topic.name, len(got), len(want))
+        assert [data for _, data in got] == [data for _, data in want], topic.name
+    # the timing: arrivals follow the recorded log times divided by the rate (a loaded machine
+    # delays single callbacks, hence the generous bounds; rate 1 would be off by 1.35 s)
+    arrivals = np.array([t for t, _ in received[interfaces.GROUND_TRUTH_ODOM.name]])
+    stamps = np.array([t for t, _ in recorded[interfaces.GROUND_TRUTH_ODOM.name]])
+    slope = np.polyfit(stamps - stamps[0], arrivals - arrivals[0], 1)[0]
+    assert slope == pytest.approx(1.0 / REPLAY_RATE, rel=0.1), slope
+    lag = (arrivals - arrivals[0]) - (stamps - stamps[0]) / REPLAY_RATE
+    assert np.ptp(lag) < 0.3, (lag.min(), lag.max())
+    # the two streams and the clock interleave as recorded: one schedule for all topics
+    first = {name: received[name][0][0] - recorded[name][0][0] / REPLAY_RATE
+             for name in (interfaces.JUMP_TRACKER_STATE.name, interfaces.CLOCK.name,
+                          interfaces.GROUND_TRUTH_ODOM.name)}
+    assert np.ptp(list(first.values())) < 0.2, first
 
 
 if __name__ == "__main__":

@@ -4,7 +4,11 @@
   (the serialized bytes as recorded, each topic with its :mod:`a1_robot.interfaces` QoS) at
   their recorded log times scaled by ``1 / R``, ``/clock`` included when the bag has it, so any
   node can be fed from a bag. Topics whose message type has no Python type support here
-  (``/tf``, ``/tf_static``: tf2_msgs is not on PyPI) are left out, and said so.
+  (``/tf``, ``/tf_static``: tf2_msgs is not on PyPI) are left out, and said so. The first
+  message waits (up to ``--wait-for-subscribers`` seconds) until every republished topic has a
+  matched subscriber: DDS discovery takes a while after a publisher is created, and what is
+  published before a subscriber matches never reaches it. Before the node is destroyed, the
+  reliable topics' last messages are given time to be acknowledged, or exiting drops them.
 - ``a1-jump replay BAG --mpc`` runs the MPC core (:class:`jump_mpc.mpc_runner.MpcRunner`, the
   current ``config/mpc.yaml`` or ``--mpc-config``) on the recorded inputs: every recorded
   reference, and the loop's tracker state at each recorded correction's stamp, in order (the
@@ -27,6 +31,11 @@ import numpy as np
 from a1_jump_bringup.bag_data import BagReadError, mcap_file, read_bag
 from a1_robot import interfaces
 
+DEFAULT_WAIT_FOR_SUBSCRIBERS_S = 5.0
+"""Measured: a subscriber in another process matched 2.8 s after the publishers were created
+(this 2-core machine under load); a replay nobody listens to starts after this long."""
+ACK_TIMEOUT_S = 5.0
+"""How long the reliable topics' last messages may take to be acknowledged at the end."""
 DEFAULT_TOLERANCE_NM = 0.05
 """``--mpc``'s default bound on any motor's deviation. Measured: a headless bag reproduces
 exactly (0 N m); a graph bag within 8e-3 N m (the node's solves are not bit-identical to the
@@ -41,6 +50,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="playback rate (default %(default)s: recorded timing)")
     parser.add_argument("--topics", nargs="+", default=None, metavar="TOPIC",
                         help="republish only these topics")
+    parser.add_argument("--wait-for-subscribers", type=float,
+                        default=DEFAULT_WAIT_FOR_SUBSCRIBERS_S, metavar="SECONDS",
+                        help="wait up to this long for every topic to have a subscriber "
+                             "before the first message (default %(default)s s; 0: no wait)")
     parser.add_argument("--mpc", action="store_true",
                         help="re-run the MPC on the recorded inputs and compare")
     parser.add_argument("--mpc-config", type=Path, default=None,
@@ -54,12 +67,15 @@ def run(args: argparse.Namespace) -> int:
     if not args.rate > 0.0:
         print("a1-jump replay: --rate must be > 0", file=sys.stderr)
         return 2
+    if not args.wait_for_subscribers >= 0.0:
+        print("a1-jump replay: --wait-for-subscribers must be >= 0", file=sys.stderr)
+        return 2
     try:
         if args.mpc:
             report = replay_mpc(args.bag, args.mpc_config)
             print(report.format())
             return 0 if report.within(args.tolerance_nm) else 1
-        return replay_dds(args.bag, args.rate, args.topics)
+        return replay_dds(args.bag, args.rate, args.topics, args.wait_for_subscribers)
     except BagReadError as error:
         print(f"a1-jump replay: {error}", file=sys.stderr)
         return 2
@@ -146,10 +162,13 @@ def replay_mpc(bag: Path, mpc_config: Path | None = None) -> MpcReplayReport:
         solve_ms=1e3 * np.array(runner.counters.solve_times_s))
 
 
-def replay_dds(bag: Path, rate: float, topics: list[str] | None) -> int:
+def replay_dds(bag: Path, rate: float, topics: list[str] | None,
+               wait_for_subscribers_s: float = DEFAULT_WAIT_FOR_SUBSCRIBERS_S) -> int:
     """Republish ``bag`` over DDS (module docstring); returns the exit status."""
     import rclpy
     from mcap.reader import make_reader
+    from rclpy.duration import Duration
+    from rclpy.qos import ReliabilityPolicy
 
     from a1_robot.recording import all_recorded_topics
     from a1_robot.ros.qos import qos_profile
@@ -174,6 +193,14 @@ def replay_dds(bag: Path, rate: float, topics: list[str] | None) -> int:
             print(f"replay: {name} left out ({error})", file=sys.stderr)
     sent = 0
     try:
+        began = time.monotonic()
+        unmatched = _wait_for_subscribers(publishers, wait_for_subscribers_s)
+        if unmatched:
+            print(f"replay: no subscriber after {wait_for_subscribers_s} s on {unmatched}; "
+                  "starting anyway", file=sys.stderr)
+        elif publishers and wait_for_subscribers_s > 0:
+            print(f"replay: every topic has a subscriber after "
+                  f"{time.monotonic() - began:.2f} s", file=sys.stderr)
         with open(file, "rb") as stream:
             reader = make_reader(stream)
             start_wall, start_log = time.monotonic(), None
@@ -186,6 +213,9 @@ def replay_dds(bag: Path, rate: float, topics: list[str] | None) -> int:
                     time.sleep(delay)
                 publishers[channel.topic].publish(message.data)
                 sent += 1
+        for publisher in publishers.values():
+            if publisher.qos_profile.reliability == ReliabilityPolicy.RELIABLE:
+                publisher.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
     except KeyboardInterrupt:
         pass
     finally:
@@ -193,3 +223,13 @@ def replay_dds(bag: Path, rate: float, topics: list[str] | None) -> int:
         rclpy.try_shutdown()
     print(f"replayed {sent} messages on {len(publishers)} topics from {bag}")
     return 0
+
+
+def _wait_for_subscribers(publishers: dict, timeout_s: float) -> list[str]:
+    """Wait until every publisher has a matched subscriber; returns the topics still without."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        unmatched = sorted(n for n, p in publishers.items() if p.get_subscription_count() == 0)
+        if not unmatched or time.monotonic() >= deadline:
+            return unmatched
+        time.sleep(0.02)
