@@ -14,6 +14,9 @@ Each figure reads only the bag (:mod:`a1_jump_bringup.bag_data`):
 - ``loop_period.png``: the 1 kHz loop's period histogram (graph runs; a headless run's
   period is the harness's wall time per simulated tick).
 
+:func:`plot_eval_success` draws ``a1-jump eval --plot``'s figure (success against distance,
+height and payload over random courses) from the evaluation's figures, not from a bag.
+
 ``--video`` needs an offscreen OpenGL (MuJoCo's ``MUJOCO_GL`` egl or osmesa); rendering an MP4
 is not built yet, so it says whether GL exists and exits 2.
 """
@@ -251,3 +254,51 @@ def plot_bag(bag: Path, out: Path) -> list[Path]:
     ax.set_ylabel("ticks")
     save(fig, "loop_period.png")
     return written
+
+
+def plot_eval_success(figures: dict, path: Path) -> Path:
+    """Write ``a1-jump eval --plot``'s PNG to ``path`` and return it.
+
+    Each course's success against its mean distance [m], largest |height| [m] and payload [kg],
+    with the rate per bin (five equal bins of each range), so a dependence on one parameter shows.
+
+    ``figures`` is :func:`a1_jump_bringup.eval_cli.report`'s dict (its ``runs``, ``successes``,
+    ``courses`` and ``wilson_95``). Here, with the run plots, so every figure of the project
+    comes from one module.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    runs = figures["runs"]
+    success = np.array([run["summary"]["success"] for run in runs], dtype=float)
+    axes_data = (
+        ("mean distance [m]", [np.mean(r["course"]["distances_m"]) for r in runs]),
+        ("largest |height| [m]", [np.max(np.abs(r["course"]["heights_m"])) for r in runs]),
+        ("payload [kg]", [r["course"]["payload_kg"] for r in runs]),
+    )
+    figure, axes = plt.subplots(1, 3, figsize=(12, 3.5), sharey=True)
+    for axis, (label, values) in zip(axes, axes_data, strict=True):
+        values = np.asarray(values, dtype=float)
+        axis.scatter(values, success + np.random.default_rng(0).uniform(-0.03, 0.03, len(values)),
+                     s=10, alpha=0.5)
+        if np.ptp(values) > 0:
+            edges = np.linspace(values.min(), values.max(), 6)
+            index = np.clip(np.digitize(values, edges) - 1, 0, len(edges) - 2)
+            rates = [success[index == i].mean() if np.any(index == i) else np.nan
+                     for i in range(len(edges) - 1)]
+            axis.plot(0.5 * (edges[1:] + edges[:-1]), rates, "o-", color="C1",
+                      label="success rate per bin")
+        axis.set_xlabel(label)
+        axis.set_ylim(-0.1, 1.1)
+    axes[0].set_ylabel("success (1) / failure (0)")
+    if axes[0].get_legend_handles_labels()[0]:  # no bins when every course has one value
+        axes[0].legend(loc="lower left")
+    low, high = figures["wilson_95"]
+    figure.suptitle(f"{figures['successes']} of {figures['courses']} courses succeeded "
+                    f"(95 % interval {100 * low:.0f}-{100 * high:.0f} %)")
+    figure.tight_layout()
+    figure.savefig(path, dpi=100)
+    plt.close(figure)
+    return path

@@ -14,7 +14,8 @@ by default, with a progress bar, and prints:
 
 ``--summary FILE`` writes all of it with every course's parameters and summary (the contract of
 :func:`a1_jump_bringup.run_report.run_summary`); ``--plot FILE`` a PNG of success against
-distance, height and payload. The state defaults to the estimator, what the robot has, with the
+distance, height and payload (:func:`a1_jump_bringup.bag_plot.plot_eval_success`, with the
+run plots). The state defaults to the estimator, what the robot has, with the
 simulated motion capture sim_node publishes (``--no-mocap``: proprioception alone).
 """
 
@@ -209,45 +210,6 @@ def format_report(figures: dict) -> str:
     return "\n".join(lines)
 
 
-def plot_success(figures: dict, path: Path) -> None:
-    """Write a PNG: success against mean distance, largest |height| and payload (binned)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    runs = figures["runs"]
-    success = np.array([run["summary"]["success"] for run in runs], dtype=float)
-    axes_data = (
-        ("mean distance [m]", [np.mean(r["course"]["distances_m"]) for r in runs]),
-        ("largest |height| [m]", [np.max(np.abs(r["course"]["heights_m"])) for r in runs]),
-        ("payload [kg]", [r["course"]["payload_kg"] for r in runs]),
-    )
-    figure, axes = plt.subplots(1, 3, figsize=(12, 3.5), sharey=True)
-    for axis, (label, values) in zip(axes, axes_data, strict=True):
-        values = np.asarray(values, dtype=float)
-        axis.scatter(values, success + np.random.default_rng(0).uniform(-0.03, 0.03, len(values)),
-                     s=10, alpha=0.5)
-        if np.ptp(values) > 0:
-            edges = np.linspace(values.min(), values.max(), 6)
-            index = np.clip(np.digitize(values, edges) - 1, 0, len(edges) - 2)
-            rates = [success[index == i].mean() if np.any(index == i) else np.nan
-                     for i in range(len(edges) - 1)]
-            axis.plot(0.5 * (edges[1:] + edges[:-1]), rates, "o-", color="C1",
-                      label="success rate per bin")
-        axis.set_xlabel(label)
-        axis.set_ylim(-0.1, 1.1)
-    axes[0].set_ylabel("success (1) / failure (0)")
-    if axes[0].get_legend_handles_labels()[0]:  # no bins when every course has one value
-        axes[0].legend(loc="lower left")
-    low, high = figures["wilson_95"]
-    figure.suptitle(f"{figures['successes']} of {figures['courses']} courses succeeded "
-                    f"(95 % interval {100 * low:.0f}-{100 * high:.0f} %)")
-    figure.tight_layout()
-    figure.savefig(path, dpi=100)
-    plt.close(figure)
-
-
 def _range(text: str) -> float:
     try:
         value = float(text)
@@ -305,6 +267,8 @@ def run(args: argparse.Namespace) -> int:
         args.summary.write_text(json.dumps(figures, indent=1) + "\n")
         print(f"summary: {args.summary}")
     if args.plot is not None:
-        plot_success(figures, args.plot)
+        from a1_jump_bringup.bag_plot import plot_eval_success
+
+        plot_eval_success(figures, args.plot)
         print(f"plot: {args.plot}")
     return 0

@@ -1,10 +1,14 @@
-"""`a1-jump eval`: reproducible random courses, the Wilson interval, the tallies, a real run."""
+"""`a1-jump eval`: reproducible random courses, the Wilson interval, the tallies, a real run,
+the success plot (drawn by the plot module, :mod:`a1_jump_bringup.bag_plot`)."""
 
 import json
 import math
+from pathlib import Path
 
+import matplotlib.image
 import pytest
 
+from a1_jump_bringup import bag_plot
 from a1_jump_bringup.cli import main
 from a1_jump_bringup.eval_cli import (
     failure_kinds,
@@ -59,9 +63,36 @@ def test_failures_are_tallied_by_kind_and_first_jump():
     assert figures["failures_by_first_jump"] == {"jump 4": 1}
 
 
-def test_eval_runs_a_course_and_writes_its_summary(tmp_path, capsys):
+def _run(success: bool, distance: float, height: float, payload: float) -> dict:
+    return {"course": {"distances_m": [distance, distance + 0.1], "heights_m": [0.0, height],
+                       "payload_kg": payload},
+            "summary": {"success": success, "torque": {"max_asked_nm": 30.0,
+                                                       "saturated_fraction": 0.0},
+                        "lateral_drift_m": 0.0, "real_time_factor": 1.0},
+            "reasons": [] if success else ["fallen: trunk at z = 0.1 m"]}
+
+
+@pytest.mark.parametrize("spread", [True, False], ids=["ranges", "one-value"])
+def test_the_plot_module_draws_the_success_plot_of_an_evaluation(tmp_path, spread):
+    runs = [_run(i % 3 != 0, 0.6 + 0.03 * i * spread, -0.04 * spread * (i % 2), 0.5 * i * spread)
+            for i in range(8)]
+    path = bag_plot.plot_eval_success(report(runs), tmp_path / "success.png")
+    assert path == tmp_path / "success.png"
+    height, width = matplotlib.image.imread(path).shape[:2]
+    assert (width, height) == (1200, 350)  # three panels, 12 x 3.5 in at 100 dpi
+
+
+def test_eval_runs_a_course_and_writes_its_summary(tmp_path, capsys, monkeypatch):
     summary = tmp_path / "eval.json"
     plot = tmp_path / "eval.png"
+    drawn = []
+    draw = bag_plot.plot_eval_success
+
+    def plot_module(figures: dict, path: Path) -> Path:  # a spy on the plot module
+        drawn.append(path)
+        return draw(figures, path)
+
+    monkeypatch.setattr(bag_plot, "plot_eval_success", plot_module)
     assert main(["eval", "--random", "1", "--jumps", "1", "--seed", "3", "--state",
                  "ground-truth", "--workers", "1", "--no-progress", "--summary", str(summary),
                  "--plot", str(plot)]) == 0
@@ -71,6 +102,7 @@ def test_eval_runs_a_course_and_writes_its_summary(tmp_path, capsys):
     assert run["summary"]["mode"] == "headless" and run["summary"]["jumps_planned"] == 1
     assert run["summary"]["success"] == (not run["reasons"])
     assert plot.stat().st_size > 1000
+    assert drawn == [plot]  # eval's plot comes from the plot module
     assert "success" in capsys.readouterr().out
 
 
