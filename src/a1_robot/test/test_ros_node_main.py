@@ -61,14 +61,14 @@ def test_a_crashing_callback_still_cleans_up_and_propagates(events):
     assert not rclpy.ok()
 
 
-def test_bad_parameters_exit_2_without_building_an_executor(events):
+def test_bad_parameters_exit_2_and_the_unused_executor_is_shut_down(events):
     def make_node():
         raise ParameterConfigError("probe: parameter 'rate_hz' (override): -5.0 is below")
 
     with pytest.raises(SystemExit) as exit_info:
         run_node(make_node, [], recording_executor(events))
     assert exit_info.value.code == 2
-    assert events == []
+    assert events == ["executor", "executor.shutdown"]  # built first, never spun
     assert not rclpy.ok()
 
 

@@ -37,8 +37,11 @@ def run_node(
     node = None
     executor = None
     try:
-        node = make_node()
+        # The executor before the node: a Ctrl-C once the node has logged that it started
+        # must not land inside the executor's constructor (rclpy's Executor.__del__ then prints
+        # a traceback for the half-built object; seen under load in test_colcon_build).
         executor = make_executor()
+        node = make_node()
         executor.add_node(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
