@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import scipy.stats
 import yaml
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
@@ -275,10 +276,11 @@ def test_replay_republishes_a_bag_over_dds_with_its_timing_and_clock(
         assert len(got) == len(want), (topic.name, len(got), len(want))
         assert [data for _, data in got] == [data for _, data in want], topic.name
     # the timing: arrivals follow the recorded log times divided by the rate (a loaded machine
-    # delays single callbacks, hence the generous bounds; rate 1 would be off by 1.35 s)
+    # delays single callbacks and delivers a backlog in a burst, hence a robust fit, Theil-Sen's
+    # median of pairwise slopes, and generous bounds; rate 1 would be off by 1.35 s)
     arrivals = np.array([t for t, _ in received[interfaces.GROUND_TRUTH_ODOM.name]])
     stamps = np.array([t for t, _ in recorded[interfaces.GROUND_TRUTH_ODOM.name]])
-    slope = np.polyfit(stamps - stamps[0], arrivals - arrivals[0], 1)[0]
+    slope = scipy.stats.theilslopes(arrivals - arrivals[0], stamps - stamps[0]).slope
     assert slope == pytest.approx(1.0 / REPLAY_RATE, rel=0.1), slope
     lag = (arrivals - arrivals[0]) - (stamps - stamps[0]) / REPLAY_RATE
     assert np.ptp(lag) < 0.3, (lag.min(), lag.max())
