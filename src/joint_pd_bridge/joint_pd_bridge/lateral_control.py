@@ -16,11 +16,11 @@ what the sagittal legs cannot:
   A foot ``h`` below its hip axis gets the ground force ``f_y`` from the hip torque
   ``tau = -h f_y`` (the statics of a rotation about the trunk's x axis: the leg pushes the
   ground with ``-f_y``). The hip's motor PD keeps holding the leg at 0 underneath.
-  Roll: the sagittal legs of a pair push alike, so nothing else holds the trunk level; the
-  left and right feet of each stance pair get vertical ground forces ``+delta`` (left) and
-  ``-delta`` (right) for the roll
-  moment ``M_x = -k_roll roll - d_roll roll_rate``, less the moment ``h F_y`` the lateral force
-  itself makes about the CoM (``M_x = sum y_i f_zi + h f_yi``), with ``delta = M_x / (2 w n)``
+  Roll: the sagittal legs of a pair push alike, so only their stiffness holds the trunk
+  level; the left and right feet of each stance pair get vertical ground forces ``+delta``
+  (left) and ``-delta`` (right) for the roll moment ``M_x = -k_roll roll - d_roll roll_rate``
+  (gains 0 in the committed config: measured worse), less the moment ``h F_y`` the lateral
+  force itself makes about the CoM (``M_x = sum y_i f_zi + h f_yi``), with ``delta = M_x / (2 w n)``
   over ``n`` stance pairs whose feet are ``+-w`` from the centre line. The caller turns each
   foot's vertical force into its thigh and calf torques (``-J^T f``).
 - **Swing** (a pair in the air): each foot is placed back on its nominal line on the stone (the
