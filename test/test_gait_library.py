@@ -162,6 +162,11 @@ def test_empty_directory_is_an_error(tmp_path):
         GaitLibrary.load(tmp_path, MODEL)
 
 
+def test_a_missing_directory_is_reported_as_missing(tmp_path):
+    with pytest.raises(GaitLibraryError, match=r"no_gaits_here: no such gait directory$"):
+        GaitLibrary.load(tmp_path / "no_gaits_here", MODEL)
+
+
 @pytest.mark.parametrize("kind", ["periodic", "start", "stop"])
 def test_interpolation_reproduces_library_gaits(library, kind):
     for gait in library.gaits[kind]:

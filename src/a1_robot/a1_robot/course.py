@@ -315,7 +315,7 @@ def resolve_course_path(name_or_path: str | Path) -> Path:
     file exists relative to the working directory.
 
     Raises:
-        CourseError: if neither exists.
+        CourseError: if neither exists (the message lists the shipped courses).
     """
     path = Path(name_or_path)
     if path.is_file():
@@ -323,7 +323,9 @@ def resolve_course_path(name_or_path: str | Path) -> Path:
     shipped = config_dir() / COURSES_SUBDIR / path.with_suffix(".yaml").name
     if len(path.parts) == 1 and shipped.is_file():
         return shipped
-    raise CourseError(f"{name_or_path}: no such course file (nor {shipped})")
+    names = ", ".join(course.stem for course in shipped_course_paths()) or "none"
+    raise CourseError(f"{name_or_path}: no such course file (nor {shipped}); shipped courses: "
+                      f"{names}")
 
 
 def shipped_course_paths() -> tuple[Path, ...]:

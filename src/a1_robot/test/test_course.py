@@ -145,8 +145,9 @@ def test_unreadable_or_non_mapping_course(tmp_path):
     path = write_course(tmp_path, "distances_m: [0.7\n")
     with pytest.raises(CourseError, match=rf"^{re.escape(str(path))}: cannot read course"):
         load_course(path)
-    with pytest.raises(CourseError, match="no such course"):
+    with pytest.raises(CourseError, match="no such course") as info:
         resolve_course_path("no_such_course_here")
+    assert "shipped courses: case1, case2, case3, experiment_box" in str(info.value)
 
 
 def test_course_error_is_a_value_error():

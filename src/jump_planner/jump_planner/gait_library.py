@@ -97,14 +97,16 @@ class GaitLibrary:
                 start, cycles and a stop).
 
         Raises:
-            GaitLibraryError: a required kind missing, a file name that does not match its
-                content, duplicate distances, gaits of one kind that differ in sample times,
-                contact schedule or phases, gaits that differ in model or settings, start/stop
-                gaits for other distances than the periodic ones, or a start (stop) that does
-                not end (begin) at its periodic gait's touchdown state.
+            GaitLibraryError: no such directory, a required kind missing, a file name that
+                does not match its content, duplicate distances, gaits of one kind that differ
+                in sample times, contact schedule or phases, gaits that differ in model or
+                settings, start/stop gaits for other distances than the periodic ones, or a
+                start (stop) that does not end (begin) at its periodic gait's touchdown state.
             GaitFileError: a file violating the contract (see :func:`load_gait`).
         """
         directory = Path(directory)
+        if not directory.is_dir():
+            raise GaitLibraryError(f"{directory}: no such gait directory")
         model = PlanarModel() if model is None else model
         limits = project_force_limits() if limits is None else limits
         paths = sorted(directory.glob("*.npz"))
