@@ -17,6 +17,10 @@ import numpy as np
 
 LEGS_SDK: tuple[str, ...] = ("FR", "FL", "RR", "RL")
 """Leg order of the SDK (also the order of ``footForce``)."""
+LEG_PAIR: tuple[int, ...] = tuple(0 if leg[0] == "F" else 1 for leg in LEGS_SDK)
+"""Per SDK leg, its planar pair: 0 front, 1 rear."""
+LEG_SIDE: tuple[float, ...] = tuple(1.0 if leg[1] == "L" else -1.0 for leg in LEGS_SDK)
+"""Per SDK leg, the sign of its side's ``y``: +1 left, -1 right."""
 
 JOINTS_PER_LEG: tuple[str, ...] = ("hip", "thigh", "calf")
 

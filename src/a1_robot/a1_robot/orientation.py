@@ -37,6 +37,27 @@ def rpy_from_quaternion(quaternion_wxyz: Sequence[float] | np.ndarray) -> np.nda
                      yaw_from_quaternion(quaternion_wxyz)])
 
 
+def rotate_to_world(
+    quaternion_wxyz: Sequence[float] | np.ndarray, vector_body: Sequence[float] | np.ndarray
+) -> tuple[float, float, float]:
+    """Return ``R(q) v``, a body-frame vector in the world, in plain floats.
+
+    The rows of :func:`rotation_from_quaternion` applied one by one: for the 1 kHz loop (the
+    gyroscope's world rates, the accelerometer's world force), where a (3, 3) numpy product
+    costs more than the arithmetic.
+    """
+    w, x, y, z = (float(c) for c in quaternion_wxyz)
+    vx, vy, vz = (float(c) for c in vector_body)
+    return (
+        (1.0 - 2.0 * (y * y + z * z)) * vx + 2.0 * (x * y - w * z) * vy
+        + 2.0 * (x * z + w * y) * vz,
+        2.0 * (x * y + w * z) * vx + (1.0 - 2.0 * (x * x + z * z)) * vy
+        + 2.0 * (y * z - w * x) * vz,
+        2.0 * (x * z - w * y) * vx + 2.0 * (y * z + w * x) * vy
+        + (1.0 - 2.0 * (x * x + y * y)) * vz,
+    )
+
+
 def rotation_from_quaternion(quaternion_wxyz: Sequence[float] | np.ndarray) -> np.ndarray:
     """Return the (3, 3) rotation (body to world) of a unit quaternion (w, x, y, z)."""
     w, x, y, z = (float(c) for c in quaternion_wxyz)

@@ -33,7 +33,7 @@ import math
 
 import numpy as np
 
-from a1_robot.joint_order import LEGS_SDK, NUM_MOTORS
+from a1_robot.joint_order import LEG_PAIR, LEG_SIDE, LEGS_SDK, NUM_MOTORS
 from a1_robot.lowlevel import LowCmd
 from a1_robot.planar_model import PlanarModel
 from joint_pd_bridge.planar_state import all_finite
@@ -45,8 +45,8 @@ JOINT_COLUMNS: tuple[slice, slice] = (slice(3, 5), slice(5, 7))
 _HIP_COLUMN = 2 * PAIR_JOINTS
 """Column of the hips' value after the four per-pair values (:data:`_SDK_FROM_PAIRS`)."""
 _SDK_FROM_PAIRS = np.array(
-    [_HIP_COLUMN if joint == 0 else 2 * (0 if leg[0] == "F" else 1) + joint - 1
-     for leg in LEGS_SDK for joint in range(3)],
+    [_HIP_COLUMN if joint == 0 else 2 * pair + joint - 1
+     for pair in LEG_PAIR for joint in range(3)],
     dtype=np.intp,
 )
 """(12,) for each SDK motor, its column in ``[front thigh, front calf, rear thigh, rear calf,
@@ -222,9 +222,9 @@ def yaw_differential_torques(contact_legs: np.ndarray, delta_nm: float) -> np.nd
         raise ControlLawError(f"contact_legs must be (2,) bool, got {contact.shape}")
     in_contact = contact.tolist()
     out = [0.0] * NUM_MOTORS
-    for leg_index, leg in enumerate(LEGS_SDK):
-        if in_contact[0 if leg[0] == "F" else 1]:
-            out[3 * leg_index + 1] = delta_nm if leg[1] == "R" else -delta_nm
+    for leg_index, (pair, side) in enumerate(zip(LEG_PAIR, LEG_SIDE, strict=True)):
+        if in_contact[pair]:
+            out[3 * leg_index + 1] = delta_nm if side < 0.0 else -delta_nm  # right +, left -
     return np.array(out)
 
 

@@ -33,7 +33,7 @@ from collections.abc import Callable
 import numpy as np
 
 from a1_robot.lowlevel import LowState
-from a1_robot.orientation import roll_from_quaternion, yaw_from_quaternion
+from a1_robot.orientation import roll_from_quaternion, rotate_to_world, yaw_from_quaternion
 from joint_pd_bridge.lateral_filter import LateralFilter, world_lateral_acceleration
 from joint_pd_bridge.planar_state import LateralState, PlanarState, StateError
 from joint_pd_bridge.segment_tracker import SegmentTracker, TrackerPhase
@@ -49,34 +49,22 @@ def world_yaw_rate(
     quaternion_wxyz: np.ndarray | list[float], gyroscope_body_radps: np.ndarray | list[float]
 ) -> float:
     """Return the world-z component [rad/s] of the body rate ``R(q) omega_body``."""
-    w, x, y, z = map(float, quaternion_wxyz)
-    gx, gy, gz = map(float, gyroscope_body_radps)
-    return (2.0 * (x * z - w * y) * gx + 2.0 * (y * z + w * x) * gy
-            + (1.0 - 2.0 * (x * x + y * y)) * gz)
-
-
-def world_roll_rate(
-    quaternion_wxyz: np.ndarray | list[float], gyroscope_body_radps: np.ndarray | list[float]
-) -> float:
-    """Return the world-x component [rad/s] of the body rate ``R(q) omega_body``."""
-    w, x, y, z = map(float, quaternion_wxyz)
-    gx, gy, gz = map(float, gyroscope_body_radps)
-    return ((1.0 - 2.0 * (y * y + z * z)) * gx + 2.0 * (x * y - w * z) * gy
-            + 2.0 * (x * z + w * y) * gz)
+    return rotate_to_world(quaternion_wxyz, gyroscope_body_radps)[2]
 
 
 def lateral_from_estimate(estimate: StateEstimate, y_m: float = 0.0,
                           vy_mps: float = 0.0) -> LateralState:
     """Return the lateral state of an estimate with ``y``, ``v_y`` from elsewhere (default 0)."""
     quaternion = estimate.quaternion_wxyz.tolist()  # plain floats for the per-element maths
-    gyroscope = estimate.angular_velocity_body_radps.tolist()
+    roll_rate, _, yaw_rate = rotate_to_world(
+        quaternion, estimate.angular_velocity_body_radps.tolist())
     return LateralState(
         y_m=y_m,
         yaw_rad=yaw_from_quaternion(quaternion),
-        yaw_rate_radps=world_yaw_rate(quaternion, gyroscope),
+        yaw_rate_radps=yaw_rate,
         vy_mps=vy_mps,
         roll_rad=roll_from_quaternion(quaternion),
-        roll_rate_radps=world_roll_rate(quaternion, gyroscope),
+        roll_rate_radps=roll_rate,
     )
 
 

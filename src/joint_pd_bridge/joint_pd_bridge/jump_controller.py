@@ -37,6 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from a1_robot.joint_order import LEG_PAIR
 from a1_robot.lowlevel import LowCmd
 from a1_robot.planar_model import PlanarModel, PlanarModelError
 from a1_robot.robot_config import RobotConfig
@@ -54,7 +55,6 @@ from joint_pd_bridge.control_laws import (
 )
 from joint_pd_bridge.controller_config import ControllerConfig
 from joint_pd_bridge.lateral_control import (
-    LEG_PAIR,
     LateralControlError,
     OutOfPlaneCommand,
     out_of_plane_command,

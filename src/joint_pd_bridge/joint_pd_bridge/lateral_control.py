@@ -37,11 +37,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from a1_robot.joint_order import LEGS_SDK
+from a1_robot.joint_order import LEG_PAIR, LEG_SIDE
 from joint_pd_bridge.planar_state import LateralState, all_finite
-
-LEG_PAIR: tuple[int, ...] = tuple(0 if leg[0] == "F" else 1 for leg in LEGS_SDK)
-"""Per SDK leg (FR, FL, RR, RL), its pair: 0 front, 1 rear."""
 
 
 class LateralControlError(ValueError):
@@ -77,10 +74,6 @@ class LateralGains:
     max_force_n: float
     placement_gain: float
     max_hip_angle_rad: float
-
-
-LEG_SIDE: tuple[float, ...] = tuple(1.0 if leg[1] == "L" else -1.0 for leg in LEGS_SDK)
-"""Per SDK leg, the sign of its side's ``y``: +1 left, -1 right."""
 
 
 @dataclass(frozen=True)

@@ -23,6 +23,8 @@ from __future__ import annotations
 import math
 from collections import deque
 
+from a1_robot.orientation import rotate_to_world
+
 MAX_PREDICTION_TICKS = 10
 """A prediction spans at most this many periods (a clock jump is not integrated)."""
 INITIAL_VELOCITY_STD_MPS = 0.5
@@ -117,7 +119,4 @@ class LateralFilter:
 def world_lateral_acceleration(quaternion_wxyz: list[float],
                                specific_force_body_mps2: list[float]) -> float:
     """Return the world ``y`` of ``R(q) f`` [m/s^2]: the lateral acceleration (gravity: z only)."""
-    w, x, y, z = quaternion_wxyz
-    fx, fy, fz = specific_force_body_mps2
-    return (2.0 * (x * y + w * z) * fx + (1.0 - 2.0 * (x * x + z * z)) * fy
-            + 2.0 * (y * z - w * x) * fz)
+    return rotate_to_world(quaternion_wxyz, specific_force_body_mps2)[1]

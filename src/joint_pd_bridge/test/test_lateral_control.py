@@ -4,9 +4,8 @@ import math
 
 import pytest
 
+from a1_robot.joint_order import LEG_PAIR, LEG_SIDE
 from joint_pd_bridge.lateral_control import (
-    LEG_PAIR,
-    LEG_SIDE,
     LateralControlError,
     LateralGains,
     out_of_plane_command,
