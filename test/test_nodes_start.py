@@ -74,3 +74,32 @@ def test_editable_install_reads_the_source_tree_config(node_runner, tmp_path):
     assert node_runner.interrupt(started) == 0
     assert f"defaults from {REPO / 'config' / 'mpc_node.yaml'}" in started.output()
     assert os.path.isfile(REPO / "config" / "mpc_node.yaml")
+
+
+def test_a_params_file_repeating_a_key_exits_2_naming_file_key_and_lines(node_runner, tmp_path):
+    # rcl alone would keep the last value silently.
+    duplicate = tmp_path / "mine.yaml"
+    duplicate.write_text("mpc_node:\n  ros__parameters:\n    rate_hz: 20.0\n    rate_hz: 25.0\n")
+    started = node_runner.start(
+        [venv_executable("mpc_node"), "--ros-args", "--params-file", str(duplicate)], tmp_path,
+        "mpc_node", env=clean_env(node_runner.env),
+    )
+    status = node_runner.wait_exit(started)
+    output = started.output()
+    assert status == 2, output
+    assert (f"{duplicate}: cannot read parameter file: line 4: key 'rate_hz' given twice "
+            "(first at line 3)") in output, output
+    assert "Traceback" not in output, output
+
+
+def test_an_mpc_setting_is_a_parameter_of_mpc_node(node_runner, tmp_path):
+    # One home: the MPC's settings are mpc_node's read-only parameters, checked by its loader.
+    started = node_runner.start(
+        [venv_executable("mpc_node"), "--ros-args", "-p", "grf.normal_min_n:=600.0"], tmp_path,
+        "mpc_node", env=clean_env(node_runner.env),
+    )
+    status = node_runner.wait_exit(started)
+    output = started.output()
+    assert status == 2, output
+    assert "key 'grf.normal_max_n': must be > grf.normal_min_n (600.0), got 500.0" in output
+    assert "overridden: grf.normal_min_n" in output, output

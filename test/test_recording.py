@@ -165,9 +165,9 @@ def test_replay_mpc_passes_on_a_fresh_bag_and_fails_after_an_mpc_weight_change(
     from a1_jump_bringup.cli import main
 
     assert main(["replay", str(headless_bag), "--mpc"]) == 0
-    changed = tmp_path / "mpc.yaml"
-    settings = yaml.safe_load((REPO / "config" / "mpc.yaml").read_text())
-    settings["force_weight"] *= 2.0
+    changed = tmp_path / "mpc_node.yaml"
+    settings = yaml.safe_load((REPO / "config" / "mpc_node.yaml").read_text())
+    settings["mpc_node"]["ros__parameters"]["force_weight"] *= 2.0
     changed.write_text(yaml.safe_dump(settings))
     assert main(["replay", str(headless_bag), "--mpc", "--mpc-config", str(changed)]) == 1
 

@@ -79,10 +79,9 @@ def offscreen_gl_problem() -> str | None:
 
 
 def _mu() -> float:
-    from a1_robot.config_paths import config_dir
     from jump_mpc.mpc_settings import load_mpc_settings
 
-    return float(load_mpc_settings(config_dir() / "mpc.yaml").friction_coefficient)
+    return float(load_mpc_settings().friction_coefficient)
 
 
 def _reference_at(data: BagData, times: np.ndarray, tracker: np.ndarray,

@@ -78,8 +78,8 @@ DEFAULT_STATE_SOURCE = "estimator"
 """The robot's own state, as on the robot (ground truth: a comparison mode)."""
 STATE_ERROR_CHANNELS = ("x", "z", "pitch", "vx", "vz", "yaw")
 MPC_WALL_TIME_LIMIT_S = 10.0
-"""OSQP's wall-time cap in the harness, instead of ``config/mpc.yaml``'s: lockstep, a slow solve
-never delays the simulation, so a loaded machine must not change a run (the iteration cap
+"""OSQP's wall-time cap in the harness, instead of ``config/mpc_node.yaml``'s: lockstep, a slow
+solve never delays the simulation, so a loaded machine must not change a run (the iteration cap
 stays). The nodes keep the file's cap: there a late correction is a stale one."""
 
 
@@ -220,7 +220,7 @@ class LockstepHarness:
         library: the gait library.
         robot: robot config (default ``config/robot.yaml``).
         controller_config: gains (default ``config/jump_controller.yaml``).
-        mpc_settings: MPC weights (default ``config/mpc.yaml``).
+        mpc_settings: MPC weights (default ``config/mpc_node.yaml``).
         estimator_settings: the state estimator's (default: ``settings.estimator_config``);
             used only with ``settings.state_source == "estimator"``.
     """

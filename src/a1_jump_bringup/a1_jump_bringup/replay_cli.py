@@ -10,7 +10,7 @@
   published before a subscriber matches never reaches it. Before the node is destroyed, the
   reliable topics' last messages are given time to be acknowledged, or exiting drops them.
 - ``a1-jump replay BAG --mpc`` runs the MPC core (:class:`jump_mpc.mpc_runner.MpcRunner`, the
-  current ``config/mpc.yaml`` or ``--mpc-config``) on the recorded inputs: every recorded
+  current ``config/mpc_node.yaml`` or ``--mpc-config``) on the recorded inputs: every recorded
   reference, and the loop's tracker state at each recorded correction's stamp, in order (the
   solves the node made, so the warm starts follow the same sequence). It reports the deviation
   of its corrections from the recorded ones (max and RMS per motor) and its solve times; exit 1
@@ -57,7 +57,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--mpc", action="store_true",
                         help="re-run the MPC on the recorded inputs and compare")
     parser.add_argument("--mpc-config", type=Path, default=None,
-                        help="with --mpc: the MPC settings file (default config/mpc.yaml)")
+                        help="with --mpc: the MPC's settings, an mpc_node parameter file "
+                             "(default config/mpc_node.yaml)")
     parser.add_argument("--tolerance-nm", type=float, default=DEFAULT_TOLERANCE_NM,
                         help="with --mpc: largest allowed deviation (default %(default)s N m)")
 
@@ -121,12 +122,10 @@ def replay_mpc(bag: Path, mpc_config: Path | None = None) -> MpcReplayReport:
     Raises:
         BagReadError: the bag has no corrections or no loop tracker state.
     """
-    from a1_robot.config_paths import config_dir
-    from a1_robot.param_schema import load_param_file
     from a1_robot.planar_model import PlanarModel
     from jump_mpc.jumping_mpc import JumpingMpc
     from jump_mpc.mpc_runner import MpcRunner
-    from jump_mpc.mpc_settings import load_mpc_settings
+    from jump_mpc.mpc_settings import load_mpc_node_settings
 
     data = read_bag(bag, {interfaces.LOOP_TRACKER_STATE.name, interfaces.JUMP_REFERENCE.name,
                           interfaces.JUMP_MPC_TORQUE.name})
@@ -135,11 +134,10 @@ def replay_mpc(bag: Path, mpc_config: Path | None = None) -> MpcReplayReport:
     if len(recorded) == 0 or len(times) == 0:
         raise BagReadError(f"{bag}: no {interfaces.JUMP_MPC_TORQUE.name} or no "
                            f"{interfaces.LOOP_TRACKER_STATE.name}: nothing to replay")
-    node = load_param_file(config_dir() / "mpc_node.yaml", "mpc_node")
+    settings = load_mpc_node_settings(mpc_config)
     model = PlanarModel()
-    runner = MpcRunner(JumpingMpc(model, load_mpc_settings(mpc_config),
-                                  rate_hz=float(node["rate_hz"]),
-                                  horizon_steps=int(node["horizon_steps"])), model)
+    runner = MpcRunner(JumpingMpc(model, settings.mpc, rate_hz=settings.rate_hz,
+                                  horizon_steps=settings.horizon_steps), model)
     for _, header, samples in data.references:
         runner.add_reference(header, samples)
     stamps = trackers[:, 0]

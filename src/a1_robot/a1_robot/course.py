@@ -31,6 +31,7 @@ Heights, payload and the box are unknown to the controllers: they get a
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -38,8 +39,9 @@ from typing import Any
 import numpy as np
 
 from a1_robot.config_paths import config_dir
+from a1_robot.settings import read_settings, setting
 from a1_robot.urdf import foot_collision_radius_m
-from a1_robot.yaml_checks import YamlChecks, load_yaml_file
+from a1_robot.yaml_checks import load_yaml_file
 
 COURSES_SUBDIR = "courses"
 DEFAULT_MARGIN_M = 0.05
@@ -51,18 +53,6 @@ PAYLOAD_RANGE_KG = (0.0, 5.0)
 FRONT_BOX_HEIGHT_RANGE_M = (0.0, 0.15)
 MAX_MARGIN_M = 0.5
 MAX_STONE_WIDTH_M = 5.0
-
-_KNOWN_KEYS = (
-    "name",
-    "description",
-    "distances_m",
-    "heights_m",
-    "payload_kg",
-    "front_box_height_m",
-    "margin_m",
-    "stone_width_m",
-    "flat_ground",
-)
 
 
 class CourseError(ValueError):
@@ -144,16 +134,25 @@ class ControllerCourse:
 class Course:
     """A validated course (see the module docstring for the meaning of each field)."""
 
-    name: str
-    distances_m: tuple[float, ...]
-    heights_m: tuple[float, ...]
-    payload_kg: float = 0.0
-    front_box_height_m: float = 0.0
-    margin_m: float = DEFAULT_MARGIN_M
-    stone_width_m: float = DEFAULT_STONE_WIDTH_M
-    flat_ground: bool = False
+    name: str = setting(min_length=1)
+    distances_m: tuple[float, ...] = setting(gt=0.0, le=MAX_DISTANCE_M, min_length=1)
+    heights_m: tuple[float, ...] = setting(ge=-MAX_ABS_HEIGHT_M, le=MAX_ABS_HEIGHT_M)
+    payload_kg: float = setting(default=0.0, ge=PAYLOAD_RANGE_KG[0], le=PAYLOAD_RANGE_KG[1])
+    front_box_height_m: float = setting(default=0.0, ge=FRONT_BOX_HEIGHT_RANGE_M[0],
+                                        le=FRONT_BOX_HEIGHT_RANGE_M[1])
+    margin_m: float = setting(default=DEFAULT_MARGIN_M, ge=0.0, le=MAX_MARGIN_M)
+    stone_width_m: float = setting(default=DEFAULT_STONE_WIDTH_M, gt=0.0, le=MAX_STONE_WIDTH_M)
+    flat_ground: bool = setting(default=False)
     path: Path | None = field(default=None, compare=False)
-    description: str = field(default="", compare=False)
+    description: str = setting(default="", compare=False)
+
+    def setting_problems(self) -> Iterator[tuple[str, str]]:
+        """One height per jump, all 0 on flat ground (:mod:`a1_robot.settings`)."""
+        if len(self.heights_m) != len(self.distances_m):
+            yield "heights_m", (f"wrong length: {len(self.heights_m)} heights for "
+                                f"{len(self.distances_m)} jumps (one per entry of distances_m)")
+        if self.flat_ground and any(h != 0.0 for h in self.heights_m):
+            yield "heights_m", "must all be 0 with flat_ground: true"
 
     @property
     def num_jumps(self) -> int:
@@ -217,83 +216,13 @@ def course_from_mapping(raw: Any, source: str, default_name: str = "course") -> 
         CourseError: unknown key, missing ``distances_m``, wrong length, non-number,
             non-positive distance, value out of range (see the module's ``*_RANGE``/``MAX_*``).
     """
-    checks = YamlChecks(source, CourseError)
-    fail = checks.fail
-    number = checks.number
-
-    def number_in(key: str, default: float, low: float, high: float) -> float:
-        value = number(raw.get(key, default), key)
-        if not low <= value <= high:
-            raise fail(key, f"out of range: {value} not in [{low}, {high}]")
-        return value
-
-    if not isinstance(raw, dict):
-        raise CourseError(f"{source}: a course must be a YAML mapping, got {type(raw).__name__}")
-    for key in raw:
-        if key not in _KNOWN_KEYS:
-            raise fail(str(key), f"unknown key (known: {', '.join(_KNOWN_KEYS)})")
-    if "distances_m" not in raw:
-        raise fail("distances_m", "missing (one centre-to-centre distance per jump)")
-
-    distances = checks.number_list(raw["distances_m"], "distances_m")
-    if not distances:
-        raise fail("distances_m", "wrong length: empty, need at least one jump")
-    for i, d in enumerate(distances):
-        if d <= 0.0:
-            raise fail(f"distances_m[{i}]", f"non-positive distance: {d}")
-        if d > MAX_DISTANCE_M:
-            raise fail(f"distances_m[{i}]", f"out of range: {d} m > {MAX_DISTANCE_M} m")
-
-    if "heights_m" in raw:
-        heights = checks.number_list(raw["heights_m"], "heights_m")
-        if len(heights) != len(distances):
-            raise fail(
-                "heights_m",
-                f"wrong length: {len(heights)} heights for {len(distances)} jumps "
-                f"(one per entry of distances_m)",
-            )
-    else:
-        heights = [0.0] * len(distances)
-    for i, h in enumerate(heights):
-        if abs(h) > MAX_ABS_HEIGHT_M:
-            raise fail(f"heights_m[{i}]", f"out of range: |{h}| m > {MAX_ABS_HEIGHT_M} m")
-
-    payload = number_in("payload_kg", 0.0, *PAYLOAD_RANGE_KG)
-    box = number_in("front_box_height_m", 0.0, *FRONT_BOX_HEIGHT_RANGE_M)
-    margin = number(raw.get("margin_m", DEFAULT_MARGIN_M), "margin_m")
-    if margin < 0.0:
-        raise fail("margin_m", f"negative margin: {margin}")
-    if margin > MAX_MARGIN_M:
-        raise fail("margin_m", f"out of range: {margin} m > {MAX_MARGIN_M} m")
-    width = number(raw.get("stone_width_m", DEFAULT_STONE_WIDTH_M), "stone_width_m")
-    if not 0.0 < width <= MAX_STONE_WIDTH_M:
-        raise fail("stone_width_m", f"out of range: {width} not in (0, {MAX_STONE_WIDTH_M}]")
-
-    flat_ground = raw.get("flat_ground", False)
-    if not isinstance(flat_ground, bool):
-        raise fail("flat_ground", f"must be true or false, got {flat_ground!r}")
-    if flat_ground and any(h != 0.0 for h in heights):
-        raise fail("heights_m", "must all be 0 with flat_ground: true")
-
-    name = raw.get("name", default_name)
-    if not isinstance(name, str) or not name:
-        raise fail("name", f"must be a non-empty string, got {name!r}")
-    description = raw.get("description", "")
-    if not isinstance(description, str):
-        raise fail("description", f"must be a string, got {description!r}")
-
-    return Course(
-        name=name,
-        distances_m=tuple(distances),
-        heights_m=tuple(heights),
-        payload_kg=payload,
-        front_box_height_m=box,
-        margin_m=margin,
-        stone_width_m=width,
-        flat_ground=flat_ground,
-        path=Path(source) if source and not source.startswith("<") else None,
-        description=description,
-    )
+    if isinstance(raw, dict):  # the defaults that depend on the file: all stones at 0
+        distances = raw.get("distances_m")
+        raw = {"name": default_name,
+               "heights_m": [0.0] * len(distances) if isinstance(distances, list) else [],
+               **raw}
+    path = Path(source) if source and not source.startswith("<") else None
+    return read_settings(Course, raw, source, CourseError, path=path)
 
 
 def load_course(path: str | Path) -> Course:

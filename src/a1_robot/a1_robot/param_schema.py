@@ -88,20 +88,66 @@ def load_param_file(
             value of no ROS type; the message names the file and the key.
     """
     document = load_yaml_file(path, ParameterConfigError, "parameter file")
+    parameters = parameter_section(document, node_name, path, ParameterConfigError, other_nodes)
+    flat: dict[str, ParamValue] = {}
+    _flatten(parameters, "", flat, path)
+    return flat
+
+
+def parameter_section(
+    document: object,
+    node_name: str,
+    path: Path,
+    error: type[ValueError] = ParameterConfigError,
+    other_nodes: bool = False,
+) -> dict:
+    """Return ``document[node_name]["ros__parameters"]`` of a parsed parameter file.
+
+    Raises:
+        error: the document is not that shape (see :func:`load_param_file`).
+    """
     has_section = isinstance(document, dict) and node_name in document
     if not has_section or (not other_nodes and list(document) != [node_name]):
         keys = list(document) if isinstance(document, dict) else type(document).__name__
         expected = "a top-level key" if other_nodes else "exactly one top-level key"
-        raise ParameterConfigError(f"{path}: expected {expected} {node_name!r}, found {keys}")
+        raise error(f"{path}: expected {expected} {node_name!r}, found {keys}")
     body = document[node_name]
     if not isinstance(body, dict) or list(body) != ["ros__parameters"]:
-        raise ParameterConfigError(f"{path}: {node_name!r} must hold only 'ros__parameters'")
+        raise error(f"{path}: {node_name!r} must hold only 'ros__parameters'")
     parameters = body["ros__parameters"]
     if not isinstance(parameters, dict):
-        raise ParameterConfigError(f"{path}: 'ros__parameters' must be a mapping")
-    flat: dict[str, ParamValue] = {}
-    _flatten(parameters, "", flat, path)
-    return flat
+        raise error(f"{path}: 'ros__parameters' must be a mapping")
+    return parameters
+
+
+def params_files_of(args: list[str]) -> list[Path]:
+    """Return the ``--params-file`` paths of a command line's ``--ros-args`` sections, in order.
+
+    A section runs from ``--ros-args`` to ``--`` or the end, as rcl parses it.
+    """
+    files: list[Path] = []
+    in_ros_args = False
+    for i, token in enumerate(args):
+        if token == "--ros-args":
+            in_ros_args = True
+        elif token == "--":
+            in_ros_args = False
+        elif in_ros_args and token == "--params-file" and i + 1 < len(args):
+            files.append(Path(args[i + 1]))
+    return files
+
+
+def check_params_files(args: list[str]) -> None:
+    """Read every ``--params-file`` of ``args`` strictly, before rcl does.
+
+    rcl's own parser keeps the last of a key given twice, silently; this one refuses it.
+
+    Raises:
+        ParameterConfigError: a file is missing, not valid YAML, or repeats a key in one
+            mapping; the message names the file, the key and both lines.
+    """
+    for path in params_files_of(args):
+        load_yaml_file(path, ParameterConfigError, "parameter file")
 
 
 def _flatten(tree: dict, prefix: str, out: dict[str, ParamValue], path: Path) -> None:

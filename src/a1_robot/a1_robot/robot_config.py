@@ -13,18 +13,18 @@ spacing (2 x 0.1805 m = 0.361 m) the legs are vertical in stance.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from a1_robot.config_paths import config_dir
-from a1_robot.joint_order import JOINTS_PER_LEG, LEGS_SDK, SDK_JOINT_NAMES
+from a1_robot.joint_order import LEGS_SDK, SDK_JOINT_NAMES
 from a1_robot.robot_description import RobotVariant, variant_by_name
 from a1_robot.sagittal_leg import foot_offset_m, thigh_joint_positions_in_trunk_m
+from a1_robot.settings import load_settings, setting
 from a1_robot.urdf import foot_collision_radius_m, urdf_joint_limits
-from a1_robot.yaml_checks import YamlChecks, load_yaml_file
 
 ROBOT_CONFIG_FILE = "robot.yaml"
 FEET_UNDER_HIPS_TOLERANCE_M = 1e-3
@@ -34,6 +34,12 @@ MAX_FOOT_SPAN_M = 1.0
 
 class RobotConfigError(ValueError):
     """A malformed robot config; the message names the file, the key and the problem."""
+
+
+def _variant(name: object) -> RobotVariant:
+    if not isinstance(name, str):
+        raise ValueError(f"must be a string, got {name!r}")
+    return variant_by_name(name)
 
 
 @dataclass(frozen=True)
@@ -51,14 +57,29 @@ class RobotConfig:
         path: the file it was loaded from (``None`` if built in code).
     """
 
-    variant: RobotVariant
-    foot_span_m: float
-    stance_thigh_rad: float
-    stance_calf_rad: float
-    foot_stone_friction: float
-    standing_kp_nm_per_rad: tuple[float, float, float]
-    standing_kd_nm_s_per_rad: tuple[float, float, float]
+    variant: RobotVariant = setting(parse=_variant)
+    foot_span_m: float = setting(gt=0.0, lt=MAX_FOOT_SPAN_M)
+    stance_thigh_rad: float = setting("stance.thigh_rad")
+    stance_calf_rad: float = setting("stance.calf_rad")
+    foot_stone_friction: float = setting(gt=0.0)
+    standing_kp_nm_per_rad: tuple[float, float, float] = setting("standing_pd.kp_nm_per_rad",
+                                                                 gt=0.0)
+    standing_kd_nm_s_per_rad: tuple[float, float, float] = setting(
+        "standing_pd.kd_nm_s_per_rad", ge=0.0)
     path: Path | None = field(default=None, compare=False)
+
+    def setting_problems(self) -> Iterator[tuple[str, str]]:
+        """The stance inside the URDF's joint ranges, the feet under the hips."""
+        limits = urdf_joint_limits()
+        for joint, angle in (("thigh", self.stance_thigh_rad), ("calf", self.stance_calf_rad)):
+            for name in SDK_JOINT_NAMES:
+                lim = limits[name]
+                if name.endswith(f"_{joint}_joint") and not lim.lower_rad < angle < lim.upper_rad:
+                    yield f"stance_{joint}_rad", f"{angle} rad outside the URDF range of {name}"
+        foot_x, _ = foot_offset_m(self.stance_thigh_rad, self.stance_calf_rad)
+        if abs(foot_x) > FEET_UNDER_HIPS_TOLERANCE_M:
+            yield "stance", (f"feet must be under the hips: foot is {foot_x:+.4f} m from its "
+                             f"thigh joint in x (with equal links use calf_rad = -2 * thigh_rad)")
 
     def stance_joint_angles_sdk(self) -> np.ndarray:
         """Return the (12,) standing joint angles in SDK motor order (hips 0)."""
@@ -89,11 +110,6 @@ def default_robot_config_path() -> Path:
     return config_dir() / ROBOT_CONFIG_FILE
 
 
-_KNOWN_KEYS = {"variant", "foot_span_m", "stance", "foot_stone_friction", "standing_pd"}
-_STANCE_KEYS = {"thigh_rad", "calf_rad"}
-_PD_KEYS = {"kp_nm_per_rad", "kd_nm_s_per_rad"}
-
-
 def load_robot_config(path: str | Path | None = None) -> RobotConfig:
     """Load and validate a robot config (default: ``config/robot.yaml``).
 
@@ -102,67 +118,4 @@ def load_robot_config(path: str | Path | None = None) -> RobotConfig:
             range, stance outside the URDF joint limits or feet not under the hips.
     """
     path = default_robot_config_path() if path is None else Path(path)
-    raw = load_yaml_file(path, RobotConfigError, "robot config")
-
-    checks = YamlChecks(
-        path,
-        RobotConfigError,
-        not_number="must be a number, got {value}",
-        not_finite="must be finite, got {value}",
-    )
-    fail = checks.fail
-    number = checks.number
-    mapping = checks.exact_mapping
-
-    def triple(value: Any, key: str) -> tuple[float, float, float]:
-        if not isinstance(value, list) or len(value) != len(JOINTS_PER_LEG):
-            raise fail(key, f"must be a list of {len(JOINTS_PER_LEG)} numbers {JOINTS_PER_LEG}")
-        hip, thigh, calf = (number(v, f"{key}[{i}]") for i, v in enumerate(value))
-        return hip, thigh, calf
-
-    top = mapping(raw, "", _KNOWN_KEYS)
-    if not isinstance(top["variant"], str):
-        raise fail("variant", f"must be a string, got {top['variant']!r}")
-    try:
-        variant = variant_by_name(top["variant"])
-    except ValueError as exc:
-        raise fail("variant", str(exc)) from None
-    foot_span = number(top["foot_span_m"], "foot_span_m")
-    if not 0.0 < foot_span < MAX_FOOT_SPAN_M:
-        raise fail("foot_span_m", f"must be in (0, {MAX_FOOT_SPAN_M}) m, got {foot_span}")
-    stance = mapping(top["stance"], "stance", _STANCE_KEYS)
-    thigh = number(stance["thigh_rad"], "stance.thigh_rad")
-    calf = number(stance["calf_rad"], "stance.calf_rad")
-    limits = urdf_joint_limits()
-    for joint, angle in (("thigh", thigh), ("calf", calf)):
-        for name in SDK_JOINT_NAMES:
-            lim = limits[name]
-            if name.endswith(f"_{joint}_joint") and not lim.lower_rad < angle < lim.upper_rad:
-                raise fail(f"stance.{joint}_rad", f"{angle} rad outside the URDF range of {name}")
-    foot_x, _ = foot_offset_m(thigh, calf)
-    if abs(foot_x) > FEET_UNDER_HIPS_TOLERANCE_M:
-        raise fail(
-            "stance",
-            f"feet must be under the hips: foot is {foot_x:+.4f} m from its thigh joint in x "
-            f"(with equal links use calf_rad = -2 * thigh_rad)",
-        )
-    friction = number(top["foot_stone_friction"], "foot_stone_friction")
-    if friction <= 0.0:
-        raise fail("foot_stone_friction", f"must be positive, got {friction}")
-    pd = mapping(top["standing_pd"], "standing_pd", _PD_KEYS)
-    kp = triple(pd["kp_nm_per_rad"], "standing_pd.kp_nm_per_rad")
-    kd = triple(pd["kd_nm_s_per_rad"], "standing_pd.kd_nm_s_per_rad")
-    if min(kp) <= 0.0:
-        raise fail("standing_pd.kp_nm_per_rad", f"must be positive, got {list(kp)}")
-    if min(kd) < 0.0:
-        raise fail("standing_pd.kd_nm_s_per_rad", f"must be non-negative, got {list(kd)}")
-    return RobotConfig(
-        variant=variant,
-        foot_span_m=foot_span,
-        stance_thigh_rad=thigh,
-        stance_calf_rad=calf,
-        foot_stone_friction=friction,
-        standing_kp_nm_per_rad=kp,
-        standing_kd_nm_s_per_rad=kd,
-        path=path,
-    )
+    return load_settings(RobotConfig, path, RobotConfigError, "robot config", path=path)

@@ -105,24 +105,24 @@ def test_overlapping_stones_are_refused():
 @pytest.mark.parametrize(
     ("text", "key", "problem"),
     [
-        ("distances_m: [0.7]\nheigths_m: [0.0]\n", "heigths_m", "unknown key"),
+        ("distances_m: [0.7]\nheigths_m: [0.0]\n", "heigths_m", r"unknown key \(known: name, "),
         ("distances_m: [0.7, 0.8]\nheights_m: [0.0]\n", "heights_m", "wrong length"),
-        ("distances_m: []\n", "distances_m", "wrong length"),
-        ("distances_m: [0.7, -0.8]\n", r"distances_m\[1\]", "non-positive distance"),
-        ("distances_m: [0.7, 0.0]\n", r"distances_m\[1\]", "non-positive distance"),
-        ("distances_m: [0.7, abc]\n", r"distances_m\[1\]", "not a number"),
-        ("distances_m: [0.7, true]\n", r"distances_m\[1\]", "not a number"),
+        ("distances_m: []\n", "distances_m", "at least 1 number"),
+        ("distances_m: [0.7, -0.8]\n", r"distances_m\[1\]", "must be > 0.0, got -0.8"),
+        ("distances_m: [0.7, 0.0]\n", r"distances_m\[1\]", "must be > 0.0, got 0.0"),
+        ("distances_m: [0.7, abc]\n", r"distances_m\[1\]", "must be a finite number, got 'abc'"),
+        ("distances_m: [0.7, true]\n", r"distances_m\[1\]", "must be a finite number, got True"),
         ("distances_m: 0.7\n", "distances_m", "must be a list"),
-        ("distances_m: [0.7, .nan]\n", r"distances_m\[1\]", "not a finite number"),
-        ("distances_m: [70]\n", r"distances_m\[0\]", "out of range"),
-        ("distances_m: [0.7]\nheights_m: [x]\n", r"heights_m\[0\]", "not a number"),
-        ("distances_m: [0.7]\nheights_m: [5]\n", r"heights_m\[0\]", "out of range"),
-        ("distances_m: [0.7]\npayload_kg: 7\n", "payload_kg", "out of range"),
-        ("distances_m: [0.7]\npayload_kg: -1\n", "payload_kg", "out of range"),
-        ("distances_m: [0.7]\npayload_kg: two\n", "payload_kg", "not a number"),
-        ("distances_m: [0.7]\nmargin_m: -0.01\n", "margin_m", "negative margin"),
-        ("distances_m: [0.7]\nfront_box_height_m: -0.05\n", "front_box_height_m", "out of range"),
-        ("distances_m: [0.7]\nstone_width_m: 0\n", "stone_width_m", "out of range"),
+        ("distances_m: [0.7, .nan]\n", r"distances_m\[1\]", "must be a finite number, got nan"),
+        ("distances_m: [70]\n", r"distances_m\[0\]", "must be <= 3.0, got 70.0"),
+        ("distances_m: [0.7]\nheights_m: [x]\n", r"heights_m\[0\]", "must be a finite number"),
+        ("distances_m: [0.7]\nheights_m: [5]\n", r"heights_m\[0\]", "must be <= 0.5, got 5.0"),
+        ("distances_m: [0.7]\npayload_kg: 7\n", "payload_kg", "must be <= 5.0, got 7.0"),
+        ("distances_m: [0.7]\npayload_kg: -1\n", "payload_kg", "must be >= 0.0, got -1.0"),
+        ("distances_m: [0.7]\npayload_kg: two\n", "payload_kg", "must be a finite number"),
+        ("distances_m: [0.7]\nmargin_m: -0.01\n", "margin_m", "must be >= 0.0"),
+        ("distances_m: [0.7]\nfront_box_height_m: -0.05\n", "front_box_height_m", "must be >= 0.0"),
+        ("distances_m: [0.7]\nstone_width_m: 0\n", "stone_width_m", "must be > 0.0"),
         ("distances_m: [0.7]\nflat_ground: yes please\n", "flat_ground", "true or false"),
         ("distances_m: [0.7]\nheights_m: [0.1]\nflat_ground: true\n", "heights_m", "all be 0"),
         ("heights_m: [0.0]\n", "distances_m", "missing"),
@@ -140,7 +140,7 @@ def test_unreadable_or_non_mapping_course(tmp_path):
     with pytest.raises(CourseError, match=r"missing\.yaml: cannot read"):
         load_course(tmp_path / "missing.yaml")
     path = write_course(tmp_path, "- 0.7\n- 0.8\n")
-    with pytest.raises(CourseError, match=rf"^{re.escape(str(path))}: a course must be a YAML"):
+    with pytest.raises(CourseError, match=rf"^{re.escape(str(path))}: must be a YAML mapping"):
         load_course(path)
     path = write_course(tmp_path, "distances_m: [0.7\n")
     with pytest.raises(CourseError, match=rf"^{re.escape(str(path))}: cannot read course"):

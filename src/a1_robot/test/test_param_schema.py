@@ -8,11 +8,13 @@ import pytest
 from a1_robot.param_schema import (
     ParameterConfigError,
     ParamSpec,
+    check_params_files,
     check_specs,
     check_value,
     coerce_value,
     ipv4_address_problem,
     load_param_file,
+    params_files_of,
     type_name,
 )
 
@@ -134,3 +136,22 @@ def test_an_overlay_may_hold_other_nodes_sections(tmp_path):
         load_param_file(path, "my_node")
     with pytest.raises(ParameterConfigError, match="expected a top-level key 'third_node'"):
         load_param_file(path, "third_node", other_nodes=True)
+
+
+def test_params_files_are_those_of_the_ros_args_sections():
+    args = ["node", "--params-file", "not_ros.yaml", "--ros-args", "-p", "a:=1",
+            "--params-file", "one.yaml", "--", "--params-file", "app.yaml", "--ros-args",
+            "--params-file", "two.yaml"]
+    assert params_files_of(args) == [Path("one.yaml"), Path("two.yaml")]
+    assert params_files_of(["node"]) == []
+
+
+def test_a_params_file_repeating_a_key_is_refused(tmp_path):
+    good = write(tmp_path, "my_node:\n  ros__parameters:\n    rate_hz: 20.0\n")
+    check_params_files(["--ros-args", "--params-file", str(good)])
+    bad = tmp_path / "dup.yaml"
+    bad.write_text("my_node:\n  ros__parameters:\n    rate_hz: 20.0\n    rate_hz: 25.0\n")
+    with pytest.raises(ParameterConfigError) as error:
+        check_params_files(["--ros-args", "--params-file", str(good), "--params-file", str(bad)])
+    assert str(error.value) == (f"{bad}: cannot read parameter file: line 4: key 'rate_hz' given "
+                                "twice (first at line 3)")

@@ -113,3 +113,19 @@ def test_a_failed_take_after_ctrl_c_is_a_clean_exit(events):
 
     run_node(InterruptedWhileTaking, [], recording_executor(events))  # no exception
     assert not rclpy.ok()
+
+
+def test_a_params_file_repeating_a_key_exits_2_before_any_node(events, tmp_path, capfd):
+    duplicate = tmp_path / "dup.yaml"
+    duplicate.write_text("probe:\n  ros__parameters:\n    rate_hz: 20.0\n    rate_hz: 25.0\n")
+
+    def make_node():
+        events.append("node")
+        return Node("node_main_probe")
+
+    with pytest.raises(SystemExit) as exit_info:
+        run_node(make_node, ["probe", "--ros-args", "--params-file", str(duplicate)],
+                 recording_executor(events))
+    assert exit_info.value.code == 2
+    assert events == []  # neither the executor nor the node was built
+    assert "line 4: key 'rate_hz' given twice (first at line 3)" in capfd.readouterr().err

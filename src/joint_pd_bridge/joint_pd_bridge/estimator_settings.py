@@ -8,32 +8,14 @@ period is the PD node's parameter and is passed to
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from a1_robot.config_paths import config_dir
-from a1_robot.yaml_checks import YamlChecks, load_yaml_file
+from a1_robot.settings import load_settings, setting
 
 ESTIMATOR_CONFIG_FILE = "estimator.yaml"
-
-_SECTIONS: dict[str, set[str]] = {
-    "process_noise": {"acceleration_m_s2_per_sqrt_hz", "foothold_drift_m_per_sqrt_s"},
-    "measurement_noise": {
-        "leg_position_m", "leg_velocity_m_s", "unexpected_contact_noise_scale",
-    },
-    "kinematics": {"foot_rolling"},
-    "initial_std": {"position_m", "velocity_m_s"},
-    "contact": {"touchdown_counts", "liftoff_counts"},
-    "slip_detection": {"velocity_gate_chi2", "max_foot_speed_m_s", "max_gated_s"},
-    "plausibility": {
-        "quaternion_norm_tolerance", "max_joint_speed_rad_s", "joint_step_margin_rad",
-        "max_angular_speed_rad_s", "orientation_step_margin_rad", "max_specific_force_m_s2",
-        "max_tick_gap_s",
-    },
-    "validity": {"max_foothold_relative_std_m", "max_velocity_std_m_s", "max_age_s"},
-    "external_pose": {"position_noise_m", "max_age_s"},
-}
 
 
 class EstimatorSettingsError(ValueError):
@@ -79,31 +61,42 @@ class EstimatorSettings:
         external_pose_max_age_s: an external pose older than this is dropped.
     """
 
-    acceleration_noise_m_s2_per_sqrt_hz: float
-    foothold_drift_m_per_sqrt_s: float
-    leg_position_noise_m: float
-    leg_velocity_noise_m_s: float
-    unexpected_contact_noise_scale: float
-    foot_rolling: bool
-    initial_position_std_m: float
-    initial_velocity_std_m_s: float
-    touchdown_counts: float
-    liftoff_counts: float
-    velocity_gate_chi2: float
-    max_foot_speed_m_s: float
-    max_gated_s: float
-    quaternion_norm_tolerance: float
-    max_joint_speed_rad_s: float
-    joint_step_margin_rad: float
-    max_angular_speed_rad_s: float
-    orientation_step_margin_rad: float
-    max_specific_force_m_s2: float
-    max_tick_gap_s: float
-    max_foothold_relative_std_m: float
-    max_velocity_std_m_s: float
-    max_age_s: float
-    external_position_noise_m: float
-    external_pose_max_age_s: float
+    acceleration_noise_m_s2_per_sqrt_hz: float = setting(
+        "process_noise.acceleration_m_s2_per_sqrt_hz", gt=0.0)
+    foothold_drift_m_per_sqrt_s: float = setting("process_noise.foothold_drift_m_per_sqrt_s",
+                                                 gt=0.0)
+    leg_position_noise_m: float = setting("measurement_noise.leg_position_m", gt=0.0)
+    leg_velocity_noise_m_s: float = setting("measurement_noise.leg_velocity_m_s", gt=0.0)
+    unexpected_contact_noise_scale: float = setting(
+        "measurement_noise.unexpected_contact_noise_scale", ge=1.0)
+    foot_rolling: bool = setting("kinematics.foot_rolling")
+    initial_position_std_m: float = setting("initial_std.position_m", gt=0.0)
+    initial_velocity_std_m_s: float = setting("initial_std.velocity_m_s", gt=0.0)
+    touchdown_counts: float = setting("contact.touchdown_counts", gt=0.0)
+    liftoff_counts: float = setting("contact.liftoff_counts", gt=0.0)
+    velocity_gate_chi2: float = setting("slip_detection.velocity_gate_chi2", gt=0.0)
+    max_foot_speed_m_s: float = setting("slip_detection.max_foot_speed_m_s", gt=0.0)
+    max_gated_s: float = setting("slip_detection.max_gated_s", gt=0.0)
+    quaternion_norm_tolerance: float = setting("plausibility.quaternion_norm_tolerance", gt=0.0)
+    max_joint_speed_rad_s: float = setting("plausibility.max_joint_speed_rad_s", gt=0.0)
+    joint_step_margin_rad: float = setting("plausibility.joint_step_margin_rad", gt=0.0)
+    max_angular_speed_rad_s: float = setting("plausibility.max_angular_speed_rad_s", gt=0.0)
+    orientation_step_margin_rad: float = setting("plausibility.orientation_step_margin_rad",
+                                                 gt=0.0)
+    max_specific_force_m_s2: float = setting("plausibility.max_specific_force_m_s2", gt=0.0)
+    max_tick_gap_s: float = setting("plausibility.max_tick_gap_s", gt=0.0)
+    max_foothold_relative_std_m: float = setting("validity.max_foothold_relative_std_m", gt=0.0)
+    max_velocity_std_m_s: float = setting("validity.max_velocity_std_m_s", gt=0.0)
+    max_age_s: float = setting("validity.max_age_s", gt=0.0)
+    external_position_noise_m: float = setting("external_pose.position_noise_m", gt=0.0)
+    external_pose_max_age_s: float = setting("external_pose.max_age_s", gt=0.0)
+
+    def setting_problems(self) -> Iterator[tuple[str, str]]:
+        """The contact hysteresis (:mod:`a1_robot.settings`)."""
+        if self.liftoff_counts >= self.touchdown_counts:
+            yield "liftoff_counts", (f"must be below contact.touchdown_counts "
+                                     f"({self.touchdown_counts}) for hysteresis, got "
+                                     f"{self.liftoff_counts}")
 
 
 def default_estimator_config_path() -> Path:
@@ -121,61 +114,4 @@ def load_estimator_settings(path: str | Path | None = None) -> EstimatorSettings
             ``liftoff_counts`` not below ``touchdown_counts``.
     """
     path = default_estimator_config_path() if path is None else Path(path)
-    raw = load_yaml_file(path, EstimatorSettingsError, "estimator config")
-    checks = YamlChecks(
-        path,
-        EstimatorSettingsError,
-        not_number="must be a finite number, got {value}",
-        not_finite="must be a finite number, got {value}",
-    )
-    top = checks.exact_mapping(raw, "", set(_SECTIONS))
-    sections = {
-        name: checks.exact_mapping(top[name], name, keys) for name, keys in _SECTIONS.items()
-    }
-
-    def positive(key: str) -> float:
-        section, name = key.split(".")
-        value = checks.number(sections[section][name], key)
-        if value <= 0.0:
-            raise checks.fail(key, f"must be > 0, got {sections[section][name]!r}")
-        return value
-
-    scale = positive("measurement_noise.unexpected_contact_noise_scale")
-    if scale < 1.0:
-        raise checks.fail(
-            "measurement_noise.unexpected_contact_noise_scale", f"must be >= 1, got {scale!r}"
-        )
-    touchdown = positive("contact.touchdown_counts")
-    liftoff = positive("contact.liftoff_counts")
-    if liftoff >= touchdown:
-        raise checks.fail(
-            "contact.liftoff_counts",
-            f"must be below contact.touchdown_counts ({touchdown}) for hysteresis, got {liftoff}",
-        )
-    foot_rolling = sections["kinematics"]["foot_rolling"]
-    if not isinstance(foot_rolling, bool):
-        raise checks.fail("kinematics.foot_rolling", f"must be true or false, got {foot_rolling!r}")
-    values: dict[str, Any] = {
-        "foot_rolling": foot_rolling,
-        "acceleration_noise_m_s2_per_sqrt_hz": positive(
-            "process_noise.acceleration_m_s2_per_sqrt_hz"
-        ),
-        "foothold_drift_m_per_sqrt_s": positive("process_noise.foothold_drift_m_per_sqrt_s"),
-        "leg_position_noise_m": positive("measurement_noise.leg_position_m"),
-        "leg_velocity_noise_m_s": positive("measurement_noise.leg_velocity_m_s"),
-        "unexpected_contact_noise_scale": scale,
-        "initial_position_std_m": positive("initial_std.position_m"),
-        "initial_velocity_std_m_s": positive("initial_std.velocity_m_s"),
-        "touchdown_counts": touchdown,
-        "liftoff_counts": liftoff,
-        "velocity_gate_chi2": positive("slip_detection.velocity_gate_chi2"),
-        "max_foot_speed_m_s": positive("slip_detection.max_foot_speed_m_s"),
-        "max_gated_s": positive("slip_detection.max_gated_s"),
-    }
-    for name in sorted(_SECTIONS["plausibility"]):
-        values[name] = positive(f"plausibility.{name}")
-    for name in sorted(_SECTIONS["validity"]):
-        values[name] = positive(f"validity.{name}")
-    values["external_position_noise_m"] = positive("external_pose.position_noise_m")
-    values["external_pose_max_age_s"] = positive("external_pose.max_age_s")
-    return EstimatorSettings(**values)
+    return load_settings(EstimatorSettings, path, EstimatorSettingsError, "estimator config")

@@ -38,7 +38,11 @@ import math
 from dataclasses import dataclass
 
 from a1_robot.joint_order import LEG_PAIR, LEG_SIDE
+from a1_robot.settings import setting
 from joint_pd_bridge.planar_state import LateralState, all_finite
+
+MAX_HIP_PLACEMENT_RAD = 0.4
+"""Bound on ``max_hip_angle_rad``: well inside the URDF's hip range (+-0.8 rad)."""
 
 
 class LateralControlError(ValueError):
@@ -47,7 +51,7 @@ class LateralControlError(ValueError):
 
 @dataclass(frozen=True)
 class LateralGains:
-    """The out-of-plane laws' gains (``config/jump_controller.yaml``, ``lateral_stabilizer``).
+    """The out-of-plane laws' gains (``config/jump_controller.yaml``, ``hip_lateral``).
 
     Attributes:
         y_kp_n_per_m: whole-robot lateral ground force per metre off the centre line.
@@ -65,15 +69,15 @@ class LateralGains:
         max_hip_angle_rad: bound on a hip's placement target.
     """
 
-    y_kp_n_per_m: float
-    y_kd_n_s_per_m: float
-    yaw_kp_nm_per_rad: float
-    yaw_kd_nm_s_per_rad: float
-    roll_kp_nm_per_rad: float
-    roll_kd_nm_s_per_rad: float
-    max_force_n: float
-    placement_gain: float
-    max_hip_angle_rad: float
+    y_kp_n_per_m: float = setting(ge=0.0)
+    y_kd_n_s_per_m: float = setting(ge=0.0)
+    yaw_kp_nm_per_rad: float = setting(ge=0.0)
+    yaw_kd_nm_s_per_rad: float = setting(ge=0.0)
+    roll_kp_nm_per_rad: float = setting(ge=0.0)
+    roll_kd_nm_s_per_rad: float = setting(ge=0.0)
+    max_force_n: float = setting(ge=0.0)
+    placement_gain: float = setting(ge=0.0, le=1.0, note="a fraction")
+    max_hip_angle_rad: float = setting(ge=0.0, le=MAX_HIP_PLACEMENT_RAD)
 
 
 @dataclass(frozen=True)

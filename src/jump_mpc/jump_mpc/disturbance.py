@@ -57,7 +57,7 @@ class DisturbanceEstimator:
     """Low-pass, bounded estimate of a constant stance acceleration (module docstring).
 
     Args:
-        settings: time constant and bounds (``config/mpc.yaml`` ``disturbance``).
+        settings: time constant and bounds (``config/mpc_node.yaml`` ``disturbance``).
     """
 
     def __init__(self, settings: DisturbanceSettings) -> None:

@@ -123,7 +123,7 @@ class JumpingMpc:
 
     Args:
         model: the planar model (nominal robot: mass, CoM, inertia, force-to-torque map).
-        settings: weights, force limits, OSQP options (``config/mpc.yaml``).
+        settings: weights, force limits, OSQP options (``config/mpc_node.yaml``).
         rate_hz: solve rate; one horizon step lasts ``1 / rate_hz``.
         horizon_steps: N, fixes the QP's size.
 

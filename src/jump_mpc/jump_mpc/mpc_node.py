@@ -30,26 +30,19 @@ from a1_robot.ros.node_main import run_node
 from a1_robot.ros.params import ParameterConfigError, ParamSpec, declare_node_parameters
 from a1_robot.ros.topics import create_publisher, create_subscription
 from a1_robot.ros.waiting import WaitingLog
+from a1_robot.settings import nest_dotted, parameter_specs, read_settings
 from jump_mpc.jumping_mpc import JumpingMpc
 from jump_mpc.mpc_runner import MpcRunner
-from jump_mpc.mpc_settings import MpcSettingsError, load_mpc_settings
+from jump_mpc.mpc_settings import MPC_NODE_NAME, MpcNodeSettings
 
-NODE_NAME = "mpc_node"
+NODE_NAME = MPC_NODE_NAME
 HARDWARE_ID = "jump_mpc"
 RECENT_SOLVES = 30
 """Solves the diagnostics' recent figures cover (one second at 30 Hz)."""
 
-PARAM_SPECS: dict[str, ParamSpec] = {
-    "rate_hz": ParamSpec(
-        "MPC solve rate [Hz] on the robot clock; one horizon step lasts 1 / rate_hz",
-        read_only=True, min_value=1.0, max_value=1000.0,
-    ),
-    "horizon_steps": ParamSpec(
-        "prediction horizon N in MPC steps of 1/rate_hz; fixes the QP's sparsity",
-        read_only=True, min_value=1, max_value=100,
-    ),
-}
-"""Description, range and read-only flag of each parameter; defaults live in the YAML file."""
+PARAM_SPECS: dict[str, ParamSpec] = parameter_specs(MpcNodeSettings, read_only=True)
+"""Every key of ``config/mpc_node.yaml``, read-only (the MPC is built once, at start); the
+ranges and descriptions come from the fields of :class:`jump_mpc.mpc_settings.MpcNodeSettings`."""
 
 
 def solve_stats_ms(times_s: list[float]) -> dict[str, str]:
@@ -67,14 +60,13 @@ class MpcNode(Node):
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
         self.params = declare_node_parameters(self, NODE_NAME, PARAM_SPECS)
-        try:
-            settings = load_mpc_settings()
-        except MpcSettingsError as error:
-            raise ParameterConfigError(f"MPC settings: {error}") from None
+        settings = read_settings(MpcNodeSettings, nest_dotted(self.params),
+                                 f"{NODE_NAME} parameters ({self.params.origin()})",
+                                 ParameterConfigError)
         model = PlanarModel()
         self.runner = MpcRunner(
-            JumpingMpc(model, settings, rate_hz=float(self.params["rate_hz"]),
-                       horizon_steps=int(self.params["horizon_steps"])), model)
+            JumpingMpc(model, settings.mpc, rate_hz=settings.rate_hz,
+                       horizon_steps=settings.horizon_steps), model)
         self._tracker: interfaces.TrackerState | None = None
         self._published = 0
         self._torque_pub = create_publisher(self, interfaces.JUMP_MPC_TORQUE)

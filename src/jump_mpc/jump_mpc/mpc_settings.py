@@ -1,22 +1,26 @@
-"""Settings of the jumping MPC, loaded from ``config/mpc.yaml`` (not a ROS parameter file).
+"""Settings of the jumping MPC and its node, loaded from ``config/mpc_node.yaml``.
 
-Only choices live here: cost weights, ground-force limits, OSQP tolerances and caps. The rate
-and the horizon are the node's parameters (``config/mpc_node.yaml``) and are passed to
-:class:`jump_mpc.jumping_mpc.JumpingMpc` directly; robot facts (mass, inertia, geometry) come
-from the planar model.
+One file holds them all: mpc_node's ROS parameter file, whose ``ros__parameters`` are the
+node's schedule (``rate_hz``, ``horizon_steps``) and the MPC's choices (cost weights,
+ground-force limits, OSQP tolerances and caps). The node declares every key as a read-only
+parameter (``--params-file`` / ``-p`` override them); the harness, the replay and the tests
+read the same file here. Robot facts (mass, inertia, geometry) come from the planar model.
 """
 
 from __future__ import annotations
 
-import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from a1_robot.config_paths import config_dir
-from a1_robot.yaml_checks import YamlChecks, load_yaml_file
+from a1_robot.param_schema import parameter_section
+from a1_robot.settings import read_settings, setting
+from a1_robot.yaml_checks import load_yaml_file
 
-MPC_CONFIG_FILE = "mpc.yaml"
+MPC_NODE_NAME = "mpc_node"
+"""The node, and the top-level key of its parameter file."""
+MPC_CONFIG_FILE = f"{MPC_NODE_NAME}.yaml"
 WEIGHTED_STATES: tuple[str, ...] = ("com_x", "com_z", "pitch", "com_vx", "com_vz", "pitch_rate")
 """State components with a tracking weight (the gravity state is constant and unweighted)."""
 DISTURBANCE_BOUNDS: tuple[str, ...] = ("max_com_ax_m_s2", "max_com_az_m_s2", "max_pitch_acc_rad_s2")
@@ -29,7 +33,7 @@ class MpcSettingsError(ValueError):
 
 @dataclass(frozen=True)
 class OsqpSettings:
-    """OSQP options of the MPC's QP.
+    """OSQP options of the MPC's QP (``osqp``).
 
     Attributes:
         eps_abs: absolute tolerance.
@@ -38,15 +42,15 @@ class OsqpSettings:
         time_limit_s: wall-time cap of one solve (OSQP's ``time_limit``).
     """
 
-    eps_abs: float
-    eps_rel: float
-    max_iter: int
-    time_limit_s: float
+    eps_abs: float = setting(gt=0.0)
+    eps_rel: float = setting(ge=0.0)
+    max_iter: int = setting(ge=1)
+    time_limit_s: float = setting(gt=0.0)
 
 
 @dataclass(frozen=True)
 class DisturbanceSettings:
-    """The disturbance estimate's filter and bounds (``config/mpc.yaml`` ``disturbance``).
+    """The disturbance estimate's filter and bounds (``disturbance``).
 
     Attributes:
         time_constant_s: low-pass time constant of the estimate, > 0.
@@ -54,8 +58,8 @@ class DisturbanceSettings:
             pitch_rate rad/s^2)``, each >= 0 (0 switches that component off).
     """
 
-    time_constant_s: float
-    max_acceleration: tuple[float, float, float]
+    time_constant_s: float = setting(gt=0.0)
+    max_acceleration: tuple[float, float, float] = setting(keys=DISTURBANCE_BOUNDS, ge=0.0)
 
     @property
     def enabled(self) -> bool:
@@ -65,7 +69,7 @@ class DisturbanceSettings:
 
 @dataclass(frozen=True)
 class TorqueLimitSettings:
-    """Motor torque limits on the MPC's forces (``config/mpc.yaml`` ``torque_limit``).
+    """Motor torque limits on the MPC's forces (``torque_limit``).
 
     Attributes:
         margin_nm: the MPC's feed-forward stays this far inside each motor's URDF limit (N m,
@@ -73,13 +77,13 @@ class TorqueLimitSettings:
         steps: horizon steps constrained, from the first (0: no torque rows).
     """
 
-    margin_nm: float
-    steps: int
+    margin_nm: float = setting(ge=0.0)
+    steps: int = setting(ge=0)
 
 
 @dataclass(frozen=True)
 class MpcSettings:
-    """The MPC's choices (SI units); see ``config/mpc.yaml`` for each one's meaning.
+    """The MPC's choices (SI units); see ``config/mpc_node.yaml`` for each one's meaning.
 
     Attributes:
         state_weights: weight of each :data:`WEIGHTED_STATES` component, in that order (6,).
@@ -98,104 +102,62 @@ class MpcSettings:
         osqp: solver options.
     """
 
-    state_weights: tuple[float, ...]
-    force_weight: float
-    terminal_weight_multiplier: float
-    friction_coefficient: float
-    normal_force_min_n: float
-    normal_force_max_n: float
-    reference_residual_correction: bool
-    disturbance: DisturbanceSettings
-    torque_limit: TorqueLimitSettings
-    osqp: OsqpSettings
+    state_weights: tuple[float, ...] = setting(
+        keys=tuple(f"state_weights.{name}" for name in WEIGHTED_STATES), ge=0.0)
+    force_weight: float = setting(gt=0.0)
+    terminal_weight_multiplier: float = setting(ge=1.0)
+    friction_coefficient: float = setting("grf.friction_coefficient", gt=0.0)
+    normal_force_min_n: float = setting("grf.normal_min_n", ge=0.0)
+    normal_force_max_n: float = setting("grf.normal_max_n", gt=0.0)
+    reference_residual_correction: bool = setting()
+    disturbance: DisturbanceSettings = setting()
+    torque_limit: TorqueLimitSettings = setting()
+    osqp: OsqpSettings = setting()
+
+    def setting_problems(self) -> Iterator[tuple[str, str]]:
+        """The force bounds' order (:mod:`a1_robot.settings`)."""
+        if self.normal_force_max_n <= self.normal_force_min_n:
+            yield "normal_force_max_n", (f"must be > grf.normal_min_n "
+                                         f"({self.normal_force_min_n}), got "
+                                         f"{self.normal_force_max_n}")
+
+
+@dataclass(frozen=True)
+class MpcNodeSettings:
+    """Everything ``config/mpc_node.yaml`` holds: the node's schedule and the MPC's choices.
+
+    Attributes:
+        rate_hz: solve rate on the robot clock; one horizon step lasts ``1 / rate_hz``.
+        horizon_steps: N, the horizon in MPC steps; fixes the QP's sparsity.
+        mpc: the MPC's choices, at the same level of the file.
+    """
+
+    rate_hz: float = setting(ge=1.0, le=1000.0, doc="MPC solve rate [Hz] on the robot clock; "
+                                                    "one horizon step lasts 1 / rate_hz")
+    horizon_steps: int = setting(ge=1, le=100, doc="prediction horizon N in MPC steps of "
+                                                   "1/rate_hz; fixes the QP's sparsity")
+    mpc: MpcSettings = setting("")
 
 
 def default_mpc_config_path() -> Path:
-    """Return ``<config dir>/mpc.yaml``."""
+    """Return ``<config dir>/mpc_node.yaml``."""
     return config_dir() / MPC_CONFIG_FILE
 
 
-def load_mpc_settings(path: str | Path | None = None) -> MpcSettings:
-    """Load and validate the MPC settings (default: ``config/mpc.yaml``).
+def load_mpc_node_settings(path: str | Path | None = None) -> MpcNodeSettings:
+    """Load and validate ``ros__parameters`` of ``mpc_node`` (default ``config/mpc_node.yaml``).
 
     Raises:
-        MpcSettingsError: unreadable file, missing or unknown key, a value that is not a finite
-            number, or out of range (negative weight, alpha <= 0, fz_max <= fz_min, ...).
+        MpcSettingsError: unreadable file, not a parameter file of ``mpc_node``, missing or
+            unknown key, a value of the wrong type or out of range (negative weight,
+            alpha <= 0, fz_max <= fz_min, ...).
     """
     path = default_mpc_config_path() if path is None else Path(path)
-    raw = load_yaml_file(path, MpcSettingsError, "MPC config")
-    checks = YamlChecks(
-        path,
-        MpcSettingsError,
-        not_number="must be a finite number, got {value}",
-        not_finite="must be a finite number, got {value}",
-    )
-    fail = checks.fail
-    top = checks.exact_mapping(
-        raw, "", {
-            "state_weights", "force_weight", "terminal_weight_multiplier",
-            "reference_residual_correction", "grf", "disturbance", "torque_limit", "osqp",
-        },
-    )
-    disturbance = checks.exact_mapping(
-        top["disturbance"], "disturbance", {"time_constant_s", *DISTURBANCE_BOUNDS}
-    )
-    torque_limit = checks.exact_mapping(top["torque_limit"], "torque_limit", {"margin_nm", "steps"})
-    weights = checks.exact_mapping(top["state_weights"], "state_weights", set(WEIGHTED_STATES))
-    grf = checks.exact_mapping(
-        top["grf"], "grf", {"friction_coefficient", "normal_min_n", "normal_max_n"}
-    )
-    osqp = checks.exact_mapping(
-        top["osqp"], "osqp", {"eps_abs", "eps_rel", "max_iter", "time_limit_s"}
-    )
+    document = load_yaml_file(path, MpcSettingsError, "MPC config")
+    section = parameter_section(document, MPC_NODE_NAME, path, MpcSettingsError)
+    return read_settings(MpcNodeSettings, section, str(path), MpcSettingsError)
 
-    def number(value: Any, key: str, low: float = -math.inf, low_open: bool = False) -> float:
-        out = checks.number(value, key)
-        if out < low or (low_open and out == low):
-            raise fail(key, f"must be {'>' if low_open else '>='} {low}, got {value!r}")
-        return out
 
-    state_weights = tuple(
-        number(weights[name], f"state_weights.{name}", 0.0) for name in WEIGHTED_STATES
-    )
-    fz_min = number(grf["normal_min_n"], "grf.normal_min_n", 0.0)
-    def integer(value: Any, key: str, low: int) -> int:
-        if isinstance(value, bool) or not isinstance(value, int) or value < low:
-            raise fail(key, f"must be an integer >= {low}, got {value!r}")
-        return value
-
-    max_iter = integer(osqp["max_iter"], "osqp.max_iter", 1)
-    correction = top["reference_residual_correction"]
-    if not isinstance(correction, bool):
-        raise fail("reference_residual_correction", f"must be true or false, got {correction!r}")
-    return MpcSettings(
-        state_weights=state_weights,
-        force_weight=number(top["force_weight"], "force_weight", 0.0, low_open=True),
-        terminal_weight_multiplier=number(
-            top["terminal_weight_multiplier"], "terminal_weight_multiplier", 1.0
-        ),
-        friction_coefficient=number(
-            grf["friction_coefficient"], "grf.friction_coefficient", 0.0, low_open=True
-        ),
-        normal_force_min_n=fz_min,
-        normal_force_max_n=number(grf["normal_max_n"], "grf.normal_max_n", fz_min, low_open=True),
-        reference_residual_correction=correction,
-        disturbance=DisturbanceSettings(
-            time_constant_s=number(disturbance["time_constant_s"], "disturbance.time_constant_s",
-                                   0.0, low_open=True),
-            max_acceleration=tuple(
-                number(disturbance[name], f"disturbance.{name}", 0.0)
-                for name in DISTURBANCE_BOUNDS
-            ),
-        ),
-        torque_limit=TorqueLimitSettings(
-            margin_nm=number(torque_limit["margin_nm"], "torque_limit.margin_nm", 0.0),
-            steps=integer(torque_limit["steps"], "torque_limit.steps", 0),
-        ),
-        osqp=OsqpSettings(
-            eps_abs=number(osqp["eps_abs"], "osqp.eps_abs", 0.0, low_open=True),
-            eps_rel=number(osqp["eps_rel"], "osqp.eps_rel", 0.0),
-            max_iter=max_iter,
-            time_limit_s=number(osqp["time_limit_s"], "osqp.time_limit_s", 0.0, low_open=True),
-        ),
-    )
+def load_mpc_settings(path: str | Path | None = None) -> MpcSettings:
+    """Return the MPC's choices of :func:`load_mpc_node_settings` (same file, same errors)."""
+    return load_mpc_node_settings(path).mpc

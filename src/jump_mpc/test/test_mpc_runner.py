@@ -38,8 +38,9 @@ def model():
 
 @pytest.fixture(scope="module")
 def settings():
-    """config/mpc.yaml, without its 10 ms wall-time cap: on a loaded test machine a solve
-    that runs out of wall time fails, and these tests are about the schedule, not the clock."""
+    """config/mpc_node.yaml's MPC settings, without its 10 ms wall-time cap: on a loaded test
+    machine a solve that runs out of wall time fails, and these tests are about the schedule,
+    not the clock."""
     settings = load_mpc_settings()
     return dataclasses.replace(settings, osqp=dataclasses.replace(settings.osqp,
                                                                   time_limit_s=10.0))

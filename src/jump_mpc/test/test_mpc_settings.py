@@ -1,4 +1,4 @@
-"""config/mpc.yaml: the committed file loads, agrees with trajopt.yaml's grf, and bad files fail."""
+"""config/mpc_node.yaml: the committed file loads, agrees with trajopt.yaml's grf, bad ones fail."""
 
 import re
 import subprocess
@@ -8,17 +8,25 @@ from pathlib import Path
 import pytest
 import yaml
 
-from jump_mpc.mpc_settings import WEIGHTED_STATES, MpcSettingsError, load_mpc_settings
+from jump_mpc.mpc_settings import (
+    WEIGHTED_STATES,
+    MpcSettingsError,
+    load_mpc_node_settings,
+    load_mpc_settings,
+)
 from jump_planner.trajopt_settings import load_trajopt_settings
 
 CONFIG = Path(__file__).resolve().parents[3] / "config"
 
 
 def test_committed_settings_load():
+    node = load_mpc_node_settings()
+    assert (node.rate_hz, node.horizon_steps) == (30.0, 10)
     settings = load_mpc_settings()
+    assert settings == node.mpc
     assert len(settings.state_weights) == len(WEIGHTED_STATES)
     assert settings.force_weight > 0 and settings.terminal_weight_multiplier >= 1
-    assert settings.osqp.time_limit_s < 1.0 / 30.0
+    assert settings.osqp.time_limit_s < 1.0 / node.rate_hz
 
 
 def test_force_limits_are_not_looser_than_the_trajectory_optimizers():
@@ -31,17 +39,20 @@ def test_force_limits_are_not_looser_than_the_trajectory_optimizers():
 
 
 def _write(tmp_path, mutate):
-    raw = yaml.safe_load((CONFIG / "mpc.yaml").read_text())
-    mutate(raw)
-    path = tmp_path / "mpc.yaml"
-    path.write_text(yaml.safe_dump(raw))
+    document = yaml.safe_load((CONFIG / "mpc_node.yaml").read_text())
+    mutate(document["mpc_node"]["ros__parameters"])
+    path = tmp_path / "mpc_node.yaml"
+    path.write_text(yaml.safe_dump(document))
     return path
 
 
 @pytest.mark.parametrize(
     ("mutate", "message"),
     [
-        (lambda r: r.update(extra=1), "key 'extra': unknown key"),
+        (lambda r: r.update(extra=1), "key 'extra': unknown key (known: rate_hz, horizon_steps, "),
+        (lambda r: r.pop("rate_hz"), "key 'rate_hz': missing"),
+        (lambda r: r.update(horizon_steps=10.0), "key 'horizon_steps': must be an integer, got"),
+        (lambda r: r.update(horizon_steps=0), "key 'horizon_steps': must be >= 1, got 0"),
         (lambda r: r["state_weights"].update(yaw=1.0), "key 'state_weights.yaw': unknown key"),
         (lambda r: r["state_weights"].pop("com_z"), "key 'state_weights.com_z': missing"),
         (lambda r: r["state_weights"].update(pitch=-1.0),
@@ -54,9 +65,13 @@ def _write(tmp_path, mutate):
         (lambda r: r.update(reference_residual_correction=1),
          "key 'reference_residual_correction': must be true or false"),
         (lambda r: r["grf"].update(normal_max_n=-5.0), "key 'grf.normal_max_n': must be > 0.0"),
+        (lambda r: r["grf"].update(normal_min_n=600.0),
+         "key 'grf.normal_max_n': must be > grf.normal_min_n (600.0), got 500.0"),
+        (lambda r: r.update(grf=[1]), "key 'grf': must be a mapping, got list"),
         (lambda r: r["grf"].update(friction_coefficient=True),
          "key 'grf.friction_coefficient': must be a finite number, got True"),
         (lambda r: r["osqp"].update(max_iter=2.5), "key 'osqp.max_iter': must be an integer"),
+        (lambda r: r["osqp"].update(max_iter=True), "key 'osqp.max_iter': must be an integer"),
         (lambda r: r["osqp"].update(eps_abs=float("nan")), "key 'osqp.eps_abs': must be a finite"),
         (lambda r: r["disturbance"].pop("max_com_az_m_s2"),
          "key 'disturbance.max_com_az_m_s2': missing"),
@@ -67,9 +82,9 @@ def _write(tmp_path, mutate):
         (lambda r: r["torque_limit"].update(margin_nm=-0.5),
          "key 'torque_limit.margin_nm': must be >= 0.0"),
         (lambda r: r["torque_limit"].update(steps=1.5),
-         "key 'torque_limit.steps': must be an integer >= 0"),
+         "key 'torque_limit.steps': must be an integer, got 1.5"),
         (lambda r: r["torque_limit"].update(steps=-1),
-         "key 'torque_limit.steps': must be an integer >= 0"),
+         "key 'torque_limit.steps': must be >= 0, got -1"),
     ],
 )
 def test_malformed_settings_name_file_key_and_problem(tmp_path, mutate, message):
@@ -78,12 +93,15 @@ def test_malformed_settings_name_file_key_and_problem(tmp_path, mutate, message)
         load_mpc_settings(path)
 
 
-def test_unreadable_or_duplicate_keys(tmp_path):
+def test_unreadable_duplicate_keys_or_not_the_nodes_file(tmp_path):
     with pytest.raises(MpcSettingsError, match="cannot read MPC config"):
         load_mpc_settings(tmp_path / "missing.yaml")
     path = tmp_path / "dup.yaml"
-    path.write_text((CONFIG / "mpc.yaml").read_text() + "force_weight: 2.0\n")
-    with pytest.raises(MpcSettingsError, match="given twice"):
+    path.write_text((CONFIG / "mpc_node.yaml").read_text() + "    force_weight: 2.0\n")
+    with pytest.raises(MpcSettingsError, match="key 'force_weight' given twice"):
+        load_mpc_settings(path)
+    path.write_text("pd_node:\n  ros__parameters:\n    rate_hz: 30.0\n")
+    with pytest.raises(MpcSettingsError, match="expected exactly one top-level key 'mpc_node'"):
         load_mpc_settings(path)
 
 

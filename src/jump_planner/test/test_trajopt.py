@@ -190,7 +190,15 @@ def test_probe_solves_each_distance_once(tmp_path, monkeypatch, capsys):
 @pytest.mark.parametrize(
     ("edit", "message"),
     [
-        (lambda raw: raw.pop("cost"), "'cost.joint_position_weight': missing"),
+        (lambda raw: raw.pop("cost"), "'cost': missing"),
+        (lambda raw: raw["cost"].pop("torque_weight"), "'cost.torque_weight': missing"),
+        # Every level is checked, not only the top: a misspelt key is never ignored.
+        (lambda raw: raw["geometry"].update(knee_clearence_m=0.03),
+         r"'geometry\.knee_clearence_m': unknown key \(known: trunk_clearance_m, "),
+        (lambda raw: raw["grf"].update(normal_min_n=600.0), r"must be > grf\.normal_min_n"),
+        (lambda raw: raw.update(rest_knots=5.0), "'rest_knots': must be an integer, got 5.0"),
+        (lambda raw: raw["periodic_phases_s"].update(hop=0.1), "'periodic_phases_s.hop': unknown"),
+        (lambda raw: raw.update(ipopt=[1]), "'ipopt': must be a mapping"),
         (lambda raw: raw.update(knot_step_s=-0.01), "knot_step_s"),
         (lambda raw: raw["periodic_phases_s"].update(flight=0.0333), "not a multiple"),
         (lambda raw: raw["periodic_phases_s"].update(flight=0.04), "needs more than 10 knots"),
@@ -198,7 +206,9 @@ def test_probe_solves_each_distance_once(tmp_path, monkeypatch, capsys):
         (lambda raw: raw.update(extra=1), "'extra': unknown key"),
         (lambda raw: raw.update(sample_step_s=0.003), "multiple of it"),
         (lambda raw: raw["grf"].update(friction_coefficient=0.0), "friction_coefficient"),
-        (lambda raw: raw.update(library_distances_m=[0.7, float("inf")]), "finite positive"),
+        (lambda raw: raw.update(library_distances_m=[0.7, float("inf")]),
+         r"'library_distances_m\[1\]': must be a finite number, got inf"),
+        (lambda raw: raw.update(probe_distances_m=[0.0]), r"'probe_distances_m\[0\]': must be >"),
         (lambda raw: raw.update(torque_limit_fraction=0.0), "torque_limit_fraction"),
         (lambda raw: raw.update(torque_limit_fraction=1.2), "of the URDF's limit"),
         (lambda raw: raw.pop("torque_limit_fraction"), "torque_limit_fraction"),

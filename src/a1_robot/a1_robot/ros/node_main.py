@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Callable
+from typing import NoReturn
 
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
-from a1_robot.param_schema import ParameterConfigError
+from a1_robot.param_schema import ParameterConfigError, check_params_files
 
 
 def run_node(
@@ -31,8 +33,13 @@ def run_node(
 
     Raises:
         SystemExit: status 2 after logging the message when the node's parameters are wrong
-            (:class:`ParameterConfigError`), so a bad launch fails loudly but without a traceback.
+            (:class:`ParameterConfigError`), so a bad launch fails loudly but without a traceback;
+            so does a ``--params-file`` that repeats a key (rcl would keep the last silently).
     """
+    try:
+        check_params_files(sys.argv if args is None else args)
+    except ParameterConfigError as error:
+        _exit_bad_parameters(error)
     rclpy.init(args=args)
     node = None
     executor = None
@@ -54,8 +61,7 @@ def run_node(
         if rclpy.ok():
             raise
     except ParameterConfigError as error:
-        rclpy.logging.get_logger("parameters").fatal(str(error))
-        raise SystemExit(2) from None
+        _exit_bad_parameters(error)
     finally:
         # Executor first: it stops running callbacks (and a multi-threaded one its threads)
         # before the node they use is destroyed.
@@ -64,3 +70,8 @@ def run_node(
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+
+
+def _exit_bad_parameters(error: ParameterConfigError) -> NoReturn:
+    rclpy.logging.get_logger("parameters").fatal(str(error))
+    raise SystemExit(2) from None
