@@ -45,7 +45,7 @@ def test_sim_course_bad_inputs_exit_2(tmp_path, capsys):
     bad.write_text("distances_m: [0.7, -1]\n")
     assert main(["sim-course", "--course", str(bad)]) == 2
     err = capsys.readouterr().err
-    assert str(bad) in err and "distances_m[1]" in err and "non-positive distance" in err
+    assert f"{bad}: key 'distances_m[1]': must be > 0.0, got -1.0" in err
 
 
 @pytest.mark.parametrize("seconds", ["0", "-1", "nan", "inf", "two"])

@@ -214,7 +214,7 @@ def course_from_mapping(raw: Any, source: str, default_name: str = "course") -> 
 
     Raises:
         CourseError: unknown key, missing ``distances_m``, wrong length, non-number,
-            non-positive distance, value out of range (see the module's ``*_RANGE``/``MAX_*``).
+            a distance not > 0, a value out of its bounds (the module's ``*_RANGE``/``MAX_*``).
     """
     if isinstance(raw, dict):  # the defaults that depend on the file: all stones at 0
         distances = raw.get("distances_m")
