@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from a1_robot.orientation import multiply_quaternions
 from a1_sim_bridge.sim_core import GroundTruth
 
 
@@ -67,13 +68,6 @@ class MocapSample:
     quaternion_wxyz: np.ndarray
 
 
-def _multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return np.array([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw])
-
-
 class MocapSimulator:
     """Captures, spoils and delays the trunk's pose (module docstring). Not thread-safe.
 
@@ -118,7 +112,7 @@ class MocapSimulator:
                 axis /= np.linalg.norm(axis)
                 angle = self._rng.normal(0.0, settings.orientation_noise_rad)
                 noise = np.concatenate(([math.cos(angle / 2)], math.sin(angle / 2) * axis))
-                quaternion = _multiply(pose.quaternion_wxyz, noise)
+                quaternion = np.array(multiply_quaternions(pose.quaternion_wxyz, noise))
                 sample = MocapSample(sim_time_s, position, quaternion / np.linalg.norm(quaternion))
                 self._in_flight.append((sim_time_s + settings.latency_s, sample))
         delivered = []

@@ -31,7 +31,7 @@ FRONT_LEGS_SDK: tuple[int, ...] = tuple(i for i, leg in enumerate(LEGS_SDK) if l
 REAR_LEGS_SDK: tuple[int, ...] = tuple(i for i, leg in enumerate(LEGS_SDK) if leg[0] == "R")
 
 
-_PAIR_MOTORS_SDK: tuple[tuple[int, ...], ...] = tuple(
+PAIR_MOTORS_SDK: tuple[tuple[int, ...], ...] = tuple(
     tuple(3 * leg + joint for leg in pair)
     for pair in (FRONT_LEGS_SDK, REAR_LEGS_SDK) for joint in (1, 2)
 )
@@ -143,4 +143,4 @@ def planar_joints_from_sdk(values_sdk: np.ndarray) -> np.ndarray:
         values = values[:NUM_MOTORS].reshape(len(LEGS_SDK), 3).ravel()
     motors = values.tolist()
     # plain floats: the same sums and halvings as numpy's mean over the two legs
-    return np.array([(motors[a] + motors[b]) / 2 for a, b in _PAIR_MOTORS_SDK])
+    return np.array([(motors[a] + motors[b]) / 2 for a, b in PAIR_MOTORS_SDK])
