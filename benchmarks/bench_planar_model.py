@@ -13,7 +13,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from a1_robot import planar_model
+from a1_robot import planar_casadi, planar_params
 from a1_robot.planar_model import PlanarModel
 
 CALLS_PER_REPEAT = 2000
@@ -30,8 +30,8 @@ def _time_us(call: Callable[[], object]) -> float:
 def main() -> int:
     """Print the per-call times; return 1 if any exceeds the target."""
     start = time.perf_counter()
-    planar_model.planar_params.cache_clear()
-    planar_model._build_functions.cache_clear()  # time the symbolic build too
+    planar_params.planar_params.cache_clear()
+    planar_casadi.planar_functions.cache_clear()  # time the symbolic build too
     model = PlanarModel()
     build_s = time.perf_counter() - start
     rng = np.random.default_rng(0)

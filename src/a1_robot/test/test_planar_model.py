@@ -543,3 +543,42 @@ def test_planar_model_imports_no_rclpy():
         [sys.executable, "-c", code], check=False, cwd=pathlib.Path(__file__).parent
     )
     assert result.returncode == 0
+
+
+# ---------------------------------------------------------------------------- model and data
+
+
+def test_a_callers_data_evaluates_in_place_what_the_numeric_methods_return():
+    planar = PlanarModel()
+    data = planar.create_data()
+    motion = data.bind("foot_motion")
+    assert data.bind("foot_motion") is motion  # bound once, kept
+    q, v = next(random_states(21, n=1))
+    motion.input_values[:] = np.concatenate((q, v))
+    assert motion.evaluate()
+    np.testing.assert_array_equal(motion.outputs[0][:, 0], planar.foot_positions(q).ravel())
+    np.testing.assert_array_equal(motion.outputs[1][:, 0], planar.foot_velocities(q, v).ravel())
+    np.testing.assert_array_equal(motion.output_values[4:], motion.outputs[1][:, 0])
+    state = data.bind("feet_state")
+    positions, velocities, jacobians = state(q, v)
+    np.testing.assert_array_equal(positions[:, 0], planar.foot_positions(q).ravel())
+    np.testing.assert_array_equal(velocities[:, 0], planar.foot_velocities(q, v).ravel())
+    np.testing.assert_array_equal(jacobians, planar.foot_jacobians(q).reshape(4, 7))
+
+
+def test_two_datas_of_one_model_do_not_share_buffers():
+    planar = PlanarModel()
+    first, second = planar.create_data().bind("mass_matrix"), planar.create_data().bind(
+        "mass_matrix")
+    (q_a, _), (q_b, _) = random_states(22, n=2)
+    first.input_values[:] = q_a
+    second.input_values[:] = q_b
+    assert first.evaluate() and second.evaluate()
+    np.testing.assert_array_equal(first.outputs[0], planar.mass_matrix(q_a))
+    np.testing.assert_array_equal(second.outputs[0], planar.mass_matrix(q_b))
+    assert planar.function("mass_matrix") is planar.casadi_functions()["mass_matrix"]
+
+
+def test_an_unknown_function_name_lists_the_known_ones():
+    with pytest.raises(PlanarModelError, match=r"no function 'foot_speed'.*foot_motion"):
+        PlanarModel().create_data().bind("foot_speed")

@@ -21,7 +21,6 @@ Pure (no rclpy), plain floats. What the state estimator's Kalman update measures
 
 from __future__ import annotations
 
-import casadi as ca
 import numpy as np
 
 from a1_robot.planar_model import PlanarModel
@@ -103,9 +102,10 @@ def rolling_compensated(
 class FootKinematics:
     """Both pairs' ``r`` and ``r_dot`` (trunk origin to foot, world) in one CasADi evaluation.
 
-    The planar model's own ``foot_positions`` and ``foot_velocities`` functions, composed into
-    one and bound to fixed buffers once (the model's numeric methods validate and copy per call,
-    which the 1 kHz loop need not pay twice): one numpy assignment in, one list out.
+    The planar model's ``foot_motion`` (its ``foot_positions`` and ``foot_velocities`` in one
+    graph), evaluated in place on this caller's own
+    :class:`~a1_robot.planar_model.PlanarData` (the model's numeric methods validate and copy
+    per call, which the 1 kHz loop need not pay): one numpy assignment in, one list out.
     """
 
     _SET = np.r_[2:7, 9:14]
@@ -113,20 +113,9 @@ class FootKinematics:
     trunk stays at the origin, at rest."""
 
     def __init__(self, model: PlanarModel) -> None:
-        functions = model.casadi_functions()
-        q = ca.SX.sym("q", 7)
-        v = ca.SX.sym("v", 7)
-        self._function = ca.Function(
-            "foot_kinematics", [q, v],
-            [functions["foot_positions"](q), functions["foot_velocities"](q, v)],
-        )
-        self._inputs = np.zeros(14)  # [q (7), v (7)]
-        self._outputs = np.zeros(8)  # [r (4), r_dot (4)]
-        self._buffer, self._evaluate = self._function.buffer()
-        self._buffer.set_arg(0, memoryview(self._inputs[:7]))
-        self._buffer.set_arg(1, memoryview(self._inputs[7:]))
-        self._buffer.set_res(0, memoryview(self._outputs[:4]))
-        self._buffer.set_res(1, memoryview(self._outputs[4:]))
+        self._motion = model.create_data().bind("foot_motion")
+        self._inputs = self._motion.input_values  # [q (7), v (7)]
+        self._outputs = self._motion.output_values  # [r (4), r_dot (4)]
 
     def __call__(
         self,
@@ -140,7 +129,6 @@ class FootKinematics:
         ``None`` if CasADi failed.
         """
         self._inputs[self._SET] = (pitch, *joints, pitch_rate, *joint_rates)
-        self._evaluate()
-        if self._buffer.ret() != 0:
+        if not self._motion.evaluate():
             return None
         return self._outputs.tolist()
