@@ -38,7 +38,7 @@ import numpy as np
 
 from a1_robot.lowlevel import decode_lowcmd, decode_lowstate, encode_lowcmd
 from a1_robot.robot_config import load_robot_config
-from joint_pd_bridge.stance_command import stance_lowcmd
+from a1_robot.stance_command import stance_lowcmd
 
 TARGET_STEPS_PER_S = 3000.0
 READY_LINE = "serving the A1 low-level UDP protocol on"

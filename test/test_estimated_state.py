@@ -11,6 +11,7 @@ import pytest
 from a1_robot.course import course_from_mapping
 from a1_robot.orientation import rpy_from_quaternion, yaw_from_quaternion
 from a1_robot.planar_model import PlanarModel
+from a1_robot.stance_command import stance_lowcmd
 from a1_sim_bridge.mujoco_model import build_sim_model
 from a1_sim_bridge.sim_core import SimCore
 from joint_pd_bridge.controller_config import load_controller_config
@@ -23,7 +24,6 @@ from joint_pd_bridge.estimator_settings import load_estimator_settings
 from joint_pd_bridge.jump_controller import JumpController
 from joint_pd_bridge.planar_state import StateError
 from joint_pd_bridge.segment_tracker import JumpSegment, SegmentTracker
-from joint_pd_bridge.stance_command import stance_lowcmd
 from joint_pd_bridge.state_estimator import StateEstimator
 
 PERIOD_S = 0.001

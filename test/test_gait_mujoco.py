@@ -3,27 +3,31 @@
 The robot stands on flat ground; the committed start gait (standing -> take-off -> flight ->
 touchdown) and then the stop gait (touchdown -> standing) are played sample by sample at 1 kHz:
 each motor gets ``tau_ff + kp (q_d - q) + kd (dq_d - dq)`` with the stance-holding gains of
-``config/robot.yaml`` (hips held at 0 with the same law). No MPC, no foot placement control.
+``config/robot.yaml`` (hips held at 0 with the same law), as a LowCmd through the simulated
+motors' law. No MPC, no foot placement control.
 After the flight the front feet must touch down within 5 cm of the target foothold 0.6 m ahead
-and the rear feet within 5 cm of theirs (``d`` behind it); no part of the robot but its feet may
-touch the ground at any step; at the end all four feet stand on the ground.
+and the rear feet within 5 cm of theirs (``d`` behind it); no part of the robot but its feet (and
+its calves' tips, in the feet's footprint: the run judge's rule) may touch the ground at any
+step; at the end all four feet stand on the ground.
 """
 
 from pathlib import Path
 
-import mujoco
 import numpy as np
 import pytest
 
 from a1_robot.course import course_from_mapping
 from a1_robot.joint_order import LEGS_SDK
+from a1_robot.lowlevel import MODE_OFF, LowCmd
 from a1_sim_bridge.contact_queries import (
     body_geoms_touching_terrain,
     feet_in_contact,
     foot_positions_m,
 )
-from a1_sim_bridge.mujoco_model import build_sim_model, reset_standing, set_motor_torques_sdk
-from joint_pd_bridge.control_laws import pairs_to_sdk
+from a1_sim_bridge.mujoco_model import build_sim_model
+from a1_sim_bridge.run_judge import CALF_TIP_RADIUS_M
+from a1_sim_bridge.sim_core import SimCore
+from joint_pd_bridge.control_laws import lowcmd_from_pairs
 from jump_planner.gait_file import load_gait
 
 GAITS_DIR = Path(__file__).resolve().parents[1] / "gaits"
@@ -31,37 +35,62 @@ DISTANCE_M = 0.6
 LANDING_TOLERANCE_M = 0.05
 FRONT = [k for k, leg in enumerate(LEGS_SDK) if leg.startswith("F")]
 REAR = [k for k, leg in enumerate(LEGS_SDK) if leg.startswith("R")]
+TORQUE_LIMIT_NM = 33.5
+"""The A1's motor limit (the gaits' torques stay within it)."""
+FLIGHT_STEPS = 5
+"""The flight starts after this many steps (ms) with no foot in contact: the rear feet bounce
+off the ground for a step at the end of the push-off, then push once more."""
 
 
-def standing_sim():
+def standing_core() -> SimCore:
     course = course_from_mapping({"distances_m": [DISTANCE_M], "flat_ground": True}, "test")
-    sim = build_sim_model(course)
-    data = mujoco.MjData(sim.model)
-    reset_standing(sim, data)
-    return sim, data
+    return SimCore(build_sim_model(course))
+
+
+def body_contacts_beyond_calf_tips(sim, data) -> tuple[str, ...]:
+    """The non-foot geoms touching terrain, but a calf touching within its foot's footprint.
+
+    The run judge's rule (``run_judge.CALF_TIP_RADIUS_M``): a landing foot sinks into the soft
+    contact and its calf box's end, which runs down to the foot centre, touches the stone.
+    """
+    names = []
+    foot_of_calf = {int(sim.model.geom_bodyid[foot]): foot for foot in sim.foot_geom_ids_sdk_legs}
+    for contact in data.contact[: data.ncon]:
+        for geom in (int(contact.geom[0]), int(contact.geom[1])):
+            if geom not in sim.body_geom_ids:
+                continue
+            foot = foot_of_calf.get(int(sim.model.geom_bodyid[geom]))
+            if foot is None or np.linalg.norm(
+                    contact.pos - data.geom_xpos[foot]) > CALF_TIP_RADIUS_M:
+                names.append(sim.model.geom(geom).name)
+    return tuple(sorted(names))
 
 
 def play(start, stop):
-    """Play ``start`` then ``stop`` with PD + feed-forward, 1 kHz; log contacts and touchdowns."""
-    sim, data = standing_sim()
-    kp, kd = sim.robot.standing_gains_sdk()
+    """Play ``start`` then ``stop`` with PD + feed-forward, 1 kHz; log contacts and touchdowns.
+
+    Each sample is a LowCmd through the motors' own law (``SimCore``), as the robot gets it.
+    """
+    core = standing_core()
+    sim, data = core.sim, core.data
+    (hip_kp, *leg_kp), (hip_kd, *leg_kd) = (sim.robot.standing_kp_nm_per_rad,
+                                            sim.robot.standing_kd_nm_s_per_rad)
+    kp, kd = np.array(leg_kp * 2), np.array(leg_kd * 2)  # per pair: the thighs', the calves'
     samples = [(start, i) for i in range(start.num_samples - 1)]
     samples += [(stop, i) for i in range(stop.num_samples)]
     airborne = False
+    steps_in_the_air = 0
     touchdown = {"front": None, "rear": None}
     body_contacts = []  # (step, geom names) of every step where a non-foot geom touched terrain
     for n, (gait, i) in enumerate(samples):
-        q = data.qpos[sim.qpos_adr_sdk]
-        dq = data.qvel[sim.dof_adr_sdk]
-        tau = (pairs_to_sdk(gait.tau[i]) + kp * (pairs_to_sdk(gait.q[i, 3:]) - q)
-               + kd * (pairs_to_sdk(gait.dq[i, 3:]) - dq))
-        set_motor_torques_sdk(sim, data, tau)
-        mujoco.mj_step(sim.model, data)
-        touching = body_geoms_touching_terrain(sim, data)
+        core.step(lowcmd_from_pairs(gait.q[i, 3:], gait.dq[i, 3:], kp, kd, gait.tau[i], hip_kp,
+                                    hip_kd, TORQUE_LIMIT_NM))
+        touching = body_contacts_beyond_calf_tips(sim, data)
         if touching:
             body_contacts.append((n, touching))
         contact = feet_in_contact(sim, data)
-        airborne = airborne or not contact.any()
+        steps_in_the_air = 0 if contact.any() else steps_in_the_air + 1
+        airborne = airborne or steps_in_the_air >= FLIGHT_STEPS
         for pair, legs in (("front", FRONT), ("rear", REAR)):
             if airborne and touchdown[pair] is None and contact[legs].any():
                 touchdown[pair] = foot_positions_m(sim, data)[legs]
@@ -110,10 +139,11 @@ def test_it_ends_standing_on_all_four_feet(jump):
 
 def test_the_body_contact_query_sees_a_collapsing_robot():
     # The check above can fail: with no motor torque the robot folds onto the ground.
-    sim, data = standing_sim()
+    core = standing_core()
+    off = LowCmd()
+    off.mode[:] = MODE_OFF
     touched = set()
     for _ in range(1500):
-        set_motor_torques_sdk(sim, data, np.zeros(12))
-        mujoco.mj_step(sim.model, data)
-        touched.update(body_geoms_touching_terrain(sim, data))
+        core.step(off)
+        touched.update(body_geoms_touching_terrain(core.sim, core.data))
     assert touched

@@ -25,7 +25,7 @@ from a1_robot.lowlevel import (
 from a1_robot.lowlevel.fuzzing import crc_valid_random_lowcmd_frame
 from a1_robot.robot_config import load_robot_config
 from a1_robot.robot_description import total_mass_kg
-from joint_pd_bridge.stance_command import stance_lowcmd
+from a1_robot.stance_command import stance_lowcmd
 from joint_pd_bridge.udp_client import A1UdpClient
 
 pytestmark = pytest.mark.integration

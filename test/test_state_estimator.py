@@ -21,6 +21,7 @@ from a1_robot.lowlevel import LowCmd, LowState
 from a1_robot.orientation import pitch_from_quaternion, rpy_from_quaternion
 from a1_robot.planar_model import PlanarModel
 from a1_robot.robot_config import load_robot_config
+from a1_robot.stance_command import stance_lowcmd
 from a1_sim_bridge.contact_queries import feet_in_contact
 from a1_sim_bridge.mujoco_model import build_sim_model
 from a1_sim_bridge.sim_core import SimCore, rotation_matrix
@@ -30,7 +31,6 @@ from joint_pd_bridge.estimator_settings import (
     default_estimator_config_path,
     load_estimator_settings,
 )
-from joint_pd_bridge.stance_command import stance_lowcmd
 from joint_pd_bridge.state_estimator import (
     StateEstimator,
     UpdateStatus,

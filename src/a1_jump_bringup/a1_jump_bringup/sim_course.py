@@ -1,11 +1,11 @@
 """``a1-jump sim-course``: build the MuJoCo A1 on a course and hold the standing stance.
 
-The main job until the closed loop exists: it proves the simulator builds the course (stone
-table printed), the robot stands on the first stone, and the standing controller (joint PD plus
-the nominal robot's gravity feed-forward) through the motors holds it. Exit code 0 only if the
-stance held (feet on the first stone, nothing else touching, trunk height within 1 cm of the
-designed stance height); 1 if it did not; 2 for a bad course or robot config, or bad arguments
-(``--seconds`` must be > 0).
+The simulator alone (the first main job, before the closed loop): it proves it builds the
+course (stone table printed), the robot stands on the first stone, and the standing command
+(joint PD plus the nominal robot's gravity feed-forward) through the motors holds it. Exit
+code 0 only if the stance held (feet on the first stone, nothing else touching, trunk height
+within 1 cm of the designed stance height); 1 if it did not; 2 for a bad course or robot
+config, or bad arguments (``--seconds`` must be > 0).
 """
 
 from __future__ import annotations
@@ -14,12 +14,11 @@ import argparse
 import math
 import sys
 
-import mujoco
-
 from a1_robot.course import Course, CourseError, load_course, resolve_course_path
 from a1_robot.joint_order import LEGS_SDK
 from a1_robot.robot_config import RobotConfig, RobotConfigError, load_robot_config
-from a1_sim_bridge.mujoco_model import SimModel, build_sim_model, reset_standing
+from a1_sim_bridge.mujoco_model import SimModel, build_sim_model
+from a1_sim_bridge.sim_core import SimCore
 from a1_sim_bridge.stance_hold import MAX_TRUNK_HEIGHT_DRIFT_M, hold_stance
 
 DEFAULT_COURSE = "case1"
@@ -84,9 +83,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     _print_course(course, sim)
-    data = mujoco.MjData(sim.model)
-    reset_standing(sim, data)
-    result = hold_stance(sim, data, args.seconds)
+    result = hold_stance(SimCore(sim), args.seconds)  # the core stands the robot up
     drift_mm = 1e3 * result.max_trunk_height_drift_m
     print(
         f"stance hold {result.duration_s:.3f} s: trunk height {result.trunk_height_start_m:.4f}"

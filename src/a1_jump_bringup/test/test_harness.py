@@ -30,12 +30,12 @@ from a1_jump_bringup.harness import HarnessSettings, LockstepHarness
 from a1_jump_bringup.harness_cli import course_variant
 from a1_robot.course import CourseError, load_course, resolve_course_path
 from a1_robot.orientation import rpy_from_quaternion
+from a1_robot.stance_command import stance_lowcmd
 from a1_sim_bridge.mujoco_model import build_sim_model
 from a1_sim_bridge.sim_core import SimCore
 from joint_pd_bridge.control_laws import yaw_differential_torques
 from joint_pd_bridge.estimated_state import EstimatedStateSource
 from joint_pd_bridge.planar_state import PlanarState, StateError
-from joint_pd_bridge.stance_command import stance_lowcmd
 from jump_planner.gait_library import GaitLibrary
 
 GAITS = Path(__file__).resolve().parents[3] / "gaits"

@@ -15,7 +15,9 @@ What :func:`build_sim_model` makes (world frame: x forward, z up, metres; 1 ms t
   force limited to +- the URDF effort (33.5 N m). Joint ranges are the URDF's (limited). The
   URDF's velocity limit (21 rad/s) is not enforced by MuJoCo; the PD bridge's safety layer
   owns it. No joint damping, friction or rotor armature: the URDF states none, and Pinocchio
-  and the planar model must see the same robot.
+  and the planar model must see the same robot. Nothing writes them but
+  :class:`a1_sim_bridge.sim_core.SimCore`, which turns them into the A1's motor law (one path
+  for every simulated command, from a LowCmd).
 - An IMU site ``imu`` at the URDF's ``imu_link`` with sensors ``imu_quat`` (framequat, w x y z),
   ``imu_gyro`` (rad/s, site frame) and ``imu_accelerometer`` (m/s^2, site frame, includes
   gravity as a real accelerometer does).
@@ -34,6 +36,9 @@ What :func:`build_sim_model` makes (world frame: x forward, z up, metres; 1 ms t
 Joint orders: the MuJoCo hinge order is whatever the URDF lists (reported in
 :attr:`SimModel.joint_names_mujoco`, mapped with :attr:`SimModel.joint_order`); everything
 indexed "_sdk" is in SDK motor order (FR, FL, RR, RL x hip, thigh, calf).
+
+The robot standing on a stone (its designed pose and command, its placement) is
+:mod:`a1_sim_bridge.standing`'s.
 """
 
 from __future__ import annotations
@@ -47,9 +52,7 @@ from a1_robot.course import Course, Stone, stone_top_length_m
 from a1_robot.joint_order import LEGS_SDK, SDK_JOINT_NAMES, JointOrderMap
 from a1_robot.robot_config import RobotConfig, load_robot_config
 from a1_robot.robot_description import RobotVariant, trunk_body_inertial, variant_by_name
-from a1_robot.sagittal_leg import leg_ik_rad, thigh_joint_positions_in_trunk_m
-from a1_robot.static_stance import static_stance
-from a1_robot.urdf import JointLimit, a1_urdf_path, foot_collision_radius_m, urdf_joint_limits
+from a1_robot.urdf import JointLimit, a1_urdf_path, urdf_joint_limits
 
 TIMESTEP_S = 0.001
 FLOOR_DEPTH_M = 1.0
@@ -79,16 +82,6 @@ FOOT_GEOMS_SDK = tuple(f"{leg}_foot" for leg in LEGS_SDK)
 ROBOT_CONTYPE, ROBOT_CONAFFINITY = 1, 2
 TERRAIN_CONTYPE, TERRAIN_CONAFFINITY = 2, 1
 """Robot-terrain pairs collide (1 & 1); robot-robot (1 & 2) and terrain-terrain (2 & 1) do not."""
-
-CONTACT_SETTLE_S = 0.2
-"""Longest (and default) contact settle of :func:`reset_standing` [s]: the feet, placed just
-touching, sink into MuJoCo's soft contacts until these carry the weight (about 1 mm), no more."""
-SETTLE_DAMPING = 20.0
-"""Viscous damping on every degree of freedom during the contact settle only [N s/m, N m s/rad]:
-it brings the robot to rest within :data:`CONTACT_SETTLE_S` (the PD's own damping leaves a
-slow fore-aft rocking); the model's damping (none) is restored afterwards."""
-_PLACEMENT_TOLERANCE_M = 1e-6
-
 
 def stone_geom_name(index: int) -> str:
     """Return the geom name of stone ``index``."""
@@ -417,135 +410,3 @@ def build_sim_model(
 def joint_positions_sdk(sim: SimModel, data: mujoco.MjData) -> np.ndarray:
     """Return the (12,) joint angles in SDK order, rad."""
     return data.qpos[sim.qpos_adr_sdk].copy()
-
-
-def set_motor_torques_sdk(sim: SimModel, data: mujoco.MjData, tau_nm_sdk: np.ndarray) -> np.ndarray:
-    """Write (12,) SDK-ordered torques to the motors, clipped to the limits; returns the clipped.
-
-    Raises:
-        ValueError: if ``tau_nm_sdk`` is not 12 finite numbers (the robot is never commanded
-            from garbage).
-    """
-    tau = np.asarray(tau_nm_sdk, dtype=np.float64)
-    if tau.shape != (len(SDK_JOINT_NAMES),) or not np.all(np.isfinite(tau)):
-        raise ValueError(f"torques must be 12 finite numbers, got shape {tau.shape}: {tau}")
-    clipped = np.clip(tau, -sim.torque_limit_nm_sdk, sim.torque_limit_nm_sdk)
-    data.ctrl[sim.actuator_id_sdk] = clipped
-    return clipped
-
-
-def apply_joint_pd(
-    sim: SimModel,
-    data: mujoco.MjData,
-    q_des_sdk: np.ndarray,
-    kp_sdk: np.ndarray,
-    kd_sdk: np.ndarray,
-    tau_ff_sdk: np.ndarray | None = None,
-) -> np.ndarray:
-    """Set the motors to ``tau_ff + kp (q_des - q) - kd dq`` (SDK order, clipped); returns them.
-
-    ``tau_ff_sdk`` defaults to no feed-forward.
-    """
-    q = data.qpos[sim.qpos_adr_sdk]
-    dq = data.qvel[sim.dof_adr_sdk]
-    tau = kp_sdk * (q_des_sdk - q) - kd_sdk * dq
-    if tau_ff_sdk is not None:
-        tau = tau + tau_ff_sdk
-    return set_motor_torques_sdk(sim, data, tau)
-
-
-def standing_joint_angles_sdk(sim: SimModel, stone_index: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """Return the standing pose on a stone: ``(trunk_position_m (3,), joint_angles_sdk (12,))``.
-
-    The trunk is level at the stance height above the mean support height, centred over the
-    stone; each foot's centre is on its foothold (front feet on the box, if any), found by
-    the sagittal leg IK with hips at 0. With no box and ``foot_span_m`` equal to the hip
-    spacing this is exactly the configured stance.
-    """
-    stone = sim.stones[stone_index]
-    radius = foot_collision_radius_m()
-    box = sim.course.front_box_height_m if stone_index == 0 else 0.0
-    thigh_joints = thigh_joint_positions_in_trunk_m()
-    support_z = np.array([stone.top_z_m + (box if leg[0] == "F" else 0.0) for leg in LEGS_SDK])
-    foothold_x = np.array(
-        [stone.front_foothold_x_m if leg[0] == "F" else stone.rear_foothold_x_m for leg in LEGS_SDK]
-    )
-    trunk = np.array(
-        [
-            stone.center_x_m - float(thigh_joints[:, 0].mean()),
-            0.0,
-            float(support_z.mean()) + sim.robot.stance_trunk_height_m(),
-        ]
-    )
-    angles = np.zeros(len(SDK_JOINT_NAMES))
-    for leg_index in range(len(LEGS_SDK)):
-        x = foothold_x[leg_index] - trunk[0] - thigh_joints[leg_index, 0]
-        z = support_z[leg_index] + radius - trunk[2] - thigh_joints[leg_index, 2]
-        angles[3 * leg_index + 1 : 3 * leg_index + 3] = leg_ik_rad(x, z)
-    return trunk, angles
-
-
-def standing_feedforward_sdk(sim: SimModel, stone_index: int = 0) -> np.ndarray:
-    """Return the (12,) gravity feed-forward torques [N m] of the standing pose on a stone.
-
-    :func:`a1_robot.static_stance.static_stance` of :func:`standing_joint_angles_sdk` for the
-    robot the controllers are built for (``sim.robot.variant``, the nominal robot): neither the
-    course's payload nor a simulated mass variant (``sim.variant``) is known to them.
-    """
-    _, angles = standing_joint_angles_sdk(sim, stone_index)
-    return static_stance(angles, sim.robot.variant).joint_torques_nm_sdk
-
-
-def reset_standing(
-    sim: SimModel, data: mujoco.MjData, stone_index: int = 0, settle_s: float = CONTACT_SETTLE_S
-) -> None:
-    """Reset ``data`` to the robot standing at rest on a stone (default the first).
-
-    Places the robot in :func:`standing_joint_angles_sdk`, the designed stance (trunk level at
-    the stance height, feet just touching their footholds), then lets the contacts settle for
-    ``settle_s`` under the standing controller (joint PD of ``standing_pd`` plus the gravity
-    feed-forward :func:`standing_feedforward_sdk`) with :data:`SETTLE_DAMPING` on every degree
-    of freedom, and zeroes the velocities and the time. The settle is only the feet sinking
-    into the soft contacts; it is capped at :data:`CONTACT_SETTLE_S` so a stance check measured
-    from the designed height cannot hide a sag in it. ``data.ctrl`` keeps the last holding
-    torques; ``sim.model`` is unchanged afterwards.
-
-    Raises:
-        ValueError: if ``settle_s`` is not in ``[0, CONTACT_SETTLE_S]``.
-        RuntimeError: if MuJoCo's kinematics put a foot off its foothold (a model mismatch).
-    """
-    if not 0.0 <= settle_s <= CONTACT_SETTLE_S:
-        raise ValueError(f"settle_s must be in [0, {CONTACT_SETTLE_S}] s, got {settle_s}")
-    model = sim.model
-    mujoco.mj_resetData(model, data)
-    trunk, angles = standing_joint_angles_sdk(sim, stone_index)
-    data.qpos[sim.root_qpos_adr : sim.root_qpos_adr + 3] = trunk
-    data.qpos[sim.root_qpos_adr + 3 : sim.root_qpos_adr + 7] = [1.0, 0.0, 0.0, 0.0]
-    data.qpos[sim.qpos_adr_sdk] = angles
-    mujoco.mj_forward(model, data)
-    stone = sim.stones[stone_index]
-    box = sim.course.front_box_height_m if stone_index == 0 else 0.0
-    for leg_index, leg in enumerate(LEGS_SDK):
-        front = leg[0] == "F"
-        want_x = stone.front_foothold_x_m if front else stone.rear_foothold_x_m
-        want_z = stone.top_z_m + (box if front else 0.0) + foot_collision_radius_m()
-        got = data.geom_xpos[sim.foot_geom_ids_sdk_legs[leg_index]]
-        if max(abs(got[0] - want_x), abs(got[2] - want_z)) > _PLACEMENT_TOLERANCE_M:
-            raise RuntimeError(
-                f"{leg} foot placed at {got}, wanted x={want_x:.6f} z={want_z:.6f}: "
-                "the sagittal IK and the MuJoCo model disagree"
-            )
-    kp, kd = sim.robot.standing_gains_sdk()
-    tau_ff = standing_feedforward_sdk(sim, stone_index)
-    apply_joint_pd(sim, data, angles, kp, kd, tau_ff)
-    model_damping = model.dof_damping.copy()
-    model.dof_damping[:] = SETTLE_DAMPING
-    try:
-        for _ in range(round(settle_s / model.opt.timestep)):
-            apply_joint_pd(sim, data, angles, kp, kd, tau_ff)
-            mujoco.mj_step(model, data)
-    finally:
-        model.dof_damping[:] = model_damping
-    data.qvel[:] = 0.0
-    data.time = 0.0
-    mujoco.mj_forward(model, data)

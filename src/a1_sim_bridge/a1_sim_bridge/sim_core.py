@@ -70,7 +70,8 @@ teleported robot; it sees lost states (and ``sim_node`` reports ERROR). Every Mu
 counted (:meth:`SimCore.health`); the two that only mean a full contact or constraint buffer are
 counted without a fault.
 
-The robot starts standing at rest on a stone (:func:`mujoco_model.reset_standing`) and does not
+The robot starts standing at rest on a stone (:meth:`SimCore.reset`: placed in the designed
+stance, its contacts settled through this motor law under the standing command) and does not
 move until the first command: the simulator never steps without one.
 """
 
@@ -94,11 +95,12 @@ from a1_robot.lowlevel import (
 )
 from a1_robot.orientation import rpy_from_quaternion
 from a1_sim_bridge.contact_queries import foot_contact_forces_n
-from a1_sim_bridge.mujoco_model import (
-    IMU_GYRO_SENSOR,
-    IMU_QUAT_SENSOR,
-    SimModel,
-    reset_standing,
+from a1_sim_bridge.mujoco_model import IMU_GYRO_SENSOR, IMU_QUAT_SENSOR, SimModel
+from a1_sim_bridge.standing import (
+    CONTACT_SETTLE_S,
+    SETTLE_DAMPING,
+    place_standing,
+    standing_lowcmd,
 )
 
 FOOT_FORCE_COUNTS_PER_NEWTON = 1.0
@@ -385,15 +387,40 @@ class SimCore:
                                      strict=True)),
         )
 
-    def reset(self) -> None:
+    def reset(self, settle_s: float = CONTACT_SETTLE_S) -> None:
         """Stand the robot at rest on the start stone, time 0, motors without torque.
 
-        Clears a fault. Raises :class:`SimulationFaultError` if standing up was itself unstable.
+        The robot is placed in the designed stance, feet just touching
+        (:func:`a1_sim_bridge.standing.place_standing`), and its contacts settle for
+        ``settle_s`` under the standing command (:func:`a1_sim_bridge.standing.standing_lowcmd`)
+        through the motor law, with :data:`~a1_sim_bridge.standing.SETTLE_DAMPING` on every
+        degree of freedom; then the velocities and the time are zeroed. The settle is only the
+        feet sinking into the soft contacts: capped at ``CONTACT_SETTLE_S`` so a stance check
+        measured from the designed height cannot hide a sag in it. Clears a fault.
+
+        Raises:
+            ValueError: if ``settle_s`` is not in ``[0, CONTACT_SETTLE_S]``.
+            SimulationFaultError: if standing up was itself unstable.
         """
-        self.model.actuator_biasprm[self._actuators, :] = 0.0
+        if not 0.0 <= settle_s <= CONTACT_SETTLE_S:
+            raise ValueError(f"settle_s must be in [0, {CONTACT_SETTLE_S}] s, got {settle_s}")
+        model, data = self.model, self.data
         self._warnings_seen[:] = 0  # mj_resetData clears MuJoCo's counters
-        reset_standing(self.sim, self.data, self.start_stone)
-        self.data.ctrl[:] = 0.0
+        place_standing(self.sim, data, self.start_stone)
+        standing = standing_lowcmd(self.sim, self.start_stone)
+        model_damping = model.dof_damping.copy()
+        model.dof_damping[:] = SETTLE_DAMPING
+        try:
+            for _ in range(round(settle_s / model.opt.timestep)):
+                self._command_motors(standing)
+                mujoco.mj_step(model, data)
+        finally:
+            model.dof_damping[:] = model_damping
+        data.qvel[:] = 0.0
+        data.time = 0.0
+        mujoco.mj_forward(model, data)
+        model.actuator_biasprm[self._actuators, :] = 0.0
+        data.ctrl[:] = 0.0
         self.steps = 0
         self.last_law_nm = None
         self.fault = None
@@ -410,11 +437,7 @@ class SimCore:
         if self.fault is not None:
             raise SimulationFaultError(self.fault)
         model, data = self.model, self.data
-        law, ctrl, kd_implicit = _motor_law(cmd, data.qpos[self._qpos].tolist(),
-                                            data.qvel[self._dof].tolist(), self._law_bounds_nm)
-        self.last_law_nm = np.array(law)
-        model.actuator_biasprm[self._actuators, 2] = [-kd for kd in kd_implicit]
-        data.ctrl[self._actuators] = ctrl
+        self.last_law_nm = np.array(self._command_motors(cmd))
         time_before_s = data.time
         imu_rotation = data.site_xmat[self.sim.imu_site_id].tolist()  # (9,) R, row-major
         imu_velocity_before = self._imu_site_linear_velocity()
@@ -448,6 +471,19 @@ class SimCore:
             self._fail("a step produced a non-finite sensor reading")
         self.steps += 1
         return self._low_state(cmd, tau_est, np.array(accelerometer), foot_force_n, sensors)
+
+    def _command_motors(self, cmd: LowCmd) -> list[float]:
+        """Hand ``cmd``'s motor law at the state now to MuJoCo (module docstring); returns it.
+
+        Raises:
+            CommandValueError: if the command holds a NaN target (nothing is written).
+        """
+        data = self.data
+        law, ctrl, kd_implicit = _motor_law(cmd, data.qpos[self._qpos].tolist(),
+                                            data.qvel[self._dof].tolist(), self._law_bounds_nm)
+        self.model.actuator_biasprm[self._actuators, 2] = [-kd for kd in kd_implicit]
+        data.ctrl[self._actuators] = ctrl
+        return law
 
     def _imu_site_linear_velocity(self) -> list[float]:
         """The IMU site's linear velocity (3,) in the world, from the last velocity stage."""

@@ -1,29 +1,25 @@
 """Hold the standing stance in MuJoCo and report whether the robot held.
 
 The first brick's end-to-end check of the simulated robot: motors, joint orders, mass,
-contacts and stones together. The standing controller runs through the motors in SDK order:
-the joint PD of ``config/robot.yaml`` (``standing_pd``) towards the designed standing pose of
-:func:`a1_sim_bridge.mujoco_model.standing_joint_angles_sdk`, plus the gravity feed-forward of
-the nominal robot (:func:`a1_sim_bridge.mujoco_model.standing_feedforward_sdk`; a payload is
-not known to it). The trunk height drift is measured from the designed stance height (the
-trunk placed in that pose on the footholds), so any sag, in the contact settle of
-:func:`a1_sim_bridge.mujoco_model.reset_standing` included, counts.
+contacts and stones together. The standing command goes through the motors' own law
+(:meth:`a1_sim_bridge.sim_core.SimCore.step`, as every simulated command does): the joint PD of
+``config/robot.yaml`` (``standing_pd``) towards the designed standing pose of
+:func:`a1_sim_bridge.standing.standing_joint_angles_sdk`, plus the gravity feed-forward of the
+nominal robot (:func:`a1_sim_bridge.standing.standing_lowcmd`; a payload is not known to it).
+The trunk height drift is measured from the designed stance height (the trunk placed in that
+pose on the footholds), so any sag, in the contact settle of :meth:`SimCore.reset` included,
+counts.
 """
-
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-import mujoco
 import numpy as np
 
+from a1_robot.joint_order import NUM_MOTORS
 from a1_sim_bridge.contact_queries import body_geoms_touching_terrain, feet_on_stone
-from a1_sim_bridge.mujoco_model import (
-    SimModel,
-    apply_joint_pd,
-    standing_feedforward_sdk,
-    standing_joint_angles_sdk,
-)
+from a1_sim_bridge.sim_core import SimCore
+from a1_sim_bridge.standing import standing_joint_angles_sdk, standing_lowcmd
 
 MAX_TRUNK_HEIGHT_DRIFT_M = 0.01
 """A held stance keeps the trunk height within 1 cm of the designed stance height."""
@@ -41,7 +37,7 @@ class StanceHoldResult:
         max_trunk_height_drift_m: largest |z(t) - z_designed| over the start and every step.
         feet_always_on_stone: (4,) bool, SDK legs: the foot stayed on the stone every step.
         body_geoms_touched: names of non-foot robot geoms that touched terrain at some step.
-        max_abs_torque_nm: largest commanded motor torque magnitude.
+        max_abs_torque_nm: largest motor torque magnitude applied (after the clamp).
     """
 
     duration_s: float
@@ -64,42 +60,38 @@ class StanceHoldResult:
 
 
 def hold_stance(
-    sim: SimModel,
-    data: mujoco.MjData,
-    duration_s: float,
-    stone_index: int = 0,
-    gravity_feedforward: bool = True,
+    core: SimCore, duration_s: float, gravity_feedforward: bool = True
 ) -> StanceHoldResult:
-    """Step ``data`` for ``duration_s`` under the standing controller and measure the result.
+    """Step ``core`` for ``duration_s`` under the standing command and measure the result.
 
-    ``gravity_feedforward=False`` runs the joint PD alone (to show what the check catches).
+    The robot stands on the core's start stone (as a reset leaves it, or as the last steps
+    did). ``gravity_feedforward=False`` runs the joint PD alone (to show what the check
+    catches).
 
     Raises:
         ValueError: if ``duration_s`` is negative.
     """
     if duration_s < 0.0:
         raise ValueError(f"duration must be non-negative, got {duration_s} s")
-    model = sim.model
-    trunk_designed, q_des = standing_joint_angles_sdk(sim, stone_index)
+    sim, data, stone_index = core.sim, core.data, core.start_stone
+    trunk_designed, _ = standing_joint_angles_sdk(sim, stone_index)
     z_designed = float(trunk_designed[2])
-    kp, kd = sim.robot.standing_gains_sdk()
-    tau_ff = standing_feedforward_sdk(sim, stone_index) if gravity_feedforward else None
+    cmd = standing_lowcmd(sim, stone_index, gravity_feedforward)
     z_adr = sim.root_qpos_adr + 2
     z0 = float(data.qpos[z_adr])
     max_drift = abs(z0 - z_designed)
     max_torque = 0.0
     feet_ok = feet_on_stone(sim, data, stone_index)
     touched: set[str] = set(body_geoms_touching_terrain(sim, data))
-    steps = round(duration_s / model.opt.timestep)
+    steps = round(duration_s / core.timestep_s)
     for _ in range(steps):
-        tau = apply_joint_pd(sim, data, q_des, kp, kd, tau_ff)
-        mujoco.mj_step(model, data)
-        max_torque = max(max_torque, float(np.abs(tau).max()))
+        state = core.step(cmd)
+        max_torque = max(max_torque, float(np.abs(state.tau_est[:NUM_MOTORS]).max()))
         max_drift = max(max_drift, abs(float(data.qpos[z_adr]) - z_designed))
         feet_ok &= feet_on_stone(sim, data, stone_index)
         touched.update(body_geoms_touching_terrain(sim, data))
     return StanceHoldResult(
-        duration_s=steps * model.opt.timestep,
+        duration_s=steps * core.timestep_s,
         trunk_height_designed_m=z_designed,
         trunk_height_start_m=z0,
         trunk_height_end_m=float(data.qpos[z_adr]),

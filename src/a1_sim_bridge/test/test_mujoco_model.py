@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from a1_robot.course import load_course, resolve_course_path, shipped_course_paths
-from a1_robot.joint_order import SDK_JOINT_NAMES, JointOrderMap
+from a1_robot.joint_order import NUM_MOTORS, SDK_JOINT_NAMES, JointOrderMap
+from a1_robot.lowlevel import LowCmd
 from a1_robot.robot_config import load_robot_config
 from a1_robot.robot_description import (
     NOMINAL_VARIANT,
@@ -26,7 +27,6 @@ from a1_sim_bridge.contact_queries import (
     terrain_touches,
 )
 from a1_sim_bridge.mujoco_model import (
-    CONTACT_SETTLE_S,
     FLOOR_DEPTH_M,
     IMU_ACCELEROMETER_SENSOR,
     IMU_GYRO_SENSOR,
@@ -36,12 +36,14 @@ from a1_sim_bridge.mujoco_model import (
     STONE_RGBA,
     build_sim_model,
     joint_positions_sdk,
-    reset_standing,
-    set_motor_torques_sdk,
-    standing_feedforward_sdk,
-    standing_joint_angles_sdk,
 )
+from a1_sim_bridge.sim_core import SimCore
 from a1_sim_bridge.stance_hold import hold_stance
+from a1_sim_bridge.standing import (
+    CONTACT_SETTLE_S,
+    standing_joint_angles_sdk,
+    standing_lowcmd,
+)
 
 GRAVITY_M_S2 = 9.81
 ISSUE_MAX_DRIFT_M = 0.01
@@ -170,16 +172,16 @@ def test_joint_order_maps_round_trip_and_motors_drive_the_right_joints(case1_sim
     )
     data.qpos[hinge_qpos] = x  # x in MuJoCo order
     np.testing.assert_array_equal(joint_positions_sdk(case1_sim, data), order.to_sdk(x))
+    # through the motors' one path (SimCore's law): a torque on SDK motor k drives joint k
+    core = SimCore(build_sim_model(course("case1")))
     for k in range(12):
-        tau = np.zeros(12)
-        tau[k] = 1.5
-        set_motor_torques_sdk(case1_sim, data, tau)
-        mujoco.mj_forward(model, data)
-        np.testing.assert_allclose(data.qfrc_actuator[case1_sim.dof_adr_sdk], tau, atol=1e-12)
-    clipped = set_motor_torques_sdk(case1_sim, data, np.full(12, 100.0))
-    np.testing.assert_array_equal(clipped, 33.5)
-    with pytest.raises(ValueError, match="12 finite"):
-        set_motor_torques_sdk(case1_sim, data, np.full(12, np.nan))
+        cmd = LowCmd()  # servo, both PD terms off, zero gains
+        cmd.tau[k] = 1.5
+        core.step(cmd)
+        expected = np.zeros(12)
+        expected[k] = 1.5
+        np.testing.assert_allclose(core.data.qfrc_actuator[core.sim.dof_adr_sdk], expected,
+                                   atol=1e-12)
 
 
 def test_collisions_robot_with_terrain_only(case1_sim):
@@ -218,10 +220,9 @@ def test_friction_default_and_override(case1_sim):
 @pytest.mark.parametrize(
     ("name", "stone_index"), [("case1", 0), ("case2", 6), ("experiment_box", 0)]
 )
-def test_reset_standing_puts_the_feet_on_the_footholds_at_rest(name, stone_index):
-    sim = build_sim_model(course(name))
-    data = mujoco.MjData(sim.model)
-    reset_standing(sim, data, stone_index=stone_index)
+def test_a_reset_puts_the_feet_on_the_footholds_at_rest(name, stone_index):
+    core = SimCore(build_sim_model(course(name)), start_stone=stone_index)
+    sim, data = core.sim, core.data
     stone = sim.stones[stone_index]
     feet = foot_positions_m(sim, data)
     np.testing.assert_allclose(
@@ -239,40 +240,41 @@ def test_reset_standing_puts_the_feet_on_the_footholds_at_rest(name, stone_index
     assert CONTACT_SETTLE_S <= 0.2
     # only the brief contact settle: the feet sink into the soft contacts by a few mm
     assert trunk[2] - 0.003 < data.qpos[2] < trunk[2]
-    mujoco.mj_step(sim.model, data)  # the held torques are on the motors already
+    core.step(standing_lowcmd(sim, stone_index))  # the settled stance needs no correction
     assert np.abs(data.qvel).max() < 0.05
 
 
-def test_reset_standing_refuses_a_long_settle(case1_sim):
-    data = mujoco.MjData(case1_sim.model)
+def test_a_reset_refuses_a_long_settle():
+    core = SimCore(build_sim_model(course("case1")))
     with pytest.raises(ValueError, match="settle_s"):
-        reset_standing(case1_sim, data, settle_s=1.5)
-    reset_standing(case1_sim, data, settle_s=0.0)  # placed exactly, not settled at all
-    trunk, angles = standing_joint_angles_sdk(case1_sim)
-    np.testing.assert_allclose(data.qpos[:3], trunk, atol=1e-12)
-    np.testing.assert_allclose(joint_positions_sdk(case1_sim, data), angles, atol=1e-12)
+        core.reset(settle_s=1.5)
+    core.reset(settle_s=0.0)  # placed exactly, not settled at all
+    trunk, angles = standing_joint_angles_sdk(core.sim)
+    np.testing.assert_allclose(core.data.qpos[:3], trunk, atol=1e-12)
+    np.testing.assert_allclose(joint_positions_sdk(core.sim, core.data), angles, atol=1e-12)
 
 
 def test_the_feedforward_is_the_nominal_robots_only():
     case1 = build_sim_model(course("case1"))
-    nominal = standing_feedforward_sdk(case1)
+    nominal = standing_lowcmd(case1)
     _, angles = standing_joint_angles_sdk(case1)
+    np.testing.assert_array_equal(nominal.q[:NUM_MOTORS], angles)
     expected = static_stance(angles, NOMINAL_VARIANT).joint_torques_nm_sdk
-    np.testing.assert_array_equal(nominal, expected)
+    np.testing.assert_array_equal(nominal.tau[:NUM_MOTORS], expected)
     # neither the course's payload nor a heavier simulated robot is known to the controller
     case3 = build_sim_model(course("case3"))
-    np.testing.assert_array_equal(standing_feedforward_sdk(case3), nominal)
+    np.testing.assert_array_equal(standing_lowcmd(case3).tau, nominal.tau)
     heavy = build_sim_model(course("case1"), variant=URDF_VARIANT)
-    np.testing.assert_array_equal(standing_feedforward_sdk(heavy), nominal)
+    np.testing.assert_array_equal(standing_lowcmd(heavy).tau, nominal.tau)
+    np.testing.assert_array_equal(standing_lowcmd(case1, gravity_feedforward=False).tau, 0.0)
 
 
 @pytest.mark.parametrize("path", shipped_course_paths(), ids=lambda p: p.stem)
 def test_the_standing_controller_holds_the_stance_for_two_seconds(path):
-    sim = build_sim_model(load_course(path))
-    data = mujoco.MjData(sim.model)
-    reset_standing(sim, data)
+    core = SimCore(build_sim_model(load_course(path)))
+    sim, data = core.sim, core.data
     designed, _ = standing_joint_angles_sdk(sim)
-    result = hold_stance(sim, data, 2.0)
+    result = hold_stance(core, 2.0)
     assert result.duration_s == pytest.approx(2.0)
     assert result.trunk_height_designed_m == designed[2]  # drift measured from the design
     assert abs(result.trunk_height_start_m - designed[2]) <= result.max_trunk_height_drift_m
@@ -286,35 +288,30 @@ def test_the_standing_controller_holds_the_stance_for_two_seconds(path):
     assert np.all(feet_in_contact(sim, data))
 
 
-def test_the_feedforward_removes_most_of_the_pd_sag(case1_sim):
+def test_the_feedforward_removes_most_of_the_pd_sag():
     drifts = {}
     for feedforward in (True, False):
-        data = mujoco.MjData(case1_sim.model)
-        reset_standing(case1_sim, data)
+        core = SimCore(build_sim_model(course("case1")))
         drifts[feedforward] = hold_stance(
-            case1_sim, data, 2.0, gravity_feedforward=feedforward
+            core, 2.0, gravity_feedforward=feedforward
         ).max_trunk_height_drift_m
     assert drifts[True] < 0.25 * drifts[False]
 
 
-def test_without_torque_the_robot_collapses_and_the_hold_says_so(case1_sim):
-    data = mujoco.MjData(case1_sim.model)
-    reset_standing(case1_sim, data)
-    start = data.qpos[2]
-    kp_tiny = dataclasses.replace(case1_sim.robot, standing_kp_nm_per_rad=(1e-3,) * 3)
-    limp = build_sim_model(course("case1"), robot=kp_tiny)
-    limp_data = mujoco.MjData(limp.model)
-    limp_data.qpos[:] = data.qpos
-    result = hold_stance(limp, limp_data, 1.0, gravity_feedforward=False)
+def test_without_torque_the_robot_collapses_and_the_hold_says_so():
+    kp_tiny = dataclasses.replace(load_robot_config(), standing_kp_nm_per_rad=(1e-3,) * 3)
+    limp = SimCore(build_sim_model(course("case1"), robot=kp_tiny))
+    designed, _ = standing_joint_angles_sdk(limp.sim)
+    result = hold_stance(limp, 1.0, gravity_feedforward=False)
     assert not result.held
-    assert result.trunk_height_end_m < start - ISSUE_MAX_DRIFT_M
+    assert result.trunk_height_end_m < designed[2] - ISSUE_MAX_DRIFT_M
 
 
-def test_imu_sensors_at_rest(case1_sim):
-    data = mujoco.MjData(case1_sim.model)
-    reset_standing(case1_sim, data)
-    hold_stance(case1_sim, data, 1.0)  # the small rocking after the contact settle dies out
-    mujoco.mj_forward(case1_sim.model, data)  # sensors of the current state (mj_step: previous)
+def test_imu_sensors_at_rest():
+    core = SimCore(build_sim_model(course("case1")))
+    case1_sim, data = core.sim, core.data
+    hold_stance(core, 1.0)  # the small rocking after the contact settle dies out
+    mujoco.mj_forward(case1_sim.model, data)  # sensors of the current state
     assert case1_sim.model.site_bodyid[case1_sim.imu_site_id] == case1_sim.trunk_body_id
     quat = data.sensor(IMU_QUAT_SENSOR).data
     assert abs(quat[0]) == pytest.approx(1.0, abs=1e-3)  # standing level

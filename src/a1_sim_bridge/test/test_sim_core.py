@@ -11,6 +11,7 @@ from a1_robot.joint_order import SDK_JOINT_NAMES
 from a1_robot.lowlevel import MODE_OFF, POS_STOP_F, VEL_STOP_F, CommandValueError, LowCmd
 from a1_robot.orientation import rpy_from_quaternion
 from a1_robot.robot_config import load_robot_config
+from a1_robot.stance_command import stance_lowcmd
 from a1_sim_bridge.contact_queries import feet_on_stone
 from a1_sim_bridge.mujoco_model import build_sim_model
 from a1_sim_bridge.sim_core import (
@@ -25,7 +26,6 @@ from a1_sim_bridge.sim_core import (
     rotation_matrix,
     true_course,
 )
-from joint_pd_bridge.stance_command import stance_lowcmd
 
 GRAVITY_M_S2 = 9.81
 TORQUE_LIMIT_NM = 33.5

@@ -4,10 +4,10 @@ import numpy as np
 
 from a1_robot.course import load_course, resolve_course_path
 from a1_robot.robot_config import load_robot_config
+from a1_robot.stance_command import stance_lowcmd
 from a1_sim_bridge.mujoco_model import build_sim_model
 from a1_sim_bridge.sim_core import SimCore
 from a1_sim_bridge.state_mirror import StateMirror
-from joint_pd_bridge.stance_command import stance_lowcmd
 
 
 def test_the_mirror_shows_the_stepped_state_and_is_independent_of_it():

@@ -18,7 +18,7 @@ at the tick's time on the segment's clock:
   out-of-plane laws of :mod:`joint_pd_bridge.lateral_control` (stance: lateral force and yaw
   moment; swing: foot placement back on the stone's line); without one the hips are held at 0;
 - waiting for the first segment or after the run: the stance PD of
-  :func:`joint_pd_bridge.stance_command.stance_lowcmd`.
+  :func:`a1_robot.stance_command.stance_lowcmd`.
 
 MPC correction: a :class:`TorqueCorrection` is used only if it was solved for the active
 segment (its serial), is no older than ``correction_timeout_s`` and is finite; otherwise it is
@@ -42,6 +42,7 @@ from a1_robot.lowlevel import LowCmd
 from a1_robot.planar_model import PlanarModel, PlanarModelError
 from a1_robot.robot_config import RobotConfig
 from a1_robot.sagittal_leg import foot_offset_m, thigh_joint_positions_in_trunk_m
+from a1_robot.stance_command import stance_lowcmd
 from a1_robot.urdf import foot_collision_radius_m
 from joint_pd_bridge.control_laws import (
     JOINT_COLUMNS,
@@ -67,7 +68,6 @@ from joint_pd_bridge.segment_tracker import (
     TrackerEvent,
     TrackerPhase,
 )
-from joint_pd_bridge.stance_command import stance_lowcmd
 
 
 @dataclass(frozen=True)

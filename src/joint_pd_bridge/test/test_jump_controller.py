@@ -9,11 +9,11 @@ import pytest
 
 from a1_robot.planar_model import PlanarModel
 from a1_robot.robot_config import load_robot_config
+from a1_robot.stance_command import stance_lowcmd
 from joint_pd_bridge.controller_config import load_controller_config
 from joint_pd_bridge.jump_controller import JumpController, TorqueCorrection
 from joint_pd_bridge.planar_state import LateralState, PlanarState, StateError
 from joint_pd_bridge.segment_tracker import JumpSegment, TrackerPhase
-from joint_pd_bridge.stance_command import stance_lowcmd
 
 GAITS = Path(__file__).resolve().parents[3] / "gaits"
 TIMEOUT_S = 0.1

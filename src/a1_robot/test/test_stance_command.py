@@ -8,8 +8,8 @@ import pytest
 from a1_robot.lowlevel import MODE_SERVO, LowCmd, decode_lowcmd, encode_lowcmd
 from a1_robot.robot_config import load_robot_config
 from a1_robot.robot_description import VARIANTS
+from a1_robot.stance_command import stance_lowcmd
 from a1_robot.static_stance import static_stance
-from joint_pd_bridge.stance_command import stance_lowcmd
 
 
 @pytest.fixture(scope="module")
