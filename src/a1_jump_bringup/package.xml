@@ -3,7 +3,7 @@
 <package format="3">
   <name>a1_jump_bringup</name>
   <version>0.1.0</version>
-  <description>Node graphs, their launch files, the venv process runner and the a1-jump command (a headless lockstep harness and MCAP recording and replay are to come).</description>
+  <description>Node graphs, their launch files, the venv process runner, the headless lockstep harness, MCAP recording, plots and replay, and the a1-jump command.</description>
   <maintainer email="dev@a1-jump.invalid">a1-jump developers</maintainer>
   <license>BSD-3-Clause</license>
 

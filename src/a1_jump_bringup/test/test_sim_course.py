@@ -1,4 +1,4 @@
-"""The placeholder main job: `a1-jump sim-course` builds a course and reports the stance hold."""
+"""`a1-jump sim-course` (the simulator alone): builds a course and reports the stance hold."""
 
 import pytest
 import yaml

@@ -65,8 +65,8 @@ SAMPLE_STEP_TOLERANCE_S = 1e-9
 TIME_TOLERANCE_S = 1e-9
 
 
-class ReferenceError(ValueError):
-    """A malformed reference or solve time; the message names the input and the problem."""
+class JumpReferenceError(ValueError):
+    """A malformed :class:`JumpReference` or a time outside it (names the input, the problem)."""
 
 
 @dataclass(frozen=True)
@@ -104,18 +104,18 @@ def _checked(name: str, value: object, shape: tuple[int | None, ...], dtype: typ
         want is not None and got != want for got, want in zip(array.shape, shape, strict=True)
     ):
         wanted = tuple("N" if s is None else s for s in shape)
-        raise ReferenceError(f"reference {name} must have shape {wanted}, got {array.shape}")
+        raise JumpReferenceError(f"reference {name} must have shape {wanted}, got {array.shape}")
     if dtype is bool:
         if array.dtype != np.bool_:
-            raise ReferenceError(f"reference {name} must be boolean, got dtype {array.dtype}")
+            raise JumpReferenceError(f"reference {name} must be boolean, got dtype {array.dtype}")
         return array.copy()
     try:
         array = array.astype(np.float64)
     except (TypeError, ValueError) as error:
-        raise ReferenceError(f"reference {name} is not numeric: {error}") from error
+        raise JumpReferenceError(f"reference {name} is not numeric: {error}") from error
     if not np.all(np.isfinite(array)):
         bad = np.argwhere(~np.isfinite(array))[0].tolist()
-        raise ReferenceError(f"reference {name} has a non-finite value at index {bad}")
+        raise JumpReferenceError(f"reference {name} has a non-finite value at index {bad}")
     return array
 
 
@@ -162,7 +162,7 @@ class JumpReference:
             legs' dynamics add to them unknown.
 
     Raises:
-        ReferenceError: wrong shapes or dtypes, non-finite values, N < 2, a non-uniform time.
+        JumpReferenceError: wrong shapes or dtypes, non-finite values, N < 2, a non-uniform time.
     """
 
     def __init__(
@@ -179,7 +179,7 @@ class JumpReference:
         self.t = _checked("t", t, (None,), float)
         n = len(self.t)
         if n < 2:
-            raise ReferenceError(f"reference t needs at least 2 samples, got {n}")
+            raise JumpReferenceError(f"reference t needs at least 2 samples, got {n}")
         self.q = _checked("q", q, (n, PlanarModel.NQ), float)
         self.dq = _checked("dq", dq, (n, PlanarModel.NQ), float)
         self.f = _checked("f", f, (n, FORCE_SIZE), float)
@@ -198,7 +198,7 @@ class JumpReference:
         if self.sample_step_s <= 0 or np.max(np.abs(steps - self.sample_step_s)) > (
             SAMPLE_STEP_TOLERANCE_S
         ):
-            raise ReferenceError("reference t must increase with a uniform step")
+            raise JumpReferenceError("reference t must increase with a uniform step")
         gravity = model.params.gravity_m_s2
         self.x = np.empty((n, STATE_SIZE))
         self.r_world_m = np.empty((n, 2, 2))
@@ -264,13 +264,13 @@ class JumpReference:
         """Return ``time_s`` as a float if it lies within the reference, else raise.
 
         Raises:
-            ReferenceError: a non-finite time or one outside ``[t[0], t[-1]]``.
+            JumpReferenceError: a non-finite time or one outside ``[t[0], t[-1]]``.
         """
         value = float(time_s)
         if not math.isfinite(value) or not (
             self._t_first - TIME_TOLERANCE_S <= value <= self._t_last + TIME_TOLERANCE_S
         ):
-            raise ReferenceError(
+            raise JumpReferenceError(
                 f"time_in_reference_s {time_s} is outside the reference [{self.t[0]}, "
                 f"{self.t[-1]}] s"
             )
@@ -280,12 +280,12 @@ class JumpReference:
         """Return the horizon of ``num_steps`` steps of ``dt_s`` from ``t0_s`` (module doc).
 
         Raises:
-            ReferenceError: ``t0_s`` outside the reference, ``dt_s`` <= 0 or ``num_steps`` < 1.
+            JumpReferenceError: ``t0_s`` outside the reference, ``dt_s`` <= 0 or ``num_steps`` < 1.
         """
         t0 = self.check_time(t0_s)
         dt = float(dt_s)
         if not (math.isfinite(dt) and dt > 0.0) or num_steps < 1:
-            raise ReferenceError(f"need dt_s > 0 and num_steps >= 1, got {dt_s}, {num_steps}")
+            raise JumpReferenceError(f"need dt_s > 0 and num_steps >= 1, got {dt_s}, {num_steps}")
         boundaries = [t0 + dt * k for k in range(num_steps + 1)]
         takeoff = self.takeoff_time_s
         clamp = takeoff is not None and t0 < takeoff - TIME_TOLERANCE_S

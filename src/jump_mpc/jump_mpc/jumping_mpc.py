@@ -211,7 +211,7 @@ class JumpingMpc:
         Raises:
             MpcInputError: a measured state of the wrong shape or not finite, or a reference
                 that is not a :class:`JumpReference`.
-            ReferenceError: a time outside the reference.
+            JumpReferenceError: a time outside the reference.
         """
         q = _measured("q", q_measured)
         v = _measured("v", v_measured)
@@ -230,7 +230,7 @@ class JumpingMpc:
         Raises:
             MpcInputError: not a :class:`JumpReference`, a state of the wrong shape, not
                 finite or with a gravity entry other than the model's.
-            ReferenceError: a time outside the reference.
+            JumpReferenceError: a time outside the reference.
         """
         started = time.perf_counter()
         if not isinstance(reference, JumpReference):

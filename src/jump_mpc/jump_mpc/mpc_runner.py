@@ -39,7 +39,7 @@ from a1_robot.interfaces import (
     jump_reference_key,
 )
 from a1_robot.planar_model import PlanarModel
-from jump_mpc.horizon_reference import JumpReference, ReferenceError
+from jump_mpc.horizon_reference import JumpReference, JumpReferenceError
 from jump_mpc.jumping_mpc import JumpingMpc, MpcInputError, MpcResult
 
 REFERENCES_KEPT = 4
@@ -133,7 +133,7 @@ class MpcRunner:
                 _columns(samples, "vx_m_s", 7), _columns(samples, "f_front_x_n", 4),
                 _columns(samples, "contact_front", 2) > 0.5,
                 tau_nm=_columns(samples, "tau_front_thigh_nm", 4))
-        except (ReferenceSamplesError, ReferenceError) as error:
+        except (ReferenceSamplesError, JumpReferenceError) as error:
             self.counters.rejected_references += 1
             raise ReferenceSamplesError(str(error)) from None
         self._references[key] = reference
@@ -170,7 +170,7 @@ class MpcRunner:
         q[1] -= tracker.support_z_m  # the reference's frame: z over the support it started on
         try:
             result = self.mpc.solve(reference, tracker.time_in_segment_s, q, tracker.v)
-        except (ReferenceError, MpcInputError) as error:
+        except (JumpReferenceError, MpcInputError) as error:
             return self._skip(f"MPC skipped: {error}")
         counters = self.counters
         counters.solves += 1

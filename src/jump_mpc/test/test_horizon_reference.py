@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from a1_robot.planar_model import PlanarModel
-from jump_mpc.horizon_reference import JumpReference, ReferenceError
+from jump_mpc.horizon_reference import JumpReference, JumpReferenceError
 from jump_mpc.srb_model import srb_state
 
 GAITS = Path(__file__).resolve().parents[3] / "gaits"
@@ -84,17 +84,17 @@ def test_horizon_in_flight_is_ballistic_and_unclamped(reference):
 def test_bad_references_and_times_raise_typed_errors(model, gait, reference):
     q = gait["q"].copy()
     q[10, 2] = np.nan
-    with pytest.raises(ReferenceError, match=r"q has a non-finite value at index \[10, 2\]"):
+    with pytest.raises(JumpReferenceError, match=r"q has a non-finite value at index \[10, 2\]"):
         JumpReference(model, gait["t"], q, gait["dq"], gait["f"], gait["contact"])
-    with pytest.raises(ReferenceError, match=r"reference f must have shape \(581, 4\)"):
+    with pytest.raises(JumpReferenceError, match=r"reference f must have shape \(581, 4\)"):
         JumpReference(model, gait["t"], gait["q"], gait["dq"], gait["f"][:, :3], gait["contact"])
-    with pytest.raises(ReferenceError, match="contact must be boolean"):
+    with pytest.raises(JumpReferenceError, match="contact must be boolean"):
         JumpReference(model, gait["t"], gait["q"], gait["dq"], gait["f"],
                       gait["contact"].astype(float))
     t = gait["t"].copy()
     t[5] += 3e-4
-    with pytest.raises(ReferenceError, match="uniform step"):
+    with pytest.raises(JumpReferenceError, match="uniform step"):
         JumpReference(model, t, gait["q"], gait["dq"], gait["f"], gait["contact"])
     for bad in (-0.01, 0.6, np.nan):
-        with pytest.raises(ReferenceError, match="outside the reference"):
+        with pytest.raises(JumpReferenceError, match="outside the reference"):
             reference.horizon(bad, DT, 10)

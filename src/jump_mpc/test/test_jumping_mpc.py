@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from a1_robot.planar_model import PlanarModel
-from jump_mpc.horizon_reference import JumpReference, ReferenceError
+from jump_mpc.horizon_reference import JumpReference, JumpReferenceError
 from jump_mpc.jumping_mpc import JumpingMpc, MpcInputError, MpcStatus
 from jump_mpc.mpc_settings import load_mpc_settings
 from jump_mpc.srb_model import (
@@ -202,7 +202,7 @@ def test_bad_measured_state_raises_typed_errors(model, settings, reference):
         mpc.solve(reference, 0.0, q, v_inf)
     with pytest.raises(MpcInputError, match=r"measured q must have shape \(7,\), got \(6,\)"):
         mpc.solve(reference, 0.0, q[:6], v)
-    with pytest.raises(ReferenceError, match="outside the reference"):
+    with pytest.raises(JumpReferenceError, match="outside the reference"):
         mpc.solve(reference, 1.0, q, v)
     with pytest.raises(MpcInputError, match="reference must be a JumpReference"):
         mpc.solve({"q": reference.q}, 0.0, q, v)
