@@ -22,6 +22,17 @@ swing_cartesian_pd:
   joint_kd_nm_s_per_rad: [1.0, 1.0]
   # Also send the reference's own swing torque tau_d as feed-forward (the TO's leg dynamics).
   reference_feedforward: true
+  # Not in eq. (10): a swing foot follows the reference in the trunk's frame (the reference joint
+  # angles on the measured trunk) until this long before its pair's planned touchdown, then
+  # blends linearly into the world-frame foothold target (0: world frame throughout, as the
+  # paper). In the world frame a trunk pitch error feeds itself in flight: holding the feet where
+  # the reference has them swings the legs against the error, and their reaction on the trunk
+  # grows it (a start jump onto a stone 4 cm lower: +0.09 rad/s of pitch rate at lift-off became
+  # +0.7 rad/s by touchdown, 14 deg more nose-down). Off: measured neutral on unknown heights
+  # (a1-jump eval --random 40 --seed 3 --height-range -0.06 0.05: 13 of 40 with 0.1 s, 12 of 40
+  # without), and with 0.1 s Case III's early landings (the payload shortens the flight) come
+  # before the blend and the front feet land 4-9 cm short.
+  world_frame_s: 0.0
 
 # Hips (not in the planar model): the motor PD toward 0, or toward hip_lateral's targets (below).
 hip_pd:

@@ -39,6 +39,9 @@ class ControllerConfig:
         swing_joint_kp_nm_per_rad: (2,) motor Kp toward q_d under the Cartesian law.
         swing_joint_kd_nm_s_per_rad: (2,) motor Kd toward dq_d under the Cartesian law.
         swing_reference_feedforward: whether swing legs also get the reference torque tau_d.
+        swing_world_frame_s: swing feet follow the reference in the trunk's frame until this
+            long before their touchdown, then blend into the world-frame foothold targets
+            (0: world frame throughout, eq. (10) as written).
         hip_kp_nm_per_rad: motor Kp holding each hip at 0.
         hip_kd_nm_s_per_rad: motor Kd of the hips.
         yaw_kp_nm_per_rad, yaw_kd_nm_s_per_rad, lateral_to_yaw_rad_per_m, max_yaw_target_rad,
@@ -62,6 +65,7 @@ class ControllerConfig:
         "swing_cartesian_pd.joint_kd_nm_s_per_rad", length=2, ge=0.0, le=KD_MAX,
         note=LOWCMD_FIELD)
     swing_reference_feedforward: bool = setting("swing_cartesian_pd.reference_feedforward")
+    swing_world_frame_s: float = setting("swing_cartesian_pd.world_frame_s", ge=0.0)
     # The hips are held by this PD alone: a zero stiffness would leave them free.
     hip_kp_nm_per_rad: float = setting("hip_pd.kp_nm_per_rad", gt=0.0, le=KP_MAX,
                                        note=LOWCMD_FIELD)

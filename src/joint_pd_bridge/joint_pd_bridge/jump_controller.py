@@ -234,6 +234,31 @@ class JumpController:
                 out[3 * leg + 2] = -jz[columns.start + 1] * force
         return np.array(out)
 
+    def _swing_targets(
+        self, q: np.ndarray, v: np.ndarray, q_d: np.ndarray, dq_d: np.ndarray,
+        world_target: np.ndarray, world_velocity: np.ndarray,
+        time_to_touchdown_s: list[float], world_frame_s: float,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Return the swing feet's (2, 2) targets and velocities, trunk frame to world frame.
+
+        Far from its touchdown a swing foot follows the reference in the trunk's frame (the
+        reference joint angles on the measured trunk): a world-frame target there feeds a trunk
+        pitch error back into it (to hold the feet where the reference has them the legs swing
+        against the error, and their reaction torque on the trunk grows it). Over the last
+        ``world_frame_s`` before the pair's touchdown it blends linearly into eq. (10)'s
+        world-frame foothold target.
+        """
+        weights = [min(max(1.0 - remaining / world_frame_s, 0.0), 1.0)
+                   for remaining in time_to_touchdown_s]
+        if min(weights) >= 1.0:
+            return world_target, world_velocity
+        on_trunk_q = np.concatenate([q[:3], q_d[3:]])
+        on_trunk_v = np.concatenate([v[:3], dq_d[3:]])
+        trunk_target, trunk_velocity, _ = self.model.feet_state(on_trunk_q, on_trunk_v)
+        w = np.array(weights)[:, None]
+        return (w * world_target + (1.0 - w) * trunk_target,
+                w * world_velocity + (1.0 - w) * trunk_velocity)
+
     def _foot_depths_m(self, q: np.ndarray) -> tuple[float, float]:
         """Return the (front, rear) feet's ground contact depth below their hip axes [m]."""
         joints = q[3:].tolist()
@@ -311,6 +336,10 @@ class JumpController:
         tau = feedforward
         if not all(contact_pattern):
             target, target_velocity, _ = self.model.feet_state(q_d, dq_d)
+            if config.swing_world_frame_s > 0.0:
+                target, target_velocity = self._swing_targets(
+                    q, state.v, q_d, dq_d, target, target_velocity,
+                    segment.time_to_touchdown_s[i].tolist(), config.swing_world_frame_s)
             swing = cartesian_pd_torques(
                 self.model, q, state.v, target, target_velocity, config.swing_kp_n_per_m,
                 config.swing_kd_n_s_per_m,

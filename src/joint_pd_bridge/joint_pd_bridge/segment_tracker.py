@@ -38,6 +38,22 @@ from a1_robot.interfaces import JUMP_REFERENCE_CHANNELS, JUMP_REFERENCE_KINDS
 SAMPLE_TOLERANCE_S = 1e-9
 
 
+def _time_to_touchdown_s(t: np.ndarray, contact: np.ndarray) -> np.ndarray:
+    """Return (N, 2): each pair's time until its next reference contact (see JumpSegment)."""
+    out = np.zeros(contact.shape)
+    duration = float(t[-1])
+    for pair in range(contact.shape[1]):
+        down = contact[:, pair]
+        first = np.flatnonzero(down)
+        landing_lag = float(t[first[0]]) if len(first) else 0.0
+        next_down = duration + landing_lag
+        for i in range(len(t) - 1, -1, -1):  # backwards: the next touchdown is known
+            if down[i]:
+                next_down = float(t[i])
+            out[i, pair] = next_down - float(t[i])
+    return out
+
+
 class SegmentError(ValueError):
     """A malformed reference segment; names the field."""
 
@@ -59,6 +75,10 @@ class JumpSegment:
         t: (N,) sample times from 0, uniform step.
         q: (N, 7), dq: (N, 7) planar coordinates and rates.
         tau: (N, 4) per-motor torques; f: (N, 4) pair forces; contact: (N, 2) bool.
+        time_to_touchdown_s: (N, 2) derived: per sample and pair, how long until the reference
+            puts the pair down (0 where it is down); past the segment's last contact, the time to
+            its end plus the pair's landing lag in this segment (the rear lands after the
+            front), the next segment's landing being alike.
     """
 
     jump_index: int
@@ -73,6 +93,7 @@ class JumpSegment:
     contact: np.ndarray
     sample_step_s: float = field(init=False)
     takeoff_time_s: float | None = field(init=False)
+    time_to_touchdown_s: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         n = len(self.t)
@@ -100,6 +121,7 @@ class JumpSegment:
         if len(contact_samples) and contact_samples[-1] < n - 1:
             takeoff = float(self.t[contact_samples[-1] + 1])
         object.__setattr__(self, "takeoff_time_s", takeoff)
+        object.__setattr__(self, "time_to_touchdown_s", _time_to_touchdown_s(self.t, self.contact))
 
     @classmethod
     def from_samples(cls, header: dict[str, float], samples: np.ndarray) -> JumpSegment:

@@ -202,3 +202,42 @@ def test_a_state_that_is_not_finite_is_refused_and_the_fallback_stands(model, st
     assert out.fault == "no state"
     assert np.all(np.isfinite(out.cmd.q)) and np.all(np.isfinite(out.cmd.tau))
     np.testing.assert_array_equal(out.cmd.q[:12], load_robot_config().stance_joint_angles_sdk())
+
+
+def test_far_from_touchdown_a_swing_foot_follows_the_reference_on_the_trunk(model, start_segment):
+    # The front pair swings (rear-leg push). A trunk pitch error alone, with the legs on their
+    # reference joint angles: in the trunk's frame the feet are on target (no PD force); in the
+    # world frame (world_frame_s 0, eq. (10) as written) the law would swing the legs against it.
+    i = 350
+    assert start_segment.time_to_touchdown_s[i, 0] > 0.2
+    pitched = state_on_reference(start_segment, i)
+    q = pitched.q.copy()
+    q[2] += 0.2
+    pitched = PlanarState(q, pitched.v, ALL_DOWN)
+    trunk_frame = dataclasses.replace(load_controller_config(), swing_world_frame_s=0.1)
+    world_frame = dataclasses.replace(trunk_frame, swing_world_frame_s=0.0)
+    feedforward = start_segment.tau[i, :2] if trunk_frame.swing_reference_feedforward else 0.0
+    taus = {}
+    for name, config in (("trunk", trunk_frame), ("world", world_frame)):
+        controller = controller_at(model, start_segment, config)
+        controller.observe(0.0, state_on_reference(start_segment, 0))
+        taus[name] = controller.command(i * 0.001, pitched).cmd.tau[[1, 2]]
+    np.testing.assert_allclose(taus["trunk"], feedforward, atol=1e-6)
+    assert np.max(np.abs(taus["world"] - feedforward)) > 1.0
+
+
+def test_near_touchdown_the_swing_target_is_the_world_foothold(model, start_segment):
+    # Within world_frame_s of the front pair's planned touchdown the target is eq. (10)'s.
+    config = dataclasses.replace(load_controller_config(), swing_world_frame_s=0.1)
+    i = len(start_segment.t) - 1
+    assert start_segment.time_to_touchdown_s[i, 0] == 0.0 and not start_segment.contact[i, 0]
+    q = start_segment.q[i].copy()
+    q[2] += 0.2
+    state = PlanarState(q, start_segment.dq[i].copy(), np.zeros(4, dtype=bool))
+    outs = []
+    for frame_s in (0.1, 0.0):
+        controller = controller_at(model, start_segment,
+                                   dataclasses.replace(config, swing_world_frame_s=frame_s))
+        controller.observe(0.0, state_on_reference(start_segment, 0))
+        outs.append(controller.command(i * 0.001, state).cmd.tau)
+    np.testing.assert_allclose(outs[0], outs[1])

@@ -170,3 +170,16 @@ def test_a_bad_clock_or_input_is_refused_and_changes_nothing(now_s, contact, sup
         tracker.update(now_s, contact, support_z_m)
     assert tracker.active is active and tracker.active.segment is sample
     assert tracker.update(0.2, BOTH, 0.0) == []  # the same time again is fine
+
+
+def test_time_to_touchdown_counts_down_to_each_pairs_next_contact():
+    # front down 0..2, air 3..5; rear down 1..3, air 4..5 (lands 1 step after the front)
+    t = np.arange(6) * 0.01
+    contact = np.array([[1, 0], [1, 1], [1, 1], [0, 1], [0, 0], [0, 0]], dtype=bool)
+    segment = JumpSegment(0, "periodic", 0.7, 0.0, t, np.zeros((6, 7)), np.zeros((6, 7)),
+                          np.zeros((6, 4)), np.zeros((6, 4)), contact)
+    ttd = segment.time_to_touchdown_s
+    np.testing.assert_allclose(ttd[:, 0], [0, 0, 0, 0.02, 0.01, 0.0], atol=1e-12)
+    # rear: down at 1..3; before it (sample 0) 0.01 away; after its last contact, the segment's
+    # end plus its landing lag here (0.01)
+    np.testing.assert_allclose(ttd[:, 1], [0.01, 0, 0, 0, 0.02, 0.01], atol=1e-12)
