@@ -28,10 +28,11 @@ swing_cartesian_pd:
   # paper). In the world frame a trunk pitch error feeds itself in flight: holding the feet where
   # the reference has them swings the legs against the error, and their reaction on the trunk
   # grows it (a start jump onto a stone 4 cm lower: +0.09 rad/s of pitch rate at lift-off became
-  # +0.7 rad/s by touchdown, 14 deg more nose-down). Off: measured neutral on unknown heights
-  # (a1-jump eval --random 40 --seed 3 --height-range -0.06 0.05: 13 of 40 with 0.1 s, 12 of 40
-  # without), and with 0.1 s Case III's early landings (the payload shortens the flight) come
-  # before the blend and the front feet land 4-9 cm short.
+  # +0.7 rad/s by touchdown, 14 deg more nose-down). Off: on unknown heights it measured within
+  # the noise (a1-jump eval --random 40 --seed 3 --height-range -0.06 0.05: 10 to 13 of 40 for
+  # 0.1 s in three variants, 12 of 40 without; 0.2 s worse on case2/case3), and with 0.1 s Case
+  # III's early landings (the payload shortens the flight) come before the blend and the front
+  # feet land 4-9 cm short.
   world_frame_s: 0.0
 
 # Hips (not in the planar model): the motor PD toward 0, or toward hip_lateral's targets (below).
