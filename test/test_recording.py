@@ -4,7 +4,11 @@
   stopped by SIGINT or SIGTERM mid-run: the bag is complete (``metadata.yaml`` written, its
   counts those of the ``.mcap``), one LowCmd per loop tick, each equal to the command the robot
   received (the controller's output as sent), one LowState per answer with no tick missing.
+- pd_node killed (SIGKILL) mid-run: its bag's writer process still closes the bag, with every
+  tick up to the last few milliseconds, in order and without a gap.
 - A short graph run (``a1-jump run``, the four processes) records every graph topic and the loop.
+- ``a1-jump plot BAG --video`` renders an MP4 of a fresh headless bag (one frame per 1/30 s of
+  robot time) where an offscreen GL exists, and says so (exit 3) where none does.
 - ``a1-jump replay --mpc`` reproduces a fresh headless bag's corrections and fails after a
   deliberate change of an MPC weight.
 - ``a1-jump replay BAG --rate R --topics ...`` republishes a fresh headless bag over DDS: an
@@ -18,6 +22,7 @@ from __future__ import annotations
 import importlib.util
 import io
 import signal
+import subprocess
 import sys
 import threading
 import time
@@ -116,6 +121,37 @@ def test_pd_node_records_every_tick_and_a_signal_leaves_a_complete_bag(
     assert np.all(steps == 1000.0), (np.unique(steps), np.flatnonzero(steps != 1000.0))
 
 
+CRASH_LOSS_TICKS = 50
+"""Ticks a killed pd_node may not have handed to its bag's writer process: its sender hands
+the queue over every 5 ms (5 ticks); the rest is margin for a loaded machine."""
+
+
+def test_a_killed_pd_node_leaves_a_complete_bag_of_every_tick_it_handed_over(
+    node_runner, tmp_path, fake_robot, ros_client
+):
+    bag = tmp_path / "bag"
+    pd = start_pd_node(node_runner, tmp_path, fake_robot.port, "-p", "arm_on_start:=true",
+                       "-p", f"record_path:={bag}")
+    wait_until(lambda: ros_client.pd().get("mode") == "active", "pd_node active", pd)
+    wait_until(lambda: len(fake_robot.commands) > 1500, "1500 commands", pd)
+    pd.process.kill()  # no handler runs: the bag's writer process sees its input end
+    pd.process.wait(timeout=10)
+    sent = len(fake_robot.commands)
+    wait_until(lambda: (bag / "metadata.yaml").is_file(), "metadata.yaml after the kill")
+    counts, meta = read_counts(bag)
+    assert "without a close" in meta["custom_data"]["closed_by"], meta["custom_data"]
+    assert meta["message_count"] == sum(counts.values())
+    data = read_bag(bag)
+    _, cmds = data.array(interfaces.LOOP_LOW_CMD)
+    assert sent - CRASH_LOSS_TICKS <= len(cmds) <= sent, (len(cmds), sent)
+    for recorded, received in zip(cmds, fake_robot.commands, strict=False):
+        cmd = decode_lowcmd(encode_lowcmd(low_cmd_from_values(recorded)))
+        np.testing.assert_array_equal(cmd.tau[:12], received.tau[:12])
+        np.testing.assert_array_equal(cmd.kp[:12], received.kp[:12])
+    tick_us = data.column(interfaces.LOOP_LOW_STATE, "tick_us")
+    assert np.all(np.diff(tick_us) == 1000.0), np.unique(np.diff(tick_us))
+
+
 def test_a_short_graph_run_records_every_topic_and_the_loop(tmp_path, ros_env):
     course_path = tmp_path / "one_jump.yaml"
     case1 = yaml.safe_load((REPO / "config" / "courses" / "case1.yaml").read_text())
@@ -180,6 +216,43 @@ def test_plot_writes_every_figure_of_a_headless_bag(headless_bag, tmp_path):
         "com_path.png", "pitch.png", "torques.png", "grf.png", "estimator.png",
         "loop_period.png"])
     assert all(p.stat().st_size > 10_000 for p in written)
+
+
+def test_plot_video_renders_an_mp4_of_the_run_from_the_bag(headless_bag, tmp_path,
+                                                          monkeypatch):
+    import imageio_ffmpeg
+
+    from a1_jump_bringup.bag_video import offscreen_gl, video_track
+
+    monkeypatch.delenv("MUJOCO_GL", raising=False)
+    if offscreen_gl()[0] is None:
+        pytest.skip(f"missing dependency: no offscreen OpenGL (EGL or OSMesa): {offscreen_gl()}")
+    out = tmp_path / "plots"
+    plot = subprocess.run([str(Path(sys.prefix) / "bin" / "a1-jump"), "plot", str(headless_bag),
+                           "--video", "--out", str(out)], capture_output=True, text=True,
+                          timeout=600, cwd=tmp_path)
+    assert plot.returncode == 0, plot.stderr
+    expected = len(video_track(read_bag(headless_bag)).times_s)
+    assert f"run.mp4 ({expected} frames)" in plot.stdout, plot.stdout
+    reader = imageio_ffmpeg.read_frames(str(out / "run.mp4"))
+    width, height = next(reader)["size"]
+    frames = [np.frombuffer(f, dtype=np.uint8).reshape(height, width, 3) for f in reader]
+    assert len(frames) == expected
+    # the robot moves: the first frame (standing) and one in the flight differ
+    assert np.abs(frames[0].astype(int) - frames[len(frames) // 2]).mean() > 1.0
+
+
+def test_plot_video_without_an_offscreen_gl_says_so_and_exits_3(headless_bag, tmp_path,
+                                                                monkeypatch, capsys):
+    from a1_jump_bringup.cli import main
+
+    monkeypatch.setenv("MUJOCO_GL", "not-a-gl")
+    status = main(["plot", str(headless_bag), "--video", "--out", str(tmp_path / "plots")])
+    err = capsys.readouterr().err
+    assert status == 3, err
+    assert "no offscreen OpenGL here (MUJOCO_GL=not-a-gl:" in err, err
+    assert (tmp_path / "plots" / "com_path.png").is_file()  # the PNGs all the same
+    assert not (tmp_path / "plots" / "run.mp4").exists()
 
 
 def test_a_headless_bag_has_the_graph_topics_names_and_types(headless_bag):

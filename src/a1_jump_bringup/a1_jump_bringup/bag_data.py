@@ -130,3 +130,23 @@ def _add(data: BagData, rows: dict, messages: dict, name: str, time_s: float, ms
             messages[name].append((time_s, msg))
     except interfaces.ArrayLayoutError as error:
         raise BagReadError(f"{path}: {name}: {error}") from None
+
+
+def odometry_poses(data: BagData, topic: interfaces.Topic
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """Return a nav_msgs/Odometry topic's poses, or ``None`` if the bag has none.
+
+    ``(stamps (n,) s, positions (n, 3) m, quaternions (n, 4) w x y z)``, by header stamp
+    (robot time: the log time of a subscribed topic is its arrival).
+    """
+    items = data.messages.get(topic.name, [])
+    if not items:
+        return None
+    stamps, positions, quaternions = [], [], []
+    for _, msg in items:
+        pose = msg.pose.pose
+        stamps.append(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
+        positions.append([pose.position.x, pose.position.y, pose.position.z])
+        quaternions.append([pose.orientation.w, pose.orientation.x, pose.orientation.y,
+                            pose.orientation.z])
+    return np.array(stamps), np.array(positions), np.array(quaternions)

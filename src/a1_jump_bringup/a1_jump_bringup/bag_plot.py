@@ -17,8 +17,9 @@ Each figure reads only the bag (:mod:`a1_jump_bringup.bag_data`):
 :func:`plot_eval_success` draws ``a1-jump eval --plot``'s figure (success against distance,
 height and payload over random courses) from the evaluation's figures, not from a bag.
 
-``--video`` needs an offscreen OpenGL (MuJoCo's ``MUJOCO_GL`` egl or osmesa); rendering an MP4
-is not built yet, so it says whether GL exists and exits 2.
+``--video`` also renders ``run.mp4`` into the same directory (:mod:`a1_jump_bringup.bag_video`:
+MuJoCo replaying the recorded trunk pose and joint angles); it needs an offscreen OpenGL
+(``MUJOCO_GL`` egl or osmesa), and without one says so and exits 3, the PNGs written.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from a1_jump_bringup.bag_data import BagData, BagReadError, read_bag
+from a1_jump_bringup.bag_data import BagData, BagReadError, odometry_poses, read_bag
 from a1_robot import interfaces
 from a1_robot.interfaces import LOOP_LOW_CMD, LOOP_LOW_STATE, LOOP_TIMING, LOOP_TRACKER_STATE
 from a1_robot.joint_order import LEGS_SDK
@@ -45,37 +46,41 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, default=None,
                         help="where the PNGs go (default: BAG/plots)")
     parser.add_argument("--video", action="store_true",
-                        help="render an MP4 of the run (needs an offscreen OpenGL)")
+                        help="also render OUT/run.mp4 from MuJoCo (needs an offscreen OpenGL: "
+                             "MUJOCO_GL egl or osmesa; exit 3 without one)")
+    parser.add_argument("--fps", type=float, default=None,
+                        help="the video's frames per second of robot time (default 30)")
 
 
 def run(args: argparse.Namespace) -> int:
-    """Plot the bag; returns the exit status (2: not a readable bag, or --video impossible)."""
-    if args.video:
-        gl = offscreen_gl_problem()
-        print(f"a1-jump plot --video: {gl or 'offscreen GL present'}; rendering an MP4 is not "
-              "built yet", file=sys.stderr)
-        return 2
+    """Plot the bag (and render its video); returns the exit status.
+
+    0: written; 2: not a readable bag, or one without what a plot or a frame needs; 3: no
+    offscreen OpenGL for ``--video`` (the PNGs are written).
+    """
+    from a1_jump_bringup.bag_video import DEFAULT_FPS, NoOffscreenGlError, VideoError, render_video
+
+    out = args.out or args.bag / "plots"
     try:
-        written = plot_bag(args.bag, args.out or args.bag / "plots")
+        written = plot_bag(args.bag, out)
     except BagReadError as error:
         print(f"a1-jump plot: {error}", file=sys.stderr)
         return 2
     for path in written:
         print(path)
-    return 0
-
-
-def offscreen_gl_problem() -> str | None:
-    """Return why MuJoCo cannot render offscreen here, or ``None`` if it can."""
+    if not args.video:
+        return 0
+    video = out / "run.mp4"
     try:
-        import mujoco
-
-        model = mujoco.MjModel.from_xml_string("<mujoco><worldbody/></mujoco>")
-        renderer = mujoco.Renderer(model, 16, 16)
-        renderer.close()
-    except Exception as error:  # noqa: BLE001 - any failure means: no GL context
-        return f"no offscreen OpenGL ({type(error).__name__}: {error})"
-    return None
+        frames = render_video(args.bag, video, args.fps or DEFAULT_FPS)
+    except NoOffscreenGlError as error:
+        print(f"a1-jump plot --video: no video: {error}", file=sys.stderr)
+        return 3
+    except (VideoError, BagReadError) as error:
+        print(f"a1-jump plot --video: {error}", file=sys.stderr)
+        return 2
+    print(f"{video} ({frames} frames)")
+    return 0
 
 
 def _mu() -> float:
@@ -109,18 +114,12 @@ def _reference_at(data: BagData, times: np.ndarray, tracker: np.ndarray,
 
 def _truth(data: BagData) -> tuple[np.ndarray, np.ndarray] | None:
     """Ground truth ``(times, [x, y, z, pitch])`` from ``/a1/ground_truth/odom``."""
-    items = data.messages.get(interfaces.GROUND_TRUTH_ODOM.name, [])
-    if not items:
+    poses = odometry_poses(data, interfaces.GROUND_TRUTH_ODOM)
+    if poses is None:
         return None
-    rows = []
-    for _, msg in items:
-        pose = msg.pose.pose
-        quaternion = np.array([pose.orientation.w, pose.orientation.x, pose.orientation.y,
-                               pose.orientation.z])
-        rows.append([pose.position.x, pose.position.y, pose.position.z,
-                     rpy_from_quaternion(quaternion)[1]])
-    stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for _, m in items])
-    return stamps, np.array(rows)
+    stamps, positions, quaternions = poses
+    pitch = [rpy_from_quaternion(quaternion)[1] for quaternion in quaternions]
+    return stamps, np.column_stack((positions, pitch))
 
 
 def plot_bag(bag: Path, out: Path) -> list[Path]:

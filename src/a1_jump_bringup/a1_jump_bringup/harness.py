@@ -202,7 +202,7 @@ class HarnessResult:
 
     @property
     def success(self) -> bool:
-        """DESIGN.md's criterion (torque reported, not judged)."""
+        """The success rule of docs/architecture.md (torque reported, not judged)."""
         return not self.failure_reasons
 
     @property

@@ -3,7 +3,8 @@
 The whole stack in one process on simulated time (:mod:`a1_jump_bringup.harness`): planner,
 1 kHz jumping controller, 30 Hz MPC (unless ``--no-mpc``), MuJoCo. Prints the per-jump table
 (target footholds vs where each foot first touched down, landing errors, take-off pitch error,
-largest motor law, saturated ticks, body and calf-tip contacts) and DESIGN.md's verdict.
+largest motor law, saturated ticks, body and calf-tip contacts) and the verdict (the rule of
+docs/architecture.md).
 
 ``--seed N`` replaces the course's distances by ones drawn uniformly from
 [``RANDOM_DISTANCE_MIN_M``, ``RANDOM_DISTANCE_MAX_M``] (the paper's 60-90 cm) with that seed,

@@ -5,7 +5,7 @@ types are named as ``"package/msg/Type"`` strings and QoS as a :class:`QosKind` 
 :attr:`QosKind.policy` holds depth, reliability and durability as plain data;
 :mod:`a1_robot.ros.qos` and :mod:`a1_robot.ros.topics` turn them into rclpy objects.
 
-QoS policy (DESIGN.md): references are latched so late joiners get them; state streams use sensor
+QoS policy: references are latched so late joiners get them; state streams use sensor
 QoS (newest wins); a stream whose every sample an evaluation needs (the simulator's ground truth)
 is a reliable stream. The numbers are in :data:`QOS_POLICIES` only.
 """
@@ -515,9 +515,9 @@ class TrackerState:
     q: np.ndarray
     v: np.ndarray
 
-    def to_array(self) -> np.ndarray:
-        """Return the values in :data:`TRACKER_STATE_LAYOUT` order."""
-        head = [
+    def scalars(self) -> list[float]:
+        """Return the values before ``q`` and ``v``, in :data:`TRACKER_STATE_LAYOUT` order."""
+        return [
             self.stamp_s, LOOP_MODES.index(self.loop_mode), float(self.state_valid),
             TRACKER_PHASES.index(self.phase), self.segments_received, self.pending_segments,
             self.serial, self.jump_index, JUMP_REFERENCE_KINDS.index(self.kind),
@@ -525,7 +525,10 @@ class TrackerState:
             -1.0 if self.takeoff_time_s is None else self.takeoff_time_s, self.support_z_m,
             float(self.mpc_active), float(self.contact_front), float(self.contact_rear),
         ]
-        return np.array(head + self.q.tolist() + self.v.tolist(), dtype=np.float64)
+
+    def to_array(self) -> np.ndarray:
+        """Return the values in :data:`TRACKER_STATE_LAYOUT` order."""
+        return np.array(self.scalars() + self.q.tolist() + self.v.tolist(), dtype=np.float64)
 
     @classmethod
     def from_array(cls, values: np.ndarray) -> TrackerState:

@@ -7,10 +7,17 @@ schemas from rosbags' Jazzy type store, CDR payloads) and ``metadata.yaml``, whi
 info`` / ``ros2 bag play``, Foxglove and ``mcap-ros2-support`` read. Every message is logged at
 robot time (the loop's clock: simulated time in simulation).
 
-Why a thread: the 1 kHz loop only puts references on an unbounded queue (well under a
-microsecond); converting, serializing and writing happen in the writer thread, so a slow disk
-or a burst never delays a command and no sample is dropped. :meth:`BagWriter.close` drains the
-queue, writes ``metadata.yaml`` and checks that every topic wrote what was queued.
+Why a thread: producers only put references on an unbounded queue (well under a microsecond);
+converting, serializing and writing happen in the writer thread, so a slow disk or a burst never
+delays a producer and no sample is dropped. :meth:`BagWriter.close` drains the queue, writes
+``metadata.yaml`` and checks that every topic wrote what was queued. In pd_node the
+:class:`BagWriter` lives in a process of its own (:mod:`a1_robot.bag_process`): a thread of the
+loop's interpreter would still take the GIL from the loop for every serialization.
+
+One loop tick is one fixed-size float64 row (:data:`LOOP_TICK`, :func:`pack_loop_tick`: the
+values of the loop's four topics and the trunk's pose, their arrays' bytes concatenated);
+:meth:`LoopRecorder.record` slices a row into the loop's topics and ``/tf``. The row is all the
+loop hands over, in process (headless) or through a pipe (pd_node).
 
 Hand-written, and why: :class:`ChannelSerializer` serializes the labelled
 ``Float64MultiArray`` of a fixed layout by reusing the bytes rosbags produced for a template
@@ -23,6 +30,7 @@ from __future__ import annotations
 import functools
 import math
 import queue
+import struct
 import threading
 import xml.etree.ElementTree as ET
 from collections import Counter
@@ -145,20 +153,26 @@ class ChannelSerializer:
         return self._prefix + data.tobytes()
 
 
+def _low_cmd_arrays(cmd: LowCmd) -> tuple[np.ndarray, ...]:
+    n = NUM_MOTORS
+    return cmd.q[:n], cmd.dq[:n], cmd.kp[:n], cmd.kd[:n], cmd.tau[:n]
+
+
+def _low_state_arrays(state: LowState) -> tuple[np.ndarray, ...]:
+    n = NUM_MOTORS
+    return (state.q[:n], state.dq[:n], state.tau_est[:n], state.imu_quaternion,
+            state.imu_gyroscope, state.imu_accelerometer, state.imu_rpy,
+            state.foot_force[:4].astype(np.float64))
+
+
 def low_cmd_values(stamp_s: float, cmd: LowCmd) -> np.ndarray:
     """Return ``/a1/loop/low_cmd``'s values (:data:`~a1_robot.interfaces.LOW_CMD_LAYOUT`)."""
-    n = NUM_MOTORS
-    return np.concatenate(([stamp_s], cmd.q[:n], cmd.dq[:n], cmd.kp[:n], cmd.kd[:n],
-                           cmd.tau[:n]))
+    return np.concatenate(([stamp_s], *_low_cmd_arrays(cmd)))
 
 
 def low_state_values(stamp_s: float, state: LowState) -> np.ndarray:
     """Return ``/a1/loop/low_state``'s values (:data:`~a1_robot.interfaces.LOW_STATE_LAYOUT`)."""
-    n = NUM_MOTORS
-    return np.concatenate((
-        [stamp_s, float(state.tick)], state.q[:n], state.dq[:n], state.tau_est[:n],
-        state.imu_quaternion, state.imu_gyroscope, state.imu_accelerometer, state.imu_rpy,
-        state.foot_force[:4]))
+    return np.concatenate(([stamp_s, float(state.tick)], *_low_state_arrays(state)))
 
 
 def low_state_from_values(values: np.ndarray) -> LowState:
@@ -353,6 +367,7 @@ class TfBuilder:
         self._transform = types["geometry_msgs/msg/Transform"]
         self._vector = types["geometry_msgs/msg/Vector3"]
         self._quaternion = types["geometry_msgs/msg/Quaternion"]
+        self._tf_pieces: list[bytes] | None = None
         self._forward(np.zeros(NUM_MOTORS))
 
     def _forward(self, q_sdk: np.ndarray) -> None:
@@ -369,16 +384,21 @@ class TfBuilder:
                                          z=float(position[2])),
                 rotation=self._quaternion(x=x, y=y, z=z, w=w)))
 
-    def _link_transforms(self, stamp: Any, pairs: list[tuple[str, str]]) -> list[Any]:
+    def _relative_poses(self, pairs: list[tuple[str, str]]) -> list[tuple[np.ndarray,
+                                                                         np.ndarray]]:
+        """Each pair's child link in its parent: translation (m), quaternion (x y z w)."""
+        placements = self.data.oMf
         out = []
         for parent, child in pairs:
-            placements = self.data.oMf
             relative = placements[self._frames[parent]].actInv(placements[self._frames[child]])
-            xyzw = self._pin.Quaternion(relative.rotation).coeffs()
-            out.append(self._stamped_transform(
-                stamp, parent, child, relative.translation,
-                np.array([xyzw[3], xyzw[0], xyzw[1], xyzw[2]])))
+            out.append((relative.translation, self._pin.Quaternion(relative.rotation).coeffs()))
         return out
+
+    def _link_transforms(self, stamp: Any, pairs: list[tuple[str, str]]) -> list[Any]:
+        return [self._stamped_transform(stamp, parent, child, translation,
+                                        np.array([xyzw[3], xyzw[0], xyzw[1], xyzw[2]]))
+                for (parent, child), (translation, xyzw) in zip(
+                    pairs, self._relative_poses(pairs), strict=True)]
 
     def static_message(self, time_s: float) -> Any:
         """Return ``/tf_static``: every fixed joint of the URDF."""
@@ -394,14 +414,155 @@ class TfBuilder:
                                               base_quaternion_wxyz)]
         return self._msg(transforms=transforms + self._link_transforms(stamp, self.moving))
 
+    def message_cdr(self, time_s: float, base_position_m: np.ndarray,
+                    base_quaternion_wxyz: np.ndarray, q_sdk_rad: np.ndarray) -> bytes:
+        """Return :meth:`message`'s CDR bytes without building rosbags objects.
+
+        A bag takes ``/tf`` 100 times a second, and rosbags' objects and serializer cost
+        ~0.8 ms a message here: the frame names and the CDR padding are the same in every
+        message (:func:`_tf_cdr_pieces`), so only the stamp and the numbers are packed. A
+        test compares it with ``serialize(message(...))``.
+        """
+        if self._tf_pieces is None:
+            self._tf_pieces = _tf_cdr_pieces(
+                [(interfaces.WORLD_FRAME, interfaces.BASE_FRAME), *self.moving])
+        ns = stamp_ns(time_s)
+        stamp = _CDR_STAMP.pack(ns // 10**9, ns % 10**9)
+        self._forward(q_sdk_rad)
+        w, x, y, z = base_quaternion_wxyz
+        values = [_CDR_POSE.pack(*base_position_m, x, y, z, w)]
+        values += [_CDR_POSE.pack(*translation, *xyzw)
+                   for translation, xyzw in self._relative_poses(self.moving)]
+        pieces = self._tf_pieces
+        parts = [_CDR_LITTLE_ENDIAN]
+        for index, pose in enumerate(values):
+            parts += (pieces[2 * index], stamp, pieces[2 * index + 1], pose)
+        parts.append(pieces[-1])
+        return b"".join(parts)
+
+
+_CDR_LITTLE_ENDIAN = b"\x00\x01\x00\x00"
+"""CDR's encapsulation header (little-endian), as rosbags writes it."""
+_CDR_STAMP = struct.Struct("<iI")
+"""``builtin_interfaces/Time``: sec, nanosec."""
+_CDR_POSE = struct.Struct("<7d")
+"""``geometry_msgs/Transform``: translation x y z, rotation x y z w."""
+
+
+def _tf_cdr_pieces(pairs: list[tuple[str, str]]) -> list[bytes]:
+    """The fixed bytes of a ``tf2_msgs/TFMessage`` of ``pairs`` (parent, child frame), in CDR.
+
+    Returned: for each transform the bytes before its stamp and between its stamp and its
+    pose, then the end; alignment counts from after the encapsulation header.
+    """
+    pieces: list[bytes] = []
+    chunk = bytearray()
+    position = 0
+
+    def put(data: bytes, align: int) -> None:
+        nonlocal position
+        padding = -position % align
+        chunk.extend(bytes(padding) + data)
+        position += padding + len(data)
+
+    def slot(size: int, align: int) -> None:
+        nonlocal chunk, position
+        put(b"", align)
+        pieces.append(bytes(chunk))
+        chunk = bytearray()
+        position += size
+
+    put(struct.pack("<I", len(pairs)), 4)
+    for parent, child in pairs:
+        slot(_CDR_STAMP.size, 4)
+        for name in (parent, child):
+            text = name.encode() + b"\x00"
+            put(struct.pack("<I", len(text)) + text, 4)
+        slot(_CDR_POSE.size, 8)
+    pieces.append(bytes(chunk))
+    return pieces
+
+
+LOOP_TICK_PARTS: tuple[tuple[str, int], ...] = (
+    ("present", 2),
+    ("low_cmd", interfaces.LOW_CMD_LAYOUT.size),
+    ("timing", interfaces.LOOP_TIMING_LAYOUT.size),
+    ("low_state", interfaces.LOW_STATE_LAYOUT.size),
+    ("tracker", interfaces.TRACKER_STATE_LAYOUT.size),
+    ("base_pose", 7),
+)
+"""One loop tick as it is handed over: a float64 row (native byte order: both ends are one
+machine) of, in order, whether the tracker state and the trunk's pose are present (1 / 0), the
+values of ``/a1/loop/low_cmd``, ``/a1/loop/timing`` (whose ``new_state`` says whether the
+LowState is present), ``/a1/loop/low_state`` and ``/a1/loop/tracker_state`` in their layouts,
+and the trunk's position (m) and quaternion (w x y z) in ``world`` for ``/tf``; absent parts
+are zeros. Packing concatenates the arrays' bytes (a few microseconds): the loop converts
+nothing, and the writer only slices."""
+LOOP_TICK: dict[str, slice] = {}
+"""Each part's slice of a row (:data:`LOOP_TICK_PARTS`)."""
+_offset = 0
+for _name, _size in LOOP_TICK_PARTS:
+    LOOP_TICK[_name] = slice(_offset, _offset + _size)
+    _offset += _size
+LOOP_TICK_BYTES = 8 * _offset
+"""One packed tick's size."""
+_FLOAT = struct.Struct("=d")
+_FLOATS2 = struct.Struct("=2d")
+_TIMING = struct.Struct(f"={interfaces.LOOP_TIMING_LAYOUT.size}d")
+_TRACKER_SCALARS = struct.Struct(f"={interfaces.TRACKER_STATE_LAYOUT.size - 14}d")
+"""The tracker state's scalars (``TrackerState.scalars``; then ``q`` and ``v``, 7 each)."""
+_NO_LOW_STATE = bytes(8 * interfaces.LOW_STATE_LAYOUT.size)
+_NO_TRACKER = bytes(8 * interfaces.TRACKER_STATE_LAYOUT.size)
+_NO_POSE = bytes(8 * 7)
+
+
+def pack_loop_tick(time_s: float, cmd: LowCmd, low_state: LowState | None,
+                   tracker: interfaces.TrackerState | None, period_s: float, compute_s: float,
+                   base_pose: tuple[np.ndarray, np.ndarray] | None = None) -> bytes:
+    """Return one tick as a :data:`LOOP_TICK` row's bytes (copies: nothing aliased).
+
+    ``low_state`` ``None``: none read (then no tracker state or pose either); ``tracker``
+    ``None``: none built; ``base_pose``: the trunk's position (m) and quaternion (w x y z) in
+    ``world``. ``time_s`` may be NaN before the first LowState (:meth:`LoopRecorder.record`
+    stamps such a tick at the last robot time). The same values as :func:`low_cmd_values`,
+    :func:`low_state_values` and ``TrackerState.to_array``, from the same parts.
+
+    Raises:
+        BagError: an array is not float64 of its size.
+    """
+    has_state = low_state is not None
+    has_tracker = has_state and tracker is not None
+    has_pose = has_state and base_pose is not None
+    parts = [_FLOATS2.pack(has_tracker, has_pose), _FLOAT.pack(time_s)]
+    parts += [array.tobytes() for array in _low_cmd_arrays(cmd)]
+    parts.append(_TIMING.pack(time_s, period_s * 1e6, compute_s * 1e6, has_state))
+    if has_state:
+        parts.append(_FLOATS2.pack(time_s, low_state.tick))
+        parts += [array.tobytes() for array in _low_state_arrays(low_state)]
+    else:
+        parts.append(_NO_LOW_STATE)
+    if has_tracker:  # TrackerState.to_array's values, without building its array
+        parts += (_TRACKER_SCALARS.pack(*tracker.scalars()), tracker.q.tobytes(),
+                  tracker.v.tobytes())
+    else:
+        parts.append(_NO_TRACKER)
+    parts.append(base_pose[0].tobytes() + base_pose[1].tobytes() if has_pose else _NO_POSE)
+    data = b"".join(parts)
+    if len(data) != LOOP_TICK_BYTES:
+        raise BagError(f"a loop tick packs to {len(data)} bytes, not {LOOP_TICK_BYTES}: an "
+                       "array of the LowCmd, LowState, tracker state or pose is not float64 "
+                       "of its size")
+    return data
+
 
 class LoopRecorder:
-    """The 1 kHz loop's topics into a :class:`BagWriter`, one call per tick.
+    """The 1 kHz loop's topics into a :class:`BagWriter`, one record per tick.
 
-    pd_node and the harness call :meth:`tick` with what their loop just did; it puts the
-    LowCmd, the LowState, the undecimated tracker state and the timing, and ``/tf`` at
-    :data:`~a1_robot.interfaces.TF_RATE_HZ` of robot time (the conversions run in the writer
-    thread).
+    :meth:`record` puts a :func:`pack_loop_tick` row's LowCmd and timing, and with a LowState
+    its LowState, undecimated tracker state, and ``/tf`` at
+    :data:`~a1_robot.interfaces.TF_RATE_HZ` of robot time (serialized in the bag's writer
+    thread); the harness calls :meth:`tick` (pack, then record), pd_node's writer process
+    :meth:`record` with the rows the loop sent.
     """
 
     def __init__(self, bag: BagWriter, tf: TfBuilder | None = None) -> None:
@@ -413,6 +574,11 @@ class LoopRecorder:
         self._started = False
         self._last_time_s = 0.0
 
+    @property
+    def last_time_s(self) -> float:
+        """The robot time of the last tick recorded (0 before the first)."""
+        return self._last_time_s
+
     def start(self, time_s: float) -> None:
         """Put the static topics (``/robot_description``, ``/tf_static``) at ``time_s``."""
         self._started = True
@@ -423,47 +589,46 @@ class LoopRecorder:
     def tick(self, time_s: float, cmd: LowCmd, low_state: LowState | None,
              tracker: interfaces.TrackerState | None, period_s: float, compute_s: float,
              base_pose: tuple[np.ndarray, np.ndarray] | None = None) -> None:
-        """Record one tick.
+        """Record one tick (the arguments as :func:`pack_loop_tick`'s)."""
+        self.record(pack_loop_tick(time_s, cmd, low_state, tracker, period_s, compute_s,
+                                   base_pose))
 
-        ``low_state`` ``None``: none read; ``base_pose``: the trunk's position (m) and
-        quaternion (w x y z) in ``world`` for ``/tf``.
+    def record(self, packed: bytes) -> None:
+        """Record one :data:`LOOP_TICK` row (:func:`pack_loop_tick`'s bytes).
+
+        Raises:
+            BagError: not one row's bytes.
         """
+        if len(packed) != LOOP_TICK_BYTES:
+            raise BagError(f"a loop tick is {LOOP_TICK_BYTES} bytes, got {len(packed)}")
+        row = np.frombuffer(packed, dtype=np.float64)
+        time_s = float(row[LOOP_TICK["low_cmd"].start])
         if not math.isfinite(time_s):  # no robot time yet (before the first LowState)
             time_s = self._last_time_s
+            row = row.copy()
+            row[LOOP_TICK["low_cmd"].start] = row[LOOP_TICK["timing"].start] = time_s
         self._last_time_s = time_s
         if not self._started:
             self.start(time_s)
         ns = stamp_ns(time_s)
         bag = self.bag
-        bag.put_call(interfaces.LOOP_LOW_CMD.name, ns, _low_cmd_bytes,
-                     bag._serializers[interfaces.LOOP_LOW_CMD.name], time_s, cmd)
-        bag.put_channels(interfaces.LOOP_TIMING.name, ns, np.array(
-            [time_s, period_s * 1e6, compute_s * 1e6, float(low_state is not None)]))
+        timing = row[LOOP_TICK["timing"]]
+        bag.put_channels(interfaces.LOOP_LOW_CMD.name, ns, row[LOOP_TICK["low_cmd"]])
+        bag.put_channels(interfaces.LOOP_TIMING.name, ns, timing)
         self.ticks += 1
-        if low_state is None:
+        if timing[-1] == 0.0:  # new_state: no LowState this tick
             return
-        bag.put_call(interfaces.LOOP_LOW_STATE.name, ns, _low_state_bytes,
-                     bag._serializers[interfaces.LOOP_LOW_STATE.name], time_s, low_state)
-        if tracker is not None:
-            bag.put_call(interfaces.LOOP_TRACKER_STATE.name, ns, _tracker_bytes,
-                         bag._serializers[interfaces.LOOP_TRACKER_STATE.name], tracker)
-        if base_pose is not None and time_s >= self._next_tf_s:
+        low_state = row[LOOP_TICK["low_state"]]
+        bag.put_channels(interfaces.LOOP_LOW_STATE.name, ns, low_state)
+        has_tracker, has_pose = row[LOOP_TICK["present"]]
+        if has_tracker:
+            bag.put_channels(interfaces.LOOP_TRACKER_STATE.name, ns, row[LOOP_TICK["tracker"]])
+        if has_pose and time_s >= self._next_tf_s:
             self._next_tf_s = time_s + 1.0 / interfaces.TF_RATE_HZ - 1e-6
-            bag.put_call(interfaces.TF.name, ns, self._tf_bytes, time_s, base_pose[0],
-                         base_pose[1], low_state.q[:NUM_MOTORS].copy())
+            pose = row[LOOP_TICK["base_pose"]]
+            bag.put_call(interfaces.TF.name, ns, self._tf_bytes, time_s, pose[:3], pose[3:],
+                         low_state[2:2 + NUM_MOTORS])
 
     def _tf_bytes(self, time_s: float, position: np.ndarray, quaternion: np.ndarray,
                   q: np.ndarray) -> bytes:
-        return serialize(self.tf.message(time_s, position, quaternion, q))
-
-
-def _low_cmd_bytes(serializer: ChannelSerializer, time_s: float, cmd: LowCmd) -> bytes:
-    return serializer(low_cmd_values(time_s, cmd))
-
-
-def _low_state_bytes(serializer: ChannelSerializer, time_s: float, state: LowState) -> bytes:
-    return serializer(low_state_values(time_s, state))
-
-
-def _tracker_bytes(serializer: ChannelSerializer, tracker: interfaces.TrackerState) -> bytes:
-    return serializer(tracker.to_array())
+        return self.tf.message_cdr(time_s, position, quaternion, q)

@@ -14,6 +14,7 @@ from a1_robot.recording import (
     BagWriter,
     ChannelSerializer,
     LoopRecorder,
+    TfBuilder,
     low_cmd_from_values,
     low_cmd_values,
     low_state_from_values,
@@ -69,3 +70,13 @@ def test_the_writer_counts_every_message_and_refuses_an_existing_bag(tmp_path):
     assert bag.close() == counts  # idempotent
     with pytest.raises(BagError, match="exists"):
         BagWriter(tmp_path / "bag")
+
+
+def test_the_fast_tf_bytes_are_rosbags_bytes():
+    rng = np.random.default_rng(5)
+    tf = TfBuilder()
+    quaternion = rng.normal(size=4)
+    quaternion /= np.linalg.norm(quaternion)
+    for time_s in (0.0, 1.25, 3601.000123):
+        args = (time_s, rng.normal(size=3), quaternion, rng.uniform(-1.0, 1.0, size=12))
+        assert tf.message_cdr(*args) == serialize(tf.message(*args))

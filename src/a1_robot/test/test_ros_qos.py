@@ -1,4 +1,4 @@
-"""Each QoS kind of interfaces.py becomes the rclpy profile DESIGN.md asks for."""
+"""Each QoS kind of interfaces.py becomes the rclpy profile interfaces.py's QoS table asks for."""
 
 import pytest
 from rclpy.qos import (

@@ -4,7 +4,7 @@
 PD loop's :class:`a1_robot.interfaces.TrackerState` (which segment it follows, on its clock). The
 lockstep harness feeds it directly; in the node graph sim_node feeds it from
 ``/jump/tracker_state`` and ``/jump/reference`` and publishes what it finds. Either way the run
-is judged by one rule (DESIGN.md):
+is judged by one rule (docs/architecture.md):
 
 - a **jump** is a segment with a flight; its record starts when the loop starts that segment and
   targets the next stone;
@@ -379,7 +379,7 @@ class RunJudge:
             landing[:] = [j for j in landing if not j.landing_complete]
 
     def failures(self, jumps_planned: int, ended_standing: bool, end_reason: str) -> list[str]:
-        """Why the run is not a success (empty if it is): the DESIGN's rule."""
+        """Why the run is not a success (empty if it is): docs/architecture.md's rule."""
         reasons = []
         if self.fallen:
             reasons.append(self.fallen)

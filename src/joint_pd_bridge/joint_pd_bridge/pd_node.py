@@ -33,12 +33,16 @@ event's count.
 Clock: with ``use_sim_time`` (the simulator's graph) robot time is the LowState tick itself,
 which is simulated time; on hardware the tick is offset to the ROS clock at the first LowState.
 
-Recording (``record_path``, set by ``a1-jump run``): the node writes the run's rosbag2 bag
-(:mod:`a1_robot.recording`): every graph topic through raw subscriptions (its own publications
-as it publishes them), and each tick's LowCmd, LowState, tracker state and timing from the loop
-thread, which only queues them for the bag's writer thread. The bag is closed (its
+Recording (``record_path``, set by ``a1-jump run``): the run's rosbag2 bag is written by a
+process of its own (:mod:`a1_robot.bag_process`), so its serialization never takes the GIL from
+the loop: that process takes every other graph topic through raw subscriptions of its own
+(:mod:`a1_robot.ros.bag_writer`), and the loop thread hands it this node's publications as the
+bytes it publishes and each tick as one fixed-size float64 row (LowCmd, LowState, tracker state,
+timing, pose: :func:`a1_robot.recording.pack_loop_tick`, the arrays' bytes concatenated), with
+one non-blocking pipe write every 5 ms. The bag is closed (its
 ``metadata.yaml`` written) when the node is destroyed, after the loop thread stopped: Ctrl-C and
-SIGTERM included.
+SIGTERM included; should the node die, the writer process closes the bag itself with what it
+received.
 
 Motion capture (``/mocap/pose``, with the estimator): each pose goes to the estimator with its
 capture stamp put on the tick clock, fused with its latency (the mocap frame must be the
@@ -66,19 +70,20 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Empty, Float64MultiArray
 
 from a1_robot import interfaces
+from a1_robot.bag_process import BagProcess
 from a1_robot.config_paths import config_dir
 from a1_robot.joint_order import NUM_MOTORS, SDK_JOINT_NAMES
 from a1_robot.lowlevel import CommandValueError, LowState
 from a1_robot.orientation import rotation_from_quaternion
 from a1_robot.param_schema import ipv4_address_problem
 from a1_robot.planar_model import PlanarModel
-from a1_robot.recording import BagError, BagWriter, LoopRecorder, stamp_ns
+from a1_robot.recording import BagError, pack_loop_tick, stamp_ns
 from a1_robot.robot_config import RobotConfigError, load_robot_config
 from a1_robot.ros.arrays import channels_message, channels_of, multi_array_parts
 from a1_robot.ros.diagnostics import diagnostic_array
 from a1_robot.ros.node_main import run_node
 from a1_robot.ros.params import ParameterConfigError, ParamSpec, declare_node_parameters
-from a1_robot.ros.recording import put_published, record_topics
+from a1_robot.ros.recording import publish_recorded
 from a1_robot.ros.topics import create_publisher, create_subscription, publish_from_thread
 from a1_robot.ros.waiting import WaitingLog
 from joint_pd_bridge.control_loop import ControlLoop, LoopOutput, LoopSettings, TickClock
@@ -248,8 +253,8 @@ def contacts_values(output: LoopOutput, low_state: LowState) -> np.ndarray:
 
 OWN_TOPICS = (interfaces.A1_ODOM, interfaces.A1_CONTACTS, interfaces.JOINT_STATES,
               interfaces.JUMP_TRACKER_STATE)
-"""What this node publishes and records as it publishes (every other graph topic it records
-through a raw subscription)."""
+"""What this node publishes and records as it publishes (the bag's writer process takes every
+other graph topic through raw subscriptions of its own)."""
 
 
 def base_quaternion(loop: ControlLoop, low_state: LowState) -> np.ndarray:
@@ -300,8 +305,7 @@ class PdNode(LifecycleNode):
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
         self.create_timer(0.05, self._log_loop_messages, clock=steady)
         self._waiting = WaitingLog(self, self._waiting_for)
-        self._bag: BagWriter | None = None
-        self._recorder: LoopRecorder | None = None
+        self._bag: BagProcess | None = None
         self._recording_failure: str | None = None
         """Why recording the loop's ticks stopped (``None``: it did not)."""
         if self.params["record_path"]:
@@ -370,35 +374,26 @@ class PdNode(LifecycleNode):
     # ---- the bag
     def _open_bag(self, path: Path) -> None:
         try:
-            self._bag = BagWriter(path, custom_data={
-                "recorded_by": NODE_NAME, "state_source": str(self.params["state_source"])})
+            self._bag = BagProcess(path, custom_data={
+                "recorded_by": NODE_NAME, "state_source": str(self.params["state_source"])},
+                subscribe=tuple(t for t in interfaces.ALL_TOPICS if t not in OWN_TOPICS))
         except BagError as error:
             raise ParameterConfigError(f"parameter 'record_path': {error}") from None
-        self._recorder = LoopRecorder(self._bag)
-        own = {t.name for t in OWN_TOPICS}
-        record_topics(self, self._bag, [t for t in interfaces.ALL_TOPICS if t.name not in own],
-                      self._record_ns)
         self.get_logger().info(f"recording the run to {path}")
 
-    def _record_ns(self) -> int:
-        loop = self._loop
-        if loop is not None and loop.last_low_state is not None:
-            return stamp_ns(loop.now_s)
-        return stamp_ns(self._ros_now_s())
-
     def _close_bag(self) -> None:
-        bag, recorder = self._bag, self._recorder
-        if bag is None or recorder is None:
+        bag = self._bag
+        if bag is None:
             return
         self._bag = None
         try:
-            counts = bag.close({"loop_ticks": str(recorder.ticks),
+            counts = bag.close({"loop_ticks": str(bag.ticks_sent),
                                 "loop_recording_failure": self._recording_failure or ""})
         except BagError as error:
             print(f"[pd_node] bag incomplete: {error}", file=sys.stderr, flush=True)
             return
         print(f"[pd_node] bag {bag.path}: {sum(counts.values())} messages, "
-              f"{recorder.ticks} loop ticks", file=sys.stderr, flush=True)
+              f"{bag.ticks_sent} loop ticks", file=sys.stderr, flush=True)
 
     def _build_loop(self) -> ControlLoop:
         robot = load_robot_config()
@@ -535,7 +530,7 @@ class PdNode(LifecycleNode):
             compute = time.perf_counter() - received
             if previous_start is not None:
                 self._timing.record(start - previous_start, compute, period)
-            if self._recorder is not None and self._recording_failure is None:
+            if self._bag is not None and self._recording_failure is None:
                 try:
                     self._record_tick(loop, output, low_state, compute, math.nan
                                       if previous_start is None else start - previous_start)
@@ -568,23 +563,25 @@ class PdNode(LifecycleNode):
 
     def _record_tick(self, loop: ControlLoop, output: LoopOutput, low_state: LowState | None,
                      compute_s: float, period_s: float) -> None:
-        """Queue the tick for the bag (the writer thread converts): a few queue puts."""
+        """Queue the tick for the bag: one packed row (the writer process slices it)."""
         state = output.state
         pose = None
         if state is not None and low_state is not None:
             lateral_y = 0.0 if state.lateral is None else state.lateral.y_m
             pose = (np.array([state.q[0], lateral_y, state.q[1]]),
                     base_quaternion(loop, low_state))
-        assert self._recorder is not None
-        self._recorder.tick(output.now_s, output.cmd, low_state, output.tracker, period_s,
-                            compute_s, pose)
+        bag = self._bag
+        if bag is not None:
+            bag.put_loop_tick(pack_loop_tick(output.now_s, output.cmd, low_state, output.tracker,
+                                            period_s, compute_s, pose))
 
     def _publish(self, publisher: object, topic: interfaces.Topic, msg: object) -> None:
-        """Publish from the loop thread, and queue the message for the bag."""
-        publish_from_thread(self, publisher, msg)
+        """Publish from the loop thread, and queue the same bytes for the bag."""
         bag, loop = self._bag, self._loop
         if bag is not None and loop is not None:
-            put_published(bag, topic, stamp_ns(loop.now_s), msg)
+            publish_recorded(self, publisher, topic, msg, bag, stamp_ns(loop.now_s))
+        else:
+            publish_from_thread(self, publisher, msg)
 
     def _publish_state(self, output: LoopOutput, phase: int) -> None:
         """One state topic per tick, in turn, at ``publish_decimation`` each."""
