@@ -179,6 +179,9 @@ class BagProcess:
         :meth:`put_loop_tick` calls it every :data:`SEND_PERIOD_S`; a producer that stops
         putting without closing calls it until :meth:`backlog` is 0.
         """
+        if self.failure is not None:  # nobody reads any more: close reports the loss
+            self._frames, self._unsent = [], collections.deque()
+            return
         if self._frames:
             self._unsent.append(memoryview(b"".join(self._frames)))
             self._frames = []
