@@ -70,11 +70,14 @@ from jump_mpc.mpc_settings import MpcSettings
 from jump_mpc.srb_model import (
     FORCE_SIZE,
     GRAVITY_INDEX,
+    POSITION_ROWS,
     STATE_SIZE,
+    VELOCITY_ROWS,
     SrbParams,
     ZeroOrderHold,
     continuous_state_matrix,
     input_matrices,
+    velocity_input_rows,
 )
 
 ROWS_PER_LEG = 3
@@ -84,6 +87,8 @@ TORQUE_ROWS_PER_STEP = 4
 """One per planar motor: front thigh, front calf, rear thigh, rear calf."""
 MOTOR_LEG = (0, 0, 1, 1)
 """Leg (front 0, rear 1) of each motor row."""
+FORCE_BOUNDS_KEPT = 256
+"""Contact schedules whose force bounds a builder keeps (a run sees a few dozen)."""
 
 
 @dataclass(frozen=True)
@@ -192,9 +197,15 @@ def step_input_matrices(horizon: Horizon, params: SrbParams) -> np.ndarray:
     """Return the continuous ``B_c`` (N, 7, 4) of every step, zero for legs not in contact.
 
     A leg's force cannot act when not in contact (it is also bounded to 0), so a step in flight
-    is ballistic whatever the solver returns.
+    is ballistic whatever the solver returns. The QP reads only their
+    :func:`~jump_mpc.srb_model.velocity_input_rows` (:func:`step_velocity_rows`).
     """
     return input_matrices(params, horizon.pitch_gains, np.repeat(horizon.contact, 2, axis=1))
+
+
+def step_velocity_rows(horizon: Horizon, params: SrbParams) -> np.ndarray:
+    """Return the non-zero rows (N, 3, 4) of :func:`step_input_matrices`."""
+    return velocity_input_rows(params, horizon.pitch_gains, horizon.acting)
 
 
 def step_matrices(horizon: Horizon, params: SrbParams) -> tuple[np.ndarray, np.ndarray]:
@@ -208,7 +219,7 @@ def step_matrices(horizon: Horizon, params: SrbParams) -> tuple[np.ndarray, np.n
 
 
 def prediction_matrices(
-    zoh: ZeroOrderHold, b_c: np.ndarray, durations_s: np.ndarray
+    zoh: ZeroOrderHold, velocity_rows: np.ndarray, durations_s: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Return ``A_qp`` (7N, 7) and ``B_qp`` (7N, 4N) such that ``X = A_qp x_0 + B_qp F``.
 
@@ -217,29 +228,52 @@ def prediction_matrices(
     of step k, ``A_k ... A_0 = exp(A_c S_k)``, and the force held over step ``j <= k`` acts on
     ``x_k+1`` through ``exp(A_c (S_k - S_j)) B_j = dt_j (B_c,j + (S_k - M_j) A_c B_c,j)``, with
     ``M_j = S_j - dt_j / 2`` the middle of step j (expand the exponentials; ``A_c^2 B_c = 0``):
-    the impulse changes the velocities, which move the positions from mid-step on.
+    the impulse changes the velocities, which move the positions from mid-step on
+    (:func:`input_response`).
 
     Args:
-        zoh: the ZOH of ``A_c``, nilpotent with every ``B_c`` (``zoh.is_nilpotent_with(b_c)``;
-            the SRB's is, :class:`CondensedQpBuilder` checks it once).
-        b_c: (N, 7, 4) the steps' continuous input matrices.
+        zoh: the ZOH of the SRB's ``A_c`` (:func:`input_response`).
+        velocity_rows: (N, 3, 4) the steps' :func:`~jump_mpc.srb_model.velocity_input_rows`.
         durations_s: (N,) the steps' durations.
     """
-    num_steps = len(durations_s)
     ends = np.cumsum(durations_s)
-    # per column (j, force) of B_qp, so that the products below run along whole block rows
-    column_durations, column_middles = np.repeat(
-        (durations_s, ends - durations_s / 2.0), FORCE_SIZE, axis=1
-    )
-    impulse = np.where(_lower_block_triangle(num_steps), column_durations, 0.0)  # [k, (j, c)]
-    lever = impulse * (ends[:, np.newaxis] - column_middles)
-    b_by_state = b_c.transpose(1, 0, 2).reshape(STATE_SIZE, -1)  # (7, 4N): row i of each B_c,j
-    b_qp = impulse[:, np.newaxis, :] * b_by_state  # (N, 7, 4N): block row k
-    b_qp += lever[:, np.newaxis, :] * (zoh.a_c @ b_by_state)
     return (
         zoh.transition(ends).reshape(-1, STATE_SIZE),
-        b_qp.reshape(STATE_SIZE * num_steps, FORCE_SIZE * num_steps),
+        input_response(velocity_rows, durations_s, ends, ends - durations_s / 2.0),
     )
+
+
+def input_response(
+    velocity_rows: np.ndarray, durations_s: np.ndarray, ends_s: np.ndarray, middles_s: np.ndarray
+) -> np.ndarray:
+    """Return ``B_qp`` (7N, 4N) of :func:`prediction_matrices`.
+
+    For the SRB ``B_c,j`` is its velocity rows ``V_j`` and ``A_c B_c,j`` those rows moved up
+    into the position rows, so block ``(k, j <= k)`` is ``V_j`` times the impulse ``dt_j`` in
+    the velocity rows and times the lever ``dt_j (S_k - M_j)`` in the position rows: two
+    broadcast products over the whole matrix. (:class:`CondensedQpBuilder` checks that
+    structure of ``A_c`` and ``B_c`` once.)
+
+    Args:
+        velocity_rows: (N, 3, 4) the steps' ``V_j``.
+        durations_s: (N,) ``dt_j``.
+        ends_s: (N,) ``S_k``, the running sum of the durations.
+        middles_s: (N,) ``M_j = S_j - dt_j / 2``.
+    """
+    num_steps = len(durations_s)
+    columns = FORCE_SIZE * num_steps
+    # per column (j, force) of B_qp, so that each product runs along whole block rows
+    column_durations, column_middles = np.repeat((durations_s, middles_s), FORCE_SIZE, axis=1)
+    gains = np.empty((num_steps, 2, columns))  # [k, (lever, impulse), (j, force)]
+    impulse = np.multiply(_lower_block_triangle(num_steps), column_durations, out=gains[:, 1])
+    np.multiply(impulse, ends_s[:, np.newaxis] - column_middles, out=gains[:, 0])
+    b_qp = np.empty((num_steps, STATE_SIZE, columns))  # [k, state, (j, force)]
+    b_qp[:, GRAVITY_INDEX] = 0.0
+    rows_by_state = velocity_rows.transpose(1, 0, 2).reshape(-1, columns)  # V_j's row i
+    # position rows, then velocity rows (srb_model's layout): a (2, 3) view of the six rows
+    moved = b_qp[:, POSITION_ROWS.start : VELOCITY_ROWS.stop].reshape(num_steps, 2, -1, columns)
+    np.multiply(gains[:, :, np.newaxis, :], rows_by_state, out=moved)
+    return b_qp.reshape(STATE_SIZE * num_steps, columns)
 
 
 def disturbance_response(
@@ -260,20 +294,20 @@ def disturbance_response(
     velocity_gain = below @ held
     position_gain = (below * (ends[:, np.newaxis] - (ends - durations / 2.0))) @ held
     response = np.zeros((num_steps, STATE_SIZE))
-    response[:, 0:3] = position_gain[:, np.newaxis] * disturbance
-    response[:, 3:6] = velocity_gain[:, np.newaxis] * disturbance
+    response[:, POSITION_ROWS] = position_gain[:, np.newaxis] * disturbance
+    response[:, VELOCITY_ROWS] = velocity_gain[:, np.newaxis] * disturbance
     return response.reshape(-1)
 
 
 @functools.cache
 def _lower_block_triangle(num_steps: int) -> np.ndarray:
-    """Return the (N, 4N) bool mask of the columns of steps ``j <= k`` in block row ``k``.
+    """Return the (N, 4N) ones of the columns of steps ``j <= k`` in block row ``k``.
 
     Kept: the same for every build.
     """
-    mask = np.repeat(np.tri(num_steps, dtype=bool), FORCE_SIZE, axis=1)
-    mask.flags.writeable = False
-    return mask
+    ones = np.repeat(np.tri(num_steps), FORCE_SIZE, axis=1)
+    ones.flags.writeable = False
+    return ones
 
 
 def state_weight_diagonal(settings: MpcSettings, num_steps: int) -> np.ndarray:
@@ -350,8 +384,14 @@ class CondensedQpBuilder:
         self._motor_leg = np.asarray(MOTOR_LEG)
         self._zoh = ZeroOrderHold(continuous_state_matrix())
         every_input = input_matrices(params, np.ones((1, FORCE_SIZE)), np.ones((1, FORCE_SIZE)))
-        if not self._zoh.is_nilpotent_with(every_input):
-            raise ValueError("the SRB's M = [[A_c, B_c], [0, 0]] must be nilpotent")
+        moved_up = np.zeros_like(every_input)
+        moved_up[:, POSITION_ROWS] = every_input[:, VELOCITY_ROWS]
+        if not (self._zoh.is_nilpotent_with(every_input)
+                and np.array_equal(self._zoh.a_c @ every_input, moved_up)
+                and POSITION_ROWS.stop == VELOCITY_ROWS.start
+                and VELOCITY_ROWS.stop == GRAVITY_INDEX == STATE_SIZE - 1):
+            raise ValueError("the SRB's M = [[A_c, B_c], [0, 0]] must be nilpotent, A_c moving "
+                             "B_c's velocity rows into the position rows (prediction_matrices)")
         self._twice_state_weights = 2.0 * state_weight_diagonal(settings, num_steps)
         self._twice_force_weight = 2.0 * settings.force_weight
         self._twice_force_weight_identity = np.diag(
@@ -363,11 +403,28 @@ class CondensedQpBuilder:
             np.tile([0.0, np.inf, settings.normal_force_max_n], legs),
         ))
         """``(c_min, c_max)`` of every leg in contact (2, 6N)."""
+        self._force_bounds: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        """:meth:`force_bounds` by contact code (:class:`~jump_mpc.horizon_reference.Horizon`):
+        a horizon's schedule is one of a few dozen (the gaits' few contact changes)."""
+        self._no_response = np.zeros(STATE_SIZE * num_steps)
+        self._no_response.flags.writeable = False
 
-    def force_bounds(self, contact: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Return ``(c_min, c_max)`` (6N,) for the contact schedule ``contact`` (N, 2) bool."""
+    def force_bounds(
+        self, contact: np.ndarray, contact_code: int | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Return ``(c_min, c_max)`` (6N,) for the contact schedule ``contact`` (N, 2) bool.
+
+        Read-only arrays; with the schedule's ``contact_code`` they are kept for the next
+        build of that schedule (at most :data:`FORCE_BOUNDS_KEPT` schedules).
+        """
         in_contact = np.repeat(np.asarray(contact, dtype=bool).reshape(-1), ROWS_PER_LEG)
-        lower, upper = np.where(in_contact, self._bounds_in_contact, 0.0)
+        bounds = np.where(in_contact, self._bounds_in_contact, 0.0)
+        bounds.flags.writeable = False
+        lower, upper = bounds
+        if contact_code is not None:
+            if len(self._force_bounds) >= FORCE_BOUNDS_KEPT:
+                self._force_bounds.clear()
+            self._force_bounds[contact_code] = (lower, upper)
         return lower, upper
 
     def torque_rows(
@@ -411,8 +468,10 @@ class CondensedQpBuilder:
         num_steps = len(horizon.step_durations_s)
         if num_steps != self.num_steps:
             raise ValueError(f"horizon of {num_steps} steps for a QP of {self.num_steps}")
-        b_c = step_input_matrices(horizon, self.params)
-        a_qp, b_qp = prediction_matrices(self._zoh, b_c, horizon.step_durations_s)
+        durations = horizon.step_durations_s
+        a_qp = self._zoh.transition(horizon.step_ends_s).reshape(-1, STATE_SIZE)
+        b_qp = input_response(step_velocity_rows(horizon, self.params), durations,
+                              horizon.step_ends_s, horizon.step_middles_s)
         x_d = horizon.x_d[1:].reshape(-1)
         f_d = horizon.f_d.reshape(-1)
         if self.settings.reference_residual_correction:
@@ -422,17 +481,18 @@ class CondensedQpBuilder:
         else:
             free_response = a_qp @ x0
             error = free_response - x_d
-        response = np.zeros_like(x_d)
+        response = self._no_response
         if disturbance is not None:
-            response = disturbance_response(
-                horizon.step_durations_s, horizon.contact.any(axis=1), disturbance
-            )
+            response = disturbance_response(durations, horizon.contact.any(axis=1), disturbance)
             free_response = free_response + response
             error = error + response
         weighted_b = b_qp.T * self._twice_state_weights
-        hessian = weighted_b @ b_qp + self._twice_force_weight_identity
+        hessian = weighted_b @ b_qp
+        hessian += self._twice_force_weight_identity
         gradient = weighted_b @ error - self._twice_force_weight * f_d
-        lower, upper = self.force_bounds(horizon.contact)
+        lower, upper = self._force_bounds.get(horizon.contact_code) or self.force_bounds(
+            horizon.contact, horizon.contact_code
+        )
         torque_values = _NO_VALUES
         if self.torque_steps:
             if torque_map is None:
@@ -453,7 +513,7 @@ class CondensedQpBuilder:
             x0=np.array(x0, dtype=np.float64),
             x_d=x_d,
             f_d=f_d,
-            contact=horizon.contact.copy(),
+            contact=horizon.contact,
             disturbance_response=response,
         )
 

@@ -44,7 +44,6 @@ states are interpolated in one vectorized pass.
 
 from __future__ import annotations
 
-import itertools
 import math
 from dataclasses import dataclass
 
@@ -56,7 +55,7 @@ from jump_mpc.srb_model import (
     GRAVITY_INDEX,
     STATE_SIZE,
     composite_pitch_inertia,
-    pitch_input_gains,
+    pitch_gains_of_lever_arms,
 )
 
 NUM_TORQUES = 4
@@ -75,9 +74,15 @@ class Horizon:
 
     Attributes:
         step_durations_s: (N,) duration of each step (0 after the take-off clamp).
+        step_ends_s: (N,) end of each step after ``t0``, the durations' running sum.
+        step_middles_s: (N,) middle of each step after ``t0``.
         x_d: (N + 1, 7) SRB state reference at the step boundaries; row 0 is at ``t0``.
         f_d: (N, 4) force reference of each step ``[front fx, fz, rear fx, fz]``.
         contact: (N, 2) bool ``[front, rear]`` legs whose force may act in each step.
+        acting: (N, 4) 1.0 for each force component ``[front fx, fz, rear fx, fz]`` of a leg
+            in contact, else 0.0 (``contact`` per force).
+        contact_code: the contact schedule as one integer (per step, front + 2 rear, in base
+            4), a key for what depends only on it.
         r_world_m: (N, 2, 2) foot pair minus CoM of each step, rows ``[front, rear]``.
         inertia_kg_m2: (N,) pitch inertia of each step.
         pitch_gains: (N, 4) :func:`~jump_mpc.srb_model.pitch_input_gains` of each step's lever
@@ -88,9 +93,13 @@ class Horizon:
     """
 
     step_durations_s: np.ndarray
+    step_ends_s: np.ndarray
+    step_middles_s: np.ndarray
     x_d: np.ndarray
     f_d: np.ndarray
     contact: np.ndarray
+    acting: np.ndarray
+    contact_code: int
     r_world_m: np.ndarray
     inertia_kg_m2: np.ndarray
     pitch_gains: np.ndarray
@@ -119,32 +128,21 @@ def _checked(name: str, value: object, shape: tuple[int | None, ...], dtype: typ
     return array
 
 
-_LEVER_ARMS_SIZE = 2 * 2  # legs x (x, z)
+_MEANS = slice(0, FORCE_SIZE + NUM_TORQUES)
 _F_D = slice(0, FORCE_SIZE)
-_R_WORLD = slice(FORCE_SIZE, FORCE_SIZE + _LEVER_ARMS_SIZE)
+_TAU_D = slice(FORCE_SIZE, _MEANS.stop)
+_R_WORLD = slice(_MEANS.stop, _MEANS.stop + 2 * 2)
 _INERTIA = _R_WORLD.stop
 _PITCH_GAINS = slice(_INERTIA + 1, _INERTIA + 1 + FORCE_SIZE)
-_TAU_D = slice(_PITCH_GAINS.stop, _PITCH_GAINS.stop + NUM_TORQUES)
-_STEP_VALUES = _TAU_D.stop
-"""Layout of a step's values row: ``f_d`` (4), lever arms (2 x 2), inertia, pitch gains (4),
-``tau_d`` (4)."""
-
-
-@dataclass(frozen=True)
-class _StepSamples:
-    """What a horizon step takes from its sample range (see :meth:`JumpReference._step`).
-
-    Attributes:
-        values: (17,) in one row (so a horizon stacks its steps in one array operation): the
-            mean force over the range ``f_d`` (4, 0 for a clamped step), the lever arms
-            (2 x 2, each leg's at the middle of its contact samples), the pitch inertia at the
-            middle of the range, the SRB's pitch gains of those lever arms and inertia (4) and
-            the mean motor torque ``tau_d`` (4, 0 for a clamped step).
-        contact: (2,) bool, legs in contact at any sample of the range.
-    """
-
-    values: np.ndarray
-    contact: np.ndarray
+_ACTING = slice(_PITCH_GAINS.stop, _PITCH_GAINS.stop + FORCE_SIZE)
+_CONTACT = slice(_ACTING.start, _ACTING.stop, 2)
+_STEP_VALUES = _ACTING.stop
+"""Layout of a step's values row (:meth:`JumpReference._step`), one row per step so that a
+horizon stacks its steps in one array operation: ``f_d`` (4, the mean force over the step's
+samples) and ``tau_d`` (4, the mean motor torque), both 0 for a clamped step; the lever arms
+(2 x 2, each leg's at the middle of its contact samples), the pitch inertia at the middle of the
+samples, the SRB's pitch gains of those lever arms and inertia (4) and the force components'
+contacts (4, ``[front, front, rear, rear]``: 1.0 for a leg in contact at any sample, else 0.0)."""
 
 
 class JumpReference:
@@ -212,20 +210,37 @@ class JumpReference:
         self.x[:, 2] = self.q[:, 2]
         self.x[:, 5] = self.dq[:, 2]
         self.x[:, GRAVITY_INDEX] = gravity
+        if not (np.all(np.isfinite(self.r_world_m)) and np.all(np.isfinite(self.inertia_kg_m2))
+                and np.all(self.inertia_kg_m2 > 0.0)):
+            raise ReferenceError("reference q gives non-finite lever arms or a non-positive "
+                                 "pitch inertia")
         self._neighbours = np.stack((self.x[:-1], self.x[1:]), axis=1)
         """``(x[i], x[i + 1])`` (N - 1, 2, 7): an interpolation gathers both in one look-up."""
+        self._force_torque = np.concatenate((self.f, self.tau_nm), axis=1)
+        """``[f | tau]`` (N, 8) per sample: a step's two means in one reduction."""
+        self._lever_arms = self.r_world_m.reshape(n, -1).tolist()
+        """Per sample ``[front x, front z, rear x, rear z]`` as Python floats."""
+        self._inertias = self.inertia_kg_m2.tolist()
+        self._contact_samples = [np.flatnonzero(self.contact[:, leg]).tolist() for leg in range(2)]
+        """Per leg, its contact samples in order."""
+        self._contacts_before = [
+            np.concatenate(([0], np.cumsum(self.contact[:, leg]))).tolist() for leg in range(2)
+        ]
+        """Per leg, ``[i]``: how many of its contact samples come before sample ``i``."""
         any_contact = np.any(self.contact, axis=1)
         liftoffs = np.flatnonzero(any_contact[:-1] & ~any_contact[1:]) + 1
         self.takeoff_index: int | None = int(liftoffs[0]) if len(liftoffs) else None
         """First flight sample after a contact (None: the reference never takes off)."""
-        self._steps: dict[tuple[int, int, bool], _StepSamples] = {}
-        """Per-step data by ``(first, stop, clamped)`` sample range (module doc); it holds only
-        the ranges this jump's solves cut, a few per sample at one MPC rate."""
+        self._takeoff_s = None if self.takeoff_index is None else float(self.t[self.takeoff_index])
+        self._steps: dict[tuple[int, int, bool], tuple[np.ndarray, int]] = {}
+        """Each step's values row (:data:`_STEP_VALUES`) and contact code (front + 2 rear) by
+        ``(first, stop, clamped)`` sample range (module doc); it holds only the ranges this
+        jump's solves cut, a few per sample at one MPC rate."""
 
     @property
     def takeoff_time_s(self) -> float | None:
         """Time of the take-off sample (s), or None."""
-        return None if self.takeoff_index is None else float(self.t[self.takeoff_index])
+        return self._takeoff_s
 
     def state_at(self, time_s: float) -> np.ndarray:
         """Return the SRB state reference (7,) at ``time_s``, linear between samples."""
@@ -244,14 +259,23 @@ class JumpReference:
         The weights ``(1 - w, w)`` are those of the sample below and the next one.
         """
         last = self._last
+        last_s = float(last)
+        t_first, sample_step = self._t_first, self.sample_step_s
         nearest, below, weights = [], [], []
         for time_s in times_s:
-            position = (time_s - self._t_first) / self.sample_step_s
-            nearest.append(min(max(round(position), 0), last))
-            position = min(max(position, 0.0), float(last))
-            i = min(int(position), last - 1)
+            position = (time_s - t_first) / sample_step
+            sample = round(position)
+            nearest.append(0 if sample < 0 else last if sample > last else sample)
+            if position < 0.0:
+                position = 0.0
+            elif position > last_s:
+                position = last_s
+            i = int(position)
+            if i >= last:
+                i = last - 1
+            fraction = position - i
             below.append(i)
-            weights.append((1.0 - (position - i), position - i))
+            weights.append((1.0 - fraction, fraction))
         return nearest, below, weights
 
     def _interpolated(
@@ -287,26 +311,42 @@ class JumpReference:
         if not (math.isfinite(dt) and dt > 0.0) or num_steps < 1:
             raise ReferenceError(f"need dt_s > 0 and num_steps >= 1, got {dt_s}, {num_steps}")
         boundaries = [t0 + dt * k for k in range(num_steps + 1)]
-        takeoff = self.takeoff_time_s
+        takeoff = self._takeoff_s
         clamp = takeoff is not None and t0 < takeoff - TIME_TOLERANCE_S
         if clamp:
-            boundaries = [min(b, takeoff) for b in boundaries]
-        durations = [end - start for start, end in itertools.pairwise(boundaries)]
-        clamped = [clamp and d <= TIME_TOLERANCE_S for d in durations]
+            boundaries = [takeoff if b > takeoff else b for b in boundaries]
         sample, below, weights = self._sample_positions(boundaries)
-        steps = []
-        for k, step_clamped in enumerate(clamped):
+        cached, end = self._steps, self._last + 1
+        durations, ends, middles, clamped, rows = [], [], [], [], []
+        elapsed, contact_code = 0.0, 0
+        for k in range(num_steps):
+            duration = boundaries[k + 1] - boundaries[k]
+            step_clamped = clamp and duration <= TIME_TOLERANCE_S
+            if step_clamped:
+                duration = 0.0
             first = sample[k]
             stop = first + 1 if step_clamped else max(sample[k + 1], first + 1)
-            steps.append(self._step(first, min(stop, self._last + 1), step_clamped))
-        values = np.array([step.values for step in steps])
+            key = (first, stop if stop < end else end, step_clamped)
+            row, code = cached.get(key) or self._step(*key)
+            rows.append(row)
+            contact_code = 4 * contact_code + code
+            elapsed += duration  # the running sum numpy's cumsum does
+            durations.append(duration)
+            ends.append(elapsed)
+            middles.append(elapsed - duration / 2.0)
+            clamped.append(step_clamped)
+        values = np.array(rows)
+        times = np.array((durations, ends, middles))
+        acting = values[:, _ACTING]
         return Horizon(
-            step_durations_s=np.array(
-                [0.0 if c else d for c, d in zip(clamped, durations, strict=True)]
-            ),
+            step_durations_s=times[0],
+            step_ends_s=times[1],
+            step_middles_s=times[2],
             x_d=self._interpolated(below, weights),
             f_d=values[:, _F_D],
-            contact=np.array([step.contact for step in steps]),
+            contact=values[:, _CONTACT] != 0.0,
+            acting=acting,
+            contact_code=contact_code,
             r_world_m=values[:, _R_WORLD].reshape(num_steps, 2, 2),
             inertia_kg_m2=values[:, _INERTIA],
             pitch_gains=values[:, _PITCH_GAINS],
@@ -314,31 +354,32 @@ class JumpReference:
             takeoff_clamped=np.array(clamped),
         )
 
-    def _step(self, first: int, stop: int, clamped: bool) -> _StepSamples:
-        """Return the step data of samples ``[first, stop)`` (module doc), cached by range."""
-        key = (first, stop, clamped)
-        cached = self._steps.get(key)
-        if cached is not None:
-            return cached
+    def _step(self, first: int, stop: int, clamped: bool) -> tuple[np.ndarray, int]:
+        """Return (and keep) the values row and contact code of samples ``[first, stop)``."""
         middle = (first + stop - 1) // 2
-        r = self.r_world_m[middle].copy()
-        f_d = np.zeros(FORCE_SIZE)
-        tau_d = np.zeros(NUM_TORQUES)
-        contact = np.zeros(2, dtype=bool)
-        if not clamped:
-            f_d = self.f[first:stop].mean(axis=0)
-            tau_d = self.tau_nm[first:stop].mean(axis=0)
-            for leg in range(2):
-                in_contact = np.flatnonzero(self.contact[first:stop, leg])
-                if len(in_contact):
-                    contact[leg] = True
-                    r[leg] = self.r_world_m[first + in_contact[len(in_contact) // 2], leg]
+        lever_arms = self._lever_arms[middle][:]
+        contact = [0.0, 0.0]
         values = np.empty(_STEP_VALUES)
-        values[_F_D] = f_d
-        values[_R_WORLD] = r.reshape(-1)
-        values[_INERTIA] = self.inertia_kg_m2[middle]
-        values[_PITCH_GAINS] = pitch_input_gains(r, values[_INERTIA])
-        values[_TAU_D] = tau_d
-        step = _StepSamples(values, contact)
-        self._steps[key] = step
+        if clamped:
+            values[_MEANS] = 0.0
+        else:
+            # the reduction numpy's mean does, over both arrays' rows at once
+            np.divide(np.add.reduce(self._force_torque[first:stop], axis=0), stop - first,
+                      out=values[_MEANS])
+            for leg in range(2):
+                before = self._contacts_before[leg][first]
+                inside = self._contacts_before[leg][stop] - before
+                if inside:
+                    contact[leg] = 1.0
+                    sample = self._contact_samples[leg][before + inside // 2]
+                    own = slice(2 * leg, 2 * leg + 2)
+                    lever_arms[own] = self._lever_arms[sample][own]
+        inertia = self._inertias[middle]
+        front, rear = contact
+        values[_MEANS.stop :] = (
+            *lever_arms, inertia, *pitch_gains_of_lever_arms(*lever_arms, inertia),
+            front, front, rear, rear,
+        )
+        values.flags.writeable = False
+        step = self._steps[first, stop, clamped] = (values, int(front) + 2 * int(rear))
         return step

@@ -165,6 +165,8 @@ class JumpingMpc:
         )
         self._motor_share = 1.0 / model.params.motors_per_pair
         self.disturbance = DisturbanceEstimator(settings.disturbance)
+        self._estimating = settings.disturbance.enabled
+        """Whether solves predict for the estimate (off: no prediction is measured or kept)."""
         self._prediction: Prediction | None = None
         self._warm_x: np.ndarray | None = None
         self._warm_y: np.ndarray | None = None
@@ -250,11 +252,12 @@ class JumpingMpc:
         t0 = reference.check_time(time_in_reference_s)
         horizon = reference.horizon(t0, self.step_s, self.horizon_steps)
         estimator = self.disturbance
-        estimator.update(self._prediction, reference, t0, x0 - horizon.x_d[0])
+        if self._estimating:
+            estimator.update(self._prediction, reference, t0, x0 - horizon.x_d[0])
         disturbance = estimator.acceleration.copy()
         torque_map = self.torque_map(q) if self._torque_rows else None
         qp = self._builder.build(
-            horizon, x0, disturbance if estimator.settings.enabled else None, torque_map
+            horizon, x0, disturbance if self._estimating else None, torque_map
         )
         warm_x, warm_y = self._warm_x, self._warm_y
         if warm_x is None:
@@ -283,14 +286,14 @@ class JumpingMpc:
         contact = horizon.contact[0].copy()
         delta_tau = np.zeros(4)
         if solution.ok:
-            correction = (first - reference_first) * np.repeat(contact, 2)
+            correction = (first - reference_first) * horizon.acting[0]
             delta_tau = (  # the rows' map when there is one, else the model's (one call each)
                 torque_map @ correction if torque_map is not None
                 else self.model.joint_torques_from_forces(q, correction.reshape(2, 2))
             )
         predicted_states = qp.predicted_states(forces)
         first_step_s = float(horizon.step_durations_s[0])
-        if solution.ok and first_step_s > 0.0 and contact.any():
+        if self._estimating and solution.ok and first_step_s > 0.0 and contact.any():
             self._prediction = Prediction(
                 reference=reference, time_s=t0 + first_step_s, step_s=first_step_s,
                 deviation=predicted_states[0] - horizon.x_d[1],

@@ -51,6 +51,10 @@ STATE_NAMES: tuple[str, ...] = (
 """Components of the SRB state, in order."""
 PITCH_RATE_INDEX = 5
 GRAVITY_INDEX = 6
+POSITION_ROWS = slice(0, 3)
+"""com_x, com_z, pitch: ``A_c`` integrates the velocity rows into them."""
+VELOCITY_ROWS = slice(3, 6)
+"""com_vx, com_vz, pitch_rate: the only rows of ``B_c`` that a force moves."""
 PITCH_AXIS_VELOCITY = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0])
 """Planar velocity ``v`` rotating the whole (locked) robot about +y at 1 rad/s."""
 
@@ -90,7 +94,7 @@ def composite_pitch_inertia(model: PlanarModel, q: np.ndarray) -> float:
 def continuous_state_matrix() -> np.ndarray:
     """Return ``A_c`` (7, 7): positions integrate velocities, gravity pulls ``com_vz``."""
     a_c = np.zeros((STATE_SIZE, STATE_SIZE))
-    a_c[0:3, 3:6] = np.eye(3)
+    a_c[POSITION_ROWS, VELOCITY_ROWS] = np.eye(3)
     a_c[4, GRAVITY_INDEX] = -1.0
     return a_c
 
@@ -132,36 +136,66 @@ def pitch_input_gains(r_world_m: np.ndarray, inertia_kg_m2: float) -> np.ndarray
         raise SrbModelError(f"r_world_m must be finite, got {r.tolist()}")
     if not (np.isfinite(inertia_kg_m2) and inertia_kg_m2 > 0.0):
         raise SrbModelError(f"inertia_kg_m2 must be finite and > 0, got {inertia_kg_m2}")
-    return np.array([r[0, 1], -r[0, 0], r[1, 1], -r[1, 0]]) / inertia_kg_m2
+    return np.array(pitch_gains_of_lever_arms(*r.reshape(-1).tolist(), float(inertia_kg_m2)))
+
+
+def pitch_gains_of_lever_arms(
+    front_x_m: float, front_z_m: float, rear_x_m: float, rear_z_m: float, inertia_kg_m2: float
+) -> tuple[float, float, float, float]:
+    """Return :func:`pitch_input_gains` of plain floats, unchecked (the caller checked them).
+
+    For a caller that has the lever arms as Python floats (a horizon step): the same IEEE
+    divisions as numpy's, without its per-call cost.
+    """
+    return (front_z_m / inertia_kg_m2, -front_x_m / inertia_kg_m2,
+            rear_z_m / inertia_kg_m2, -rear_x_m / inertia_kg_m2)
 
 
 @functools.cache
-def _translation_inputs(params: SrbParams) -> np.ndarray:
-    """Return ``B_c`` without its pitch-rate row (7, 4): each force accelerates the CoM by f / m."""
-    b_c = np.zeros((STATE_SIZE, FORCE_SIZE))
-    b_c[3, 0::2] = 1.0 / params.mass_kg
-    b_c[4, 1::2] = 1.0 / params.mass_kg
-    b_c.flags.writeable = False
-    return b_c
+def _translation_rates(params: SrbParams) -> np.ndarray:
+    """Return the CoM rows of ``B_c`` (2, 4): each force accelerates the CoM by f / m."""
+    rates = np.zeros((2, FORCE_SIZE))
+    rates[0, 0::2] = 1.0 / params.mass_kg
+    rates[1, 1::2] = 1.0 / params.mass_kg
+    rates.flags.writeable = False
+    return rates
+
+
+def velocity_input_rows(
+    params: SrbParams, pitch_gains: np.ndarray, acting: np.ndarray
+) -> np.ndarray:
+    """Return ``B_c``'s :data:`VELOCITY_ROWS` (K, 3, 4) of K steps, only ``acting`` forces.
+
+    ``B_c`` is zero elsewhere, so these 12 numbers per step are all of it (the condensed QP is
+    built from them, :func:`input_matrices` embeds them). A force not acting (its leg not in
+    contact) gets a zero column.
+
+    Args:
+        params: mass of the SRB.
+        pitch_gains: (K, 4) :func:`pitch_input_gains` of each step.
+        acting: (K, 4) bool or 0 / 1, force components ``[front fx, fz, rear fx, fz]`` that act.
+    """
+    rows = np.empty((len(pitch_gains), 3, FORCE_SIZE))
+    rows[:, :2] = _translation_rates(params)
+    rows[:, 2] = pitch_gains
+    rows *= np.asarray(acting, dtype=np.float64)[:, np.newaxis, :]
+    return rows
 
 
 def input_matrices(params: SrbParams, pitch_gains: np.ndarray, acting: np.ndarray) -> np.ndarray:
     """Return ``B_c`` (K, 7, 4) of K steps from their pitch-rate rows, only ``acting`` forces.
 
-    The horizon computes a step's :func:`pitch_input_gains` once per reference sample range and
-    a solve only assembles them here; a force not acting (its leg not in contact) gets a zero
-    column. The result is a view of a state-major (7, K, 4) array: the condensed QP stacks the
-    steps along the horizon, which then runs over contiguous memory.
+    The horizon computes a step's :func:`pitch_input_gains` once per reference sample range;
+    :func:`velocity_input_rows` are the non-zero rows.
 
     Args:
         params: mass of the SRB.
         pitch_gains: (K, 4) :func:`pitch_input_gains` of each step.
         acting: (K, 4) bool, force components ``[front fx, fz, rear fx, fz]`` that act.
     """
-    acting = np.asarray(acting, dtype=bool)
-    by_state = _translation_inputs(params)[:, np.newaxis, :] * acting
-    by_state[PITCH_RATE_INDEX] = np.where(acting, pitch_gains, 0.0)
-    return by_state.transpose(1, 0, 2)
+    b_c = np.zeros((len(pitch_gains), STATE_SIZE, FORCE_SIZE))
+    b_c[:, VELOCITY_ROWS] = velocity_input_rows(params, pitch_gains, acting)
+    return b_c
 
 
 class ZeroOrderHold:
