@@ -93,25 +93,27 @@ FORCE_BOUNDS_KEPT = 256
 
 @dataclass(frozen=True)
 class CondensedQp:
-    """One solve's QP (dense numpy arrays).
+    """One solve's QP (dense numpy arrays); the prediction's matrices on demand.
 
     Attributes:
-        hessian: ``H`` (4N, 4N), symmetric positive definite.
+        hessian: ``H`` (4N, 4N), symmetric positive definite (OSQP reads its upper triangle).
         gradient: ``b`` (4N,).
         base_constraints: the builder's ``C`` (6N + 4K, 4N), its torque rows placeholders.
         torque_values: (8K,) the torque rows' entries of this solve (``T``'s blocks, rows
             scaled), in the row-major order of :func:`torque_pattern`'s entries.
         lower: ``c_min`` (6N + 4K,), ``-inf`` where unbounded.
         upper: ``c_max`` (6N + 4K,), ``+inf`` where unbounded.
-        a_qp: ``A_qp`` (7N, 7).
-        b_qp: ``B_qp`` (7N, 4N).
-        free_response: ``A_qp x_0 + D + W d`` (7N,), the prediction under ``F = 0`` (``W d``
-            the disturbance's response).
         x0: the current state (7,).
         x_d: ``X_d`` (7N,), the reference at the ends of the steps.
         f_d: ``F_d`` (4N,).
         contact: (N, 2) bool, legs whose force may act per step.
         disturbance_response: ``W d`` (7N,), the disturbance's share of ``free_response``.
+        reference_start: ``x_d,0`` (7,) with the reference residual correction, else ``None``.
+        input_blocks: ``V`` (3N, 4N), block diagonal: each step's ``B_c`` velocity rows.
+        partial_step_s: ``p``, the duration of the step reaching the take-off (0 if none).
+        time_gains: (3, 7N, 3N) ``T``'s coefficients of ``p^0, p^1, p^2``
+            (:class:`StepTiming`): ``B_qp = T(p) V``.
+        transitions: (3, 7N, 7) ``A_qp``'s coefficients of ``p^0, p^1, p^2``.
     """
 
     hessian: np.ndarray
@@ -120,14 +122,36 @@ class CondensedQp:
     torque_values: np.ndarray
     lower: np.ndarray
     upper: np.ndarray
-    a_qp: np.ndarray
-    b_qp: np.ndarray
-    free_response: np.ndarray
     x0: np.ndarray
     x_d: np.ndarray
     f_d: np.ndarray
     contact: np.ndarray
     disturbance_response: np.ndarray
+    reference_start: np.ndarray | None
+    input_blocks: np.ndarray
+    partial_step_s: float
+    time_gains: np.ndarray
+    transitions: np.ndarray
+
+    @functools.cached_property
+    def a_qp(self) -> np.ndarray:
+        """``A_qp`` (7N, 7)."""
+        return _polynomial_at(self.transitions, self.partial_step_s)
+
+    @functools.cached_property
+    def b_qp(self) -> np.ndarray:
+        """``B_qp`` (7N, 4N)."""
+        return _polynomial_at(self.time_gains, self.partial_step_s) @ self.input_blocks
+
+    @functools.cached_property
+    def free_response(self) -> np.ndarray:
+        """``A_qp x_0 + D + W d`` (7N,), the prediction under ``F = 0``."""
+        if self.reference_start is None:
+            free = self.a_qp @ self.x0
+        else:  # D = X_d - A_qp x_d,0 - B_qp F_d (module doc)
+            free = self.x_d + (self.a_qp @ (self.x0 - self.reference_start)
+                               - self.b_qp @ self.f_d)
+        return free + self.disturbance_response
 
     @property
     def constraint_matrix(self) -> np.ndarray:
@@ -140,15 +164,17 @@ class CondensedQp:
 
     @property
     def offset(self) -> np.ndarray:
-        """``D`` (7N,), the stacked reference residuals (zeros without the correction).
-
-        Derived on demand: a build keeps the free response, which is what a solve uses.
-        """
+        """``D`` (7N,), the stacked reference residuals (zeros without the correction)."""
         return self.free_response - self.a_qp @ self.x0 - self.disturbance_response
 
     def predicted_states(self, forces: np.ndarray) -> np.ndarray:
         """Return ``X`` (N, 7) for forces ``F`` (4N,): ``A_qp x_0 + B_qp F + D + W d``."""
         return (self.free_response + self.b_qp @ forces).reshape(-1, STATE_SIZE)
+
+
+def _polynomial_at(coefficients: np.ndarray, p: float) -> np.ndarray:
+    """Return ``sum_i p^i coefficients[i]`` of quadratic ``coefficients`` (3, ...)."""
+    return np.dot((1.0, p, p * p), coefficients.reshape(3, -1)).reshape(coefficients.shape[1:])
 
 
 def torque_block_pattern() -> np.ndarray:
@@ -218,62 +244,111 @@ def step_matrices(horizon: Horizon, params: SrbParams) -> tuple[np.ndarray, np.n
     return zoh.discretize(step_input_matrices(horizon, params), horizon.step_durations_s)
 
 
-def prediction_matrices(
-    zoh: ZeroOrderHold, velocity_rows: np.ndarray, durations_s: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Return ``A_qp`` (7N, 7) and ``B_qp`` (7N, 4N) such that ``X = A_qp x_0 + B_qp F``.
+PARTIAL_POWERS = 5
+"""Powers ``p^0 .. p^4`` of the partial step's duration in ``H`` (products of quadratics)."""
 
+
+@dataclass(frozen=True)
+class StepTiming:
+    """What the steps' durations alone give the condensed QP, for every horizon of one ``dt``.
+
+    A horizon's steps last ``dt`` (its first ``m`` = ``full_steps``), then one lasts ``p``
+    (the step reaching the take-off), then 0 s (:class:`~jump_mpc.horizon_reference.Horizon`).
     Closed form of the recursion ``x_k+1 = A_k x_k + B_k f_k`` (``A_k = exp(A_c dt_k)``, ``B_k``
-    the ZOH of ``B_c,k``), vectorized over the steps. With ``S_k = dt_0 + ... + dt_k`` the end
-    of step k, ``A_k ... A_0 = exp(A_c S_k)``, and the force held over step ``j <= k`` acts on
-    ``x_k+1`` through ``exp(A_c (S_k - S_j)) B_j = dt_j (B_c,j + (S_k - M_j) A_c B_c,j)``, with
+    the ZOH of ``B_c,k``): with ``S_k = dt_0 + ... + dt_k`` the end of step k,
+    ``A_k ... A_0 = exp(A_c S_k)``, and the force held over step ``j <= k`` acts on ``x_k+1``
+    through ``exp(A_c (S_k - S_j)) B_j = dt_j (B_c,j + (S_k - M_j) A_c B_c,j)``, with
     ``M_j = S_j - dt_j / 2`` the middle of step j (expand the exponentials; ``A_c^2 B_c = 0``):
-    the impulse changes the velocities, which move the positions from mid-step on
-    (:func:`input_response`).
+    the impulse changes the velocities, which move the positions from mid-step on. For the SRB
+    ``B_c,j`` is its velocity rows ``V_j`` (3, 4) and ``A_c B_c,j`` those rows moved up into
+    the position rows, so ``B_qp = T V``: ``V`` block diagonal (3N, 4N), and ``T`` (7N, 3N) the
+    timing alone, the lever ``dt_j (S_k - M_j)`` in block ``(k, j)``'s position rows and the
+    impulse ``dt_j`` in its velocity rows. Hence ``H = V^T (T^T 2S T) V + 2 alpha`` and, with
+    the residual correction, ``b = V^T (T^T 2S A_qp) (x_0 - x_d,0) - H F_d``.
+
+    ``T`` and ``A_qp`` are polynomials in ``p`` of degree 2, so the metric ``T^T 2S T`` and the
+    state gain ``T^T 2S A_qp`` are of degree 4: their coefficients per ``m`` are computed here
+    once (exact products of ``dt``; every coefficient has one sign, so their sum at ``p`` has
+    no cancellation), and a build evaluates them at its ``p`` in one product. The full steps
+    take ``dt`` itself, not their boundaries' difference (``dt`` to a few 1e-17 s).
+
+    Attributes:
+        step_s: ``dt``.
+        time_gains: (N + 1, 3, 7N, 3N) ``T``'s coefficients of ``p^0 .. p^2`` per ``m``.
+        transitions: (N + 1, 3, 7N, 7) ``A_qp``'s coefficients per ``m``.
+        weighted_time_gains: (N + 1, 3, 7N, 3N) ``2 S T``'s coefficients per ``m``.
+        metric_and_state_gain: (N + 1, 5, 9N^2 + 21N) ``[T^T 2S T | T^T 2S A_qp]``'s
+            coefficients of ``p^0 .. p^4``, each matrix flattened, per ``m``.
+    """
+
+    step_s: float
+    time_gains: np.ndarray
+    transitions: np.ndarray
+    weighted_time_gains: np.ndarray
+    metric_and_state_gain: np.ndarray
+
+
+def step_timing(
+    step_s: float, num_steps: int, twice_state_weights: np.ndarray, zoh: ZeroOrderHold
+) -> StepTiming:
+    """Return the :class:`StepTiming` of ``dt = step_s``, N steps and the weights ``2 S``.
 
     Args:
-        zoh: the ZOH of the SRB's ``A_c`` (:func:`input_response`).
-        velocity_rows: (N, 3, 4) the steps' :func:`~jump_mpc.srb_model.velocity_input_rows`.
-        durations_s: (N,) the steps' durations.
+        step_s: ``dt`` > 0.
+        num_steps: N.
+        twice_state_weights: ``2 S``'s diagonal (7N,).
+        zoh: the ZOH of the SRB's ``A_c`` (nilpotent with its ``B_c``, which it moves up into
+            the position rows: :class:`CondensedQpBuilder` checks that once).
     """
-    ends = np.cumsum(durations_s)
-    return (
-        zoh.transition(ends).reshape(-1, STATE_SIZE),
-        input_response(velocity_rows, durations_s, ends, ends - durations_s / 2.0),
+    n = num_steps
+    below = np.tri(n)[:, :, np.newaxis]  # [k, j, 1]: j <= k
+    time_gains, transitions = [], []
+    for full in range(n + 1):
+        durations = np.zeros((n, 3))  # [j, power of p]: dt_j = dt before, p at, 0 after m
+        durations[:full, 0] = step_s
+        if full < n:
+            durations[full, 1] = 1.0
+        ends = np.cumsum(durations, axis=0)
+        lever_arms = ends[:, np.newaxis, :] - (ends - durations / 2.0)  # [k, j, power]
+        levers = np.zeros((n, n, 3))
+        for a in range(2):  # dt_j and S_k - M_j are of degree 1: their product of degree 2
+            for b in range(2):
+                levers[:, :, a + b] += durations[np.newaxis, :, a] * lever_arms[:, :, b]
+        rates = VELOCITY_ROWS.stop - VELOCITY_ROWS.start
+        gains = np.zeros((3, n, STATE_SIZE, n, rates))  # [power of p, k, state, j, rate]
+        for r, (position, velocity) in enumerate(zip(
+            range(POSITION_ROWS.start, POSITION_ROWS.stop),
+            range(VELOCITY_ROWS.start, VELOCITY_ROWS.stop), strict=True,
+        )):
+            gains[:, :, position, :, r] = (below * levers).transpose(2, 0, 1)
+            gains[:, :, velocity, :, r] = (below * durations[np.newaxis]).transpose(2, 0, 1)
+        time_gains.append(gains.reshape(3, STATE_SIZE * n, -1))
+        transitions.append(
+            zoh.transition_coefficients(ends[:, 0], ends[:, 1]).reshape(3, STATE_SIZE * n, -1)
+        )
+    time_gains, transitions = np.array(time_gains), np.array(transitions)
+    weighted = twice_state_weights[:, np.newaxis] * time_gains
+    metric = np.zeros((n + 1, PARTIAL_POWERS) + time_gains.shape[-1:] * 2)
+    state_gain = np.zeros((n + 1, PARTIAL_POWERS, time_gains.shape[-1], STATE_SIZE))
+    for a in range(3):
+        for b in range(3):
+            metric[:, a + b] += np.swapaxes(time_gains[:, a], 1, 2) @ weighted[:, b]
+            state_gain[:, a + b] += np.swapaxes(weighted[:, a], 1, 2) @ transitions[:, b]
+    metric = (metric + np.swapaxes(metric, 2, 3)) / 2.0  # symmetric to the last bit
+    timing = StepTiming(
+        step_s=float(step_s),
+        time_gains=time_gains,
+        transitions=transitions,
+        weighted_time_gains=weighted,
+        metric_and_state_gain=np.concatenate(
+            (metric.reshape(n + 1, PARTIAL_POWERS, -1),
+             state_gain.reshape(n + 1, PARTIAL_POWERS, -1)), axis=2
+        ),
     )
-
-
-def input_response(
-    velocity_rows: np.ndarray, durations_s: np.ndarray, ends_s: np.ndarray, middles_s: np.ndarray
-) -> np.ndarray:
-    """Return ``B_qp`` (7N, 4N) of :func:`prediction_matrices`.
-
-    For the SRB ``B_c,j`` is its velocity rows ``V_j`` and ``A_c B_c,j`` those rows moved up
-    into the position rows, so block ``(k, j <= k)`` is ``V_j`` times the impulse ``dt_j`` in
-    the velocity rows and times the lever ``dt_j (S_k - M_j)`` in the position rows: two
-    broadcast products over the whole matrix. (:class:`CondensedQpBuilder` checks that
-    structure of ``A_c`` and ``B_c`` once.)
-
-    Args:
-        velocity_rows: (N, 3, 4) the steps' ``V_j``.
-        durations_s: (N,) ``dt_j``.
-        ends_s: (N,) ``S_k``, the running sum of the durations.
-        middles_s: (N,) ``M_j = S_j - dt_j / 2``.
-    """
-    num_steps = len(durations_s)
-    columns = FORCE_SIZE * num_steps
-    # per column (j, force) of B_qp, so that each product runs along whole block rows
-    column_durations, column_middles = np.repeat((durations_s, middles_s), FORCE_SIZE, axis=1)
-    gains = np.empty((num_steps, 2, columns))  # [k, (lever, impulse), (j, force)]
-    impulse = np.multiply(_lower_block_triangle(num_steps), column_durations, out=gains[:, 1])
-    np.multiply(impulse, ends_s[:, np.newaxis] - column_middles, out=gains[:, 0])
-    b_qp = np.empty((num_steps, STATE_SIZE, columns))  # [k, state, (j, force)]
-    b_qp[:, GRAVITY_INDEX] = 0.0
-    rows_by_state = velocity_rows.transpose(1, 0, 2).reshape(-1, columns)  # V_j's row i
-    # position rows, then velocity rows (srb_model's layout): a (2, 3) view of the six rows
-    moved = b_qp[:, POSITION_ROWS.start : VELOCITY_ROWS.stop].reshape(num_steps, 2, -1, columns)
-    np.multiply(gains[:, :, np.newaxis, :], rows_by_state, out=moved)
-    return b_qp.reshape(STATE_SIZE * num_steps, columns)
+    for array in (timing.time_gains, timing.transitions, timing.weighted_time_gains,
+                  timing.metric_and_state_gain):
+        array.flags.writeable = False
+    return timing
 
 
 def disturbance_response(
@@ -297,17 +372,6 @@ def disturbance_response(
     response[:, POSITION_ROWS] = position_gain[:, np.newaxis] * disturbance
     response[:, VELOCITY_ROWS] = velocity_gain[:, np.newaxis] * disturbance
     return response.reshape(-1)
-
-
-@functools.cache
-def _lower_block_triangle(num_steps: int) -> np.ndarray:
-    """Return the (N, 4N) ones of the columns of steps ``j <= k`` in block row ``k``.
-
-    Kept: the same for every build.
-    """
-    ones = np.repeat(np.tri(num_steps), FORCE_SIZE, axis=1)
-    ones.flags.writeable = False
-    return ones
 
 
 def state_weight_diagonal(settings: MpcSettings, num_steps: int) -> np.ndarray:
@@ -339,6 +403,8 @@ class CondensedQpBuilder:
         constraints: ``C`` if the caller keeps it (it depends only on N, mu and K), else built.
         torque_limit_nm: (4,) each motor's limit ``L`` (the URDF's minus the margin), needed
             when ``K > 0``.
+        step_s: the horizons' ``dt`` if known: its :class:`StepTiming` is then computed here
+            (a few ms), not in the first build (any other ``dt`` is at its first build).
 
     Raises:
         ValueError: ``K`` > N, or ``K > 0`` without a positive ``torque_limit_nm``.
@@ -351,6 +417,7 @@ class CondensedQpBuilder:
         settings: MpcSettings,
         constraints: np.ndarray | None = None,
         torque_limit_nm: np.ndarray | None = None,
+        step_s: float | None = None,
     ) -> None:
         self.num_steps = num_steps
         self.params = params
@@ -408,6 +475,21 @@ class CondensedQpBuilder:
         a horizon's schedule is one of a few dozen (the gaits' few contact changes)."""
         self._no_response = np.zeros(STATE_SIZE * num_steps)
         self._no_response.flags.writeable = False
+        self._timings: dict[float, StepTiming] = {}
+        """:func:`step_timing` by ``dt`` (an MPC has one)."""
+        if step_s is not None:
+            self._timing(float(step_s))
+        rates = VELOCITY_ROWS.stop - VELOCITY_ROWS.start
+        steps, rows, forces = np.meshgrid(
+            np.arange(num_steps), np.arange(rates), np.arange(FORCE_SIZE), indexing="ij"
+        )
+        self._input_rows = rates * num_steps
+        """Rows of ``V`` (:class:`StepTiming`): 3 per step."""
+        self._input_blocks = (
+            (rates * steps + rows) * FORCE_SIZE * num_steps + FORCE_SIZE * steps + forces
+        )
+        """Flat indices (N, 3, 4) of ``V``'s blocks in a C-ordered (3N, 4N), by step, velocity
+        row and force: where each entry of the steps' velocity rows goes."""
 
     def force_bounds(
         self, contact: np.ndarray, contact_code: int | None = None
@@ -468,28 +550,38 @@ class CondensedQpBuilder:
         num_steps = len(horizon.step_durations_s)
         if num_steps != self.num_steps:
             raise ValueError(f"horizon of {num_steps} steps for a QP of {self.num_steps}")
-        durations = horizon.step_durations_s
-        a_qp = self._zoh.transition(horizon.step_ends_s).reshape(-1, STATE_SIZE)
-        b_qp = input_response(step_velocity_rows(horizon, self.params), durations,
-                              horizon.step_ends_s, horizon.step_middles_s)
+        timing = self._timings.get(horizon.step_s) or self._timing(horizon.step_s)
+        full = horizon.full_steps
+        p = float(horizon.step_durations_s[full]) if full < num_steps else 0.0
+        p2 = p * p
+        factors = np.dot((1.0, p, p2, p2 * p, p2 * p2), timing.metric_and_state_gain[full])
+        rows = self._input_rows
+        metric = factors[: rows * rows].reshape(rows, rows)
+        state_gain = factors[rows * rows :].reshape(rows, STATE_SIZE)
+        inputs = np.zeros((rows, FORCE_SIZE * num_steps))
+        inputs.reshape(-1)[self._input_blocks] = step_velocity_rows(horizon, self.params)
+        hessian = inputs.T @ (metric @ inputs)
+        hessian += self._twice_force_weight_identity
         x_d = horizon.x_d[1:].reshape(-1)
         f_d = horizon.f_d.reshape(-1)
-        if self.settings.reference_residual_correction:
-            # A_qp x_0 + D - X_d with D = X_d - A_qp x_d,0 - B_qp F_d (module doc)
-            error = a_qp @ (x0 - horizon.x_d[0]) - b_qp @ f_d
-            free_response = x_d + error
-        else:
-            free_response = a_qp @ x0
-            error = free_response - x_d
         response = self._no_response
+        weighted_time_gains = None
+        reference_start = None
+        if self.settings.reference_residual_correction:
+            reference_start = horizon.x_d[0]
+            # b = 2 B^T S (A_qp (x_0 - x_d,0) - B_qp F_d) - 2 alpha F_d (module doc)
+            gradient = inputs.T @ (state_gain @ (x0 - reference_start)) - hessian @ f_d
+        else:
+            weighted_time_gains = _polynomial_at(timing.weighted_time_gains[full], p)
+            gradient = (inputs.T @ (state_gain @ x0 - weighted_time_gains.T @ x_d)
+                        - self._twice_force_weight * f_d)
         if disturbance is not None:
-            response = disturbance_response(durations, horizon.contact.any(axis=1), disturbance)
-            free_response = free_response + response
-            error = error + response
-        weighted_b = b_qp.T * self._twice_state_weights
-        hessian = weighted_b @ b_qp
-        hessian += self._twice_force_weight_identity
-        gradient = weighted_b @ error - self._twice_force_weight * f_d
+            response = disturbance_response(
+                horizon.step_durations_s, horizon.contact.any(axis=1), disturbance
+            )
+            if weighted_time_gains is None:
+                weighted_time_gains = _polynomial_at(timing.weighted_time_gains[full], p)
+            gradient += inputs.T @ (weighted_time_gains.T @ response)
         lower, upper = self._force_bounds.get(horizon.contact_code) or self.force_bounds(
             horizon.contact, horizon.contact_code
         )
@@ -507,15 +599,24 @@ class CondensedQpBuilder:
             torque_values=torque_values,
             lower=lower,
             upper=upper,
-            a_qp=a_qp,
-            b_qp=b_qp,
-            free_response=free_response,
             x0=np.array(x0, dtype=np.float64),
             x_d=x_d,
             f_d=f_d,
             contact=horizon.contact,
             disturbance_response=response,
+            reference_start=reference_start,
+            input_blocks=inputs,
+            partial_step_s=p,
+            time_gains=timing.time_gains[full],
+            transitions=timing.transitions[full],
         )
+
+    def _timing(self, step_s: float) -> StepTiming:
+        """Return (and keep) the :func:`step_timing` of ``step_s``."""
+        timing = self._timings[step_s] = step_timing(
+            step_s, self.num_steps, self._twice_state_weights, self._zoh
+        )
+        return timing
 
 
 def build_qp(

@@ -74,8 +74,10 @@ class Horizon:
 
     Attributes:
         step_durations_s: (N,) duration of each step (0 after the take-off clamp).
-        step_ends_s: (N,) end of each step after ``t0``, the durations' running sum.
-        step_middles_s: (N,) middle of each step after ``t0``.
+        step_s: the steps' nominal duration ``dt``.
+        full_steps: how many steps come before the take-off clamp: those last ``dt`` (their
+            boundaries' difference, ``dt`` to rounding), the next one (if any) reaches the
+            take-off, the rest last 0 s. ``N`` when nothing is clamped.
         x_d: (N + 1, 7) SRB state reference at the step boundaries; row 0 is at ``t0``.
         f_d: (N, 4) force reference of each step ``[front fx, fz, rear fx, fz]``.
         contact: (N, 2) bool ``[front, rear]`` legs whose force may act in each step.
@@ -93,8 +95,8 @@ class Horizon:
     """
 
     step_durations_s: np.ndarray
-    step_ends_s: np.ndarray
-    step_middles_s: np.ndarray
+    step_s: float
+    full_steps: int
     x_d: np.ndarray
     f_d: np.ndarray
     contact: np.ndarray
@@ -313,12 +315,14 @@ class JumpReference:
         boundaries = [t0 + dt * k for k in range(num_steps + 1)]
         takeoff = self._takeoff_s
         clamp = takeoff is not None and t0 < takeoff - TIME_TOLERANCE_S
+        full_steps = num_steps
         if clamp:
+            full_steps = sum(b <= takeoff for b in boundaries[1:])
             boundaries = [takeoff if b > takeoff else b for b in boundaries]
         sample, below, weights = self._sample_positions(boundaries)
         cached, end = self._steps, self._last + 1
-        durations, ends, middles, clamped, rows = [], [], [], [], []
-        elapsed, contact_code = 0.0, 0
+        durations, clamped, rows = [], [], []
+        contact_code = 0
         for k in range(num_steps):
             duration = boundaries[k + 1] - boundaries[k]
             step_clamped = clamp and duration <= TIME_TOLERANCE_S
@@ -330,22 +334,17 @@ class JumpReference:
             row, code = cached.get(key) or self._step(*key)
             rows.append(row)
             contact_code = 4 * contact_code + code
-            elapsed += duration  # the running sum numpy's cumsum does
             durations.append(duration)
-            ends.append(elapsed)
-            middles.append(elapsed - duration / 2.0)
             clamped.append(step_clamped)
         values = np.array(rows)
-        times = np.array((durations, ends, middles))
-        acting = values[:, _ACTING]
         return Horizon(
-            step_durations_s=times[0],
-            step_ends_s=times[1],
-            step_middles_s=times[2],
+            step_durations_s=np.array(durations),
+            step_s=dt,
+            full_steps=full_steps,
             x_d=self._interpolated(below, weights),
             f_d=values[:, _F_D],
             contact=values[:, _CONTACT] != 0.0,
-            acting=acting,
+            acting=values[:, _ACTING],
             contact_code=contact_code,
             r_world_m=values[:, _R_WORLD].reshape(num_steps, 2, 2),
             inertia_kg_m2=values[:, _INERTIA],

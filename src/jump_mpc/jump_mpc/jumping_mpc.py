@@ -34,13 +34,19 @@ into the gait's stone frame) and the time in the reference's clock.
 from __future__ import annotations
 
 import enum
+import functools
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from a1_robot.planar_model import PlanarModel
-from jump_mpc.condensed_qp import ROWS_PER_STEP, CondensedQpBuilder, project_to_bounds
+from jump_mpc.condensed_qp import (
+    ROWS_PER_STEP,
+    CondensedQp,
+    CondensedQpBuilder,
+    project_to_bounds,
+)
 from jump_mpc.disturbance import DisturbanceEstimator, Prediction
 from jump_mpc.horizon_reference import Horizon, JumpReference
 from jump_mpc.mpc_settings import MpcSettings
@@ -73,13 +79,13 @@ class MpcResult:
             calf]`` (zeros on failure).
         contact: (2,) bool, legs in contact in the first step.
         predicted_forces_n: (N, 4) the whole optimal ``F`` (``F_d`` on failure).
-        predicted_states: (N, 7) ``x_1 .. x_N`` predicted under ``predicted_forces_n``.
         horizon: the reference horizon of this solve.
         solve_time_s: QP build plus OSQP, wall clock.
         osqp_time_s: OSQP's own run time.
         iterations: OSQP iterations.
         disturbance: (3,) the estimate this solve predicted with (com_vx, com_vz m/s^2,
             pitch_rate rad/s^2).
+        qp: the solve's condensed QP.
     """
 
     status: MpcStatus
@@ -89,17 +95,22 @@ class MpcResult:
     delta_tau_nm: np.ndarray
     contact: np.ndarray
     predicted_forces_n: np.ndarray
-    predicted_states: np.ndarray
     horizon: Horizon
     solve_time_s: float
     osqp_time_s: float
     iterations: int
     disturbance: np.ndarray
+    qp: CondensedQp
 
     @property
     def ok(self) -> bool:
         """Whether the forces are the MPC's (not the fallback)."""
         return self.status is not MpcStatus.FAILED
+
+    @functools.cached_property
+    def predicted_states(self) -> np.ndarray:
+        """(N, 7) ``x_1 .. x_N`` predicted under ``predicted_forces_n`` (on demand)."""
+        return self.qp.predicted_states(self.predicted_forces_n.reshape(-1))
 
 
 _STATUS = {
@@ -156,7 +167,8 @@ class JumpingMpc:
                 f"under the motors' limits {model.params.joint_torque_limit_nm}"
             )
         self._builder = CondensedQpBuilder(
-            self.horizon_steps, self.params, settings, torque_limit_nm=self.torque_limit_nm
+            self.horizon_steps, self.params, settings, torque_limit_nm=self.torque_limit_nm,
+            step_s=self.step_s,
         )
         self._constraints = self._builder.constraint_matrix
         self._torque_rows = self._builder.torque_steps > 0
@@ -291,12 +303,11 @@ class JumpingMpc:
                 torque_map @ correction if torque_map is not None
                 else self.model.joint_torques_from_forces(q, correction.reshape(2, 2))
             )
-        predicted_states = qp.predicted_states(forces)
         first_step_s = float(horizon.step_durations_s[0])
         if self._estimating and solution.ok and first_step_s > 0.0 and contact.any():
             self._prediction = Prediction(
                 reference=reference, time_s=t0 + first_step_s, step_s=first_step_s,
-                deviation=predicted_states[0] - horizon.x_d[1],
+                deviation=qp.predicted_states(forces)[0] - horizon.x_d[1],
             )
         else:
             self._prediction = None
@@ -308,11 +319,11 @@ class JumpingMpc:
             delta_tau_nm=delta_tau,
             contact=contact,
             predicted_forces_n=forces.reshape(-1, FORCE_SIZE),
-            predicted_states=predicted_states,
             horizon=horizon,
             solve_time_s=time.perf_counter() - started,
             osqp_time_s=solution.solve_time_s,
             iterations=solution.iterations,
             disturbance=disturbance,
+            qp=qp,
         )
 

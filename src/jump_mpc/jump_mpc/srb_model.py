@@ -240,6 +240,28 @@ class ZeroOrderHold:
         powers = np.array([(1.0, t, t * t) for t in np.asarray(dt_s, dtype=np.float64).tolist()])
         return (powers @ self._taylor_terms).reshape(-1, *self.a_c.shape)
 
+    def transition_coefficients(self, offsets_s: np.ndarray, rates: np.ndarray) -> np.ndarray:
+        """Return ``exp(A_c (s0 + s1 p))`` (3, K, n, n) as the coefficients of ``p^0, p^1, p^2``.
+
+        For K times linear in a parameter ``p``: ``s0 = offsets_s``, ``s1 = rates`` (K,). The
+        Taylor terms ``I, A_c t, A_c^2 t^2 / 2`` of the exponential, expanded in ``p``.
+
+        Raises:
+            SrbModelError: ``A_c^3 != 0`` (the closed form does not hold).
+        """
+        if not self._a_nilpotent:
+            raise SrbModelError("transition needs A_c^3 = 0")
+        s0 = np.asarray(offsets_s, dtype=np.float64)
+        s1 = np.asarray(rates, dtype=np.float64)
+        ones, zeros = np.ones_like(s0), np.zeros_like(s0)
+        powers = np.array((  # [power of p, Taylor term, k]
+            (ones, s0, s0 * s0),
+            (zeros, s1, 2.0 * s0 * s1),
+            (zeros, zeros, s1 * s1),
+        ))
+        coefficients = np.einsum("ptk,tx->pkx", powers, self._taylor_terms)
+        return coefficients.reshape(3, len(s0), *self.a_c.shape)
+
     def discretize(self, b_c: np.ndarray, dt_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Return ``(A_d, B_d)`` (K, n, n), (K, n, m) of K steps: ``B_c`` (K, n, m), ``dt_s`` (K,).
 
