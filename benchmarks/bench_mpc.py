@@ -1,12 +1,16 @@
-"""Per-solve time of the jumping MPC (QP build + OSQP) over every 30 Hz solve of a stance.
+"""Per-solve time of the jumping MPC (horizon + QP build + OSQP + torque map) over the stances.
 
-For each periodic gait, the MPC solves at every 1/30 s of the stance (touchdown to take-off) from
-the reference state plus a perturbation (CoM +2 cm z, pitch +0.05 rad, vx -0.1 m/s, decaying
-linearly to 0 at the take-off, so bounds become active and the warm start is exercised), repeated
-``--repeats`` times with a fresh MPC each time; the first solve of each run is cold. Prints p50,
-p99 and max of the whole solve (horizon + QP build + OSQP + torque map) and of OSQP alone, their
-ratio, and the iterations. Target: p99 well under the 33 ms period (aim < 2 ms), and the whole
-solve within 2x of OSQP alone (the build must not dominate).
+Each repeat is a run as the MPC runner sees one: one MPC, reset at the run's start, then the
+four periodic gaits' jumps in turn, each from its own freshly prepared reference (as a jump's
+reference arrives from the planner: its per-step cache starts empty), solved at every 1/30 s of
+its stance (touchdown to take-off) from the reference state plus a perturbation (CoM +2 cm z,
+pitch +0.05 rad, vx -0.1 m/s, decaying linearly to 0 at the take-off, so bounds become active
+and the warm start is exercised). The first solve of a run is cold; a jump's first solve starts
+from the previous jump's last solution, as in the runner. ``--repeats`` runs. Prints p50, p99
+and max of the whole solve (wall clock, and the solving thread's CPU time, which leaves out the
+preemption of a loaded machine), of OSQP alone (its own run time: update + solve), their
+ratio, and the iterations. Targets: p99 under 2 ms (the 33 ms period), and the whole solve
+within 2x of OSQP alone (the build must not dominate).
 
     .venv/bin/python benchmarks/bench_mpc.py [--repeats 50] [--rate-hz 30] [--horizon 10]
 """
@@ -38,27 +42,30 @@ def _percentiles(values: list[float]) -> str:
 def main() -> int:
     """Run the benchmark and print the figures."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=50, help="runs over each stance")
+    parser.add_argument("--repeats", type=int, default=50, help="runs over the four gaits")
     parser.add_argument("--rate-hz", type=float, default=30.0)
     parser.add_argument("--horizon", type=int, default=10)
     args = parser.parse_args()
     model = PlanarModel()
     settings = load_mpc_settings()
-    gaits = sorted(data_dir("gaits", "jump_planner", "*.npz").glob("periodic_D*.npz"))
-    total, osqp_only, iterations, prepare, failures = [], [], [], [], 0
-    for path in gaits:
-        gait = np.load(path)
-        started = time.perf_counter()
-        reference = JumpReference(model, gait["t"], gait["q"], gait["dq"], gait["f"],
-                                  gait["contact"], tau_nm=gait["tau"])
-        prepare.append(time.perf_counter() - started)
-        takeoff = reference.takeoff_time_s
-        solve_times = np.arange(0.0, takeoff, 1.0 / args.rate_hz)
-        for _ in range(args.repeats):
-            mpc = JumpingMpc(model, settings, args.rate_hz, args.horizon)
-            for t in solve_times:
+    paths = sorted(data_dir("gaits", "jump_planner", "*.npz").glob("periodic_D*.npz"))
+    gaits = [dict(np.load(path)) for path in paths]
+    total, cpu, osqp_only, iterations, prepare, failures = [], [], [], [], [], 0
+    mpc = JumpingMpc(model, settings, args.rate_hz, args.horizon)
+    for _ in range(args.repeats):
+        mpc.reset()
+        for gait in gaits:
+            started = time.perf_counter()
+            reference = JumpReference(model, gait["t"], gait["q"], gait["dq"], gait["f"],
+                                      gait["contact"], tau_nm=gait["tau"])
+            prepare.append(time.perf_counter() - started)
+            takeoff = reference.takeoff_time_s
+            for t in np.arange(0.0, takeoff, 1.0 / args.rate_hz).tolist():
                 x = reference.state_at(t) + PERTURBATION * (1.0 - t / takeoff)
-                result = mpc.solve_srb_state(reference, t, x, gait["q"][round(t * 1000)])
+                q = gait["q"][round(t * 1000)]
+                started_cpu = time.thread_time()
+                result = mpc.solve_srb_state(reference, t, x, q)
+                cpu.append(time.thread_time() - started_cpu)
                 failures += not result.ok
                 total.append(result.solve_time_s)
                 osqp_only.append(result.osqp_time_s)
@@ -67,6 +74,7 @@ def main() -> int:
           f"{args.rate_hz:g} Hz, N = {args.horizon}: {len(total)} solves, {failures} failed")
     print(f"reference preparation (once per jump): {_percentiles(prepare)}")
     print(f"whole solve (build + OSQP):            {_percentiles(total)}")
+    print(f"whole solve, thread CPU time:          {_percentiles(cpu)}")
     print(f"OSQP alone:                            {_percentiles(osqp_only)}")
     ratios = np.percentile(total, [50, 99]) / np.percentile(osqp_only, [50, 99])
     print(f"solve / OSQP alone:                    p50 {ratios[0]:6.2f}  p99 {ratios[1]:6.2f} "

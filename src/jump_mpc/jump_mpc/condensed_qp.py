@@ -91,7 +91,7 @@ FORCE_BOUNDS_KEPT = 256
 """Contact schedules whose force bounds a builder keeps (a run sees a few dozen)."""
 
 
-@dataclass(frozen=True)
+@dataclass(eq=False)
 class CondensedQp:
     """One solve's QP (dense numpy arrays); the prediction's matrices on demand.
 
@@ -104,9 +104,8 @@ class CondensedQp:
         lower: ``c_min`` (6N + 4K,), ``-inf`` where unbounded.
         upper: ``c_max`` (6N + 4K,), ``+inf`` where unbounded.
         x0: the current state (7,).
-        x_d: ``X_d`` (7N,), the reference at the ends of the steps.
         f_d: ``F_d`` (4N,).
-        contact: (N, 2) bool, legs whose force may act per step.
+        horizon: the horizon the QP is built on.
         disturbance_response: ``W d`` (7N,), the disturbance's share of ``free_response``.
         reference_start: ``x_d,0`` (7,) with the reference residual correction, else ``None``.
         input_blocks: ``V`` (3N, 4N), block diagonal: each step's ``B_c`` velocity rows.
@@ -123,15 +122,24 @@ class CondensedQp:
     lower: np.ndarray
     upper: np.ndarray
     x0: np.ndarray
-    x_d: np.ndarray
     f_d: np.ndarray
-    contact: np.ndarray
+    horizon: Horizon
     disturbance_response: np.ndarray
     reference_start: np.ndarray | None
     input_blocks: np.ndarray
     partial_step_s: float
     time_gains: np.ndarray
     transitions: np.ndarray
+
+    @property
+    def x_d(self) -> np.ndarray:
+        """``X_d`` (7N,), the reference at the ends of the steps."""
+        return self.horizon.x_d[1:].reshape(-1)
+
+    @property
+    def contact(self) -> np.ndarray:
+        """(N, 2) bool, legs whose force may act per step."""
+        return self.horizon.contact
 
     @functools.cached_property
     def a_qp(self) -> np.ndarray:
@@ -223,15 +231,10 @@ def step_input_matrices(horizon: Horizon, params: SrbParams) -> np.ndarray:
     """Return the continuous ``B_c`` (N, 7, 4) of every step, zero for legs not in contact.
 
     A leg's force cannot act when not in contact (it is also bounded to 0), so a step in flight
-    is ballistic whatever the solver returns. The QP reads only their
-    :func:`~jump_mpc.srb_model.velocity_input_rows` (:func:`step_velocity_rows`).
+    is ballistic whatever the solver returns. The QP assembles only their
+    :func:`~jump_mpc.srb_model.velocity_input_rows` (:class:`StepTiming`).
     """
     return input_matrices(params, horizon.pitch_gains, np.repeat(horizon.contact, 2, axis=1))
-
-
-def step_velocity_rows(horizon: Horizon, params: SrbParams) -> np.ndarray:
-    """Return the non-zero rows (N, 3, 4) of :func:`step_input_matrices`."""
-    return velocity_input_rows(params, horizon.pitch_gains, horizon.acting)
 
 
 def step_matrices(horizon: Horizon, params: SrbParams) -> tuple[np.ndarray, np.ndarray]:
@@ -383,6 +386,42 @@ def state_weight_diagonal(settings: MpcSettings, num_steps: int) -> np.ndarray:
     return weights.reshape(-1)
 
 
+def _input_entries(params: SrbParams, num_steps: int) -> tuple[np.ndarray, np.ndarray]:
+    """Return where ``V`` (3N, 4N, C-ordered, flat) takes each step's ``acting_and_pitch_gains``.
+
+    :func:`~jump_mpc.srb_model.velocity_input_rows` puts each acting force's ``1 / m`` in one
+    CoM row and its acting pitch gain in the pitch-rate row; so ``V`` is those 8 numbers per
+    step, times ``(1 / m, ..., 1, ...)``, scattered. Returns the (N, 8) flat indices and the
+    (8,) scales, read off ``velocity_input_rows`` and checked against it.
+
+    Raises:
+        ValueError: ``velocity_input_rows`` no longer has that structure.
+    """
+    ones = np.ones((1, FORCE_SIZE))
+    translation = velocity_input_rows(params, np.zeros((1, FORCE_SIZE)), ones)[0]
+    pitch = velocity_input_rows(params, ones, ones)[0] - translation
+    rates = len(translation)
+    translation_rows = np.argmax(translation != 0.0, axis=0)
+    pitch_rows = np.argmax(pitch != 0.0, axis=0)
+    columns = np.arange(FORCE_SIZE)
+    scales = np.concatenate((translation[translation_rows, columns], pitch[pitch_rows, columns]))
+    steps = np.arange(num_steps)[:, np.newaxis]
+    rows = rates * steps + np.concatenate((translation_rows, pitch_rows))
+    entries = rows * FORCE_SIZE * num_steps + FORCE_SIZE * steps + np.tile(columns, 2)
+    rng = np.random.default_rng(0)
+    gains = rng.normal(size=(num_steps, FORCE_SIZE))
+    acting = rng.random((num_steps, FORCE_SIZE)) > 0.5
+    expected = np.zeros((num_steps * rates, FORCE_SIZE * num_steps))
+    for j, block in enumerate(velocity_input_rows(params, gains, acting)):
+        expected[rates * j : rates * (j + 1), FORCE_SIZE * j : FORCE_SIZE * (j + 1)] = block
+    scattered = np.zeros_like(expected)
+    scattered.reshape(-1)[entries] = np.concatenate((acting, gains * acting), axis=1) * scales
+    if not np.array_equal(scattered, expected):
+        raise ValueError("velocity_input_rows is no longer a 1 / m per acting force and its "
+                         "pitch gain: the condensed QP's V needs another scatter")
+    return entries, scales
+
+
 _LOWER_UPPER = np.array([-1.0, 1.0])[:, np.newaxis, np.newaxis]
 """Signs of ``(c_min, c_max)``, stacked along a first axis."""
 _NO_VALUES = np.zeros(0)
@@ -480,16 +519,9 @@ class CondensedQpBuilder:
         if step_s is not None:
             self._timing(float(step_s))
         rates = VELOCITY_ROWS.stop - VELOCITY_ROWS.start
-        steps, rows, forces = np.meshgrid(
-            np.arange(num_steps), np.arange(rates), np.arange(FORCE_SIZE), indexing="ij"
-        )
         self._input_rows = rates * num_steps
         """Rows of ``V`` (:class:`StepTiming`): 3 per step."""
-        self._input_blocks = (
-            (rates * steps + rows) * FORCE_SIZE * num_steps + FORCE_SIZE * steps + forces
-        )
-        """Flat indices (N, 3, 4) of ``V``'s blocks in a C-ordered (3N, 4N), by step, velocity
-        row and force: where each entry of the steps' velocity rows goes."""
+        self._input_entries, self._input_scales = _input_entries(params, num_steps)
 
     def force_bounds(
         self, contact: np.ndarray, contact_code: int | None = None
@@ -559,20 +591,21 @@ class CondensedQpBuilder:
         metric = factors[: rows * rows].reshape(rows, rows)
         state_gain = factors[rows * rows :].reshape(rows, STATE_SIZE)
         inputs = np.zeros((rows, FORCE_SIZE * num_steps))
-        inputs.reshape(-1)[self._input_blocks] = step_velocity_rows(horizon, self.params)
+        factors_of_inputs = horizon.acting_and_pitch_gains * self._input_scales
+        inputs.reshape(-1)[self._input_entries] = factors_of_inputs
         hessian = inputs.T @ (metric @ inputs)
         hessian += self._twice_force_weight_identity
-        x_d = horizon.x_d[1:].reshape(-1)
         f_d = horizon.f_d.reshape(-1)
         response = self._no_response
         weighted_time_gains = None
         reference_start = None
         if self.settings.reference_residual_correction:
-            reference_start = horizon.x_d[0]
+            reference_start = horizon.x_start
             # b = 2 B^T S (A_qp (x_0 - x_d,0) - B_qp F_d) - 2 alpha F_d (module doc)
             gradient = inputs.T @ (state_gain @ (x0 - reference_start)) - hessian @ f_d
         else:
             weighted_time_gains = _polynomial_at(timing.weighted_time_gains[full], p)
+            x_d = horizon.x_d[1:].reshape(-1)
             gradient = (inputs.T @ (state_gain @ x0 - weighted_time_gains.T @ x_d)
                         - self._twice_force_weight * f_d)
         if disturbance is not None:
@@ -600,9 +633,8 @@ class CondensedQpBuilder:
             lower=lower,
             upper=upper,
             x0=np.array(x0, dtype=np.float64),
-            x_d=x_d,
             f_d=f_d,
-            contact=horizon.contact,
+            horizon=horizon,
             disturbance_response=response,
             reference_start=reference_start,
             input_blocks=inputs,

@@ -44,6 +44,7 @@ states are interpolated in one vectorized pass.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -68,9 +69,9 @@ class ReferenceError(ValueError):
     """A malformed reference or solve time; the message names the input and the problem."""
 
 
-@dataclass(frozen=True)
+@dataclass(eq=False)
 class Horizon:
-    """The MPC's horizon of ``N`` steps (SI units).
+    """The MPC's horizon of ``N`` steps (SI units); its per-step arrays are views, on demand.
 
     Attributes:
         step_durations_s: (N,) duration of each step (0 after the take-off clamp).
@@ -78,13 +79,21 @@ class Horizon:
         full_steps: how many steps come before the take-off clamp: those last ``dt`` (their
             boundaries' difference, ``dt`` to rounding), the next one (if any) reaches the
             take-off, the rest last 0 s. ``N`` when nothing is clamped.
-        x_d: (N + 1, 7) SRB state reference at the step boundaries; row 0 is at ``t0``.
+        contact_code: the contact schedule as one integer (per step, front + 2 rear, in base
+            4), a key for what depends only on it.
+        x_start: (7,) SRB state reference at ``t0``, ``x_d[0]``.
+        step_values: (N, 25) each step's values row (:data:`_STEP_VALUES`), which the arrays
+            below are views of.
+        boundary_states: the reference and the interpolation of ``x_d`` (computed on demand:
+            the QP needs only ``x_start``).
+        clamped: per step, whether it is at or after the take-off clamp.
+
+    Per-step arrays (read-only views of ``step_values``):
         f_d: (N, 4) force reference of each step ``[front fx, fz, rear fx, fz]``.
         contact: (N, 2) bool ``[front, rear]`` legs whose force may act in each step.
         acting: (N, 4) 1.0 for each force component ``[front fx, fz, rear fx, fz]`` of a leg
             in contact, else 0.0 (``contact`` per force).
-        contact_code: the contact schedule as one integer (per step, front + 2 rear, in base
-            4), a key for what depends only on it.
+        acting_and_pitch_gains: (N, 8) ``acting``, then ``pitch_gains`` where acting, else 0.
         r_world_m: (N, 2, 2) foot pair minus CoM of each step, rows ``[front, rear]``.
         inertia_kg_m2: (N,) pitch inertia of each step.
         pitch_gains: (N, 4) :func:`~jump_mpc.srb_model.pitch_input_gains` of each step's lever
@@ -92,21 +101,68 @@ class Horizon:
         tau_d: (N, 4) per-motor reference torque of each step (its samples' mean, 0 when
             clamped), ``[front thigh, front calf, rear thigh, rear calf]`` (N m).
         takeoff_clamped: (N,) bool, steps at or after the take-off clamp (0 s long).
+        x_d: (N + 1, 7) SRB state reference at the step boundaries; row 0 is at ``t0``.
     """
 
     step_durations_s: np.ndarray
     step_s: float
     full_steps: int
-    x_d: np.ndarray
-    f_d: np.ndarray
-    contact: np.ndarray
-    acting: np.ndarray
     contact_code: int
-    r_world_m: np.ndarray
-    inertia_kg_m2: np.ndarray
-    pitch_gains: np.ndarray
-    tau_d: np.ndarray
-    takeoff_clamped: np.ndarray
+    x_start: np.ndarray
+    step_values: np.ndarray
+    boundary_states: tuple[JumpReference, list[int], list[tuple[float, float]]]
+    clamped: list[bool]
+
+    @functools.cached_property
+    def x_d(self) -> np.ndarray:
+        """(N + 1, 7) SRB state reference at the step boundaries; row 0 is at ``t0``."""
+        reference, below, weights = self.boundary_states
+        return reference._interpolated(below, weights)
+
+    @functools.cached_property
+    def f_d(self) -> np.ndarray:
+        """(N, 4) force reference of each step."""
+        return self.step_values[:, _F_D]
+
+    @functools.cached_property
+    def contact(self) -> np.ndarray:
+        """(N, 2) bool legs whose force may act in each step."""
+        return self.step_values[:, _CONTACT] != 0.0
+
+    @functools.cached_property
+    def acting(self) -> np.ndarray:
+        """(N, 4) 1.0 per force component of a leg in contact, else 0.0."""
+        return self.step_values[:, _ACTING]
+
+    @functools.cached_property
+    def acting_and_pitch_gains(self) -> np.ndarray:
+        """(N, 8) ``acting``, then ``pitch_gains`` where acting, else 0.0: ``B_c``'s factors."""
+        return self.step_values[:, _ACTING.start : _ACTING_PITCH_GAINS.stop]
+
+    @functools.cached_property
+    def r_world_m(self) -> np.ndarray:
+        """(N, 2, 2) foot pair minus CoM of each step."""
+        return self.step_values[:, _R_WORLD].reshape(-1, 2, 2)
+
+    @functools.cached_property
+    def inertia_kg_m2(self) -> np.ndarray:
+        """(N,) pitch inertia of each step."""
+        return self.step_values[:, _INERTIA]
+
+    @functools.cached_property
+    def pitch_gains(self) -> np.ndarray:
+        """(N, 4) the SRB's pitch gains of each step."""
+        return self.step_values[:, _PITCH_GAINS]
+
+    @functools.cached_property
+    def tau_d(self) -> np.ndarray:
+        """(N, 4) per-motor reference torque of each step."""
+        return self.step_values[:, _TAU_D]
+
+    @functools.cached_property
+    def takeoff_clamped(self) -> np.ndarray:
+        """(N,) bool, steps at or after the take-off clamp."""
+        return np.array(self.clamped)
 
 
 def _checked(name: str, value: object, shape: tuple[int | None, ...], dtype: type) -> np.ndarray:
@@ -138,13 +194,15 @@ _INERTIA = _R_WORLD.stop
 _PITCH_GAINS = slice(_INERTIA + 1, _INERTIA + 1 + FORCE_SIZE)
 _ACTING = slice(_PITCH_GAINS.stop, _PITCH_GAINS.stop + FORCE_SIZE)
 _CONTACT = slice(_ACTING.start, _ACTING.stop, 2)
-_STEP_VALUES = _ACTING.stop
+_ACTING_PITCH_GAINS = slice(_ACTING.stop, _ACTING.stop + FORCE_SIZE)
+_STEP_VALUES = _ACTING_PITCH_GAINS.stop
 """Layout of a step's values row (:meth:`JumpReference._step`), one row per step so that a
 horizon stacks its steps in one array operation: ``f_d`` (4, the mean force over the step's
 samples) and ``tau_d`` (4, the mean motor torque), both 0 for a clamped step; the lever arms
 (2 x 2, each leg's at the middle of its contact samples), the pitch inertia at the middle of the
 samples, the SRB's pitch gains of those lever arms and inertia (4) and the force components'
-contacts (4, ``[front, front, rear, rear]``: 1.0 for a leg in contact at any sample, else 0.0)."""
+contacts (4, ``[front, front, rear, rear]``: 1.0 for a leg in contact at any sample, else 0.0)
+and the pitch gains of the forces that act (4, the gain or 0.0)."""
 
 
 class JumpReference:
@@ -336,21 +394,18 @@ class JumpReference:
             contact_code = 4 * contact_code + code
             durations.append(duration)
             clamped.append(step_clamped)
+        start, (w_below, w_above) = self._neighbours[below[0]], weights[0]
         values = np.array(rows)
+        values.flags.writeable = False
         return Horizon(
             step_durations_s=np.array(durations),
             step_s=dt,
             full_steps=full_steps,
-            x_d=self._interpolated(below, weights),
-            f_d=values[:, _F_D],
-            contact=values[:, _CONTACT] != 0.0,
-            acting=values[:, _ACTING],
             contact_code=contact_code,
-            r_world_m=values[:, _R_WORLD].reshape(num_steps, 2, 2),
-            inertia_kg_m2=values[:, _INERTIA],
-            pitch_gains=values[:, _PITCH_GAINS],
-            tau_d=values[:, _TAU_D],
-            takeoff_clamped=np.array(clamped),
+            x_start=start[0] * w_below + start[1] * w_above,  # _interpolated's first row
+            step_values=values,
+            boundary_states=(self, below, weights),
+            clamped=clamped,
         )
 
     def _step(self, first: int, stop: int, clamped: bool) -> tuple[np.ndarray, int]:
@@ -375,9 +430,11 @@ class JumpReference:
                     lever_arms[own] = self._lever_arms[sample][own]
         inertia = self._inertias[middle]
         front, rear = contact
+        gains = pitch_gains_of_lever_arms(*lever_arms, inertia)
+        acting = (front, front, rear, rear)
         values[_MEANS.stop :] = (
-            *lever_arms, inertia, *pitch_gains_of_lever_arms(*lever_arms, inertia),
-            front, front, rear, rear,
+            *lever_arms, inertia, *gains, *acting,
+            *(gain if act else 0.0 for gain, act in zip(gains, acting, strict=True)),
         )
         values.flags.writeable = False
         step = self._steps[first, stop, clamped] = (values, int(front) + 2 * int(rear))

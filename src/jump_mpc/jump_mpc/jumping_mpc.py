@@ -47,7 +47,7 @@ from jump_mpc.condensed_qp import (
     CondensedQpBuilder,
     project_to_bounds,
 )
-from jump_mpc.disturbance import DisturbanceEstimator, Prediction
+from jump_mpc.disturbance import DISTURBANCE_SIZE, DisturbanceEstimator, Prediction
 from jump_mpc.horizon_reference import Horizon, JumpReference
 from jump_mpc.mpc_settings import MpcSettings
 from jump_mpc.osqp_solver import DenseQpSolver, QpStatus, all_finite
@@ -179,6 +179,8 @@ class JumpingMpc:
         self.disturbance = DisturbanceEstimator(settings.disturbance)
         self._estimating = settings.disturbance.enabled
         """Whether solves predict for the estimate (off: no prediction is measured or kept)."""
+        self._no_disturbance = np.zeros(DISTURBANCE_SIZE)
+        self._no_disturbance.flags.writeable = False
         self._prediction: Prediction | None = None
         self._warm_x: np.ndarray | None = None
         self._warm_y: np.ndarray | None = None
@@ -264,9 +266,10 @@ class JumpingMpc:
         t0 = reference.check_time(time_in_reference_s)
         horizon = reference.horizon(t0, self.step_s, self.horizon_steps)
         estimator = self.disturbance
+        disturbance = self._no_disturbance
         if self._estimating:
-            estimator.update(self._prediction, reference, t0, x0 - horizon.x_d[0])
-        disturbance = estimator.acceleration.copy()
+            estimator.update(self._prediction, reference, t0, x0 - horizon.x_start)
+            disturbance = estimator.acceleration.copy()
         torque_map = self.torque_map(q) if self._torque_rows else None
         qp = self._builder.build(
             horizon, x0, disturbance if self._estimating else None, torque_map
@@ -296,13 +299,14 @@ class JumpingMpc:
         first = forces[:FORCE_SIZE]
         reference_first = horizon.f_d[0].copy()
         contact = horizon.contact[0].copy()
-        delta_tau = np.zeros(4)
         if solution.ok:
             correction = (first - reference_first) * horizon.acting[0]
             delta_tau = (  # the rows' map when there is one, else the model's (one call each)
                 torque_map @ correction if torque_map is not None
                 else self.model.joint_torques_from_forces(q, correction.reshape(2, 2))
             )
+        else:
+            delta_tau = np.zeros(4)
         first_step_s = float(horizon.step_durations_s[0])
         if self._estimating and solution.ok and first_step_s > 0.0 and contact.any():
             self._prediction = Prediction(
