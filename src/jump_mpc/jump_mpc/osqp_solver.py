@@ -182,11 +182,11 @@ class DenseQpSolver:
         hessian = np.asarray(hessian, dtype=np.float64)
         if hessian.shape != (n, n):
             raise QpSolverError(f"hessian must have shape ({n}, {n}), got {hessian.shape}")
-        native = self._native
+        native = self._native  # positional arguments: the bindings' own order
         native.update_data_vec(
-            q=self._vector("gradient", gradient, n),
-            l=np.maximum(self._vector("lower", lower, m), -OSQP_INFINITY),
-            u=np.minimum(self._vector("upper", upper, m), OSQP_INFINITY),
+            self._vector("gradient", gradient, n),
+            np.maximum(self._vector("lower", lower, m), -OSQP_INFINITY),
+            np.minimum(self._vector("upper", upper, m), OSQP_INFINITY),
         )
         constraint_values = None
         if variable_values is not None:
@@ -194,9 +194,7 @@ class DenseQpSolver:
             constraint_values[self._variable_positions] = self._vector(
                 "variable_values", variable_values, len(self._variable_positions)
             )
-        native.update_data_mat(
-            P_x=hessian.take(self._upper_triangle), P_i=None, A_x=constraint_values, A_i=None
-        )
+        native.update_data_mat(hessian.take(self._upper_triangle), None, constraint_values, None)
         if warm_x is not None:
             native.warm_start(
                 self._vector("warm_x", warm_x, n),
