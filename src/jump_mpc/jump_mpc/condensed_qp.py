@@ -48,14 +48,20 @@ contact schedule, the torque rows' values the measured configuration):
 Cost of a build (once per solve, at 30 Hz; the build, not OSQP, used to be most of a solve):
 
 - :class:`CondensedQpBuilder` keeps what depends only on N, the settings and the SRB parameters
-  (``C``, ``S``, the bounds of legs in contact, ``A_c`` and its powers).
-- ``A_qp``, ``B_qp`` and ``D`` come in closed form, vectorized over the steps, instead of the
-  recursion over them (:func:`prediction_matrices`): every ``A_k`` is ``exp(A_c dt_k)`` of the
-  same ``A_c``, so the products of the recursion are exponentials too; and ``D``, the recursion
-  of the residuals, is the reference's own prediction error ``X_d - A_qp x_d,0 - B_qp F_d`` (by
-  induction over the steps). ``H`` and ``b`` are the recursion's to rounding (~1e-15
-  relative); OSQP's solution then agrees to ~1e-8 of the forces (its iterations amplify
-  last-bit changes of ``H`` and ``b`` that much, whatever changes them).
+  (``C``, ``S``, the bounds of legs in contact and of each contact schedule met, ``A_c``), and
+  for the MPC's ``dt`` the :class:`StepTiming`: a horizon's steps last ``dt``, then one lasts
+  ``p`` (it reaches the take-off), then 0 s, so ``B_qp = T(p) V`` with ``V`` the steps' input
+  rows and ``T`` the timing alone; ``T^T 2S T`` and ``T^T 2S A_qp`` are polynomials in ``p``,
+  their coefficients kept per number of full steps. A build is then ``H = V^T M(p) V + 2
+  alpha`` and ``b = V^T G(p) (x_0 - x_d,0) - H F_d`` (with the residual correction: ``D``,
+  the recursion of the residuals, is the reference's own prediction error
+  ``X_d - A_qp x_d,0 - B_qp F_d``, by induction over the steps), about fifteen numpy calls.
+- ``A_qp``, ``B_qp`` and the free response are computed when asked for
+  (:class:`CondensedQp`), not in a solve.
+- ``H`` and ``b`` are the recursion's to rounding (~1e-15 relative; ``test_qp_build_
+  equivalence.py`` keeps the previous build to compare); OSQP's solution then agrees to
+  ~1e-8 of the forces (its iterations amplify last-bit changes of ``H`` and ``b`` that much,
+  whatever changes them).
 """
 
 from __future__ import annotations

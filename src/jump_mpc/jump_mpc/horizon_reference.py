@@ -35,11 +35,15 @@ the CoM, and the locked-joint pitch inertia. A solve then only slices numpy arra
 Cost of a horizon (one per solve, at 30 Hz): everything of a step but its duration and its
 boundary states depends only on its sample range ``[first, stop)`` (and whether it is clamped),
 not on ``t0`` itself, and the solves of one jump cut mostly the same ranges (consecutive solves
-share all steps but one). So :class:`JumpReference` keeps each range's force mean, contacts,
-lever arms, inertia and SRB pitch gains once computed, and a solve looks them up (the same
-numbers, computed once). The boundaries' times and sample indices are a dozen scalars, computed
-on Python floats (the same IEEE operations numpy would do, without its per-call cost); their
-states are interpolated in one vectorized pass.
+share all steps but one). So :class:`JumpReference` keeps each range's values row (force and
+torque means, lever arms, inertia, SRB pitch gains, contacts) once computed, and a solve looks
+them up and stacks them in one array, which the :class:`Horizon`'s per-step arrays are views
+of. A new range costs one reduction (both means at once, the one ``mean`` does) and a few
+Python floats read off per-sample lists made at preparation (each leg's contact samples and
+their running count, the lever arms and inertias). The boundaries' times and sample indices
+are a dozen scalars, computed on Python floats (the same IEEE operations numpy would do,
+without its per-call cost); the boundary states are interpolated when first asked for (the
+condensed QP needs only ``x_d,0``).
 """
 
 from __future__ import annotations
