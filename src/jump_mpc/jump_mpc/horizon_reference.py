@@ -276,8 +276,8 @@ class JumpReference:
         self.x[:, GRAVITY_INDEX] = gravity
         if not (np.all(np.isfinite(self.r_world_m)) and np.all(np.isfinite(self.inertia_kg_m2))
                 and np.all(self.inertia_kg_m2 > 0.0)):
-            raise ReferenceError("reference q gives non-finite lever arms or a non-positive "
-                                 "pitch inertia")
+            raise JumpReferenceError("reference q gives non-finite lever arms or a non-positive "
+                                      "pitch inertia")
         self._neighbours = np.stack((self.x[:-1], self.x[1:]), axis=1)
         """``(x[i], x[i + 1])`` (N - 1, 2, 7): an interpolation gathers both in one look-up."""
         self._force_torque = np.concatenate((self.f, self.tau_nm), axis=1)
