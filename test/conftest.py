@@ -13,12 +13,13 @@ import signal
 import socket
 import subprocess
 import tempfile
-import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
+
+from a1_robot.testing import wait_until
 
 REPO = Path(__file__).resolve().parents[1]
 DOMAIN_IDS = range(120, 220)
@@ -157,21 +158,10 @@ class NodeRunner:
         timeout_s: float = NODE_START_TIMEOUT_S,
     ) -> None:
         """Return once all ``names`` are in the graph; fail if a process exits or time runs out."""
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            if set(names) <= set(self.probe.node_names()):
-                return
-            for process in started:
-                if process.process.poll() is not None:
-                    pytest.fail(
-                        f"{process.log_path.name}: exited with {process.process.returncode} "
-                        f"before {names} joined the graph:\n{process.output()}"
-                    )
-            time.sleep(0.1)
-        logs = "\n".join(f"--- {p.log_path.name}\n{p.output()}" for p in started)
-        pytest.fail(
-            f"{sorted(set(names) - set(self.probe.node_names()))} not in the ROS graph after "
-            f"{timeout_s} s:\n{logs}"
+        wait_until(
+            lambda: set(names) <= set(self.probe.node_names()), f"{names} to join the ROS graph",
+            timeout_s, watch=started,
+            details=lambda: f"missing {sorted(set(names) - set(self.probe.node_names()))}",
         )
 
     @staticmethod
@@ -183,15 +173,15 @@ class NodeRunner:
         A node joins the graph before it has declared its parameters: a test that judges its
         start log waits for that log, not for the graph, or a loaded machine makes it flaky.
         """
-        deadline = time.monotonic() + timeout_s
-        while True:
+
+        def output_with_needles() -> str | None:
             output = started.output()
-            missing = [needle for needle in needles if needle not in output]
-            if not missing:
-                return output
-            if started.process.poll() is not None or time.monotonic() > deadline:
-                pytest.fail(f"{started.log_path.name}: never printed {missing}:\n{output}")
-            time.sleep(0.05)
+            return output if all(needle in output for needle in needles) else None
+
+        return wait_until(
+            output_with_needles, f"{started.log_path.name} to print {needles}", timeout_s,
+            watch=[started],
+        )
 
     @staticmethod
     def interrupt(started: NodeProcess, timeout_s: float = NODE_STOP_TIMEOUT_S) -> int:

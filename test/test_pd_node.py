@@ -38,6 +38,7 @@ from a1_robot.lowlevel import (
 )
 from a1_robot.param_schema import load_param_file
 from a1_robot.robot_config import load_robot_config
+from a1_robot.testing import wait_until
 
 pytestmark = pytest.mark.integration
 
@@ -106,20 +107,6 @@ def is_damping(cmd) -> bool:
         and np.allclose(cmd.kd[:NUM_MOTORS], DAMPING_KD)
         and np.all(cmd.q[:NUM_MOTORS] == np.float32(POS_STOP_F))
     )
-
-
-def wait_until(condition, what: str, process=None, timeout_s: float = DEADLINE_S):
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        value = condition()
-        if value:
-            return value
-        if process is not None and process.process.poll() is not None:
-            pytest.fail(f"{process.log_path.name} exited while waiting for {what}:\n"
-                        f"{process.output()}")
-        time.sleep(0.02)
-    output = "" if process is None else process.output()
-    pytest.fail(f"timed out waiting for {what}\n{output}")
 
 
 class RosClient:
@@ -198,10 +185,11 @@ def test_inactive_means_damping_and_no_torque(node_runner, tmp_path, fake_robot,
     time.sleep(0.2)
     assert fake_robot.commands == []  # unconfigured: nothing on the wire
     lifecycle(node_runner, tmp_path, "configure")
-    wait_until(lambda: len(fake_robot.commands) > 300, "300 commands", pd)
+    wait_until(lambda: len(fake_robot.commands) > 300, "300 commands", DEADLINE_S, watch=[pd])
     assert all(is_damping(cmd) for cmd in fake_robot.commands)
     assert fake_robot.bad_frames == 0
-    wait_until(lambda: ros_client.pd().get("mode") == "inactive", "diagnostics", pd)
+    wait_until(lambda: ros_client.pd().get("mode") == "inactive", "diagnostics",
+               DEADLINE_S, watch=[pd])
     node_runner.stop_cleanly(pd)
     # the last commands before the node went were damping too
     assert is_damping(fake_robot.commands[-1])
@@ -213,17 +201,21 @@ def test_estop_damps_within_two_ticks_and_stays_latched(
     from std_msgs.msg import Empty
 
     pd = start_pd_node(node_runner, tmp_path, fake_robot.port, "-p", "arm_on_start:=true")
-    wait_until(lambda: ros_client.pd().get("mode") == "active", "pd_node active", pd)
+    wait_until(lambda: ros_client.pd().get("mode") == "active", "pd_node active",
+               DEADLINE_S, watch=[pd])
     active_from = len(fake_robot.commands)
-    wait_until(lambda: len(fake_robot.commands) > active_from + 100, "active commands", pd)
+    wait_until(lambda: len(fake_robot.commands) > active_from + 100, "active commands",
+               DEADLINE_S, watch=[pd])
     assert not is_damping(fake_robot.commands[-1])  # the stance PD
     ros_client.estop.publish(Empty())
-    wait_until(lambda: ros_client.pd().get("mode") == "estopped", "estopped", pd)
+    wait_until(lambda: ros_client.pd().get("mode") == "estopped", "estopped",
+               DEADLINE_S, watch=[pd])
     assert int(ros_client.pd()["estop_latency_ticks"]) <= 2
     latched_from = len(fake_robot.commands)
     lifecycle(node_runner, tmp_path, "deactivate")
     lifecycle(node_runner, tmp_path, "activate")
-    wait_until(lambda: len(fake_robot.commands) > latched_from + 300, "commands", pd)
+    wait_until(lambda: len(fake_robot.commands) > latched_from + 300, "commands",
+               DEADLINE_S, watch=[pd])
     assert all(is_damping(cmd) for cmd in fake_robot.commands[latched_from:])
     assert "estop" in pd.output()
     node_runner.stop_cleanly(pd)
@@ -235,7 +227,8 @@ def test_a_nan_reference_is_refused_and_never_reaches_the_wire(
     from a1_robot.ros.arrays import float64_multi_array
 
     pd = start_pd_node(node_runner, tmp_path, fake_robot.port, "-p", "arm_on_start:=true")
-    wait_until(lambda: ros_client.pd().get("mode") == "active", "pd_node active", pd)
+    wait_until(lambda: ros_client.pd().get("mode") == "active", "pd_node active",
+               DEADLINE_S, watch=[pd])
     samples = np.zeros((50, interfaces.JUMP_REFERENCE_CHANNELS.size))
     samples[:, 0] = np.arange(50) * 0.001
     samples[10:, 1] = math.nan
@@ -243,9 +236,11 @@ def test_a_nan_reference_is_refused_and_never_reaches_the_wire(
     ros_client.reference.publish(float64_multi_array(
         *interfaces.encode_jump_reference(header, samples)))
     node_runner.wait_for_output(pd, ["reference refused"])
-    wait_until(lambda: ros_client.pd().get("rejected_reference") == "1", "rejection count", pd)
+    wait_until(lambda: ros_client.pd().get("rejected_reference") == "1", "rejection count",
+               DEADLINE_S, watch=[pd])
     count = len(fake_robot.commands)
-    wait_until(lambda: len(fake_robot.commands) > count + 200, "more commands", pd)
+    wait_until(lambda: len(fake_robot.commands) > count + 200, "more commands",
+               DEADLINE_S, watch=[pd])
     for cmd in fake_robot.commands:
         assert all(np.isfinite(getattr(cmd, name)[:NUM_MOTORS]).all()
                    for name in ("q", "dq", "tau", "kp", "kd"))
@@ -263,16 +258,19 @@ def test_active_robot_stands_on_the_first_stone_and_the_watchdog_trips_without_s
     node_runner.wait_for_output(sim, ["waiting for the first command"])
     pd = start_pd_node(node_runner, tmp_path, udp_port, "-p", "arm_on_start:=true",
                        "--params-file", str(REPO / "config" / "sim_time.yaml"))
-    wait_until(lambda: ros_client.pd().get("mode") == "active", "pd_node active", pd)
-    start = wait_until(lambda: ros_client.odometry and ros_client.odometry[-1][0], "odometry")
-    wait_until(lambda: ros_client.odometry[-1][0] > start + 3.0, "3 s of simulated time", pd,
-               timeout_s=120.0)
+    wait_until(lambda: ros_client.pd().get("mode") == "active", "pd_node active",
+               DEADLINE_S, watch=[pd])
+    start = wait_until(lambda: ros_client.odometry and ros_client.odometry[-1][0], "odometry",
+                       DEADLINE_S)
+    wait_until(lambda: ros_client.odometry[-1][0] > start + 3.0, "3 s of simulated time",
+               120.0, watch=[pd])
     designed = load_robot_config().stance_trunk_height_m()
     heights = [z for t, z in ros_client.odometry if t >= start]
     assert max(abs(z - designed) for z in heights) < 0.01, (min(heights), max(heights))
     # the simulator dies: no LowState, the watchdog trips pd_node into damping
     node_runner.stop_cleanly(sim)
-    wait_until(lambda: ros_client.pd().get("mode") == "tripped", "watchdog trip", pd)
+    wait_until(lambda: ros_client.pd().get("mode") == "tripped", "watchdog trip",
+               DEADLINE_S, watch=[pd])
     output = node_runner.wait_for_output(pd, ["watchdog: no valid LowState"])
     assert output.count("watchdog: no valid LowState") == 1  # logged once, not every tick
     assert int(ros_client.pd()["events_watchdog"]) == 1

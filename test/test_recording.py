@@ -43,6 +43,7 @@ from a1_robot import interfaces
 from a1_robot.course import load_course
 from a1_robot.lowlevel import decode_lowcmd, encode_lowcmd
 from a1_robot.recording import low_cmd_from_values
+from a1_robot.testing import poll_until, wait_until
 
 pytestmark = pytest.mark.integration
 
@@ -58,7 +59,7 @@ def _load_pd_node_tests():
 
 _pd = _load_pd_node_tests()
 fake_robot, ros_client = _pd.fake_robot, _pd.ros_client
-start_pd_node, wait_until = _pd.start_pd_node, _pd.wait_until
+start_pd_node, PD_DEADLINE_S = _pd.start_pd_node, _pd.DEADLINE_S
 
 REPO = Path(__file__).resolve().parents[1]
 SHUTDOWN_DAMPING_TICKS = 20
@@ -80,8 +81,9 @@ def test_pd_node_records_every_tick_and_a_signal_leaves_a_complete_bag(
     bag = tmp_path / "bag"
     pd = start_pd_node(node_runner, tmp_path, fake_robot.port, "-p", "arm_on_start:=true",
                        "-p", f"record_path:={bag}")
-    wait_until(lambda: ros_client.pd().get("mode") == "active", "pd_node active", pd)
-    wait_until(lambda: len(fake_robot.commands) > 1500, "1500 commands", pd)
+    wait_until(lambda: ros_client.pd().get("mode") == "active", "pd_node active",
+               PD_DEADLINE_S, watch=[pd])
+    wait_until(lambda: len(fake_robot.commands) > 1500, "1500 commands", PD_DEADLINE_S, watch=[pd])
     pd.process.send_signal(signum)
     assert pd.process.wait(timeout=30) == 0, pd.output()
     assert "Traceback" not in pd.output(), pd.output()
@@ -132,12 +134,14 @@ def test_a_killed_pd_node_leaves_a_complete_bag_of_every_tick_it_handed_over(
     bag = tmp_path / "bag"
     pd = start_pd_node(node_runner, tmp_path, fake_robot.port, "-p", "arm_on_start:=true",
                        "-p", f"record_path:={bag}")
-    wait_until(lambda: ros_client.pd().get("mode") == "active", "pd_node active", pd)
-    wait_until(lambda: len(fake_robot.commands) > 1500, "1500 commands", pd)
+    wait_until(lambda: ros_client.pd().get("mode") == "active", "pd_node active",
+               PD_DEADLINE_S, watch=[pd])
+    wait_until(lambda: len(fake_robot.commands) > 1500, "1500 commands", PD_DEADLINE_S, watch=[pd])
     pd.process.kill()  # no handler runs: the bag's writer process sees its input end
     pd.process.wait(timeout=10)
     sent = len(fake_robot.commands)
-    wait_until(lambda: (bag / "metadata.yaml").is_file(), "metadata.yaml after the kill")
+    wait_until(lambda: (bag / "metadata.yaml").is_file(), "metadata.yaml after the kill",
+               PD_DEADLINE_S)
     counts, meta = read_counts(bag)
     assert "without a close" in meta["custom_data"]["closed_by"], meta["custom_data"]
     assert meta["message_count"] == sum(counts.values())
@@ -329,7 +333,9 @@ def test_replay_republishes_a_bag_over_dds_with_its_timing_and_clock(
              str(REPLAY_RATE), "--wait-for-subscribers", "30", "--topics", interfaces.TF.name,
              *(t.name for t in REPLAY_TOPICS)], REPO, "replay")
         assert node_runner.wait_exit(replay, timeout_s=60.0) == 0, replay.output()
-        time.sleep(0.5)  # the last samples' callbacks
+        # the last samples' callbacks
+        poll_until(lambda: all(len(received[t.name]) >= len(recorded[t.name])
+                               for t in REPLAY_TOPICS), timeout_s=10.0)
     finally:
         spinning = False
         thread.join(timeout=5.0)

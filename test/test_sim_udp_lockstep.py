@@ -26,6 +26,7 @@ from a1_robot.lowlevel.fuzzing import crc_valid_random_lowcmd_frame
 from a1_robot.robot_config import load_robot_config
 from a1_robot.robot_description import total_mass_kg
 from a1_robot.stance_command import stance_lowcmd
+from a1_robot.testing import poll_until, wait_until
 from joint_pd_bridge.udp_client import A1UdpClient
 
 pytestmark = pytest.mark.integration
@@ -100,27 +101,26 @@ class RosListener:
 
     def wait_for_publishers(self, timeout_s: float = 30.0) -> None:
         """Return once sim_node's odom and diagnostics publishers are matched."""
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            if (self.node.count_publishers(GROUND_TRUTH_ODOM.name) >= 1
-                    and self.node.count_publishers(DIAGNOSTICS.name) >= 1):
-                time.sleep(1.0)  # discovery is mutual; give the writer side time to match
-                return
-            time.sleep(0.05)
-        pytest.fail("sim_node's publishers were not discovered")
+        wait_until(
+            lambda: (self.node.count_publishers(GROUND_TRUTH_ODOM.name) >= 1
+                     and self.node.count_publishers(DIAGNOSTICS.name) >= 1),
+            "sim_node's odom and diagnostics publishers to be discovered", timeout_s,
+        )
+        # discovery is mutual, and the writer side's match cannot be seen from here: a settle
+        time.sleep(1.0)
 
     def wait_for_diagnostics(self, done, timeout_s: float = 15.0) -> dict[str, str]:
         """Return the first diagnostics values for which ``done(values)`` holds."""
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
+
+        def first_done() -> dict[str, str] | None:
             with self._lock:
-                for values in self.diagnostics:
-                    if done(values):
-                        return values
-            time.sleep(0.05)
-        with self._lock:
-            last = self.diagnostics[-1] if self.diagnostics else None
-        pytest.fail(f"no matching diagnostics within {timeout_s} s; last: {last}")
+                return next((values for values in self.diagnostics if done(values)), None)
+
+        def last() -> str:
+            with self._lock:
+                return f"last: {self.diagnostics[-1] if self.diagnostics else None}"
+
+        return wait_until(first_done, "matching diagnostics", timeout_s, details=last)
 
     def close(self) -> None:
         self._stop.set()
@@ -139,11 +139,7 @@ def sim(node_runner, ros_domain_id, tmp_path):
          "-p", f"client_timeout_s:={CLIENT_TIMEOUT_S}"],
         tmp_path, "sim_node",
     )
-    deadline = time.monotonic() + READY_TIMEOUT_S
-    while READY_LINE not in started.output():
-        if started.process.poll() is not None or time.monotonic() > deadline:
-            pytest.fail(f"sim_node did not start serving:\n{started.output()}")
-        time.sleep(0.05)
+    node_runner.wait_for_output(started, [READY_LINE], READY_TIMEOUT_S)
     listener = RosListener(ros_domain_id)
     client = A1UdpClient("127.0.0.1", port, local_port=0, local_host="127.0.0.1")
     try:
@@ -168,9 +164,8 @@ def step(client: A1UdpClient, cmd: LowCmd):
 
 
 def wait_for_heights(listener: RosListener, count: int, timeout_s: float = 10.0) -> list[float]:
-    deadline = time.monotonic() + timeout_s
-    while len(listener.heights()) < count and time.monotonic() < deadline:
-        time.sleep(0.05)
+    """The heights received once there are ``count`` of them, or all that came in ``timeout_s``."""
+    poll_until(lambda: len(listener.heights()) >= count, timeout_s)
     return listener.heights()
 
 
@@ -203,8 +198,8 @@ def test_the_same_client_sending_mode_off_makes_the_robot_collapse(sim):
     for _ in range(1000):
         state = step(client, off)
         assert not state.tau_est.any()
-    time.sleep(0.2)
-    heights = wait_for_heights(listener, 200)
+    # every ground-truth sample of the 1200 steps (200 Hz of simulated time, a 1 kHz physics)
+    heights = wait_for_heights(listener, (200 + 1000) // 5)
     assert heights[-1] < standing[-1] - 0.15, f"trunk at {heights[-1]:.3f} m, did not collapse"
 
 

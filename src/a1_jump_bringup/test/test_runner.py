@@ -15,6 +15,7 @@ import pytest
 from a1_jump_bringup import runner
 from a1_jump_bringup.graphs import GRAPHS, get_graph, ros_arguments
 from a1_jump_bringup.runner import ChildSpec, graph_children, run_children
+from a1_robot.testing import process_ended, wait_until
 
 REPO = Path(__file__).resolve().parents[3]
 
@@ -114,14 +115,9 @@ def test_stubborn_child_and_its_group_are_killed(tmp_path):
     assert time.monotonic() - started < 10
     assert status == 128 + signal.SIGKILL, out.getvalue()
     grandchild = int(pid_file.read_text())
-    deadline = time.monotonic() + 5
-    while time.monotonic() < deadline and Path(f"/proc/{grandchild}").exists():
-        state = Path(f"/proc/{grandchild}/stat").read_text().split()[2]
-        if state == "Z":
-            break  # killed, waiting to be reaped by init
-        time.sleep(0.05)
-    else:
-        assert not Path(f"/proc/{grandchild}").exists(), "grandchild survived its group's SIGKILL"
+    # gone, or killed and waiting to be reaped by init
+    wait_until(lambda: process_ended(grandchild), "the grandchild to end with its group's SIGKILL",
+               timeout_s=5.0)
 
 
 def test_ctrl_c_is_forwarded_and_the_runner_exits_zero():

@@ -35,6 +35,7 @@ from a1_robot.recording import (
     low_state_values,
     pack_loop_tick,
 )
+from a1_robot.testing import process_ended, wait_until
 
 
 def _tracker(stamp_s: float, rng: np.random.Generator) -> interfaces.TrackerState:
@@ -165,7 +166,7 @@ def test_a_writer_process_that_dies_makes_close_fail(tmp_path):
     for tick in range(100):
         bag.put_loop_tick(pack_loop_tick(tick * 1e-3, cmd, None, None, 1e-3, 2e-4))
     os.kill(bag.writer_pid, signal.SIGKILL)
-    time.sleep(0.1)
+    wait_until(lambda: process_ended(bag.writer_pid), "the writer to die", timeout_s=10.0)
     for tick in range(100, 200):
         bag.put_loop_tick(pack_loop_tick(tick * 1e-3, cmd, None, None, 1e-3, 2e-4))
     with pytest.raises(BagError, match=r"stopped reading|without a report"):
@@ -201,9 +202,8 @@ def test_a_producer_killed_mid_run_leaves_a_complete_bag(tmp_path):
     producer = subprocess.run([sys.executable, "-c", CRASHING_PRODUCER, str(bag), "2500"],
                               capture_output=True, text=True, timeout=120)
     assert producer.returncode == -signal.SIGKILL, producer.stderr
-    deadline = time.monotonic() + 60.0
-    while not (bag / "metadata.yaml").is_file() and time.monotonic() < deadline:
-        time.sleep(0.05)
+    wait_until((bag / "metadata.yaml").is_file, "the orphaned writer's metadata.yaml",
+               timeout_s=60.0)
     read, meta, ticks = _read_counts(bag)
     assert read[interfaces.LOOP_LOW_CMD.name] == 2500
     assert read[interfaces.LOOP_LOW_STATE.name] == 2500

@@ -2,7 +2,6 @@
 
 import socket
 import threading
-import time
 
 import numpy as np
 import pytest
@@ -16,6 +15,7 @@ from a1_robot.lowlevel import (
     encode_lowcmd,
 )
 from a1_robot.lowlevel.fuzzing import crc_valid_random_lowcmd_frame
+from a1_robot.testing import poll_until
 from a1_sim_bridge.mujoco_model import build_sim_model
 from a1_sim_bridge.sim_core import SimCore
 from a1_sim_bridge.udp_server import POLL_TIMEOUT_S, LockstepUdpServer
@@ -194,9 +194,7 @@ def test_a_dead_serving_thread_is_reported():
         assert server.serving
         with A1UdpClient(*server.address, local_host="127.0.0.1") as client:
             assert client.send(LowCmd())
-            deadline = time.monotonic() + 5.0
-            while server.serving and time.monotonic() < deadline:
-                time.sleep(0.01)
+            poll_until(lambda: not server.serving, timeout_s=5.0, poll_period_s=0.01)
         assert not server.serving
     finally:
         server.stop()
