@@ -10,8 +10,9 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>pinocchio</exec_depend>
-  <exec_depend>example-robot-data</exec_depend>
-  <exec_depend>python3-casadi-pip</exec_depend>
+  <exec_depend>casadi-pip</exec_depend>
+  <exec_depend>python3-rosbags-pip</exec_depend>
+  <!-- pip-only, no rosdep key: example-robot-data (the A1's URDF) (README, *Building with colcon*) -->
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>

@@ -13,7 +13,7 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
-  <exec_depend>python3-osqp-pip</exec_depend>
+  <!-- pip-only, no rosdep key: osqp (README, *Building with colcon*) -->
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>jump_planner</test_depend>
