@@ -83,7 +83,10 @@ def test_pd_node_records_every_tick_and_a_signal_leaves_a_complete_bag(
                        "-p", f"record_path:={bag}")
     wait_until(lambda: ros_client.pd().get("mode") == "active", "pd_node active",
                PD_DEADLINE_S, watch=[pd])
-    wait_until(lambda: len(fake_robot.commands) > 1500, "1500 commands", PD_DEADLINE_S, watch=[pd])
+    # 3 s of loop: /diagnostics is published once a second and reaches the bag through its writer
+    # process's own subscription, which matches pd_node's publisher only after DDS discovery (with
+    # 1.5 s the bag held no /diagnostics in 5 of 8 runs on a loaded machine)
+    wait_until(lambda: len(fake_robot.commands) > 3000, "3000 commands", PD_DEADLINE_S, watch=[pd])
     pd.process.send_signal(signum)
     assert pd.process.wait(timeout=30) == 0, pd.output()
     assert "Traceback" not in pd.output(), pd.output()
