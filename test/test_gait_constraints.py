@@ -236,6 +236,24 @@ def test_ground_forces(gait):
         assert np.all(np.abs(fx) <= mu * fz + 1e-4)
 
 
+def test_the_push_ramps_down_before_each_lift_off(gait):
+    # the settings' liftoff_ramp_s: over its last knots before a lift-off a pair's normal force
+    # falls linearly, so the push does not vanish within one knot
+    ramp_s = gait.meta["settings"]["grf"].get("liftoff_ramp_s", 0.0)  # older files: none
+    step_s = gait.meta["settings"]["knot_step_s"]
+    ramp = round(ramp_s / step_s)
+    fz_max = gait.meta["normal_force_max_n"]
+    for leg in range(2):
+        on = gait.contact[:, leg]
+        lift_offs = np.flatnonzero(on[:-1] & ~on[1:])  # last contact sample before a flight
+        for last in lift_offs:
+            for remaining in range(ramp):
+                window = (gait.t > gait.t[last] - (remaining + 1) * step_s + 1e-9) & (
+                    gait.t <= gait.t[last] - remaining * step_s + 1e-9) & on
+                bound = fz_max * (remaining + 1) / (ramp + 1)
+                assert np.all(gait.f[window, 2 * leg + 1] <= bound + 1e-4), (leg, remaining)
+
+
 @by_name(files_of("periodic"))
 def test_a_cycle_carries_the_weight(path):
     gait = load(path)

@@ -53,6 +53,21 @@ SUCCESS_STATUS = "Solve_Succeeded"
 ACCEPTABLE_STATUS = "Solved_To_Acceptable_Level"
 
 
+def _liftoff_ramp(contact: np.ndarray, k: int, ramp_intervals: int) -> float:
+    """Return the fraction of the normal-force bound allowed on contact interval ``k``.
+
+    Over the last ``ramp_intervals`` intervals before a lift-off (a contact interval followed
+    by a flight one) the bound falls linearly to ``1 / (ramp_intervals + 1)``: a foot's push
+    cannot vanish in one knot (a real contact, and MuJoCo's soft one, stay loaded for
+    milliseconds and add an angular impulse the plan does not have).
+    """
+    for remaining in range(ramp_intervals):
+        after = k + remaining + 1
+        if after < len(contact) and not contact[after]:
+            return (remaining + 1) / (ramp_intervals + 1)
+    return 1.0
+
+
 def solve_accepted(status: str, max_constraint_violation: float, strict_tolerance: float) -> bool:
     """Return whether a solve is good enough to become a gait (see the module docstring)."""
     if status == SUCCESS_STATUS:
@@ -170,13 +185,15 @@ class JumpTrajectoryOptimizer:
         f_scaled = []
         fz_lo = settings.normal_force_min_n / self._force_scale_n
         fz_hi = settings.normal_force_max_n / self._force_scale_n
+        ramp_intervals = round(settings.liftoff_ramp_s / h)
         for k in range(num):
             lb, ub = np.zeros(GROUND_FORCE_SIZE), np.zeros(GROUND_FORCE_SIZE)
             for leg in range(len(LEGS)):
                 if interval_contacts[k, leg]:
                     pair = slice(FORCE_COMPONENTS * leg, FORCE_COMPONENTS * (leg + 1))
-                    lb[pair] = (-fz_hi, fz_lo)
-                    ub[pair] = (fz_hi, fz_hi)
+                    fz_max = fz_hi * _liftoff_ramp(interval_contacts[:, leg], k, ramp_intervals)
+                    lb[pair] = (-fz_max, min(fz_lo, fz_max))
+                    ub[pair] = (fz_max, fz_max)
             f_scaled.append(self._var(f"f{k}", GROUND_FORCE_SIZE, lb, ub))
         self._q, self._v, self._tau, self._f_scaled = q, v, tau, f_scaled
 

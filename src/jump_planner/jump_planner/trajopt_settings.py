@@ -59,6 +59,7 @@ class TrajoptSettings:
     normal_force_min_n: float = setting("grf.normal_min_n", ge=0.0)
     normal_force_max_n: float = setting("grf.normal_max_n", gt=0.0)
     friction_coefficient: float = setting("grf.friction_coefficient", gt=0.0)
+    liftoff_ramp_s: float = setting("grf.liftoff_ramp_s", ge=0.0)
     torque_limit_fraction: float = setting(gt=0.0, le=1.0, note="a fraction of the URDF's limit")
     trunk_clearance_m: float = setting("geometry.trunk_clearance_m", ge=0.0)
     knee_clearance_m: float = setting("geometry.knee_clearance_m", ge=0.0)

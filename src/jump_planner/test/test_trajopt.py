@@ -15,7 +15,12 @@ from jump_planner import trajopt_cli
 from jump_planner.gait_file import load_gait, validate_gait
 from jump_planner.jump_problem import ballistic_guess, periodic_problem
 from jump_planner.library_builder import solve_distance
-from jump_planner.trajopt import JumpTrajectoryOptimizer, TrajoptFailedError, solve_accepted
+from jump_planner.trajopt import (
+    JumpTrajectoryOptimizer,
+    TrajoptFailedError,
+    _liftoff_ramp,
+    solve_accepted,
+)
 from jump_planner.trajopt_settings import (
     TrajoptSettingsError,
     default_trajopt_config_path,
@@ -231,3 +236,26 @@ def test_a_settings_key_given_twice_is_refused_naming_file_key_and_line(tmp_path
     first = next(n for n, line in enumerate(lines, 1) if line.startswith("knot_step_s:"))
     assert str(info.value) == (f"{path}: cannot read trajopt config: line {len(lines) + 1}: key "
                                f"'knot_step_s' given twice (first at line {first})")
+
+
+def test_the_lift_off_ramp_lowers_the_force_bound_over_the_last_intervals():
+    contact = np.array([True] * 6 + [False] * 3 + [True] * 2)
+    fractions = [_liftoff_ramp(contact, k, 3) for k in range(6)]
+    np.testing.assert_allclose(fractions, [1.0, 1.0, 1.0, 0.75, 0.5, 0.25])
+    assert _liftoff_ramp(contact, 9, 3) == 1.0  # the last interval: no lift-off follows it
+    assert [_liftoff_ramp(contact, k, 0) for k in range(6)] == [1.0] * 6  # 0: off
+
+
+def test_a_solve_with_the_lift_off_ramp_eases_each_push_off(tmp_path):
+    path = settings_with(tmp_path, lambda raw: raw["grf"].update(liftoff_ramp_s=0.015))
+    settings = load_trajopt_settings(path)
+    (solved,) = solve_distance(0.65, settings, MODEL, ROBOT, ("periodic",), print_level=0)
+    assert solved.report.success
+    gait = solved.gait
+    fz_max = settings.normal_force_max_n
+    for leg in range(2):
+        on = gait.contact[:, leg]
+        last = int(np.flatnonzero(on[:-1] & ~on[1:])[0])  # the last contact sample
+        # the last knot interval (5 samples) at most a quarter of the bound, the one before half
+        assert np.all(gait.f[last - 4 : last + 1, 2 * leg + 1] <= fz_max / 4 + 1e-3)
+        assert np.all(gait.f[last - 9 : last - 4, 2 * leg + 1] <= fz_max / 2 + 1e-3)
