@@ -27,6 +27,7 @@ jump_sequencer`), each as it arrives on ``/jump/reference`` (:class:`JumpSegment
 from __future__ import annotations
 
 import enum
+import functools
 import math
 from collections import deque
 from dataclasses import dataclass, field
@@ -40,17 +41,18 @@ SAMPLE_TOLERANCE_S = 1e-9
 
 def _time_to_touchdown_s(t: np.ndarray, contact: np.ndarray) -> np.ndarray:
     """Return (N, 2): each pair's time until its next reference contact (see JumpSegment)."""
-    out = np.zeros(contact.shape)
+    out = np.empty(contact.shape)
     duration = float(t[-1])
     for pair in range(contact.shape[1]):
         down = contact[:, pair]
         first = np.flatnonzero(down)
         landing_lag = float(t[first[0]]) if len(first) else 0.0
-        next_down = duration + landing_lag
-        for i in range(len(t) - 1, -1, -1):  # backwards: the next touchdown is known
-            if down[i]:
-                next_down = float(t[i])
-            out[i, pair] = next_down - float(t[i])
+        # the next contact sample's time at or after each sample (a reverse running minimum);
+        # none left: the next segment's landing, alike to this one's
+        next_down = np.minimum.accumulate(np.where(down, t, np.inf)[::-1])[::-1]
+        next_down[np.isinf(next_down)] = duration + landing_lag
+        out[:, pair] = next_down - t
+    out.setflags(write=False)
     return out
 
 
@@ -75,10 +77,10 @@ class JumpSegment:
         t: (N,) sample times from 0, uniform step.
         q: (N, 7), dq: (N, 7) planar coordinates and rates.
         tau: (N, 4) per-motor torques; f: (N, 4) pair forces; contact: (N, 2) bool.
-        time_to_touchdown_s: (N, 2) derived: per sample and pair, how long until the reference
-            puts the pair down (0 where it is down); past the segment's last contact, the time to
-            its end plus the pair's landing lag in this segment (the rear lands after the
-            front), the next segment's landing being alike.
+        time_to_touchdown_s: (N, 2) derived on first use: per sample and pair, how long until
+            the reference puts the pair down (0 where it is down); past the segment's last
+            contact, the time to its end plus the pair's landing lag in this segment (the rear
+            lands after the front), the next segment's landing being alike.
     """
 
     jump_index: int
@@ -93,7 +95,6 @@ class JumpSegment:
     contact: np.ndarray
     sample_step_s: float = field(init=False)
     takeoff_time_s: float | None = field(init=False)
-    time_to_touchdown_s: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         n = len(self.t)
@@ -121,7 +122,6 @@ class JumpSegment:
         if len(contact_samples) and contact_samples[-1] < n - 1:
             takeoff = float(self.t[contact_samples[-1] + 1])
         object.__setattr__(self, "takeoff_time_s", takeoff)
-        object.__setattr__(self, "time_to_touchdown_s", _time_to_touchdown_s(self.t, self.contact))
 
     @classmethod
     def from_samples(cls, header: dict[str, float], samples: np.ndarray) -> JumpSegment:
@@ -149,6 +149,14 @@ class JumpSegment:
             f=_channels(samples, "f_front_x_n", 4),
             contact=_channels(samples, "contact_front", 2) > 0.5,
         )
+
+    @functools.cached_property
+    def time_to_touchdown_s(self) -> np.ndarray:
+        """(N, 2) read-only, per sample and pair (see the class docstring).
+
+        Computed on first use: only a controller whose swing targets need it pays for it.
+        """
+        return _time_to_touchdown_s(self.t, self.contact)
 
     @property
     def duration_s(self) -> float:
