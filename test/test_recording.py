@@ -74,19 +74,27 @@ def read_counts(bag: Path) -> tuple[Counter, dict]:
     return counts, meta
 
 
+def start_recording_pd_node(node_runner, tmp_path, fake_robot, ros_client, bag: Path,
+                            commands: int):
+    """Start pd_node armed and recording into ``bag``; return once it has sent ``commands``."""
+    pd = start_pd_node(node_runner, tmp_path, fake_robot.port, "-p", "arm_on_start:=true",
+                       "-p", f"record_path:={bag}")
+    wait_until(lambda: ros_client.pd().get("mode") == "active", "pd_node active",
+               PD_DEADLINE_S, watch=[pd])
+    wait_until(lambda: len(fake_robot.commands) > commands, f"{commands} commands",
+               PD_DEADLINE_S, watch=[pd])
+    return pd
+
+
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_pd_node_records_every_tick_and_a_signal_leaves_a_complete_bag(
     node_runner, tmp_path, fake_robot, ros_client, signum
 ):
     bag = tmp_path / "bag"
-    pd = start_pd_node(node_runner, tmp_path, fake_robot.port, "-p", "arm_on_start:=true",
-                       "-p", f"record_path:={bag}")
-    wait_until(lambda: ros_client.pd().get("mode") == "active", "pd_node active",
-               PD_DEADLINE_S, watch=[pd])
     # 3 s of loop: /diagnostics is published once a second and reaches the bag through its writer
     # process's own subscription, which matches pd_node's publisher only after DDS discovery (with
     # 1.5 s the bag held no /diagnostics in 5 of 8 runs on a loaded machine)
-    wait_until(lambda: len(fake_robot.commands) > 3000, "3000 commands", PD_DEADLINE_S, watch=[pd])
+    pd = start_recording_pd_node(node_runner, tmp_path, fake_robot, ros_client, bag, 3000)
     pd.process.send_signal(signum)
     assert pd.process.wait(timeout=30) == 0, pd.output()
     assert "Traceback" not in pd.output(), pd.output()
@@ -135,11 +143,7 @@ def test_a_killed_pd_node_leaves_a_complete_bag_of_every_tick_it_handed_over(
     node_runner, tmp_path, fake_robot, ros_client
 ):
     bag = tmp_path / "bag"
-    pd = start_pd_node(node_runner, tmp_path, fake_robot.port, "-p", "arm_on_start:=true",
-                       "-p", f"record_path:={bag}")
-    wait_until(lambda: ros_client.pd().get("mode") == "active", "pd_node active",
-               PD_DEADLINE_S, watch=[pd])
-    wait_until(lambda: len(fake_robot.commands) > 1500, "1500 commands", PD_DEADLINE_S, watch=[pd])
+    pd = start_recording_pd_node(node_runner, tmp_path, fake_robot, ros_client, bag, 1500)
     pd.process.kill()  # no handler runs: the bag's writer process sees its input end
     pd.process.wait(timeout=10)
     sent = len(fake_robot.commands)
