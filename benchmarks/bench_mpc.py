@@ -24,9 +24,10 @@ import numpy as np
 
 from a1_robot.config_paths import data_dir
 from a1_robot.planar_model import PlanarModel
-from jump_mpc.horizon_reference import JumpReference
+from jump_mpc.horizon_reference import HorizonTable
 from jump_mpc.jumping_mpc import JumpingMpc
 from jump_mpc.mpc_settings import load_mpc_settings
+from jump_planner.gait_file import load_gait
 
 TARGET_P99_S = 2e-3
 TARGET_RATIO = 2.0
@@ -49,28 +50,27 @@ def main() -> int:
     model = PlanarModel()
     settings = load_mpc_settings()
     paths = sorted(data_dir("gaits", "jump_planner", "*.npz").glob("periodic_D*.npz"))
-    gaits = [dict(np.load(path)) for path in paths]
+    references = [load_gait(path, model).placed(0, 0.0, 0.0) for path in paths]
     total, cpu, osqp_only, iterations, prepare, failures = [], [], [], [], [], 0
     mpc = JumpingMpc(model, settings, args.rate_hz, args.horizon)
     for _ in range(args.repeats):
         mpc.reset()
-        for gait in gaits:
+        for reference in references:
             started = time.perf_counter()
-            reference = JumpReference(model, gait["t"], gait["q"], gait["dq"], gait["f"],
-                                      gait["contact"], tau_nm=gait["tau"])
+            table = HorizonTable(model, reference)
             prepare.append(time.perf_counter() - started)
             takeoff = reference.takeoff_time_s
             for t in np.arange(0.0, takeoff, 1.0 / args.rate_hz).tolist():
-                x = reference.state_at(t) + PERTURBATION * (1.0 - t / takeoff)
-                q = gait["q"][round(t * 1000)]
+                x = table.state_at(t) + PERTURBATION * (1.0 - t / takeoff)
+                q = reference.q[round(t * 1000)]
                 started_cpu = time.thread_time()
-                result = mpc.solve_srb_state(reference, t, x, q)
+                result = mpc.solve_srb_state(table, t, x, q)
                 cpu.append(time.thread_time() - started_cpu)
                 failures += not result.ok
                 total.append(result.solve_time_s)
                 osqp_only.append(result.osqp_time_s)
                 iterations.append(result.iterations)
-    print(f"{len(gaits)} periodic gaits x {args.repeats} runs x stance solves at "
+    print(f"{len(references)} periodic gaits x {args.repeats} runs x stance solves at "
           f"{args.rate_hz:g} Hz, N = {args.horizon}: {len(total)} solves, {failures} failed")
     print(f"reference preparation (once per jump): {_percentiles(prepare)}")
     print(f"whole solve (build + OSQP):            {_percentiles(total)}")

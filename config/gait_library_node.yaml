@@ -4,5 +4,5 @@ gait_library_node:
   ros__parameters:
     gait_directory: ""     # the gait library; "" = the repository's gaits/ (or share/jump_planner/gaits)
     course_file: ""        # hardware: a course YAML giving the stones' x; "" = /terrain/stones (simulation)
-    start_delay_s: 1.0     # the start segment begins this long after pd_node is active and standing (robot clock)
+    start_delay_s: 1.0     # the start reference begins this long after pd_node is active and standing (robot clock)
     lead_time_s: 0.15      # release each next reference this long before its planned touchdown (in flight)

@@ -16,7 +16,7 @@ pd_node:
     power_limit_w: 3000.0      # PowerProtect limit on sum |tauEst dq| (the SDK's formula caps at 1 kW; a jump needs ~1.8 kW)
     power_protect_ticks: 5     # net ticks over the power limit that trip it (the SDK's)
     stand_up_speed_rad_s: 0.5  # stand-up ramp speed of the joint that moves most
-    tracker_state_decimation: 5  # publish /jump/tracker_state every N-th tick (200 Hz; 3 nodes decode it) and at each segment start
+    tracker_state_decimation: 5  # publish /jump/tracker_state every N-th tick (200 Hz; 3 nodes decode it) and at each reference start
     lockstep: true             # wait for each command's LowState before the next tick (the simulator); hardware.yaml: false
     lockstep_timeout_s: 1.0    # with lockstep, the watchdog's timeout instead: simulated time waits for a late answer
     arm_on_start: false        # configure and activate at startup (a1-jump run activates through the lifecycle instead)

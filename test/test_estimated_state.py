@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from a1_robot.course import course_from_mapping
+from a1_robot.jump_reference import JumpReference
 from a1_robot.orientation import rpy_from_quaternion, yaw_from_quaternion
 from a1_robot.planar_model import PlanarModel
 from a1_robot.stance_command import stance_lowcmd
@@ -23,7 +24,7 @@ from joint_pd_bridge.estimated_state import (
 from joint_pd_bridge.estimator_settings import load_estimator_settings
 from joint_pd_bridge.jump_controller import JumpController
 from joint_pd_bridge.planar_state import StateError
-from joint_pd_bridge.segment_tracker import JumpSegment, SegmentTracker
+from joint_pd_bridge.reference_tracker import ReferenceTracker
 from joint_pd_bridge.state_estimator import StateEstimator
 
 PERIOD_S = 0.001
@@ -114,19 +115,19 @@ def test_an_estimate_too_old_raises(model):
     assert source.read(core.step(cmd)).q.shape == (7,)  # valid again with real data
 
 
-def _segment(contact: np.ndarray) -> JumpSegment:
+def _reference(contact: np.ndarray) -> JumpReference:
     n = len(contact)
     t = np.arange(n) * 0.01
-    return JumpSegment(jump_index=0, distance_m=0.6, nominal_start_s=0.0, kind="start", t=t,
-                       q=np.zeros((n, 7)), dq=np.zeros((n, 7)), tau=np.zeros((n, 4)),
-                       f=np.zeros((n, 4)), contact=contact)
+    return JumpReference(jump_index=0, distance_m=0.6, start_time_s=0.0, kind="start", t=t,
+                         q=np.zeros((n, 7)), dq=np.zeros((n, 7)), tau=np.zeros((n, 4)),
+                         f=np.zeros((n, 4)), contact=contact)
 
 
 def test_the_expected_contact_is_the_reference_phase():
-    tracker = SegmentTracker(0.05)
+    tracker = ReferenceTracker(0.05)
     assert expected_pair_contact(tracker, 0.0) == (True, True)  # waiting: standing
     contact = np.array([[True, True], [False, True], [False, False], [False, False]])
-    tracker.add(_segment(contact))
+    tracker.add(_reference(contact))
     tracker.update(0.0, np.array([True, True]), 0.0)
     assert expected_pair_contact(tracker, 0.0) == (True, True)
     assert expected_pair_contact(tracker, 0.01) == (False, True)

@@ -18,6 +18,7 @@ import pytest
 
 from a1_robot import interfaces
 from a1_robot.course import course_from_mapping
+from a1_robot.jump_reference import JumpReference
 from a1_robot.robot_config import load_robot_config
 
 pytestmark = pytest.mark.integration
@@ -97,8 +98,7 @@ class CourseClient:
         out = []
         for msg in self.references:
             dims = [interfaces.MultiArrayDim(d.label, d.size, d.stride) for d in msg.layout.dim]
-            out.append(interfaces.decode_jump_reference(dims, msg.layout.data_offset,
-                                                        np.asarray(msg.data)))
+            out.append(JumpReference.decode(dims, msg.layout.data_offset, np.asarray(msg.data)))
         return out
 
     def close(self):
@@ -120,7 +120,7 @@ def run_node(node_runner, tmp_path, ros_domain_id, course, until):
 
 
 def kinds(refs):
-    return [interfaces.JUMP_REFERENCE_KINDS[int(h["kind"])] for h, _ in refs]
+    return [reference.kind for reference in refs]
 
 
 STOP_KIND = interfaces.JUMP_REFERENCE_KINDS.index("stop")
@@ -139,14 +139,13 @@ def test_references_ignore_stone_heights(node_runner, tmp_path, ros_domain_id):
     a, _, _ = run_node(node_runner, tmp_path, ros_domain_id, flat, is_stop)
     b, _, _ = run_node(node_runner, tmp_path, ros_domain_id, rough, is_stop)
     assert kinds(a) == kinds(b) == ["start", "periodic", "periodic", "stop"]
-    for (ha, sa), (hb, sb) in zip(a, b, strict=True):
-        for key in ("jump_index", "distance_m", "kind"):
-            assert ha[key] == hb[key]
-        np.testing.assert_array_equal(sa, sb)
-    assert [h["distance_m"] for h, _ in a] == pytest.approx([0.67, 0.78, 0.71, 0.71])
-    # Consecutive segments are chained in time (start times: the test's tracker clock).
-    for (h0, s0), (h1, _) in itertools.pairwise(a):
-        assert h1["start_time_s"] == pytest.approx(h0["start_time_s"] + s0[-1, 0], abs=1e-6)
+    for ra, rb in zip(a, b, strict=True):
+        assert (ra.jump_index, ra.distance_m, ra.kind) == (rb.jump_index, rb.distance_m, rb.kind)
+        np.testing.assert_array_equal(ra.samples(), rb.samples())
+    assert [r.distance_m for r in a] == pytest.approx([0.67, 0.78, 0.71, 0.71])
+    # Consecutive references are chained in time (start times: the test's tracker clock).
+    for r0, r1 in itertools.pairwise(a):
+        assert r1.start_time_s == pytest.approx(r0.start_time_s + r0.duration_s, abs=1e-6)
 
 
 def test_an_unservable_stone_gives_no_reference_and_a_report(node_runner, tmp_path,
@@ -156,7 +155,7 @@ def test_an_unservable_stone_gives_no_reference_and_a_report(node_runner, tmp_pa
         node_runner, tmp_path, ros_domain_id, course,
         lambda c: is_stop(c) and any("cannot serve" in e for e in c.events))
     assert kinds(refs) == ["start", "stop"]
-    assert refs[1][0]["jump_index"] == 1
+    assert refs[1].jump_index == 1
     assert any("cannot serve stone 2" in e and "1.250" in e for e in events)
     assert "cannot serve stone 2" in process.output()
 
@@ -180,7 +179,7 @@ def test_hardware_mode_reads_the_stones_from_a_course_file(node_runner, tmp_path
         client.close()
         node_runner.interrupt(started)
     assert kinds(refs)[:3] == ["start", "periodic", "periodic"]
-    assert [h["distance_m"] for h, _ in refs[:3]] == pytest.approx(course.distances_m[:3])
+    assert [r.distance_m for r in refs[:3]] == pytest.approx(course.distances_m[:3])
 
 
 def test_the_hardware_graph_gives_the_node_its_course(node_runner, tmp_path, ros_domain_id):
@@ -203,7 +202,7 @@ def test_the_hardware_graph_gives_the_node_its_course(node_runner, tmp_path, ros
         client.close()
         node_runner.interrupt(started)
     assert kinds(refs) == ["start", "stop"]
-    assert [h["distance_m"] for h, _ in refs] == pytest.approx([0.6, 0.6])
+    assert [r.distance_m for r in refs] == pytest.approx([0.6, 0.6])
 
 
 @pytest.mark.parametrize(

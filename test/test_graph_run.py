@@ -100,7 +100,7 @@ def test_killing_mpc_node_leaves_pd_and_feed_forward_alone(node_runner, tmp_path
     pd = node_runner.start([venv_executable("pd_node"), "--ros-args", "-p",
                             f"robot_port:={udp_port}", "-p", "arm_on_start:=true", *sim_time],
                            tmp_path, "pd_node")
-    # the first periodic segment has started: corrections are flowing
+    # the first periodic reference has started: corrections are flowing
     node_runner.wait_for_output(pd, ["touchdown", "periodic D=0.780"], timeout_s=180.0)
     assert "MPC correction dropped" not in pd.output()
     mpc.process.send_signal(signal.SIGKILL)

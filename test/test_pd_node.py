@@ -29,6 +29,7 @@ import pytest
 
 from a1_robot import interfaces
 from a1_robot.joint_order import NUM_MOTORS
+from a1_robot.jump_reference import JumpReference
 from a1_robot.lowlevel import (
     POS_STOP_F,
     FrameError,
@@ -229,12 +230,12 @@ def test_a_nan_reference_is_refused_and_never_reaches_the_wire(
     pd = start_pd_node(node_runner, tmp_path, fake_robot.port, "-p", "arm_on_start:=true")
     wait_until(lambda: ros_client.pd().get("mode") == "active", "pd_node active",
                DEADLINE_S, watch=[pd])
-    samples = np.zeros((50, interfaces.JUMP_REFERENCE_CHANNELS.size))
-    samples[:, 0] = np.arange(50) * 0.001
-    samples[10:, 1] = math.nan
-    header = {"jump_index": 0.0, "distance_m": 0.7, "start_time_s": 1e6, "kind": 0.0}
-    ros_client.reference.publish(float64_multi_array(
-        *interfaces.encode_jump_reference(header, samples)))
+    zeros = np.zeros((50, 7))
+    reference = JumpReference(0, "start", 0.7, 1e6, np.arange(50) * 0.001, zeros, zeros,
+                              zeros[:, :4], zeros[:, :4], np.ones((50, 2), dtype=bool))
+    dims, offset, data = reference.encode()
+    data[offset:].reshape(50, -1)[10:, interfaces.JUMP_REFERENCE_CHANNELS.index("x_m")] = math.nan
+    ros_client.reference.publish(float64_multi_array(dims, offset, data))
     node_runner.wait_for_output(pd, ["reference refused"])
     wait_until(lambda: ros_client.pd().get("rejected_reference") == "1", "rejection count",
                DEADLINE_S, watch=[pd])

@@ -19,6 +19,7 @@ from mcap_ros2.decoder import DecoderFactory
 
 from a1_robot import interfaces
 from a1_robot.interfaces import ArrayLayout, MultiArrayDim
+from a1_robot.jump_reference import JumpReference
 
 
 class BagReadError(ValueError):
@@ -45,14 +46,14 @@ class BagData:
         path: the bag's directory.
         metadata: ``metadata.yaml``'s ``rosbag2_bagfile_information``.
         arrays: per array topic (:data:`ARRAY_LAYOUTS`), ``(log time s (n,), values (n, C))``.
-        references: each ``/jump/reference`` as ``(log time s, header, samples (N, 25))``.
+        references: each ``/jump/reference`` as ``(log time s, its jump reference)``.
         messages: every other topic's ``(log time s, decoded message)`` list.
     """
 
     path: Path
     metadata: dict
     arrays: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
-    references: list[tuple[float, dict, np.ndarray]] = field(default_factory=list)
+    references: list[tuple[float, JumpReference]] = field(default_factory=list)
     messages: dict[str, list[tuple[float, Any]]] = field(default_factory=dict)
 
     def array(self, topic: interfaces.Topic) -> tuple[np.ndarray, np.ndarray]:
@@ -123,9 +124,8 @@ def _add(data: BagData, rows: dict, messages: dict, name: str, time_s: float, ms
             rows[name].append((time_s, interfaces.decode_channels(
                 ARRAY_LAYOUTS[name], _dims(msg), msg.layout.data_offset, msg.data)))
         elif name == interfaces.JUMP_REFERENCE.name:
-            header, samples = interfaces.decode_jump_reference(
-                _dims(msg), msg.layout.data_offset, msg.data)
-            data.references.append((time_s, header, samples))
+            data.references.append((time_s, JumpReference.decode(
+                _dims(msg), msg.layout.data_offset, msg.data)))
         else:
             messages[name].append((time_s, msg))
     except interfaces.ArrayLayoutError as error:

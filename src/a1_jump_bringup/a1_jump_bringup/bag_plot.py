@@ -91,11 +91,9 @@ def _mu() -> float:
 
 def _reference_at(data: BagData, times: np.ndarray, tracker: np.ndarray,
                   channel: str) -> np.ndarray:
-    """The reference's ``channel`` at each tracker sample's segment and phase clock (NaN off)."""
+    """The ``channel`` of the reference each tracker sample follows, on its clock (NaN off)."""
     layout = interfaces.TRACKER_STATE_LAYOUT
-    by_key = {}
-    for _, header, samples in data.references:
-        by_key[interfaces.jump_reference_key(header)] = samples
+    by_key = {reference.key: reference.samples() for _, reference in data.references}
     column = interfaces.JUMP_REFERENCE_CHANNELS.index(channel)
     out = np.full(len(times), np.nan)
     serial = tracker[:, layout.index("serial")]
@@ -158,8 +156,8 @@ def plot_bag(bag: Path, out: Path) -> list[Path]:
             cx, cz = marker.pose.position.x, marker.pose.position.z
             ax.add_patch(plt.Rectangle((cx - marker.scale.x / 2, cz - marker.scale.z / 2),
                                        marker.scale.x, marker.scale.z, color="0.8"))
-    for index, (_, _, samples) in enumerate(data.references):
-        ax.plot(samples[:, 1], samples[:, 2], "k--", lw=1,
+    for index, (_, reference) in enumerate(data.references):
+        ax.plot(reference.q[:, 0], reference.q[:, 1], "k--", lw=1,
                 label="reference" if index == 0 else None)
     ax.plot(x, z, lw=1.2, label="loop state")
     if truth is not None:

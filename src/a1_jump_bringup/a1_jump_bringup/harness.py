@@ -42,6 +42,7 @@ from a1_jump_bringup.run_report import (
 from a1_robot import interfaces
 from a1_robot.config_paths import config_dir
 from a1_robot.course import Course
+from a1_robot.jump_reference import JumpReference
 from a1_robot.orientation import pitch_from_quaternion, yaw_from_quaternion
 from a1_robot.param_schema import load_param_file
 from a1_robot.planar_model import PlanarModel
@@ -60,13 +61,12 @@ from joint_pd_bridge.estimator_settings import (
 )
 from joint_pd_bridge.jump_controller import JumpController, TorqueCorrection
 from joint_pd_bridge.planar_state import PlanarState
-from joint_pd_bridge.segment_tracker import JumpSegment
 from joint_pd_bridge.state_estimator import StateEstimator
 from jump_mpc.jumping_mpc import JumpingMpc
 from jump_mpc.mpc_runner import MpcRunner
 from jump_mpc.mpc_settings import MpcSettings, load_mpc_settings
 from jump_planner.gait_library import GaitLibrary
-from jump_planner.jump_sequencer import JumpSequencer, PlannerEvent, encode_reference
+from jump_planner.jump_sequencer import JumpSequencer, PlannerEvent
 from jump_planner.release_policy import ReleasePolicy
 
 DEFAULT_SETTLE_S = 0.5
@@ -93,7 +93,7 @@ class HarnessSettings:
         mpc_horizon_steps: its horizon (same file).
         loop: the PD loop's settings (``config/pd_node.yaml``).
         lead_time_s: the planner's release lead (``config/gait_library_node.yaml``).
-        start_delay_s: standing time before the start segment (same file).
+        start_delay_s: standing time before the start reference (same file).
         settle_s: standing time after the run's end before the harness stops.
         max_time_s: hard stop (``None``: the nominal duration + :data:`EXTRA_TIME_S`).
         state_source: one of :data:`STATE_SOURCES`.
@@ -160,7 +160,7 @@ class StateErrorStats:
     Attributes:
         channels: names of the columns, :data:`STATE_ERROR_CHANNELS`.
         rms, max_abs: (6,) per channel.
-        touchdown_z: (n,) ``z`` error at each segment start after the first (the landing
+        touchdown_z: (n,) ``z`` error at each jump reference's start after the first (the landing
             stone's frame).
     """
 
@@ -288,7 +288,7 @@ class LockstepHarness:
         """
         settings, core, loop, judge = self.settings, self.core, self.loop, self.judge
         events: list[str] = []
-        reference: JumpSegment | None = None
+        reference: JumpReference | None = None
         correction: TorqueCorrection | None = None
         fault: str | None = None
         end_reason = "time limit"
@@ -360,18 +360,17 @@ class LockstepHarness:
             wall_time_s=time.perf_counter() - wall_start,
         )
 
-    def _release(self, tracker: interfaces.TrackerState, reference: JumpSegment | None,
-                 log: Callable[[str], None]) -> JumpSegment | None:
+    def _release(self, tracker: interfaces.TrackerState, reference: JumpReference | None,
+                 log: Callable[[str], None]) -> JumpReference | None:
         """The planner's releases at ``tracker``, through the ``/jump/reference`` encoding."""
         for item in self.policy.step(tracker):
             if isinstance(item, PlannerEvent):
                 log(f"planner: {item.message}")
                 continue
-            header, samples = interfaces.decode_jump_reference(*encode_reference(item))
-            reference = JumpSegment.from_samples(header, samples)  # as pd_node decodes it
+            reference = JumpReference.decode(*item.encode())  # as the nodes decode it
             if self.runner is not None:
-                self.runner.add_reference(header, samples)
-            self.judge.add_reference((item.jump_index, item.kind), samples)
+                self.runner.add_reference(reference)
+            self.judge.add_reference(reference)
             log(f"planner: released {item.kind} D={item.distance_m:.3f} m from stone "
                 f"{item.jump_index}")
         return reference

@@ -83,7 +83,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--jumps", type=positive_int, default=None,
                         help="keep only the course's first N jumps")
     parser.add_argument("--events", action="store_true",
-                        help="also print the run's events (segments, touchdowns, fallbacks)")
+                        help="also print the run's events (references, touchdowns, fallbacks)")
 
 
 def course_variant(course: Course, seed: int | None, jumps: int | None) -> Course:

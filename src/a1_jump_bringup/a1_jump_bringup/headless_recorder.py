@@ -4,7 +4,7 @@
 (:meth:`a1_jump_bringup.harness.LockstepHarness.run`). Each tick it records what pd_node's loop
 records (:class:`a1_robot.recording.LoopRecorder`: LowCmd, LowState, undecimated tracker state,
 timing, ``/tf``) and what the graph's nodes would have published at their rates: the tracker
-state every ``tracker_state_decimation`` ticks and at each segment start, ``/a1/odom``,
+state every ``tracker_state_decimation`` ticks and at each jump reference's start, ``/a1/odom``,
 ``/a1/contacts``, ``/joint_states`` one per tick in turn every ``publish_decimation`` ticks
 (``config/pd_node.yaml``), each reference and correction as it is released, the ground truth at
 ``odom_rate_hz`` and ``/clock`` every 10 ms (``config/sim_node.yaml``), the stones once.
@@ -29,6 +29,7 @@ import numpy as np
 from a1_robot import interfaces
 from a1_robot.config_paths import config_dir
 from a1_robot.joint_order import NUM_MOTORS, SDK_JOINT_NAMES
+from a1_robot.jump_reference import JumpReference
 from a1_robot.lowlevel import LowState
 from a1_robot.orientation import rotation_from_quaternion
 from a1_robot.param_schema import load_param_file
@@ -43,7 +44,6 @@ from a1_robot.recording import (
 )
 from joint_pd_bridge.control_loop import LoopOutput
 from joint_pd_bridge.jump_controller import TorqueCorrection
-from joint_pd_bridge.segment_tracker import JumpSegment
 
 CLOCK_PERIOD_S = 0.01
 """``/clock`` in a headless bag: every 10 ms of simulated time (sim_node: of wall time)."""
@@ -114,16 +114,6 @@ def stone_markers(boxes: tuple, time_s: float) -> Any:
     return types["visualization_msgs/msg/MarkerArray"](markers=markers)
 
 
-def reference_array(segment: JumpSegment) -> tuple[list, int, np.ndarray]:
-    """Return ``segment`` as ``/jump/reference`` parts (inverse of ``JumpSegment.from_samples``)."""
-    header = {"jump_index": float(segment.jump_index), "distance_m": segment.distance_m,
-              "start_time_s": segment.nominal_start_s,
-              "kind": float(interfaces.JUMP_REFERENCE_KINDS.index(segment.kind))}
-    samples = np.column_stack((segment.t, segment.q, segment.dq, segment.tau, segment.f,
-                               segment.contact.astype(np.float64)))
-    return interfaces.encode_jump_reference(header, samples)
-
-
 def multi_array(dims: list[interfaces.MultiArrayDim], offset: int, data: np.ndarray) -> Any:
     """Return a std_msgs/Float64MultiArray (rosbags) from ``interfaces`` encoder parts."""
     types = typestore().types
@@ -151,14 +141,14 @@ class HeadlessRecorder:
         self._mpc = ChannelSerializer(interfaces.MPC_TORQUE_LAYOUT)
         self._tick = 0
         self._last_serial = -1
-        self._reference: JumpSegment | None = None
+        self._reference: JumpReference | None = None
         self._correction: TorqueCorrection | None = None
         self._next_clock_s = 0.0
         self._next_odom_s = 0.0
         self._previous_wall: float | None = None
 
     def __call__(self, harness: Any, now_s: float, low_state: LowState | None,
-                 output: LoopOutput, reference: JumpSegment | None,
+                 output: LoopOutput, reference: JumpReference | None,
                  correction: TorqueCorrection | None) -> None:
         """Record the tick at ``now_s`` (simulated) that produced ``output``."""
         bag, ns, tick = self.bag, stamp_ns(now_s), self._tick
@@ -185,7 +175,7 @@ class HeadlessRecorder:
         if reference is not None and reference is not self._reference:
             self._reference = reference
             bag.put_message(interfaces.JUMP_REFERENCE.name, ns,
-                            multi_array(*reference_array(reference)))
+                            multi_array(*reference.encode()))
         if correction is not None and correction is not self._correction:
             self._correction = correction
             values = interfaces.MpcTorque(correction.stamp_s, correction.serial,

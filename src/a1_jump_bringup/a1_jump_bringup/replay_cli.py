@@ -138,8 +138,8 @@ def replay_mpc(bag: Path, mpc_config: Path | None = None) -> MpcReplayReport:
     model = PlanarModel()
     runner = MpcRunner(JumpingMpc(model, settings.mpc, rate_hz=settings.rate_hz,
                                   horizon_steps=settings.horizon_steps), model)
-    for _, header, samples in data.references:
-        runner.add_reference(header, samples)
+    for _, reference in data.references:
+        runner.add_reference(reference)
     stamps = trackers[:, 0]
     deviations, matched = [], 0
     for row in recorded:

@@ -6,9 +6,9 @@ Graph mode (the default) is the product: ``sim_node``, ``pd_node``, ``mpc_node``
 (on a free loopback port). This command configures and activates ``pd_node`` through its
 lifecycle services, follows the run on ``/evaluation/summary`` (sim_node's judge) and
 ``/jump/tracker_state``, prints each jump's row as it lands, and ends the run when the robot has
-stood ``SETTLE_S`` of robot time after the last segment, has fallen, or the wall-clock timeout
-passed. It then deactivates ``pd_node``, stops every process (SIGINT, then harder) and checks
-each exit status. The nodes' output goes to ``<log dir>/graph.log``.
+stood ``SETTLE_S`` of robot time after the last jump reference, has fallen, or the wall-clock
+timeout passed. It then deactivates ``pd_node``, stops every process (SIGINT, then harder) and
+checks each exit status. The nodes' output goes to ``<log dir>/graph.log``.
 
 ``--headless`` runs the same cores in one process (:mod:`a1_jump_bringup.harness`).
 
@@ -48,7 +48,7 @@ from a1_robot.course import Course, CourseError, load_course, resolve_course_pat
 
 STATE_CHOICES = ("estimator", "ground-truth")
 SETTLE_S = 0.5
-"""Robot time the robot must stand after the run's last segment before the run ends."""
+"""Robot time the robot must stand after the run's last jump reference before the run ends."""
 STARTUP_TIMEOUT_S = 90.0
 """Wall time the graph gets to come up (Python start-up, DDS discovery, a loaded machine)."""
 MIN_REAL_TIME_FACTOR = 0.25

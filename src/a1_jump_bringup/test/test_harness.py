@@ -180,18 +180,18 @@ def test_the_take_off_pitch_error_is_judged_from_the_truth(library):
     spy = _StateSourceSpy(harness, pitch_offset_rad=0.05)
     harness.loop.state_source = spy
     result = harness.run()
-    active = harness.controller.tracker.active  # still the start segment (touchdown ~0.8 s)
-    segment = active.segment
+    active = harness.controller.tracker.active  # still the start reference (touchdown ~0.8 s)
+    reference = active.reference
     now, truth_pitch = next((t, p) for t, p in spy.reads
-                            if t - active.start_s >= segment.takeoff_time_s)
-    reference_pitch = segment.q[segment.sample_index(now - active.start_s), 2]
+                            if t - active.start_s >= reference.takeoff_time_s)
+    reference_pitch = reference.q[reference.sample_index(now - active.start_s), 2]
     assert result.jumps[0].takeoff_pitch_error_rad == pytest.approx(
         truth_pitch - reference_pitch, abs=1e-9)
 
 
 def test_mpc_solves_do_not_burst_after_ticks_without_a_state(library):
-    # no state over 70 ms of the start segment's stance: two solves are missed, and the next
-    # ones keep to the segment's 1 / rate_hz grid, one per grid interval
+    # no state over 70 ms of the start reference's stance: two solves are missed, and the next
+    # ones keep to the reference's 1 / rate_hz grid, one per grid interval
     harness = _one_jump_harness(library, use_mpc=True, max_time_s=0.45)
     harness.loop.state_source = _StateSourceSpy(harness, no_state_window_s=(0.15, 0.22))
     solve_times = []
@@ -204,7 +204,7 @@ def test_mpc_solves_do_not_burst_after_ticks_without_a_state(library):
     harness.runner.mpc.solve = timed_solve
     result = harness.run()
     assert result.state_fallback_ticks == 70
-    start = solve_times[0]  # a solve at the segment's start
+    start = solve_times[0]  # a solve at the reference's start
     intervals = [math.floor((t - start) * harness.settings.mpc_rate_hz + 1e-6)
                  for t in solve_times]
     assert intervals == sorted(set(intervals)), solve_times

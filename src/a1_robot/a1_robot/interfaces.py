@@ -106,7 +106,7 @@ class ArrayLayout:
         """The ``dim[0].label`` of a one-sample message of this layout (built once)."""
         label = _LABELS.get(self.channels)
         if label is None:
-            label = _LABELS[self.channels] = f"{_CHANNEL_PREFIX}{','.join(self.channels)}"
+            label = _LABELS[self.channels] = f"{CHANNEL_LABEL_PREFIX}{','.join(self.channels)}"
         return label
 
     def index(self, channel: str) -> int:
@@ -147,8 +147,8 @@ A1_ODOM = Topic(
 )
 JUMP_REFERENCE = Topic(
     "/jump/reference", "std_msgs/msg/Float64MultiArray", QosKind.LATCHED,
-    "The reference of the next jump segment (start, periodic cycle or stop), eq. (3); layout: "
-    "JUMP_REFERENCE_HEADER and JUMP_REFERENCE_CHANNELS, see encode_jump_reference().",
+    "The next jump reference (start, periodic cycle or stop), eq. (3); layout: "
+    "JUMP_REFERENCE_HEADER and JUMP_REFERENCE_CHANNELS, see a1_robot.jump_reference.",
 )
 JUMP_PLANNER_EVENTS = Topic(
     "/jump/planner_events", "std_msgs/msg/String", QosKind.RELIABLE,
@@ -156,17 +156,18 @@ JUMP_PLANNER_EVENTS = Topic(
 )
 
 JUMP_REFERENCE_KINDS: tuple[str, ...] = ("start", "periodic", "stop")
-"""Segment kinds, and the kinds of gait files (jump_planner has no other list); the header's
+"""Jump reference kinds, and the kinds of gait files (jump_planner has no other list); the header's
 ``kind`` is the index into this tuple, so its order is part of the wire format."""
 JUMP_REFERENCE_HEADER = ArrayLayout(("jump_index", "distance_m", "start_time_s", "kind"))
 """Scalars before the samples (``layout.data_offset`` of them).
 
-``jump_index``: the stone the segment starts on (0 = the first stone; a periodic segment ``i``
-starts at the touchdown on stone ``i`` and ends at the touchdown on stone ``i + 1``; a stop ``i``
-ends standing on stone ``i``). ``distance_m``: the D used (the segment's jump, for a stop the
-jump that landed). ``start_time_s``: ROS time (s) at which the segment's ``t_s = 0`` is planned
-(the nominal touchdown, or the take-off push for a start). ``kind``: index into
-:data:`JUMP_REFERENCE_KINDS`.
+``jump_index``: the stone the jump reference starts on (0 = the first stone; a periodic one
+``i`` starts at the touchdown on stone ``i`` and ends at the touchdown on stone ``i + 1``; a stop
+``i`` ends standing on stone ``i``). ``distance_m``: the D used (its jump's, for a stop the jump
+that landed). ``start_time_s``: ROS time (s) at which its ``t_s = 0`` is planned (the nominal
+touchdown, or the take-off push for a start). ``kind``: index into :data:`JUMP_REFERENCE_KINDS`.
+The content as one type, its encoding and its checks: :class:`a1_robot.jump_reference.
+JumpReference`.
 """
 JUMP_REFERENCE_CHANNELS = ArrayLayout(
     (
@@ -185,8 +186,11 @@ JUMP_REFERENCE_CHANNELS = ArrayLayout(
 unknown to the controllers); ``tau`` per motor; ``f`` per leg pair; contacts 0.0 / 1.0."""
 
 JUMP_REFERENCE_SAMPLE_LABEL = "sample"
-_HEADER_PREFIX = "header:"
-_CHANNEL_PREFIX = "channel:"
+"""``/jump/reference``'s ``dim[0].label`` begins with it (then ``|`` and the header's label)."""
+HEADER_LABEL_PREFIX = "header:"
+"""A label naming header scalars: this, then the names, comma-separated."""
+CHANNEL_LABEL_PREFIX = "channel:"
+"""A label naming channels (:attr:`ArrayLayout.label`): this, then the names, comma-separated."""
 _LABELS: dict[tuple[str, ...], str] = {}
 """:attr:`ArrayLayout.label` by channels: encoding and decoding run per message, at 1 kHz in
 the lockstep harness, and the join of a layout's names costs more than the rest."""
@@ -196,10 +200,6 @@ class ArrayLayoutError(ValueError):
     """A multi-channel array message does not have the layout of this module."""
 
 
-class JumpReferenceLayoutError(ArrayLayoutError):
-    """A ``/jump/reference`` message does not have the layout of this module."""
-
-
 @dataclass(frozen=True)
 class MultiArrayDim:
     """One ``std_msgs/MultiArrayDimension`` as plain data (label, size, stride)."""
@@ -207,82 +207,6 @@ class MultiArrayDim:
     label: str
     size: int
     stride: int
-
-
-def encode_jump_reference(
-    header: dict[str, float], samples: np.ndarray
-) -> tuple[list[MultiArrayDim], int, np.ndarray]:
-    """Return ``(dims, data_offset, data)`` of a ``/jump/reference`` Float64MultiArray.
-
-    ``data = [header values..., samples row-major]``, ``data_offset = len(header)``; ``dims[0]``
-    (label ``"sample|header:<names>"``) spans the samples, ``dims[1]`` (label
-    ``"channel:<names>"``) the channels, so the message names every number it carries.
-
-    Raises:
-        JumpReferenceLayoutError: header keys or sample columns not the layout's.
-    """
-    if set(header) != set(JUMP_REFERENCE_HEADER.channels):
-        raise JumpReferenceLayoutError(
-            f"header keys {sorted(header)} != {list(JUMP_REFERENCE_HEADER.channels)}"
-        )
-    samples = np.asarray(samples, dtype=np.float64)
-    channels = JUMP_REFERENCE_CHANNELS.size
-    if samples.ndim != 2 or samples.shape[1] != channels or samples.shape[0] < 1:
-        raise JumpReferenceLayoutError(f"samples must be (N >= 1, {channels}), got {samples.shape}")
-    head = np.array([float(header[name]) for name in JUMP_REFERENCE_HEADER.channels])
-    dims = [
-        MultiArrayDim(
-            f"{JUMP_REFERENCE_SAMPLE_LABEL}|{_HEADER_PREFIX}{','.join(JUMP_REFERENCE_HEADER.channels)}",
-            samples.shape[0],
-            samples.size,
-        ),
-        MultiArrayDim(f"{_CHANNEL_PREFIX}{','.join(JUMP_REFERENCE_CHANNELS.channels)}", channels,
-                      channels),
-    ]
-    return dims, len(head), np.concatenate((head, samples.ravel()))
-
-
-def jump_reference_key(header: dict[str, float]) -> tuple[int, str]:
-    """Return ``(jump_index, kind)`` of a ``/jump/reference`` header: which segment it is.
-
-    Raises:
-        JumpReferenceLayoutError: a kind that is not an index into
-            :data:`JUMP_REFERENCE_KINDS`, or a jump index that is not a whole number.
-    """
-    kind, index = header["kind"], header["jump_index"]
-    if not (math.isfinite(kind) and math.isfinite(index)) or kind != int(kind) or not (
-            0 <= int(kind) < len(JUMP_REFERENCE_KINDS)) or index != int(index):
-        raise JumpReferenceLayoutError(f"header jump_index {index} / kind {kind} is not a segment")
-    return int(index), JUMP_REFERENCE_KINDS[int(kind)]
-
-
-def decode_jump_reference(
-    dims: list[MultiArrayDim], data_offset: int, data: np.ndarray
-) -> tuple[dict[str, float], np.ndarray]:
-    """Inverse of :func:`encode_jump_reference`: ``(header, samples (N, C))``.
-
-    Raises:
-        JumpReferenceLayoutError: labels, sizes, offset or data length not this layout's, or a
-            non-finite number (no consumer may ever follow one).
-    """
-    data = np.asarray(data, dtype=np.float64)
-    if len(dims) != 2:
-        raise JumpReferenceLayoutError(f"expected 2 dimensions, got {len(dims)}")
-    header_names = dims[0].label.partition("|")[2].removeprefix(_HEADER_PREFIX).split(",")
-    channel_names = dims[1].label.removeprefix(_CHANNEL_PREFIX).split(",")
-    if tuple(header_names) != JUMP_REFERENCE_HEADER.channels:
-        raise JumpReferenceLayoutError(f"header labels {header_names} are not this layout's")
-    if tuple(channel_names) != JUMP_REFERENCE_CHANNELS.channels:
-        raise JumpReferenceLayoutError(f"channel labels {channel_names} are not this layout's")
-    num, channels = dims[0].size, dims[1].size
-    if data_offset != JUMP_REFERENCE_HEADER.size or len(data) != data_offset + num * channels:
-        raise JumpReferenceLayoutError(
-            f"data length {len(data)} / offset {data_offset} do not match {num} x {channels}"
-        )
-    if not np.isfinite(data).all():
-        raise JumpReferenceLayoutError("a reference must be finite: it holds NaN or inf")
-    header = dict(zip(JUMP_REFERENCE_HEADER.channels, data[:data_offset].tolist(), strict=True))
-    return header, data[data_offset:].reshape(num, channels).copy()
 
 
 CLOCK = Topic(
@@ -305,13 +229,13 @@ A1_ESTOP = Topic(
 )
 JUMP_TRACKER_STATE = Topic(
     "/jump/tracker_state", "std_msgs/msg/Float64MultiArray", QosKind.SENSOR,
-    "pd_node's loop: its mode, the segment it follows (serial, phase clock, support height), "
-    "measured contacts and the state estimate; the MPC's input and the planner's release "
-    "clock; layout TRACKER_STATE_LAYOUT.",
+    "pd_node's loop: its mode, the jump reference it follows (serial, phase clock, support "
+    "height), measured contacts and the state estimate; the MPC's input and the planner's "
+    "release clock; layout TRACKER_STATE_LAYOUT.",
 )
 JUMP_MPC_TORQUE = Topic(
     "/jump/mpc_torque", "std_msgs/msg/Float64MultiArray", QosKind.SENSOR,
-    "The MPC's torque correction (eq. 7), stamped on the robot clock with the segment serial "
+    "The MPC's torque correction (eq. 7), stamped on the robot clock with the reference serial "
     "it was solved for; layout MPC_TORQUE_LAYOUT.",
 )
 MOCAP_POSE = Topic(
@@ -394,7 +318,7 @@ LOOP_MODES: tuple[str, ...] = ("inactive", "standing_up", "active", "estopped", 
 following the references, ``estopped`` damping latched by ``/a1/estop``, ``tripped`` damping
 latched by a safety check (watchdog, position or power protection)."""
 TRACKER_PHASES: tuple[str, ...] = ("waiting", "jumping", "standing")
-"""The segment tracker's phases (``phase`` is the index)."""
+"""The reference tracker's phases (``phase`` is the index)."""
 
 TRACKER_STATE_LAYOUT = ArrayLayout((
     "stamp_s", "loop_mode", "state_valid", "phase", "segments_received", "pending_segments",
@@ -406,18 +330,22 @@ TRACKER_STATE_LAYOUT = ArrayLayout((
 
 - ``stamp_s``: robot time (the LowState tick's clock); ``loop_mode``: index into
   :data:`LOOP_MODES`; ``state_valid``: 1 if the state below is a trusted estimate;
-- ``phase``: index into :data:`TRACKER_PHASES`; ``segments_received``: references the loop has
-  taken (a planner knows whether its last release arrived); ``pending_segments``: taken, not
+- ``phase``: index into :data:`TRACKER_PHASES`; ``segments_received``: jump references the loop
+  has taken (a planner knows whether its last release arrived); ``pending_segments``: taken, not
   started;
-- the active segment (``serial`` -1 and the rest 0 when none): ``serial`` (0 for the run's first),
+- the active jump reference (``serial`` -1 and the rest 0 when none): ``serial`` (0 for the run's
+  first),
   ``jump_index``, ``kind`` (index into :data:`JUMP_REFERENCE_KINDS`), ``nominal_start_s``
   (the planner's), ``time_in_segment_s`` (its phase clock: 0 at the measured start),
   ``takeoff_time_s`` (-1: no flight), ``support_z_m`` (measured height of the surface it
   started on: the reference's z = 0);
-- ``mpc_active``: 1 while the segment is in a contact phase (the MPC has forces to correct);
+- ``mpc_active``: 1 while the reference is in a contact phase (the MPC has forces to correct);
 - ``contact_front``, ``contact_rear``: measured, at least one foot of the pair down;
 - ``q`` (7, world frame: ``z`` over the first stone's top) and ``v`` (7), planar coordinates
-  (:data:`JUMP_REFERENCE_CHANNELS`' names)."""
+  (:data:`JUMP_REFERENCE_CHANNELS`' names).
+
+"segment" in ``segments_received``, ``pending_segments`` and ``time_in_segment_s`` is a jump
+reference: the names are the recorded bags' channels, kept so that every bag replays."""
 
 _SDK_MOTORS = tuple(f"{leg}_{joint}" for leg in _SDK_LEGS for joint in ("hip", "thigh", "calf"))
 
@@ -453,7 +381,8 @@ MPC_TORQUE_LAYOUT = ArrayLayout(
      "dtau_rear_calf_nm")
 )
 """``/jump/mpc_torque``: the robot time of the tracker state it was solved from, the serial of
-that segment, and ``delta_tau`` per motor of each pair (eq. 7; both motors of a pair get it)."""
+that jump reference, and ``delta_tau`` per motor of each pair (eq. 7; both motors of a pair
+get it)."""
 
 
 def encode_channels(layout: ArrayLayout, values: np.ndarray) -> tuple[list[MultiArrayDim], int,
@@ -493,7 +422,8 @@ class TrackerState:
 
     Attributes:
         q, v: (7,) planar state, world frame (``z`` over the first stone's top).
-        Scalars: as the layout's channels; ``serial`` -1 means no active segment.
+        Scalars: as the layout's channels (their names, "segment" meaning a jump reference);
+            ``serial`` -1 means no active reference.
     """
 
     stamp_s: float

@@ -1,7 +1,7 @@
 """The flat labelled arrays of ``/a1/contacts``, ``/jump/tracker_state`` and ``/jump/mpc_torque``:
 channel counts, the encode/decode round trip and its refusals, TrackerState and MpcTorque
 to_array/from_array round trips and refusals, and the mode and phase lists shared with the PD
-side's loop and segment tracker."""
+side's loop and reference tracker."""
 
 import dataclasses
 
@@ -74,8 +74,8 @@ def test_loop_modes_are_the_control_loops():
     assert LOOP_MODES == ("inactive", "standing_up", "active", "estopped", "tripped")
 
 
-def test_tracker_phases_are_the_segment_trackers_in_order():
-    from joint_pd_bridge.segment_tracker import TrackerPhase
+def test_tracker_phases_are_the_reference_trackers_in_order():
+    from joint_pd_bridge.reference_tracker import TrackerPhase
 
     assert TRACKER_PHASES == tuple(phase.value for phase in TrackerPhase)
 
@@ -152,7 +152,7 @@ def test_every_mode_and_phase_round_trips(mode, phase):
     assert_same_tracker(TrackerState.from_array(state.to_array()), state)
 
 
-def test_no_active_segment_and_no_takeoff_round_trip():
+def test_no_active_reference_and_no_takeoff_round_trip():
     state = tracker(serial=-1, jump_index=-1, kind="start", takeoff_time_s=None,
                     state_valid=False, mpc_active=False, phase="waiting")
     values = state.to_array()

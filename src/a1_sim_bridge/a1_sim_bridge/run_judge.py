@@ -1,13 +1,14 @@
 """Judging a run from MuJoCo's ground truth: landings, body contacts, torque, falls (no rclpy).
 
 :class:`RunJudge` watches one :class:`~a1_sim_bridge.sim_core.SimCore` after every step and the
-PD loop's :class:`a1_robot.interfaces.TrackerState` (which segment it follows, on its clock). The
+PD loop's :class:`a1_robot.interfaces.TrackerState` (which jump reference it follows, on its
+clock). The
 lockstep harness feeds it directly; in the node graph sim_node feeds it from
 ``/jump/tracker_state`` and ``/jump/reference`` and publishes what it finds. Either way the run
 is judged by one rule (docs/architecture.md):
 
-- a **jump** is a segment with a flight; its record starts when the loop starts that segment and
-  targets the next stone;
+- a **jump** is a jump reference with a flight; its record starts when the loop starts that
+  reference and targets the next stone;
 - its **flight** starts when all four feet are off for :data:`FLIGHT_CONFIRM_S`, no earlier than
   :data:`EARLY_TAKEOFF_S` before the reference's take-off (all feet off before that is a bounce);
 - each foot's **landing** is its first touchdown after the flight, on the target stone or not;
@@ -27,8 +28,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from a1_robot.course import Stone
-from a1_robot.interfaces import JUMP_REFERENCE_CHANNELS, TrackerState
+from a1_robot.interfaces import TrackerState
 from a1_robot.joint_order import LEGS_SDK, NUM_MOTORS
+from a1_robot.jump_reference import JumpReference
 from a1_robot.orientation import pitch_from_quaternion
 from a1_sim_bridge.contact_queries import feet_on_stone, foot_positions_m, terrain_touches
 from a1_sim_bridge.mujoco_model import SimModel
@@ -54,7 +56,6 @@ in the foot's own footprint. Such contacts are reported apart (``calf_tip_contac
 not a body contact; anywhere else a calf, thigh, hip or the trunk touching terrain is."""
 FRONT_LEGS = [i for i, leg in enumerate(LEGS_SDK) if leg[0] == "F"]
 REAR_LEGS = [i for i, leg in enumerate(LEGS_SDK) if leg[0] == "R"]
-_PITCH = JUMP_REFERENCE_CHANNELS.index("pitch_rad")
 
 
 @dataclass(eq=False)
@@ -144,7 +145,7 @@ class JumpRecord:
 
 @dataclass(frozen=True)
 class _Followed:
-    """The segment the loop follows, as the judge knows it from the tracker state."""
+    """The jump reference the loop follows, as the judge knows it from the tracker state."""
 
     serial: int
     jump_index: int
@@ -175,7 +176,7 @@ class RunJudge:
         self.run_ended_s: float | None = None
         self._pitch_errors_sq = 0.0
         self._pitch_samples = 0
-        self._references: dict[tuple[int, str], np.ndarray] = {}
+        self._references: dict[tuple[int, str], JumpReference] = {}
         self._pitch_references: dict[tuple[int, str], tuple[float, list[float]]] = {}
         self._followed: _Followed | None = None
         self._current: JumpRecord | None = None
@@ -187,13 +188,13 @@ class RunJudge:
                               for g in sim.foot_geom_ids_sdk_legs}
 
     # ---- what the controller does
-    def add_reference(self, key: tuple[int, str], samples: np.ndarray) -> None:
-        """Keep a reference's samples (pitch is judged against it), keyed ``(jump_index, kind)``."""
-        self._references[key] = np.asarray(samples, dtype=np.float64)
-        self._pitch_references.pop(key, None)
+    def add_reference(self, reference: JumpReference) -> None:
+        """Keep a jump reference (pitch is judged against it), by its key."""
+        self._references[reference.key] = reference
+        self._pitch_references.pop(reference.key, None)
 
     def observe(self, tracker: TrackerState) -> None:
-        """Take the loop's tracker state (segment starts open jump records; the run's end)."""
+        """Take the loop's tracker state (reference starts open jump records; the run's end)."""
         if tracker.phase == "standing" and self.run_ended_s is None:
             self.run_ended_s = tracker.stamp_s
         if tracker.serial < 0:
@@ -269,7 +270,7 @@ class RunJudge:
         """Motor-ticks on which the motor law asked more than the limit, over all motor-ticks."""
         return self.saturated_motor_ticks / self.motor_ticks if self.motor_ticks else 0.0
 
-    def _segment_time_s(self) -> float | None:
+    def _reference_time_s(self) -> float | None:
         followed = self._followed
         return None if followed is None else self.core.sim_time_s - followed.start_s
 
@@ -277,10 +278,10 @@ class RunJudge:
         """Return a reference's ``(sample step, pitch per sample)``, read once per reference."""
         cached = self._pitch_references.get(key)
         if cached is None:
-            samples = self._references.get(key)
-            if samples is None:
+            reference = self._references.get(key)
+            if reference is None:
                 return None
-            cached = (float(samples[1, 0] - samples[0, 0]), samples[:, _PITCH].tolist())
+            cached = (reference.sample_step_s, reference.q[:, 2].tolist())
             self._pitch_references[key] = cached
         return cached
 
@@ -305,7 +306,7 @@ class RunJudge:
 
     def _past_takeoff_window(self) -> bool:
         """Whether an all-feet-off now is the jump's flight, not a bounce at its landing."""
-        followed, t = self._followed, self._segment_time_s()
+        followed, t = self._followed, self._reference_time_s()
         if followed is None or followed.takeoff_time_s is None or t is None:
             return False
         return t >= followed.takeoff_time_s - EARLY_TAKEOFF_S

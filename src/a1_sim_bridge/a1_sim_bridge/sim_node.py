@@ -24,7 +24,7 @@ lockstep never waits on DDS. ROS is only for evaluation and monitoring:
   ``use_sim_time``. Every stamp this node writes is simulated time.
 - ``/evaluation/summary`` (std_msgs/String, latched, JSON): the run as
   :class:`~a1_sim_bridge.run_judge.RunJudge` judges it from MuJoCo's truth after every step,
-  fed by ``/jump/tracker_state`` and ``/jump/reference`` (which segment the loop follows, the
+  fed by ``/jump/tracker_state`` and ``/jump/reference`` (which jump reference the loop follows, the
   reference pitch): jumps, landings, body contacts, torque, drift, falls; republished when it
   changes. ``a1-jump run`` reads it; evaluation only, controllers never do.
 - ``/mocap/pose`` (geometry_msgs/PoseStamped): a simulated motion-capture system
@@ -80,6 +80,7 @@ from a1_robot.interfaces import (
     TERRAIN_TRUE_COURSE,
     WORLD_FRAME,
 )
+from a1_robot.jump_reference import JumpReference, JumpReferenceError
 from a1_robot.param_schema import ParamValue, ipv4_address_problem
 from a1_robot.robot_description import VARIANTS
 from a1_robot.ros.arrays import channels_of, multi_array_parts
@@ -503,13 +504,12 @@ class SimNode(Node):
 
     def _on_reference(self, msg: Float64MultiArray) -> None:
         try:
-            header, samples = interfaces.decode_jump_reference(*multi_array_parts(msg))
-            key = interfaces.jump_reference_key(header)
-        except (interfaces.ArrayLayoutError, KeyError):
+            reference = JumpReference.decode(*multi_array_parts(msg))
+        except (JumpReferenceError, KeyError):
             return  # the MPC and pd_node refuse it too, and log why
         if self._server is not None:
             with self._server.lock:
-                self._judge.add_reference(key, samples)
+                self._judge.add_reference(reference)
 
     def _publish_evaluation(self) -> None:
         """Publish the judge's view of the run when it changed (latched)."""

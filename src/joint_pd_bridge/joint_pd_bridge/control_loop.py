@@ -20,8 +20,8 @@ lockstep harness runs the same object after every MuJoCo step. One tick:
    - ``standing_up``: joint targets ramp (cosine) from the pose measured at activation to the
      stance of ``config/robot.yaml`` at ``stand_up_speed_rad_s`` on the joint that moves most,
      the gravity feed-forward ramping in with them; then ``active``, once the state is trusted;
-   - ``active``: the newest reference segment is queued if it is new (a segment planned before
-     this activation is refused: each activation starts a new run, with a new segment
+   - ``active``: the newest jump reference is queued if it is new (one planned before this
+     activation is refused: each activation starts a new run, with a new reference
      tracker), the jump controller observes the state (touchdowns) and commands with the
      newest MPC correction; a state it cannot trust means the controller's fallback (stance
      PD) for that tick.
@@ -46,6 +46,7 @@ import numpy as np
 
 from a1_robot.interfaces import LOOP_MODES, TrackerState
 from a1_robot.joint_order import LEGS_SDK, NUM_MOTORS
+from a1_robot.jump_reference import JumpReference
 from a1_robot.lowlevel import LowCmd, LowState
 from a1_robot.robot_config import RobotConfig
 from a1_robot.static_stance import static_stance
@@ -58,6 +59,7 @@ from joint_pd_bridge.planar_state import (
     PlanarStateSource,
     StateError,
 )
+from joint_pd_bridge.reference_tracker import ReferenceTracker, TrackerPhase
 from joint_pd_bridge.safety import (
     PositionProtect,
     PowerProtect,
@@ -65,7 +67,6 @@ from joint_pd_bridge.safety import (
     low_state_is_finite,
     lowcmd_is_finite,
 )
-from joint_pd_bridge.segment_tracker import JumpSegment, SegmentTracker, TrackerPhase
 
 TICK_WRAP_US = 2**32
 """The LowState tick is a u32 of microseconds: it wraps every 71.6 minutes."""
@@ -231,7 +232,7 @@ class ControlLoop:
     """The PD side's loop for one robot and one run (module docstring). Not thread-safe.
 
     Args:
-        controller: the jump controller (its tracker follows the run's segments).
+        controller: the jump controller (its tracker follows the run's jump references).
         state_source: reads the planar state from each LowState.
         robot: the robot config (stance, standing gains).
         settings: safety and stand-up settings.
@@ -270,8 +271,8 @@ class ControlLoop:
         self._stand_up_start_s = 0.0
         self._stand_up_duration_s = 0.0
         self._state_trusted = False
-        self._last_reference: JumpSegment | None = None
-        self.segments_received = 0
+        self._last_reference: JumpReference | None = None
+        self.references_received = 0
         """References queued on the controller's tracker since the activation (this run)."""
 
     # ---- transitions (the lifecycle's, and the estop)
@@ -328,7 +329,7 @@ class ControlLoop:
         self,
         low_state: LowState | None,
         wall_s: float,
-        reference: JumpSegment | None = None,
+        reference: JumpReference | None = None,
         correction: TorqueCorrection | None = None,
     ) -> LoopOutput:
         """Run one tick (module docstring); never raises for bad input, never returns NaN.
@@ -336,7 +337,7 @@ class ControlLoop:
         Args:
             low_state: the newest LowState since the last tick (``None``: none arrived).
             wall_s: the caller's monotonic clock, for the watchdog (the harness: robot time).
-            reference: the newest reference segment received (queued once, when new).
+            reference: the newest jump reference received (queued once, when new).
             correction: the newest MPC correction received.
         """
         messages: list[str] = []
@@ -414,9 +415,9 @@ class ControlLoop:
         self._stand_up_duration_s = float(
             np.max(np.abs(self._stance_q - start)) / self.settings.stand_up_speed_rad_s)
         self._activated_at_s = self._now_s
-        # A new activation is a new run: nothing of a segment followed before it goes on.
-        self.controller.tracker = SegmentTracker(self.controller.tracker.min_airborne_s)
-        self.segments_received = 0
+        # A new activation is a new run: nothing of a reference followed before it goes on.
+        self.controller.tracker = ReferenceTracker(self.controller.tracker.min_airborne_s)
+        self.references_received = 0
         self._position_protect.reset()
         self._power_protect.reset()
         self.mode = STANDING_UP
@@ -478,21 +479,21 @@ class ControlLoop:
         self,
         now_s: float,
         state: PlanarState | None,
-        reference: JumpSegment | None,
+        reference: JumpReference | None,
         correction: TorqueCorrection | None,
         messages: list[str],
     ) -> ControlOutput:
         controller = self.controller
         if reference is not None and reference is not self._last_reference:
             self._last_reference = reference
-            if reference.nominal_start_s < self._activated_at_s:
+            if reference.start_time_s < self._activated_at_s:
                 self.events.occur("old_reference", f"reference {reference.kind} from stone "
                                  f"{reference.jump_index} refused: planned for "
-                                 f"{reference.nominal_start_s:.3f} s, before this activation",
+                                 f"{reference.start_time_s:.3f} s, before this activation",
                                  messages)
             else:
-                controller.add_segment(reference)
-                self.segments_received += 1
+                controller.add_reference(reference)
+                self.references_received += 1
         if state is None:
             self.events.hold("state_fallback", "stance PD until the state is trusted again",
                              messages)
@@ -501,13 +502,13 @@ class ControlLoop:
         try:
             for event in controller.observe(now_s, state):
                 messages.append(event.message)
-        except ValueError as error:  # SegmentError: a clock or support height it refuses
-            self.events.hold("tracker", f"segment tracker refused the tick: {error}", messages)
+        except ValueError as error:  # ReferenceTrackerError: a clock or support height it refuses
+            self.events.hold("tracker", f"reference tracker refused the tick: {error}", messages)
             return controller.fallback(f"tracker: {error}")
         self.events.clear("tracker", None, messages)
         active = controller.tracker.active
         if correction is not None and active is not None and correction.serial < active.serial:
-            correction = None  # solved for the previous segment: none yet for this one
+            correction = None  # solved for the previous reference: none yet for this one
         output = controller.command(now_s, state, correction)
         if output.fault is not None:
             self.events.hold("control_fault", f"controller fallback: {output.fault}", messages)
@@ -536,14 +537,14 @@ class ControlLoop:
                           and self.controller.mpc_input(now_s, state) is not None)
         return TrackerState(
             stamp_s=now_s, loop_mode=self.mode, state_valid=valid,
-            phase=tracker.phase.value, segments_received=self.segments_received,
+            phase=tracker.phase.value, segments_received=self.references_received,
             pending_segments=tracker.pending,
             serial=active.serial if jumping else -1,
-            jump_index=active.segment.jump_index if jumping else -1,
-            kind=active.segment.kind if jumping else "start",
-            nominal_start_s=active.segment.nominal_start_s if jumping else 0.0,
+            jump_index=active.reference.jump_index if jumping else -1,
+            kind=active.reference.kind if jumping else "start",
+            nominal_start_s=active.reference.start_time_s if jumping else 0.0,
             time_in_segment_s=now_s - active.start_s if jumping else 0.0,
-            takeoff_time_s=active.segment.takeoff_time_s if jumping else None,
+            takeoff_time_s=active.reference.takeoff_time_s if jumping else None,
             support_z_m=active.support_z_m if jumping else 0.0,
             mpc_active=mpc_active, contact_front=bool(contact[0]),
             contact_rear=bool(contact[1]), q=q, v=v,

@@ -10,7 +10,7 @@ the PD node does, so the lockstep harness can close its loop on what the robot w
   top, ``x`` along the initial heading) is the course's, which the controller and the harness
   use.
 - **Expected contact**: an optional callable gives the estimator the controller's stance
-  expectation each tick (:func:`expected_pair_contact`: the active reference segment's contact
+  expectation each tick (:func:`expected_pair_contact`: the active jump reference's contact
   flags), so a contact the reference does not expect moves the estimate less.
 - **Lateral state**: the planar estimator measures no lateral position: without an external
   pose ``y`` and ``v_y`` are 0 and the lateral laws become a drift-free **heading hold** on the
@@ -36,7 +36,7 @@ from a1_robot.lowlevel import LowState
 from a1_robot.orientation import roll_from_quaternion, rotate_to_world, yaw_from_quaternion
 from joint_pd_bridge.lateral_filter import LateralFilter, world_lateral_acceleration
 from joint_pd_bridge.planar_state import LateralState, PlanarState, StateError
-from joint_pd_bridge.segment_tracker import SegmentTracker, TrackerPhase
+from joint_pd_bridge.reference_tracker import ReferenceTracker, TrackerPhase
 from joint_pd_bridge.state_estimator import StateEstimate, StateEstimator
 
 POSES_KEPT = 16
@@ -68,17 +68,17 @@ def lateral_from_estimate(estimate: StateEstimate, y_m: float = 0.0,
     )
 
 
-def expected_pair_contact(tracker: SegmentTracker, now_s: float) -> tuple[bool, bool]:
+def expected_pair_contact(tracker: ReferenceTracker, now_s: float) -> tuple[bool, bool]:
     """Return the reference's ``(front, rear)`` contact at ``now_s`` (both when standing).
 
-    Before the first segment and after the run the robot stands; while jumping, the active
-    segment's contact flags at its sample for ``now_s`` (a flight expects none).
+    Before the first reference and after the run the robot stands; while jumping, the active
+    reference's contact flags at its sample for ``now_s`` (a flight expects none).
     """
     active = tracker.active
     if tracker.phase is not TrackerPhase.JUMPING or active is None:
         return (True, True)
-    segment = active.segment
-    front, rear = segment.contact[segment.sample_index(now_s - active.start_s)].tolist()
+    reference = active.reference
+    front, rear = reference.contact[reference.sample_index(now_s - active.start_s)].tolist()
     return (front, rear)
 
 

@@ -1,11 +1,11 @@
-"""The 1 kHz jumping controller: reference segment + measured state + MPC correction -> LowCmd.
+"""The 1 kHz jumping controller: jump reference + measured state + MPC correction -> LowCmd.
 
 Pure (no rclpy): the PD node and the lockstep harness call the same object every 1 ms.
 
 Per tick, :meth:`JumpController.observe` first advances the :class:`~joint_pd_bridge.
-segment_tracker.SegmentTracker` (touchdown restarts, the support height of the reference's
-frame), then :meth:`JumpController.command` builds the command from the active segment's sample
-at the tick's time on the segment's clock:
+reference_tracker.ReferenceTracker` (touchdown restarts, the support height of the reference's
+frame), then :meth:`JumpController.command` builds the command from the active reference's
+sample at the tick's time on the reference's clock:
 
 - a leg pair the reference has in contact, and that has landed: ``tau = tau_d + delta_tau``
   feed-forward, the joint PD toward ``q_d, dq_d`` closed by the motor with the contact gains
@@ -17,11 +17,11 @@ at the tick's time on the segment's clock:
   pairs also get the lateral stabilizer's left/right thigh differential, and the hips the
   out-of-plane laws of :mod:`joint_pd_bridge.lateral_control` (stance: lateral force and yaw
   moment; swing: foot placement back on the stone's line); without one the hips are held at 0;
-- waiting for the first segment or after the run: the stance PD of
+- waiting for the first reference or after the run: the stance PD of
   :func:`a1_robot.stance_command.stance_lowcmd`.
 
 MPC correction: a :class:`TorqueCorrection` is used only if it was solved for the active
-segment (its serial), is no older than ``correction_timeout_s`` and is finite; otherwise it is
+reference (its serial), is no older than ``correction_timeout_s`` and is finite; otherwise it is
 dropped (PD + feed-forward alone) and the output says why.
 
 Never NaN: every command goes through :func:`joint_pd_bridge.control_laws.lowcmd_from_pairs`,
@@ -38,6 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from a1_robot.joint_order import LEG_PAIR
+from a1_robot.jump_reference import JumpReference
 from a1_robot.lowlevel import LowCmd
 from a1_robot.planar_model import PlanarModel, PlanarModelError
 from a1_robot.robot_config import RobotConfig
@@ -61,10 +62,9 @@ from joint_pd_bridge.lateral_control import (
     out_of_plane_command,
 )
 from joint_pd_bridge.planar_state import PlanarState, all_finite
-from joint_pd_bridge.segment_tracker import (
-    ActiveSegment,
-    JumpSegment,
-    SegmentTracker,
+from joint_pd_bridge.reference_tracker import (
+    ActiveReference,
+    ReferenceTracker,
     TrackerEvent,
     TrackerPhase,
 )
@@ -72,7 +72,7 @@ from joint_pd_bridge.segment_tracker import (
 
 @dataclass(frozen=True)
 class TorqueCorrection:
-    """The MPC's ``delta_tau`` (4,) per motor, solved at ``stamp_s`` for segment ``serial``."""
+    """The MPC's ``delta_tau`` (4,) per motor, solved at ``stamp_s`` for reference ``serial``."""
 
     delta_tau_nm: np.ndarray
     stamp_s: float
@@ -81,17 +81,18 @@ class TorqueCorrection:
 
 @dataclass(frozen=True)
 class MpcInput:
-    """What the MPC solves from: the active segment, the time on its clock, the state in its frame.
+    """What the MPC solves from: the active reference, the time on its clock, its frame's state.
 
     Attributes:
-        active: the segment (build its :class:`jump_mpc.horizon_reference.JumpReference` once).
-        time_in_segment_s: now on the segment's clock.
+        active: the jump reference (build its :class:`jump_mpc.horizon_reference.HorizonTable`
+            once).
+        time_in_reference_s: now on the reference's clock.
         q: (7,) measured coordinates in the reference's frame (``z - support_z_m``).
         v: (7,) their rates.
     """
 
-    active: ActiveSegment
-    time_in_segment_s: float
+    active: ActiveReference
+    time_in_reference_s: float
     q: np.ndarray
     v: np.ndarray
 
@@ -144,7 +145,7 @@ class JumpController:
         """The URDF's motor torque limit (33.5 N m): the feed-forward is clipped to it."""
         self.config = config
         self.correction_timeout_s = float(correction_timeout_s)
-        self.tracker = SegmentTracker(config.touchdown_min_airborne_s)
+        self.tracker = ReferenceTracker(config.touchdown_min_airborne_s)
         self._stance = stance_lowcmd(robot)
         self._foot_radius_m = foot_collision_radius_m()
         thighs = thigh_joint_positions_in_trunk_m()
@@ -180,15 +181,15 @@ class JumpController:
             self._gains_of[contact_legs] = gains
         return gains
 
-    # ---- segments and phase
-    def add_segment(self, segment: JumpSegment) -> None:
-        """Queue the next reference segment."""
-        self.tracker.add(segment)
+    # ---- references and phase
+    def add_reference(self, reference: JumpReference) -> None:
+        """Queue the next jump reference."""
+        self.tracker.add(reference)
 
     def support_height_m(self, state: PlanarState) -> float:
-        """Return the measured height of the support under the feet, for a segment starting now.
+        """Return the measured height of the support under the feet, for a reference starting now.
 
-        Waiting (the run's first segment): the mean of both pairs' feet, the robot standing.
+        Waiting (the run's first reference): the mean of both pairs' feet, the robot standing.
         Later (a touchdown): the front pair's feet, the ones that just landed.
         """
         (_, front_z), (_, rear_z) = self.model.foot_positions(state.q).tolist()
@@ -198,19 +199,19 @@ class JumpController:
         return front_z
 
     def observe(self, now_s: float, state: PlanarState) -> list[TrackerEvent]:
-        """Advance the segment tracker to ``now_s`` (touchdown detection); returns its events."""
+        """Advance the reference tracker to ``now_s`` (touchdown detection); returns its events."""
         return self.tracker.update(now_s, state.pair_contact_any, self.support_height_m(state))
 
     def mpc_input(self, now_s: float, state: PlanarState) -> MpcInput | None:
-        """Return what the MPC should solve now, or ``None`` (no segment, or past its contacts)."""
+        """Return what the MPC should solve now, or ``None`` (no reference or past its contacts)."""
         active = self.tracker.active
         if self.tracker.phase is not TrackerPhase.JUMPING or active is None:
             return None
         t = now_s - active.start_s
-        segment = active.segment
-        if segment.takeoff_time_s is not None and t >= segment.takeoff_time_s:
+        reference = active.reference
+        if reference.takeoff_time_s is not None and t >= reference.takeoff_time_s:
             return None  # in flight the correction acts on no leg
-        if t > segment.duration_s:
+        if t > reference.duration_s:
             return None
         return MpcInput(active, t, self._in_reference_frame(state.q, active), state.v.copy())
 
@@ -266,7 +267,7 @@ class JumpController:
         return (radius - foot_offset_m(joints[0], joints[1])[1],
                 radius - foot_offset_m(joints[2], joints[3])[1])
 
-    def _in_reference_frame(self, q: np.ndarray, active: ActiveSegment) -> np.ndarray:
+    def _in_reference_frame(self, q: np.ndarray, active: ActiveReference) -> np.ndarray:
         shifted = q.copy()
         shifted[1] -= active.support_z_m
         return shifted
@@ -288,7 +289,7 @@ class JumpController:
         if correction is None:
             return None, None
         if correction.serial != serial:
-            return None, f"solved for segment {correction.serial}, active is {serial}"
+            return None, f"solved for reference {correction.serial}, active is {serial}"
         age = now_s - correction.stamp_s
         if not math.isfinite(age):  # a NaN stamp would pass both comparisons below
             return None, f"stamp {correction.stamp_s} is not finite"
@@ -318,18 +319,18 @@ class JumpController:
         self,
         now_s: float,
         state: PlanarState,
-        active: ActiveSegment,
+        active: ActiveReference,
         delta: np.ndarray | None,
         dropped: str | None,
     ) -> ControlOutput:
         config = self.config
-        segment = active.segment
-        i = segment.sample_index(now_s - active.start_s)
-        reference_contact = segment.contact[i].tolist()
+        reference = active.reference
+        i = reference.sample_index(now_s - active.start_s)
+        reference_contact = reference.contact[i].tolist()
         landed = self.tracker.landed.tolist()
         contact_pattern = (reference_contact[0] and landed[0], reference_contact[1] and landed[1])
         contact_legs = np.array(contact_pattern)
-        q_d, dq_d, tau_d = segment.q[i], segment.dq[i], segment.tau[i]
+        q_d, dq_d, tau_d = reference.q[i], reference.dq[i], reference.tau[i]
         q = self._in_reference_frame(state.q, active)
         feedforward = contact_feedforward(tau_d, delta, config.max_delta_tau_nm).tolist()
         # per motor (4,), plain floats: the per-pair choices below are two-way selections
@@ -339,7 +340,7 @@ class JumpController:
             if config.swing_world_frame_s > 0.0:
                 target, target_velocity = self._swing_targets(
                     q, state.v, q_d, dq_d, target, target_velocity,
-                    segment.time_to_touchdown_s[i].tolist(), config.swing_world_frame_s)
+                    reference.time_to_touchdown_s[i].tolist(), config.swing_world_frame_s)
             swing = cartesian_pd_torques(
                 self.model, q, state.v, target, target_velocity, config.swing_kp_n_per_m,
                 config.swing_kd_n_s_per_m,
@@ -347,8 +348,8 @@ class JumpController:
             if config.swing_reference_feedforward:
                 # tau_d is a swing torque only where the reference itself swings; where it has
                 # the leg down (a late landing) tau_d is a stance torque, not for a leg in the air
-                reference = tau_d.tolist()
-                swing = [torque + (0.0 if reference_contact[j // PAIR_JOINTS] else reference[j])
+                reference_tau = tau_d.tolist()
+                swing = [torque + (0.0 if reference_contact[j // PAIR_JOINTS] else reference_tau[j])
                          for j, torque in enumerate(swing)]
             tau = [feedforward[j] if contact_pattern[j // PAIR_JOINTS] else swing[j]
                    for j in range(len(swing))]

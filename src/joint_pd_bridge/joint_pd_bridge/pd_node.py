@@ -25,10 +25,10 @@ tick takes whatever arrived, and a tick without a new LowState holds the previou
 Subscription callbacks (the executor thread) only decode and hand over the newest reference and
 correction (one reference each: an attribute swap under the GIL) and queue transitions. The
 loop thread publishes the tracker state (every ``tracker_state_decimation`` ticks and at each
-segment start) and the state topics (every ``publish_decimation`` ticks, one topic per tick in
-turn), after the command is sent, so publishing never delays a command. Timing (period; compute:
-LowState received to command sent) goes to ``/diagnostics`` once a second, with every safety
-event's count.
+jump reference's start) and the state topics (every ``publish_decimation`` ticks, one topic per
+tick in turn), after the command is sent, so publishing never delays a command. Timing (period;
+compute: LowState received to command sent) goes to ``/diagnostics`` once a second, with every
+safety event's count.
 
 Clock: with ``use_sim_time`` (the simulator's graph) robot time is the LowState tick itself,
 which is simulated time; on hardware the tick is offset to the ROS clock at the first LowState.
@@ -73,6 +73,7 @@ from a1_robot import interfaces
 from a1_robot.bag_process import BagProcess
 from a1_robot.config_paths import config_dir
 from a1_robot.joint_order import NUM_MOTORS, SDK_JOINT_NAMES
+from a1_robot.jump_reference import JumpReference
 from a1_robot.lowlevel import CommandValueError, LowState
 from a1_robot.orientation import rotation_from_quaternion
 from a1_robot.param_schema import ipv4_address_problem
@@ -93,7 +94,6 @@ from joint_pd_bridge.estimator_settings import EstimatorSettingsError, load_esti
 from joint_pd_bridge.jump_controller import JumpController, TorqueCorrection
 from joint_pd_bridge.loop_timing import LoopTiming
 from joint_pd_bridge.odometry_state import OdometryStateSource
-from joint_pd_bridge.segment_tracker import JumpSegment
 from joint_pd_bridge.state_estimator import StateEstimator
 from joint_pd_bridge.udp_client import A1UdpClient
 
@@ -157,7 +157,7 @@ PARAM_SPECS: dict[str, ParamSpec] = {
         min_value=3, max_value=1000,
     ),
     "tracker_state_decimation": ParamSpec(
-        "publish /jump/tracker_state every N-th loop tick (and at each segment start)",
+        "publish /jump/tracker_state every N-th loop tick (and at each jump reference's start)",
         read_only=True, min_value=1, max_value=1000,
     ),
     "state_timeout_s": ParamSpec(
@@ -278,7 +278,7 @@ class PdNode(LifecycleNode):
         self._transitions: queue.SimpleQueue[str] = queue.SimpleQueue()
         self._loop_failure: str | None = None
         """Why the loop thread died (it sent damping last), or ``None``."""
-        self._reference: JumpSegment | None = None
+        self._reference: JumpReference | None = None
         self._correction: TorqueCorrection | None = None
         self._odometry_source: OdometryStateSource | None = None
         self._timing = LoopTiming()
@@ -432,9 +432,8 @@ class PdNode(LifecycleNode):
     # ---- inputs (executor thread): decode, hand over
     def _on_reference(self, msg: Float64MultiArray) -> None:
         try:
-            header, samples = interfaces.decode_jump_reference(*multi_array_parts(msg))
-            self._reference = JumpSegment.from_samples(header, samples)
-        except (ValueError, KeyError) as error:  # layout, segment, header errors
+            self._reference = JumpReference.decode(*multi_array_parts(msg))
+        except (ValueError, KeyError) as error:  # JumpReferenceError: layout, header, samples
             self._rejected["reference"] += 1
             self.get_logger().error(f"reference refused (never commanded): {error}")
 
@@ -627,7 +626,7 @@ class PdNode(LifecycleNode):
         level, message = "ok", "unconfigured"
         if loop is not None:
             values.update(mode=loop.mode, robot_time_s=f"{loop.now_s:.3f}",
-                          segments_received=loop.segments_received)
+                          segments_received=loop.references_received)
             # copies: the loop thread may add a key meanwhile
             values.update({f"ticks_{k}": v for k, v in loop.events.ticks.copy().items()})
             values.update({f"events_{k}": v for k, v in loop.events.streaks.copy().items()})

@@ -3,7 +3,7 @@
 Covered: damping while inactive; the stand-up ramp from the measured pose and the switch to
 active; the latched estop; the watchdog (hold inside the timeout, trip past it, latched until
 deactivated); position protection (armed once inside) and power protection (net ticks); old and
-new reference segments; the finite-command guarantee; events reported once per streak and
+new jump references; the finite-command guarantee; events reported once per streak and
 counted per tick; the tracker state of a tick; the u32 tick clock across its wrap.
 """
 
@@ -15,6 +15,7 @@ import pytest
 
 from a1_robot.interfaces import LOOP_MODES
 from a1_robot.joint_order import NUM_MOTORS, SDK_JOINT_NAMES
+from a1_robot.jump_reference import JumpReference
 from a1_robot.lowlevel import POS_STOP_F, LowCmd, LowState
 from a1_robot.planar_model import PlanarModel
 from a1_robot.robot_config import load_robot_config
@@ -35,10 +36,9 @@ from joint_pd_bridge.control_loop import (
 from joint_pd_bridge.controller_config import load_controller_config
 from joint_pd_bridge.jump_controller import ControlOutput, JumpController
 from joint_pd_bridge.planar_state import PlanarState, StateError
+from joint_pd_bridge.reference_tracker import TrackerPhase
 from joint_pd_bridge.safety import joint_limits_sdk
-from joint_pd_bridge.segment_tracker import JumpSegment, TrackerPhase
 from jump_planner.gait_library import GaitLibrary
-from jump_planner.jump_sequencer import ReferenceSegment, reference_header, reference_samples
 
 GAITS = Path(__file__).resolve().parents[3] / "gaits"
 KD = 2.0
@@ -108,9 +108,9 @@ def low_state(t_s: float, q=None, dq=None, tau_est=None) -> LowState:
     return state
 
 
-def segment(gait, nominal_start_s: float) -> JumpSegment:
-    placed = ReferenceSegment(0, "start", 0.7, nominal_start_s, gait)
-    return JumpSegment.from_samples(reference_header(placed), reference_samples(placed))
+def reference(gait, nominal_start_s: float) -> JumpReference:
+    """The gait placed on stone 0, as pd_node receives it."""
+    return JumpReference.decode(*gait.placed(0, nominal_start_s, 0.0).encode())
 
 
 def assert_damping(cmd: LowCmd) -> None:
@@ -188,7 +188,7 @@ def test_activation_ramps_from_the_measured_pose_to_the_stance(make_loop):
     np.testing.assert_allclose(out.cmd.tau[:NUM_MOTORS], stance_tau)
     out = loop.tick(low_state(3.002), 3.002)
     assert out.mode == ACTIVE and out.control is not None
-    assert out.control.phase is TrackerPhase.WAITING  # no segment yet: the stance PD
+    assert out.control.phase is TrackerPhase.WAITING  # no reference yet: the stance PD
 
 
 def test_the_stand_up_ends_only_once_the_state_is_trusted(make_loop, standing):
@@ -391,32 +391,32 @@ def test_a_reference_planned_before_activation_is_refused_and_a_later_one_queued
     make_loop, start_gait
 ):
     loop, _ = activated(make_loop, t_s=1.0)
-    old = segment(start_gait, nominal_start_s=0.5)
+    old = reference(start_gait, nominal_start_s=0.5)
     out = loop.tick(low_state(1.001), 1.001, reference=old)
     assert len(out.messages) == 1
     assert "refused" in out.messages[0] and "before this activation" in out.messages[0]
-    assert loop.segments_received == 0 and loop.controller.tracker.pending == 0
+    assert loop.references_received == 0 and loop.controller.tracker.pending == 0
     out = loop.tick(low_state(1.002), 1.002, reference=old)  # the same one again
     assert out.messages == [] and loop.events.ticks["old_reference"] == 1
-    new = segment(start_gait, nominal_start_s=1.5)
+    new = reference(start_gait, nominal_start_s=1.5)
     for t_s in (1.003, 1.004, 1.005):
         out = loop.tick(low_state(t_s), t_s, reference=new)
-    assert loop.segments_received == 1 and loop.controller.tracker.pending == 1
+    assert loop.references_received == 1 and loop.controller.tracker.pending == 1
     assert out.tracker.segments_received == 1 and out.tracker.pending_segments == 1
     assert out.tracker.phase == "waiting" and out.tracker.serial == -1
 
 
 def test_a_reference_is_not_taken_before_the_loop_is_active(make_loop, start_gait):
     loop, _ = make_loop()
-    loop.tick(low_state(1.0), 1.0, reference=segment(start_gait, 2.0))
-    assert loop.segments_received == 0
+    loop.tick(low_state(1.0), 1.0, reference=reference(start_gait, 2.0))
+    assert loop.references_received == 0
 
 
-def test_a_queued_start_segment_starts_at_its_nominal_time_and_shows_in_the_tracker_state(
+def test_a_queued_start_reference_starts_at_its_nominal_time_and_shows_in_the_tracker_state(
     make_loop, start_gait
 ):
     loop, _ = activated(make_loop, t_s=1.0)
-    start = segment(start_gait, nominal_start_s=1.01)
+    start = reference(start_gait, nominal_start_s=1.01)
     out = loop.tick(low_state(1.005), 1.005, reference=start)
     assert out.tracker.serial == -1 and out.tracker.kind == "start"
     out = loop.tick(low_state(1.010), 1.010, reference=start)
@@ -517,9 +517,9 @@ def test_a_second_watchdog_trip_after_a_reset_is_reported_again(make_loop):
 
 def test_a_second_refused_reference_is_reported_again(make_loop, start_gait):
     loop, _ = activated(make_loop, t_s=1.0)
-    loop.tick(low_state(1.001), 1.001, reference=segment(start_gait, 0.5))
+    loop.tick(low_state(1.001), 1.001, reference=reference(start_gait, 0.5))
     loop.tick(low_state(1.002), 1.002)
-    out = loop.tick(low_state(1.003), 1.003, reference=segment(start_gait, 0.6))
+    out = loop.tick(low_state(1.003), 1.003, reference=reference(start_gait, 0.6))
     assert any("refused" in m for m in out.messages)
 
 

@@ -7,13 +7,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from a1_robot.jump_reference import JumpReference
 from a1_robot.planar_model import PlanarModel
 from a1_robot.robot_config import load_robot_config
 from a1_robot.stance_command import stance_lowcmd
 from joint_pd_bridge.controller_config import load_controller_config
 from joint_pd_bridge.jump_controller import JumpController, TorqueCorrection
 from joint_pd_bridge.planar_state import LateralState, PlanarState, StateError
-from joint_pd_bridge.segment_tracker import JumpSegment, TrackerPhase
+from joint_pd_bridge.reference_tracker import TrackerPhase
 
 GAITS = Path(__file__).resolve().parents[3] / "gaits"
 TIMEOUT_S = 0.1
@@ -26,34 +27,33 @@ def model():
 
 
 @pytest.fixture(scope="module")
-def start_segment():
+def start_reference():
     gait = np.load(GAITS / "start_D0.70.npz")  # the documented format, read with numpy alone
-    return JumpSegment(0, "start", 0.7, 0.0, gait["t"], gait["q"], gait["dq"], gait["tau"],
-                       gait["f"], gait["contact"])
+    return JumpReference(0, "start", 0.7, 0.0, gait["t"], gait["q"], gait["dq"], gait["tau"],
+                         gait["f"], gait["contact"])
 
 
-def controller_at(model, segment, config=None) -> JumpController:
+def controller_at(model, reference, config=None) -> JumpController:
     controller = JumpController(model, load_robot_config(),
                                 config or load_controller_config(), TIMEOUT_S)
-    controller.add_segment(segment)
+    controller.add_reference(reference)
     return controller
 
 
-def state_on_reference(segment, i, contact=ALL_DOWN, lateral=None) -> PlanarState:
-    return PlanarState(q=segment.q[i].copy(), v=segment.dq[i].copy(), foot_contact=contact,
+def state_on_reference(reference, i, contact=ALL_DOWN, lateral=None) -> PlanarState:
+    return PlanarState(q=reference.q[i].copy(), v=reference.dq[i].copy(), foot_contact=contact,
                        lateral=lateral)
 
 
-def started(model, segment):
-    controller = controller_at(model, segment)
-    events = controller.observe(0.0, state_on_reference(segment, 0))
+def started(model, reference):
+    controller = controller_at(model, reference)
+    events = controller.observe(0.0, state_on_reference(reference, 0))
     assert events[0].started is not None
     return controller
 
 
-def test_waiting_for_the_first_segment_is_the_stance_command(model, start_segment):
-    late = JumpSegment(0, "start", 0.7, 1.0, start_segment.t, start_segment.q, start_segment.dq,
-                       start_segment.tau, start_segment.f, start_segment.contact)
+def test_waiting_for_the_first_reference_is_the_stance_command(model, start_reference):
+    late = dataclasses.replace(start_reference, start_time_s=1.0)
     controller = controller_at(model, late)
     state = state_on_reference(late, 0)
     assert controller.observe(0.5, state) == []
@@ -64,32 +64,32 @@ def test_waiting_for_the_first_segment_is_the_stance_command(model, start_segmen
         np.testing.assert_array_equal(getattr(out.cmd, name), getattr(stance, name))
 
 
-def test_contact_legs_get_the_reference_and_the_motor_pd(model, start_segment):
-    controller = started(model, start_segment)
+def test_contact_legs_get_the_reference_and_the_motor_pd(model, start_reference):
+    controller = started(model, start_reference)
     config = controller.config
     i = 100
-    state = state_on_reference(start_segment, i)
+    state = state_on_reference(start_reference, i)
     out = controller.command(i * 0.001, state)
     np.testing.assert_array_equal(out.contact_legs, [True, True])
     cmd = out.cmd
-    assert cmd.q[1] == start_segment.q[i, 3] and cmd.q[8] == start_segment.q[i, 6]
-    assert cmd.dq[4] == start_segment.dq[i, 3]
-    assert cmd.tau[1] == pytest.approx(start_segment.tau[i, 0])
-    assert cmd.tau[11] == pytest.approx(start_segment.tau[i, 3])
+    assert cmd.q[1] == start_reference.q[i, 3] and cmd.q[8] == start_reference.q[i, 6]
+    assert cmd.dq[4] == start_reference.dq[i, 3]
+    assert cmd.tau[1] == pytest.approx(start_reference.tau[i, 0])
+    assert cmd.tau[11] == pytest.approx(start_reference.tau[i, 3])
     assert cmd.kp[2] == config.contact_kp_nm_per_rad[1]
     assert cmd.kd[7] == config.contact_kd_nm_s_per_rad[0]
     np.testing.assert_array_equal(cmd.q[[0, 3, 6, 9]], 0.0)
 
 
-def test_swing_legs_get_the_cartesian_law(model, start_segment):
-    controller = started(model, start_segment)
+def test_swing_legs_get_the_cartesian_law(model, start_reference):
+    controller = started(model, start_reference)
     i = 350  # rear-leg contact: the front pair swings
-    on_reference = state_on_reference(start_segment, i)
+    on_reference = state_on_reference(start_reference, i)
     out = controller.command(i * 0.001, on_reference)
     np.testing.assert_array_equal(out.contact_legs, [False, True])
     config = controller.config
     assert out.cmd.kp[1] == config.swing_joint_kp_nm_per_rad[0]
-    feedforward = start_segment.tau[i, 0] if config.swing_reference_feedforward else 0.0
+    feedforward = start_reference.tau[i, 0] if config.swing_reference_feedforward else 0.0
     assert out.cmd.tau[1] == pytest.approx(feedforward, abs=1e-6)  # on target: no PD force
     q = on_reference.q.copy()
     q[3] += 0.1  # front thigh off its reference: the foot is off its target
@@ -99,29 +99,29 @@ def test_swing_legs_get_the_cartesian_law(model, start_segment):
 
 
 def test_a_leg_down_in_the_reference_but_not_landed_swings_without_stance_torque(
-    model, start_segment
+    model, start_reference
 ):
     # The rear is measured in the air while the reference has it down (a late landing): it
     # gets the swing law, and the reference's tau_d there is a stance torque, not a swing one.
     front_down = np.array([True, True, False, False])
     config = dataclasses.replace(load_controller_config(), swing_reference_feedforward=True)
-    controller = controller_at(model, start_segment, config)
-    controller.observe(0.0, state_on_reference(start_segment, 0, front_down))
+    controller = controller_at(model, start_reference, config)
+    controller.observe(0.0, state_on_reference(start_reference, 0, front_down))
     i = 100
-    state = state_on_reference(start_segment, i, front_down)
+    state = state_on_reference(start_reference, i, front_down)
     controller.observe(i * 0.001, state)
     out = controller.command(i * 0.001, state)
     np.testing.assert_array_equal(out.contact_legs, [True, False])
-    assert start_segment.contact[i, 1] and abs(start_segment.tau[i, 3]) > 1.0  # rear calf
+    assert start_reference.contact[i, 1] and abs(start_reference.tau[i, 3]) > 1.0  # rear calf
     # on its reference foot target: the Cartesian PD is 0, so nothing else may be sent
     np.testing.assert_allclose(out.cmd.tau[[7, 8, 10, 11]], 0.0, atol=1e-6)
     assert out.cmd.kp[7] == controller.config.swing_joint_kp_nm_per_rad[0]
 
 
-def test_a_fresh_correction_is_added_to_contact_legs_only(model, start_segment):
-    controller = started(model, start_segment)
+def test_a_fresh_correction_is_added_to_contact_legs_only(model, start_reference):
+    controller = started(model, start_reference)
     i = 350
-    state = state_on_reference(start_segment, i)
+    state = state_on_reference(start_reference, i)
     base = controller.command(i * 0.001, state)
     delta = np.array([1.0, 2.0, 3.0, -4.0])
     out = controller.command(i * 0.001, state, TorqueCorrection(delta, i * 0.001 - 0.02, 0))
@@ -134,15 +134,15 @@ def test_a_fresh_correction_is_added_to_contact_legs_only(model, start_segment):
     ("stamp_offset_s", "serial", "delta", "why"),
     [
         (-(TIMEOUT_S + 0.01), 0, [1.0, 1.0, 1.0, 1.0], "stale"),
-        (-0.01, 5, [1.0, 1.0, 1.0, 1.0], "segment 5"),
+        (-0.01, 5, [1.0, 1.0, 1.0, 1.0], "reference 5"),
         (-0.01, 0, [1.0, np.nan, 1.0, 1.0], "finite"),
         (np.nan, 0, [1.0, 1.0, 1.0, 1.0], "stamp"),  # NaN compares false with any timeout
     ],
 )
-def test_a_bad_correction_is_dropped(model, start_segment, stamp_offset_s, serial, delta, why):
-    controller = started(model, start_segment)
+def test_a_bad_correction_is_dropped(model, start_reference, stamp_offset_s, serial, delta, why):
+    controller = started(model, start_reference)
     now = 0.1
-    state = state_on_reference(start_segment, 100)
+    state = state_on_reference(start_reference, 100)
     base = controller.command(now, state)
     out = controller.command(now, state, TorqueCorrection(np.array(delta), now + stamp_offset_s,
                                                           serial))
@@ -151,26 +151,26 @@ def test_a_bad_correction_is_dropped(model, start_segment, stamp_offset_s, seria
     assert np.all(np.isfinite(out.cmd.tau))
 
 
-def test_the_mpc_gets_the_state_in_the_reference_frame(model, start_segment):
-    controller = controller_at(model, start_segment)
-    q = start_segment.q[0].copy()
+def test_the_mpc_gets_the_state_in_the_reference_frame(model, start_reference):
+    controller = controller_at(model, start_reference)
+    q = start_reference.q[0].copy()
     q[1] += 0.05  # standing on a surface 5 cm up (a box, an unknown stone height)
     state = PlanarState(q, np.zeros(7), ALL_DOWN)
     controller.observe(0.0, state)
     assert controller.tracker.active.support_z_m == pytest.approx(0.05, abs=1e-6)
     request = controller.mpc_input(0.1, state)
-    assert request.time_in_segment_s == pytest.approx(0.1)
-    assert request.q[1] == pytest.approx(start_segment.q[0, 1], abs=1e-6)
-    assert controller.mpc_input(start_segment.takeoff_time_s + 0.01, state) is None  # flight
+    assert request.time_in_reference_s == pytest.approx(0.1)
+    assert request.q[1] == pytest.approx(start_reference.q[0, 1], abs=1e-6)
+    assert controller.mpc_input(start_reference.takeoff_time_s + 0.01, state) is None  # flight
 
 
-def test_the_out_of_plane_laws_only_act_with_a_lateral_state(model, start_segment):
-    controller = started(model, start_segment)
-    plain = controller.command(0.1, state_on_reference(start_segment, 100))
+def test_the_out_of_plane_laws_only_act_with_a_lateral_state(model, start_reference):
+    controller = started(model, start_reference)
+    plain = controller.command(0.1, state_on_reference(start_reference, 100))
     np.testing.assert_array_equal(plain.cmd.q[0:12:3], 0.0)  # hips held at 0
     np.testing.assert_array_equal(plain.cmd.tau[0:12:3], 0.0)
     turned = controller.command(0.1, state_on_reference(
-        start_segment, 100, lateral=LateralState(0.0, 0.1, 0.0, 0.0, 0.0, 0.0)))
+        start_reference, 100, lateral=LateralState(0.0, 0.1, 0.0, 0.0, 0.0, 0.0)))
     difference = turned.cmd.tau - plain.cmd.tau
     # FR -, FL +: turn right (less a hair: the roll law cancels the yaw forces' own roll)
     assert difference[1] < -0.5 and difference[4] == pytest.approx(-difference[1], rel=0.01)
@@ -181,63 +181,63 @@ def test_the_out_of_plane_laws_only_act_with_a_lateral_state(model, start_segmen
     assert difference[6] < 0.0 and difference[9] < 0.0
 
 
-def test_in_flight_the_hips_place_the_feet_back_on_their_line(model, start_segment):
-    controller = started(model, start_segment)
-    flight = int(np.argmin(start_segment.contact.any(axis=1)))
-    assert not start_segment.contact[flight].any()
-    t = float(start_segment.t[flight])
-    controller.observe(t, state_on_reference(start_segment, flight, np.zeros(4, dtype=bool)))
+def test_in_flight_the_hips_place_the_feet_back_on_their_line(model, start_reference):
+    controller = started(model, start_reference)
+    flight = int(np.argmin(start_reference.contact.any(axis=1)))
+    assert not start_reference.contact[flight].any()
+    t = float(start_reference.t[flight])
+    controller.observe(t, state_on_reference(start_reference, flight, np.zeros(4, dtype=bool)))
     out = controller.command(t, state_on_reference(
-        start_segment, flight, np.zeros(4, dtype=bool),
+        start_reference, flight, np.zeros(4, dtype=bool),
         lateral=LateralState(0.04, 0.0, 0.0, 0.0, 0.0, 0.0)))
     hips = out.cmd.q[0:12:3]
     assert np.all(hips < -0.05) and np.all(hips >= -0.2)  # 4 cm left: feet moved right
 
 
-def test_a_state_that_is_not_finite_is_refused_and_the_fallback_stands(model, start_segment):
+def test_a_state_that_is_not_finite_is_refused_and_the_fallback_stands(model, start_reference):
     with pytest.raises(StateError, match="q"):
         PlanarState(np.full(7, np.nan), np.zeros(7), ALL_DOWN)
-    controller = started(model, start_segment)
+    controller = started(model, start_reference)
     out = controller.fallback("no state")
     assert out.fault == "no state"
     assert np.all(np.isfinite(out.cmd.q)) and np.all(np.isfinite(out.cmd.tau))
     np.testing.assert_array_equal(out.cmd.q[:12], load_robot_config().stance_joint_angles_sdk())
 
 
-def test_far_from_touchdown_a_swing_foot_follows_the_reference_on_the_trunk(model, start_segment):
+def test_far_from_touchdown_a_swing_foot_follows_the_reference_on_the_trunk(model, start_reference):
     # The front pair swings (rear-leg push). A trunk pitch error alone, with the legs on their
     # reference joint angles: in the trunk's frame the feet are on target (no PD force); in the
     # world frame (world_frame_s 0, eq. (10) as written) the law would swing the legs against it.
     i = 350
-    assert start_segment.time_to_touchdown_s[i, 0] > 0.2
-    pitched = state_on_reference(start_segment, i)
+    assert start_reference.time_to_touchdown_s[i, 0] > 0.2
+    pitched = state_on_reference(start_reference, i)
     q = pitched.q.copy()
     q[2] += 0.2
     pitched = PlanarState(q, pitched.v, ALL_DOWN)
     trunk_frame = dataclasses.replace(load_controller_config(), swing_world_frame_s=0.1)
     world_frame = dataclasses.replace(trunk_frame, swing_world_frame_s=0.0)
-    feedforward = start_segment.tau[i, :2] if trunk_frame.swing_reference_feedforward else 0.0
+    feedforward = start_reference.tau[i, :2] if trunk_frame.swing_reference_feedforward else 0.0
     taus = {}
     for name, config in (("trunk", trunk_frame), ("world", world_frame)):
-        controller = controller_at(model, start_segment, config)
-        controller.observe(0.0, state_on_reference(start_segment, 0))
+        controller = controller_at(model, start_reference, config)
+        controller.observe(0.0, state_on_reference(start_reference, 0))
         taus[name] = controller.command(i * 0.001, pitched).cmd.tau[[1, 2]]
     np.testing.assert_allclose(taus["trunk"], feedforward, atol=1e-6)
     assert np.max(np.abs(taus["world"] - feedforward)) > 1.0
 
 
-def test_near_touchdown_the_swing_target_is_the_world_foothold(model, start_segment):
+def test_near_touchdown_the_swing_target_is_the_world_foothold(model, start_reference):
     # Within world_frame_s of the front pair's planned touchdown the target is eq. (10)'s.
     config = dataclasses.replace(load_controller_config(), swing_world_frame_s=0.1)
-    i = len(start_segment.t) - 1
-    assert start_segment.time_to_touchdown_s[i, 0] == 0.0 and not start_segment.contact[i, 0]
-    q = start_segment.q[i].copy()
+    i = len(start_reference.t) - 1
+    assert start_reference.time_to_touchdown_s[i, 0] == 0.0 and not start_reference.contact[i, 0]
+    q = start_reference.q[i].copy()
     q[2] += 0.2
-    state = PlanarState(q, start_segment.dq[i].copy(), np.zeros(4, dtype=bool))
+    state = PlanarState(q, start_reference.dq[i].copy(), np.zeros(4, dtype=bool))
     outs = []
     for frame_s in (0.1, 0.0):
-        controller = controller_at(model, start_segment,
+        controller = controller_at(model, start_reference,
                                    dataclasses.replace(config, swing_world_frame_s=frame_s))
-        controller.observe(0.0, state_on_reference(start_segment, 0))
+        controller.observe(0.0, state_on_reference(start_reference, 0))
         outs.append(controller.command(i * 0.001, state).cmd.tau)
     np.testing.assert_allclose(outs[0], outs[1])

@@ -16,7 +16,7 @@ tracker states) does not read the reference's own motion over that tick as a dis
 
 ``d`` acts on ``(com_vx, com_vz, pitch_rate)`` and only in steps where a leg is in contact (a
 payload changes nothing in a ballistic flight); it is kept from jump to jump (the payload stays)
-and is not updated in flight or across segments (the predictions are of another reference).
+and is not updated in flight or across jump references (the predictions are of another one).
 """
 
 from __future__ import annotations

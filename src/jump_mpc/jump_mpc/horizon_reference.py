@@ -1,12 +1,12 @@
-"""The MPC's reference: one jump's arrays, prepared once, and the horizon cut from them per solve.
+"""The MPC's view of a jump reference: prepared once, and the horizon cut from it per solve.
 
-:class:`JumpReference` takes the plain gait arrays (``t, q, dq, f, contact`` of a gait file or a
-``/jump/reference`` message, 1 ms samples) and computes once, per sample, what every solve needs:
-the SRB state (CoM through the planar model, trunk pitch and their rates), the feet relative to
-the CoM, and the locked-joint pitch inertia. A solve then only slices numpy arrays; build one
-``JumpReference`` per received reference (about 10 ms for a 0.58 s gait).
+:class:`HorizonTable` takes one :class:`a1_robot.jump_reference.JumpReference` (as it arrives on
+``/jump/reference``, 1 ms samples) and computes once, per sample, what every solve needs: the
+SRB state (CoM through the planar model, trunk pitch and their rates), the feet relative to the
+CoM, and the locked-joint pitch inertia. A solve then only slices numpy arrays; build one
+``HorizonTable`` per received reference (about 10 ms for a 0.58 s gait).
 
-:meth:`JumpReference.horizon` cuts ``N`` steps of ``dt`` starting at the solve time ``t0``
+:meth:`HorizonTable.horizon` cuts ``N`` steps of ``dt`` starting at the solve time ``t0``
 (seconds in the reference's own clock, ``t[0]`` its first sample):
 
 - Step ``k`` covers ``[tau_k, tau_k+1)`` with ``tau_k = min(t0 + k dt, t_takeoff)``. Once the
@@ -35,7 +35,7 @@ the CoM, and the locked-joint pitch inertia. A solve then only slices numpy arra
 Cost of a horizon (one per solve, at 30 Hz): everything of a step but its duration and its
 boundary states depends only on its sample range ``[first, stop)`` (and whether it is clamped),
 not on ``t0`` itself, and the solves of one jump cut mostly the same ranges (consecutive solves
-share all steps but one). So :class:`JumpReference` keeps each range's values row (force and
+share all steps but one). So :class:`HorizonTable` keeps each range's values row (force and
 torque means, lever arms, inertia, SRB pitch gains, contacts) once computed, and a solve looks
 them up and stacks them in one array, which the :class:`Horizon`'s per-step arrays are views
 of. A new range costs one reduction (both means at once, the one ``mean`` does) and a few
@@ -54,6 +54,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from a1_robot.jump_reference import JumpReference
 from a1_robot.planar_model import PlanarModel
 from jump_mpc.srb_model import (
     FORCE_SIZE,
@@ -65,12 +66,11 @@ from jump_mpc.srb_model import (
 
 NUM_TORQUES = 4
 """Planar motors (pairs): front thigh, front calf, rear thigh, rear calf."""
-SAMPLE_STEP_TOLERANCE_S = 1e-9
 TIME_TOLERANCE_S = 1e-9
 
 
-class JumpReferenceError(ValueError):
-    """A malformed :class:`JumpReference` or a time outside it (names the input, the problem)."""
+class HorizonError(ValueError):
+    """A reference the MPC cannot use or a horizon outside it (names the input, the problem)."""
 
 
 @dataclass(eq=False)
@@ -114,14 +114,14 @@ class Horizon:
     contact_code: int
     x_start: np.ndarray
     step_values: np.ndarray
-    boundary_states: tuple[JumpReference, list[int], list[tuple[float, float]]]
+    boundary_states: tuple[HorizonTable, list[int], list[tuple[float, float]]]
     clamped: list[bool]
 
     @functools.cached_property
     def x_d(self) -> np.ndarray:
         """(N + 1, 7) SRB state reference at the step boundaries; row 0 is at ``t0``."""
-        reference, below, weights = self.boundary_states
-        return reference._interpolated(below, weights)
+        table, below, weights = self.boundary_states
+        return table._interpolated(below, weights)
 
     @functools.cached_property
     def f_d(self) -> np.ndarray:
@@ -169,27 +169,6 @@ class Horizon:
         return np.array(self.clamped)
 
 
-def _checked(name: str, value: object, shape: tuple[int | None, ...], dtype: type) -> np.ndarray:
-    array = np.asarray(value)
-    if array.ndim != len(shape) or any(
-        want is not None and got != want for got, want in zip(array.shape, shape, strict=True)
-    ):
-        wanted = tuple("N" if s is None else s for s in shape)
-        raise JumpReferenceError(f"reference {name} must have shape {wanted}, got {array.shape}")
-    if dtype is bool:
-        if array.dtype != np.bool_:
-            raise JumpReferenceError(f"reference {name} must be boolean, got dtype {array.dtype}")
-        return array.copy()
-    try:
-        array = array.astype(np.float64)
-    except (TypeError, ValueError) as error:
-        raise JumpReferenceError(f"reference {name} is not numeric: {error}") from error
-    if not np.all(np.isfinite(array)):
-        bad = np.argwhere(~np.isfinite(array))[0].tolist()
-        raise JumpReferenceError(f"reference {name} has a non-finite value at index {bad}")
-    return array
-
-
 _MEANS = slice(0, FORCE_SIZE + NUM_TORQUES)
 _F_D = slice(0, FORCE_SIZE)
 _TAU_D = slice(FORCE_SIZE, _MEANS.stop)
@@ -200,7 +179,7 @@ _ACTING = slice(_PITCH_GAINS.stop, _PITCH_GAINS.stop + FORCE_SIZE)
 _CONTACT = slice(_ACTING.start, _ACTING.stop, 2)
 _ACTING_PITCH_GAINS = slice(_ACTING.stop, _ACTING.stop + FORCE_SIZE)
 _STEP_VALUES = _ACTING_PITCH_GAINS.stop
-"""Layout of a step's values row (:meth:`JumpReference._step`), one row per step so that a
+"""Layout of a step's values row (:meth:`HorizonTable._step`), one row per step so that a
 horizon stacks its steps in one array operation: ``f_d`` (4, the mean force over the step's
 samples) and ``tau_d`` (4, the mean motor torque), both 0 for a clamped step; the lever arms
 (2 x 2, each leg's at the middle of its contact samples), the pitch inertia at the middle of the
@@ -209,102 +188,65 @@ contacts (4, ``[front, front, rear, rear]``: 1.0 for a leg in contact at any sam
 and the pitch gains of the forces that act (4, the gain or 0.0)."""
 
 
-class JumpReference:
-    """One jump's reference, precomputed per sample for the MPC.
+class HorizonTable:
+    """One jump reference, precomputed per sample for the MPC.
 
     Args:
         model: the planar model (CoM, feet, inertia).
-        t: (N,) sample times (s), uniform step, N >= 2.
-        q: (N, 7) planar coordinates; dq (N, 7) their rates.
-        f: (N, 4) ground forces ``[front fx, fz, rear fx, fz]`` (world, pair totals, N).
-        contact: (N, 2) bool ``[front, rear]``.
-        tau_nm: (N, 4) per-motor torques ``[front thigh, front calf, rear thigh, rear calf]``
-            (the gait's ``tau``); ``None``: the massless-leg torques of ``f`` at ``q``
-            (:meth:`~a1_robot.planar_model.PlanarModel.joint_torques_from_forces`), what the
-            legs' dynamics add to them unknown.
+        reference: the jump reference (its ``t, q, dq, f, contact`` and per-motor ``tau``).
+
+    Attributes:
+        reference: that reference.
+        x: (N, 7) SRB state per sample; r_world_m: (N, 2, 2) foot pairs minus CoM;
+            inertia_kg_m2: (N,) locked-joint pitch inertia.
 
     Raises:
-        JumpReferenceError: wrong shapes or dtypes, non-finite values, N < 2, a non-uniform time.
+        HorizonError: ``q`` that gives non-finite lever arms or a non-positive pitch inertia.
     """
 
-    def __init__(
-        self,
-        model: PlanarModel,
-        t: np.ndarray,
-        q: np.ndarray,
-        dq: np.ndarray,
-        f: np.ndarray,
-        contact: np.ndarray,
-        *,
-        tau_nm: np.ndarray | None = None,
-    ) -> None:
-        self.t = _checked("t", t, (None,), float)
-        n = len(self.t)
-        if n < 2:
-            raise JumpReferenceError(f"reference t needs at least 2 samples, got {n}")
-        self.q = _checked("q", q, (n, PlanarModel.NQ), float)
-        self.dq = _checked("dq", dq, (n, PlanarModel.NQ), float)
-        self.f = _checked("f", f, (n, FORCE_SIZE), float)
-        self.contact = _checked("contact", contact, (n, 2), bool)
-        if tau_nm is None:
-            self.tau_nm = np.array([
-                model.joint_torques_from_forces(q_i, f_i.reshape(2, 2))
-                for q_i, f_i in zip(self.q, self.f, strict=True)
-            ])
-        else:
-            self.tau_nm = _checked("tau_nm", tau_nm, (n, NUM_TORQUES), float)
-        steps = np.diff(self.t)
-        self.sample_step_s = float(steps[0])
-        self._t_first, self._t_last = float(self.t[0]), float(self.t[-1])
+    def __init__(self, model: PlanarModel, reference: JumpReference) -> None:
+        self.reference = reference
+        q, dq = reference.q, reference.dq
+        n = len(reference.t)
+        self.sample_step_s = reference.sample_step_s
+        self._t_first, self._t_last = float(reference.t[0]), float(reference.t[-1])
         self._last = n - 1
-        if self.sample_step_s <= 0 or np.max(np.abs(steps - self.sample_step_s)) > (
-            SAMPLE_STEP_TOLERANCE_S
-        ):
-            raise JumpReferenceError("reference t must increase with a uniform step")
         gravity = model.params.gravity_m_s2
         self.x = np.empty((n, STATE_SIZE))
         self.r_world_m = np.empty((n, 2, 2))
         self.inertia_kg_m2 = np.empty(n)
         for i in range(n):
-            com = model.com_position(self.q[i])
+            com = model.com_position(q[i])
             self.x[i, 0:2] = com
-            self.x[i, 3:5] = model.com_velocity(self.q[i], self.dq[i])
-            self.r_world_m[i] = model.foot_positions(self.q[i]) - com
-            self.inertia_kg_m2[i] = composite_pitch_inertia(model, self.q[i])
-        self.x[:, 2] = self.q[:, 2]
-        self.x[:, 5] = self.dq[:, 2]
+            self.x[i, 3:5] = model.com_velocity(q[i], dq[i])
+            self.r_world_m[i] = model.foot_positions(q[i]) - com
+            self.inertia_kg_m2[i] = composite_pitch_inertia(model, q[i])
+        self.x[:, 2] = q[:, 2]
+        self.x[:, 5] = dq[:, 2]
         self.x[:, GRAVITY_INDEX] = gravity
         if not (np.all(np.isfinite(self.r_world_m)) and np.all(np.isfinite(self.inertia_kg_m2))
                 and np.all(self.inertia_kg_m2 > 0.0)):
-            raise JumpReferenceError("reference q gives non-finite lever arms or a non-positive "
-                                      "pitch inertia")
+            raise HorizonError("reference q gives non-finite lever arms or a non-positive "
+                               "pitch inertia")
         self._neighbours = np.stack((self.x[:-1], self.x[1:]), axis=1)
         """``(x[i], x[i + 1])`` (N - 1, 2, 7): an interpolation gathers both in one look-up."""
-        self._force_torque = np.concatenate((self.f, self.tau_nm), axis=1)
+        self._force_torque = np.concatenate((reference.f, reference.tau), axis=1)
         """``[f | tau]`` (N, 8) per sample: a step's two means in one reduction."""
         self._lever_arms = self.r_world_m.reshape(n, -1).tolist()
         """Per sample ``[front x, front z, rear x, rear z]`` as Python floats."""
         self._inertias = self.inertia_kg_m2.tolist()
-        self._contact_samples = [np.flatnonzero(self.contact[:, leg]).tolist() for leg in range(2)]
+        contact = reference.contact
+        self._contact_samples = [np.flatnonzero(contact[:, leg]).tolist() for leg in range(2)]
         """Per leg, its contact samples in order."""
         self._contacts_before = [
-            np.concatenate(([0], np.cumsum(self.contact[:, leg]))).tolist() for leg in range(2)
+            np.concatenate(([0], np.cumsum(contact[:, leg]))).tolist() for leg in range(2)
         ]
         """Per leg, ``[i]``: how many of its contact samples come before sample ``i``."""
-        any_contact = np.any(self.contact, axis=1)
-        liftoffs = np.flatnonzero(any_contact[:-1] & ~any_contact[1:]) + 1
-        self.takeoff_index: int | None = int(liftoffs[0]) if len(liftoffs) else None
-        """First flight sample after a contact (None: the reference never takes off)."""
-        self._takeoff_s = None if self.takeoff_index is None else float(self.t[self.takeoff_index])
+        self._takeoff_s = reference.takeoff_time_s
         self._steps: dict[tuple[int, int, bool], tuple[np.ndarray, int]] = {}
         """Each step's values row (:data:`_STEP_VALUES`) and contact code (front + 2 rear) by
         ``(first, stop, clamped)`` sample range (module doc); it holds only the ranges this
         jump's solves cut, a few per sample at one MPC rate."""
-
-    @property
-    def takeoff_time_s(self) -> float | None:
-        """Time of the take-off sample (s), or None."""
-        return self._takeoff_s
 
     def state_at(self, time_s: float) -> np.ndarray:
         """Return the SRB state reference (7,) at ``time_s``, linear between samples."""
@@ -352,15 +294,15 @@ class JumpReference:
         """Return ``time_s`` as a float if it lies within the reference, else raise.
 
         Raises:
-            JumpReferenceError: a non-finite time or one outside ``[t[0], t[-1]]``.
+            HorizonError: a non-finite time or one outside ``[t[0], t[-1]]``.
         """
         value = float(time_s)
         if not math.isfinite(value) or not (
             self._t_first - TIME_TOLERANCE_S <= value <= self._t_last + TIME_TOLERANCE_S
         ):
-            raise JumpReferenceError(
-                f"time_in_reference_s {time_s} is outside the reference [{self.t[0]}, "
-                f"{self.t[-1]}] s"
+            raise HorizonError(
+                f"time_in_reference_s {time_s} is outside the reference [{self._t_first}, "
+                f"{self._t_last}] s"
             )
         return value
 
@@ -368,12 +310,12 @@ class JumpReference:
         """Return the horizon of ``num_steps`` steps of ``dt_s`` from ``t0_s`` (module doc).
 
         Raises:
-            JumpReferenceError: ``t0_s`` outside the reference, ``dt_s`` <= 0 or ``num_steps`` < 1.
+            HorizonError: ``t0_s`` outside the reference, ``dt_s`` <= 0 or ``num_steps`` < 1.
         """
         t0 = self.check_time(t0_s)
         dt = float(dt_s)
         if not (math.isfinite(dt) and dt > 0.0) or num_steps < 1:
-            raise JumpReferenceError(f"need dt_s > 0 and num_steps >= 1, got {dt_s}, {num_steps}")
+            raise HorizonError(f"need dt_s > 0 and num_steps >= 1, got {dt_s}, {num_steps}")
         boundaries = [t0 + dt * k for k in range(num_steps + 1)]
         takeoff = self._takeoff_s
         clamp = takeoff is not None and t0 < takeoff - TIME_TOLERANCE_S

@@ -1,7 +1,8 @@
 """The jumping MPC: horizon, condensed QP, OSQP, and the torque correction of eq. (delta_MPC).
 
 :class:`JumpingMpc` is the pure core the MPC node (and the lockstep harness) calls at its rate:
-``solve(reference, time_in_reference_s, q, v)`` with the measured planar state returns a
+``solve(table, time_in_reference_s, q, v)`` on the jump reference's :class:`~jump_mpc.
+horizon_reference.HorizonTable` with the measured planar state returns a
 :class:`MpcResult` holding the optimal forces and the per-motor correction::
 
     delta_tau = joint_torques_from_forces(q_measured, f* - f_d)     (eq. 7, legs in contact)
@@ -48,7 +49,7 @@ from jump_mpc.condensed_qp import (
     project_to_bounds,
 )
 from jump_mpc.disturbance import DISTURBANCE_SIZE, DisturbanceEstimator, Prediction
-from jump_mpc.horizon_reference import Horizon, JumpReference
+from jump_mpc.horizon_reference import Horizon, HorizonTable
 from jump_mpc.mpc_settings import MpcSettings
 from jump_mpc.osqp_solver import DenseQpSolver, QpStatus, all_finite
 from jump_mpc.srb_model import FORCE_SIZE, GRAVITY_INDEX, STATE_SIZE, SrbParams, srb_state
@@ -211,7 +212,7 @@ class JumpingMpc:
 
     def solve(
         self,
-        reference: JumpReference,
+        table: HorizonTable,
         time_in_reference_s: float,
         q_measured: np.ndarray,
         v_measured: np.ndarray,
@@ -219,24 +220,24 @@ class JumpingMpc:
         """Solve the MPC from the measured planar state (see the module docstring).
 
         Args:
-            reference: the current jump's prepared reference.
+            table: the current jump reference, prepared.
             time_in_reference_s: now, in the reference's clock.
             q_measured: (7,) planar coordinates, in the reference's coordinates.
             v_measured: (7,) their rates.
 
         Raises:
-            MpcInputError: a measured state of the wrong shape or not finite, or a reference
-                that is not a :class:`JumpReference`.
-            JumpReferenceError: a time outside the reference.
+            MpcInputError: a measured state of the wrong shape or not finite, or a table
+                that is not a :class:`HorizonTable`.
+            HorizonError: a time outside the reference.
         """
         q = _measured("q", q_measured)
         v = _measured("v", v_measured)
-        return self.solve_srb_state(reference, time_in_reference_s, srb_state(self.model, q, v),
+        return self.solve_srb_state(table, time_in_reference_s, srb_state(self.model, q, v),
                                     q)
 
     def solve_srb_state(
         self,
-        reference: JumpReference,
+        table: HorizonTable,
         time_in_reference_s: float,
         x_measured: np.ndarray,
         q_for_torques: np.ndarray,
@@ -244,15 +245,15 @@ class JumpingMpc:
         """Solve from an SRB state ``x_measured`` (7,); torques use ``q_for_torques`` (7,).
 
         Raises:
-            MpcInputError: not a :class:`JumpReference`, a state of the wrong shape, not
+            MpcInputError: not a :class:`HorizonTable`, a state of the wrong shape, not
                 finite or with a gravity entry other than the model's.
-            JumpReferenceError: a time outside the reference.
+            HorizonError: a time outside the reference.
         """
         started = time.perf_counter()
-        if not isinstance(reference, JumpReference):
+        if not isinstance(table, HorizonTable):
             raise MpcInputError(
-                f"reference must be a JumpReference (built once per jump from the arrays), got "
-                f"{type(reference).__name__}"
+                f"table must be a HorizonTable (built once per jump reference), got "
+                f"{type(table).__name__}"
             )
         x0 = np.asarray(x_measured, dtype=np.float64)
         if x0.shape != (STATE_SIZE,) or not all_finite(x0):
@@ -263,12 +264,12 @@ class JumpingMpc:
                 f"{x0[GRAVITY_INDEX]}"
             )
         q = _measured("q", q_for_torques)
-        t0 = reference.check_time(time_in_reference_s)
-        horizon = reference.horizon(t0, self.step_s, self.horizon_steps)
+        t0 = table.check_time(time_in_reference_s)
+        horizon = table.horizon(t0, self.step_s, self.horizon_steps)
         estimator = self.disturbance
         disturbance = self._no_disturbance
         if self._estimating:
-            estimator.update(self._prediction, reference, t0, x0 - horizon.x_start)
+            estimator.update(self._prediction, table, t0, x0 - horizon.x_start)
             disturbance = estimator.acceleration.copy()
         torque_map = self.torque_map(q) if self._torque_rows else None
         qp = self._builder.build(
@@ -310,7 +311,7 @@ class JumpingMpc:
         first_step_s = float(horizon.step_durations_s[0])
         if self._estimating and solution.ok and first_step_s > 0.0 and contact.any():
             self._prediction = Prediction(
-                reference=reference, time_s=t0 + first_step_s, step_s=first_step_s,
+                reference=table, time_s=t0 + first_step_s, step_s=first_step_s,
                 deviation=qp.predicted_states(forces)[0] - horizon.x_d[1],
             )
         else:

@@ -2,11 +2,12 @@
 
 Thin adapter around :class:`jump_mpc.mpc_runner.MpcRunner` (schedule, reference cache and
 failure policy are documented there). Inputs: ``/jump/reference`` (each reference is prepared
-when it arrives, before its touchdown) and pd_node's ``/jump/tracker_state`` (the segment, its
-phase clock, the support height, the state estimate). The schedule runs on the tracker states'
-robot-time stamps, not on a timer: when the loop runs slow, the MPC slows with it. Output:
+when it arrives, before its touchdown) and pd_node's ``/jump/tracker_state`` (the reference
+followed, its phase clock, the support height, the state estimate). The schedule runs on the
+tracker states' robot-time stamps, not on a timer: when the loop runs slow, the MPC slows with
+it. Output:
 ``/jump/mpc_torque`` (eq. 7's ``delta_tau``, stamped with the tracker state's robot time and
-the segment serial it was solved for); a failed or skipped solve publishes nothing, and pd_node
+the reference serial it was solved for); a failed or skipped solve publishes nothing, and pd_node
 then runs PD + feed-forward alone. Solve times, iterations and failures go to ``/diagnostics``
 once a second.
 
@@ -23,6 +24,7 @@ from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 
 from a1_robot import interfaces
+from a1_robot.jump_reference import JumpReference
 from a1_robot.planar_model import PlanarModel
 from a1_robot.ros.arrays import channels_message, channels_of, multi_array_parts
 from a1_robot.ros.diagnostics import diagnostic_array
@@ -31,6 +33,7 @@ from a1_robot.ros.params import ParameterConfigError, ParamSpec, declare_node_pa
 from a1_robot.ros.topics import create_publisher, create_subscription
 from a1_robot.ros.waiting import WaitingLog
 from a1_robot.settings import nest_dotted, parameter_specs, read_settings
+from jump_mpc.horizon_reference import HorizonError
 from jump_mpc.jumping_mpc import JumpingMpc
 from jump_mpc.mpc_runner import MpcRunner
 from jump_mpc.mpc_settings import MPC_NODE_NAME, MpcNodeSettings
@@ -83,9 +86,14 @@ class MpcNode(Node):
 
     def _on_reference(self, msg: Float64MultiArray) -> None:
         try:
-            header, samples = interfaces.decode_jump_reference(*multi_array_parts(msg))
-            key = self.runner.add_reference(header, samples)
-        except (ValueError, KeyError) as error:  # layout, samples, header errors
+            reference = JumpReference.decode(*multi_array_parts(msg))
+        except (ValueError, KeyError) as error:  # JumpReferenceError: layout, header, samples
+            self.runner.counters.rejected_references += 1
+            self.get_logger().error(f"reference refused: {error}")
+            return
+        try:
+            key = self.runner.add_reference(reference)
+        except HorizonError as error:  # counted by the runner
             self.get_logger().error(f"reference refused: {error}")
             return
         self.get_logger().info(f"reference {key[1]} from stone {key[0]} prepared")

@@ -1,21 +1,21 @@
 """When the MPC solves, on what, and what its result becomes: mpc_node's core (no rclpy).
 
-:class:`MpcRunner` takes the references as they travel on ``/jump/reference`` (header and
-samples, :func:`a1_robot.interfaces.decode_jump_reference`) and the loop's
+:class:`MpcRunner` takes the jump references as they travel on ``/jump/reference``
+(:class:`a1_robot.jump_reference.JumpReference`, decoded) and the loop's
 :class:`a1_robot.interfaces.TrackerState` samples as they travel on ``/jump/tracker_state``,
 and returns the :class:`a1_robot.interfaces.MpcTorque` to publish on ``/jump/mpc_torque``. The
 lockstep harness composes the same object with the same messages.
 
 - **Schedule, on the robot clock** (the tracker state's ``stamp_s``): a solve is due at the
-  first tracker state of each new segment serial, then at the first one at or after each
+  first tracker state of each new reference serial, then at the first one at or after each
   ``start + k / rate_hz`` (1 kHz / 30 Hz is not an integer: due times are a grid on the
-  segment's clock, not a tick count). A gap in the input solves once, not a burst to catch up.
-  Nothing is solved for a tracker state that is not ``mpc_active`` (no segment, in flight, no
+  reference's clock, not a tick count). A gap in the input solves once, not a burst to catch up.
+  Nothing is solved for a tracker state that is not ``mpc_active`` (no reference, in flight, no
   trusted state).
-- **References, by segment**: each one is prepared (:class:`~jump_mpc.horizon_reference.
-  JumpReference`, ~10 ms) when it arrives, keyed by ``(jump_index, kind)``, before the touchdown
-  that starts it; the tracker state names the segment it follows by the same key.
-- **Runs**: a new serial on a ``start`` segment begins a run (every run starts from standing):
+- **References, by key**: each one is prepared (:class:`~jump_mpc.horizon_reference.
+  HorizonTable`, ~10 ms) when it arrives, keyed by ``(jump_index, kind)``, before the touchdown
+  that starts it; the tracker state names the reference it follows by the same key.
+- **Runs**: a new serial on a ``start`` reference begins a run (every run starts from standing):
   the MPC forgets the last run (:meth:`~jump_mpc.jumping_mpc.JumpingMpc.reset`: its warm
   start and its disturbance estimate, which knows the last run's payload, not this one's).
 - **Result**: a solve that succeeds gives ``delta_tau`` tagged with the tracker state's stamp and
@@ -30,29 +30,19 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from a1_robot.interfaces import (
-    JUMP_REFERENCE_CHANNELS,
-    JUMP_REFERENCE_KINDS,
-    ArrayLayoutError,
-    MpcTorque,
-    TrackerState,
-    jump_reference_key,
-)
+from a1_robot.interfaces import JUMP_REFERENCE_KINDS, MpcTorque, TrackerState
+from a1_robot.jump_reference import JumpReference
 from a1_robot.planar_model import PlanarModel
-from jump_mpc.horizon_reference import JumpReference, JumpReferenceError
+from jump_mpc.horizon_reference import HorizonError, HorizonTable
 from jump_mpc.jumping_mpc import JumpingMpc, MpcInputError, MpcResult
 
 REFERENCES_KEPT = 4
 """Prepared references kept (the active one, the next, and a margin)."""
 DUE_TOLERANCE_S = 1e-9
 RUN_START_KIND = JUMP_REFERENCE_KINDS[0]
-"""The segment kind every run begins with (from standing)."""
+"""The reference kind every run begins with (from standing)."""
 MIN_NORMAL_FORCE_N = 1.0
 """A pair pushing less than this is not counted in the friction ratio (0 / 0)."""
-
-
-class ReferenceSamplesError(ValueError):
-    """A reference whose header or samples the MPC cannot use; names the problem."""
 
 
 @dataclass
@@ -62,9 +52,10 @@ class MpcCounters:
     solves: int = 0
     failures: int = 0
     skipped: int = 0
-    """Due, but no reference for the segment or a time outside it."""
+    """Due, but no prepared reference for the one followed, or a time outside it."""
     references: int = 0
     rejected_references: int = 0
+    """Jump references refused: undecodable (counted by the node) or unusable here."""
     solve_times_s: list[float] = field(default_factory=list)
     osqp_times_s: list[float] = field(default_factory=list)
     iterations: list[int] = field(default_factory=list)
@@ -73,30 +64,12 @@ class MpcCounters:
     last_problem: str | None = None
 
 
-def _columns(samples: np.ndarray, first: str, count: int) -> np.ndarray:
-    start = JUMP_REFERENCE_CHANNELS.index(first)
-    return samples[:, start:start + count]
-
-
-def reference_key(header: dict[str, float]) -> tuple[int, str]:
-    """Return ``(jump_index, kind)`` of a ``/jump/reference`` header.
-
-    Raises:
-        ReferenceSamplesError: a header that names no segment
-            (:func:`a1_robot.interfaces.jump_reference_key`).
-    """
-    try:
-        return jump_reference_key(header)
-    except ArrayLayoutError as error:
-        raise ReferenceSamplesError(str(error)) from None
-
-
 class MpcRunner:
     """Schedules and runs one :class:`JumpingMpc` (module docstring). Not thread-safe.
 
     Args:
         mpc: the MPC (its rate is the schedule's).
-        model: the planar model the references are prepared with.
+        model: the planar model the jump references are prepared with.
     """
 
     def __init__(self, mpc: JumpingMpc, model: PlanarModel) -> None:
@@ -105,41 +78,30 @@ class MpcRunner:
         self.period_s = mpc.step_s
         self.counters = MpcCounters()
         self.last_result: MpcResult | None = None
-        self._references: OrderedDict[tuple[int, str], JumpReference] = OrderedDict()
+        self._tables: OrderedDict[tuple[int, str], HorizonTable] = OrderedDict()
         self._serial = -1
         self._next_due_s = np.inf
 
-    def add_reference(self, header: dict[str, float], samples: np.ndarray) -> tuple[int, str]:
-        """Prepare a reference from its ``/jump/reference`` header and (N, 25) samples.
+    def add_reference(self, reference: JumpReference) -> tuple[int, str]:
+        """Prepare a jump reference (its :class:`HorizonTable`), kept by its key.
 
         Returns:
             Its key ``(jump_index, kind)``.
 
         Raises:
-            ReferenceSamplesError: a bad header, or samples the MPC cannot use (shapes, NaN);
-                counted, nothing kept.
+            HorizonError: a reference the MPC cannot use (its lever arms or inertia); counted,
+                nothing kept.
         """
         try:
-            key = reference_key(header)
-            samples = np.asarray(samples, dtype=np.float64)
-            columns = samples.shape[1] if samples.ndim == 2 else -1
-            if columns != JUMP_REFERENCE_CHANNELS.size:
-                raise ReferenceSamplesError(
-                    f"samples must be (N, {JUMP_REFERENCE_CHANNELS.size}), got {samples.shape}")
-            if not np.isfinite(samples).all():
-                raise ReferenceSamplesError("samples are not all finite")
-            reference = JumpReference(
-                self.model, samples[:, 0], _columns(samples, "x_m", 7),
-                _columns(samples, "vx_m_s", 7), _columns(samples, "f_front_x_n", 4),
-                _columns(samples, "contact_front", 2) > 0.5,
-                tau_nm=_columns(samples, "tau_front_thigh_nm", 4))
-        except (ReferenceSamplesError, JumpReferenceError) as error:
+            table = HorizonTable(self.model, reference)
+        except HorizonError:
             self.counters.rejected_references += 1
-            raise ReferenceSamplesError(str(error)) from None
-        self._references[key] = reference
-        self._references.move_to_end(key)
-        while len(self._references) > REFERENCES_KEPT:
-            self._references.popitem(last=False)
+            raise
+        key = reference.key
+        self._tables[key] = table
+        self._tables.move_to_end(key)
+        while len(self._tables) > REFERENCES_KEPT:
+            self._tables.popitem(last=False)
         self.counters.references += 1
         return key
 
@@ -162,15 +124,14 @@ class MpcRunner:
                 self.mpc.reset()
         while self._next_due_s <= tracker.stamp_s + DUE_TOLERANCE_S:
             self._next_due_s += self.period_s
-        reference = self._references.get((tracker.jump_index, tracker.kind))
-        if reference is None:
-            return self._skip(f"no reference for segment {tracker.kind} from stone "
-                              f"{tracker.jump_index}")
+        table = self._tables.get((tracker.jump_index, tracker.kind))
+        if table is None:
+            return self._skip(f"no reference {tracker.kind} from stone {tracker.jump_index}")
         q = tracker.q.copy()
         q[1] -= tracker.support_z_m  # the reference's frame: z over the support it started on
         try:
-            result = self.mpc.solve(reference, tracker.time_in_segment_s, q, tracker.v)
-        except (JumpReferenceError, MpcInputError) as error:
+            result = self.mpc.solve(table, tracker.time_in_segment_s, q, tracker.v)
+        except (HorizonError, MpcInputError) as error:
             return self._skip(f"MPC skipped: {error}")
         counters = self.counters
         counters.solves += 1

@@ -13,10 +13,11 @@ from jump_mpc.condensed_qp import (
     project_to_bounds,
     step_matrices,
 )
-from jump_mpc.horizon_reference import JumpReference
+from jump_mpc.horizon_reference import HorizonTable
 from jump_mpc.mpc_settings import load_mpc_settings
 from jump_mpc.osqp_solver import DenseQpSolver, QpSolverError, QpStatus
 from jump_mpc.srb_model import SrbParams
+from jump_planner.gait_file import load_gait
 
 GAITS = Path(__file__).resolve().parents[3] / "gaits"
 DT = 1.0 / 30.0
@@ -30,9 +31,9 @@ def model():
 
 
 @pytest.fixture(scope="module")
-def reference(model):
-    gait = np.load(GAITS / "periodic_D0.70.npz")
-    return JumpReference(model, gait["t"], gait["q"], gait["dq"], gait["f"], gait["contact"])
+def table(model):
+    reference = load_gait(GAITS / "periodic_D0.70.npz", model).placed(0, 0.0, 0.0)
+    return HorizonTable(model, reference)
 
 
 @pytest.fixture(scope="module")
@@ -63,10 +64,10 @@ def _tight(settings):
 
 
 @pytest.mark.parametrize("correction", [True, False])
-def test_unconstrained_osqp_solution_is_numpys_solve(reference, settings, params, correction):
+def test_unconstrained_osqp_solution_is_numpys_solve(table, settings, params, correction):
     settings = dataclasses.replace(_tight(settings), reference_residual_correction=correction)
-    horizon = reference.horizon(0.1, DT, N)
-    x0 = reference.state_at(0.1) + 0.2 * PERTURBATION
+    horizon = table.horizon(0.1, DT, N)
+    x0 = table.state_at(0.1) + 0.2 * PERTURBATION
     qp = build_qp(horizon, x0, params, settings)
     # b is the paper's: 2 B^T S (A x0 + D - X_d) - 2 alpha F_d, with H = 2 B^T S B + 2 alpha
     s_diag = np.diag(qp.hessian - 2 * qp.b_qp.T @ np.diag(_s(settings)) @ qp.b_qp)
@@ -93,10 +94,10 @@ def _s(settings):
 
 
 @pytest.mark.parametrize(("t0", "expect_active"), [(0.0, True), (0.1, True), (0.25, False)])
-def test_constrained_solution_meets_every_bound(reference, settings, params, t0, expect_active):
-    horizon = reference.horizon(t0, DT, N)
+def test_constrained_solution_meets_every_bound(table, settings, params, t0, expect_active):
+    horizon = table.horizon(t0, DT, N)
     # a large perturbation drives forces onto the bounds
-    x0 = reference.state_at(t0) + np.array([0.0, -0.06, -0.3, 0.8, -1.0, 3.0, 0.0])
+    x0 = table.state_at(t0) + np.array([0.0, -0.06, -0.3, 0.8, -1.0, 3.0, 0.0])
     qp = build_qp(horizon, x0, params, settings)
     solver = DenseQpSolver(qp.constraint_matrix, settings.osqp)
     solution = solver.solve(qp.hessian, qp.gradient, qp.lower, qp.upper, warm_x=qp.f_d)
@@ -120,10 +121,10 @@ def test_constrained_solution_meets_every_bound(reference, settings, params, t0,
 
 
 @pytest.mark.parametrize("correction", [True, False])
-def test_predicted_states_are_the_model_rolled_out(reference, settings, params, correction):
+def test_predicted_states_are_the_model_rolled_out(table, settings, params, correction):
     settings = dataclasses.replace(settings, reference_residual_correction=correction)
-    horizon = reference.horizon(0.05, DT, N)
-    x0 = reference.state_at(0.05) + PERTURBATION
+    horizon = table.horizon(0.05, DT, N)
+    x0 = table.state_at(0.05) + PERTURBATION
     qp = build_qp(horizon, x0, params, settings)
     rng = np.random.default_rng(3)
     forces = qp.f_d + rng.normal(0.0, 20.0, qp.f_d.shape)
@@ -147,9 +148,9 @@ def test_constraint_matrix_layout():
     np.testing.assert_array_equal(c[11], [0, 0, 0, 0, 0, 0, 0, 1])
 
 
-def test_solver_reports_caps_as_failures_and_checks_shapes(reference, settings, params):
-    horizon = reference.horizon(0.0, DT, N)
-    qp = build_qp(horizon, reference.state_at(0.0) + PERTURBATION, params, settings)
+def test_solver_reports_caps_as_failures_and_checks_shapes(table, settings, params):
+    horizon = table.horizon(0.0, DT, N)
+    qp = build_qp(horizon, table.state_at(0.0) + PERTURBATION, params, settings)
     capped = dataclasses.replace(settings.osqp, max_iter=1)
     solver = DenseQpSolver(qp.constraint_matrix, capped)
     solution = solver.solve(qp.hessian, qp.gradient, qp.lower, qp.upper)
@@ -160,12 +161,12 @@ def test_solver_reports_caps_as_failures_and_checks_shapes(reference, settings, 
 
 
 @pytest.mark.parametrize("t0", [0.0, 0.22, 0.3])
-def test_the_closed_form_qp_is_the_recursions(reference, settings, params, t0):
+def test_the_closed_form_qp_is_the_recursions(table, settings, params, t0):
     """H and b of the closed-form B_qp equal 2 B^T S B + 2 alpha and 2 B^T S e - 2 alpha F_d with
     B_qp and A_qp stacked by the recursion x_k+1 = A_k x_k + B_k f_k (stance horizons clamped at
     the take-off, and a ballistic one after it)."""
-    horizon = reference.horizon(t0, DT, N)
-    x0 = reference.state_at(t0) + PERTURBATION
+    horizon = table.horizon(t0, DT, N)
+    x0 = table.state_at(t0) + PERTURBATION
     qp = build_qp(horizon, x0, params, settings)
     a_k, b_k = step_matrices(horizon, params)
     a_qp = np.zeros((7 * N, 7))
@@ -185,4 +186,4 @@ def test_the_closed_form_qp_is_the_recursions(reference, settings, params, t0):
     np.testing.assert_allclose(
         qp.gradient, 2 * b_qp.T @ (s * error) - 2 * settings.force_weight * qp.f_d,
         rtol=1e-10, atol=1e-9 * np.abs(qp.gradient).max())
-    assert horizon.takeoff_clamped.any() == (t0 < reference.takeoff_time_s)
+    assert horizon.takeoff_clamped.any() == (t0 < table.reference.takeoff_time_s)

@@ -11,7 +11,7 @@ import pytest
 from a1_robot.planar_model import PlanarModel
 from jump_mpc.condensed_qp import build_qp, disturbance_response, step_matrices
 from jump_mpc.disturbance import DisturbanceEstimator, Prediction
-from jump_mpc.horizon_reference import JumpReference
+from jump_mpc.horizon_reference import HorizonTable
 from jump_mpc.jumping_mpc import JumpingMpc
 from jump_mpc.mpc_settings import DisturbanceSettings, load_mpc_settings
 from jump_mpc.srb_model import (
@@ -20,6 +20,7 @@ from jump_mpc.srb_model import (
     continuous_state_matrix,
     discretize,
 )
+from jump_planner.gait_file import load_gait
 
 GAITS = Path(__file__).resolve().parents[3] / "gaits"
 RATE_HZ = 30.0
@@ -34,10 +35,8 @@ def model():
 
 
 @pytest.fixture(scope="module")
-def reference(model):
-    gait = np.load(GAITS / "periodic_D0.70.npz")
-    return JumpReference(model, gait["t"], gait["q"], gait["dq"], gait["f"], gait["contact"],
-                         tau_nm=gait["tau"])
+def table(model):
+    return HorizonTable(model, load_gait(GAITS / "periodic_D0.70.npz", model).placed(0, 0.0, 0.0))
 
 
 def _measure(estimator, truth, reference=None, time_s=STEP_S, predicted_at_s=STEP_S):
@@ -76,20 +75,20 @@ def test_only_the_next_solve_on_the_same_reference_measures_a_prediction():
     reference = object()
     assert not estimator.update(None, reference, STEP_S, np.ones(7))
     prediction = Prediction(reference, STEP_S, STEP_S, np.zeros(7))
-    assert not estimator.update(prediction, object(), STEP_S, np.ones(7))  # another segment
+    assert not estimator.update(prediction, object(), STEP_S, np.ones(7))  # another reference
     assert not estimator.update(prediction, reference, 2 * STEP_S, np.ones(7))  # one skipped
     assert not estimator.acceleration.any()
     assert _measure(estimator, [0.0, -1.0, 0.0], reference, time_s=STEP_S + 0.001)  # a tick late
 
 
-def test_the_response_is_the_rollout_of_the_acceleration_in_contact(reference, model):
+def test_the_response_is_the_rollout_of_the_acceleration_in_contact(table, model):
     """``W d`` is the model rolled out with ``d`` held in the steps with a leg in contact."""
     settings = load_mpc_settings()
     settings = dataclasses.replace(
         settings, torque_limit=dataclasses.replace(settings.torque_limit, steps=0))
     params = SrbParams.from_planar_model(model)
-    t0 = reference.takeoff_time_s - 0.2  # the horizon reaches the take-off clamp
-    horizon = reference.horizon(t0, STEP_S, N)
+    t0 = table.reference.takeoff_time_s - 0.2  # the horizon reaches the take-off clamp
+    horizon = table.horizon(t0, STEP_S, N)
     assert horizon.takeoff_clamped.any()
     d = np.array([0.4, -2.0, 6.0])
     x0 = horizon.x_d[0].copy()
@@ -113,39 +112,40 @@ def test_the_response_is_the_rollout_of_the_acceleration_in_contact(reference, m
                                        d)).max() > 1e-3
 
 
-def _stances(model, reference, settings, extra_m_s2, stances):
+def _stances(model, table, settings, extra_m_s2, stances):
     """Run ``stances`` stances of one MPC on an SRB plant that follows the reference under
     ``f_d`` plus an unknown vertical acceleration ``extra_m_s2`` in contact; return the last
     take-off's state error and the MPC's final estimate."""
     params = SrbParams.from_planar_model(model)
     a_c = continuous_state_matrix()
+    reference = table.reference
     h = reference.sample_step_s
-    feet = reference.r_world_m + reference.x[:, None, 0:2]
+    feet = table.r_world_m + table.x[:, None, 0:2]
     mpc = JumpingMpc(model, settings, RATE_HZ, N)
     extra = np.zeros(7)
     extra[4] = extra_m_s2
     for _ in range(stances):
-        x = reference.x[0].copy()
+        x = table.x[0].copy()
         next_solve_s, correction = 0.0, None
         for i in range(reference.takeoff_index):
             if reference.t[i] >= next_solve_s - 1e-9:
-                result = mpc.solve_srb_state(reference, reference.t[i], x, reference.q[i])
+                result = mpc.solve_srb_state(table, reference.t[i], x, reference.q[i])
                 assert result.ok, result.solver_status
                 correction = result.forces_n - result.reference_forces_n
                 next_solve_s += STEP_S
             f = (reference.f[i] + correction).reshape(2, 2)
             f[~reference.contact[i]] = 0.0
-            b_c = continuous_input_matrix(params, feet[i] - x[0:2], reference.inertia_kg_m2[i])
+            b_c = continuous_input_matrix(params, feet[i] - x[0:2], table.inertia_kg_m2[i])
             a_d, b_d = discretize(a_c, b_c, h)
-            b_r = continuous_input_matrix(params, reference.r_world_m[i],
-                                          reference.inertia_kg_m2[i])
+            b_r = continuous_input_matrix(params, table.r_world_m[i],
+                                          table.inertia_kg_m2[i])
             a_r, b_rd = discretize(a_c, b_r, h)
             x = (a_d @ x + b_d @ f.reshape(4) + extra * h
-                 + reference.x[i + 1] - a_r @ reference.x[i] - b_rd @ reference.f[i])
-    return (x - reference.x[reference.takeoff_index])[:6], mpc.disturbance.acceleration
+                 + table.x[i + 1] - a_r @ table.x[i] - b_rd @ reference.f[i])
+    return (x - table.x[reference.takeoff_index])[:6], mpc.disturbance.acceleration
 
 
-def test_integral_action_recovers_the_takeoff_under_an_unknown_acceleration(model, reference):
+def test_integral_action_recovers_the_takeoff_under_an_unknown_acceleration(model, table):
     """A plant 2 m/s^2 weaker in z than the model (a payload's order): the estimate converges
     towards it (within the plant's other mismatches: the lever arms move with the CoM), and the
     take-off's height and vertical velocity errors shrink (measured: 9.3 -> 5.0 mm, 0.098 ->
@@ -158,8 +158,8 @@ def test_integral_action_recovers_the_takeoff_under_an_unknown_acceleration(mode
         base.disturbance, max_acceleration=(3.0, 6.0, 30.0)))
     off = dataclasses.replace(base, disturbance=dataclasses.replace(
         base.disturbance, max_acceleration=(0.0, 0.0, 0.0)))
-    without, _ = _stances(model, reference, off, -2.0, stances=2)
-    with_estimate, estimate = _stances(model, reference, on, -2.0, stances=2)
+    without, _ = _stances(model, table, off, -2.0, stances=2)
+    with_estimate, estimate = _stances(model, table, on, -2.0, stances=2)
     print(f"take-off error without {np.round(without, 4)}\n"
           f"               with    {np.round(with_estimate, 4)}, estimate {np.round(estimate, 3)}")
     assert -3.0 < estimate[1] < -1.5

@@ -1,4 +1,5 @@
-"""The horizon cut from a jump reference: times, take-off clamp, contacts, force means."""
+"""The MPC's table of a jump reference and the horizon cut from it: times, take-off clamp,
+contacts, force means."""
 
 from pathlib import Path
 
@@ -6,8 +7,9 @@ import numpy as np
 import pytest
 
 from a1_robot.planar_model import PlanarModel
-from jump_mpc.horizon_reference import JumpReference, JumpReferenceError
+from jump_mpc.horizon_reference import HorizonError, HorizonTable
 from jump_mpc.srb_model import srb_state
+from jump_planner.gait_file import load_gait
 
 GAITS = Path(__file__).resolve().parents[3] / "gaits"
 DT = 1.0 / 30.0
@@ -19,32 +21,33 @@ def model():
 
 
 @pytest.fixture(scope="module")
-def gait():
-    return dict(np.load(GAITS / "periodic_D0.70.npz"))
+def reference(model):
+    return load_gait(GAITS / "periodic_D0.70.npz", model).placed(0, 0.0, 0.0)
 
 
 @pytest.fixture(scope="module")
-def reference(model, gait):
-    return JumpReference(model, gait["t"], gait["q"], gait["dq"], gait["f"], gait["contact"])
+def table(model, reference):
+    return HorizonTable(model, reference)
 
 
-def test_per_sample_states_and_takeoff(model, gait, reference):
+def test_per_sample_states_and_takeoff(model, reference, table):
     for i in (0, 137, 400):
-        np.testing.assert_allclose(reference.x[i], srb_state(model, gait["q"][i], gait["dq"][i]))
+        np.testing.assert_allclose(table.x[i],
+                                   srb_state(model, reference.q[i], reference.dq[i]))
     # the periodic gait: rear contact ends at 0.28 s (sample 280 is the first in flight)
     assert reference.takeoff_index == 280
-    assert not gait["contact"][280].any() and gait["contact"][279, 1]
+    assert not reference.contact[280].any() and reference.contact[279, 1]
 
 
-def test_horizon_from_touchdown_clamps_at_takeoff(reference):
-    horizon = reference.horizon(0.0, DT, 10)
+def test_horizon_from_touchdown_clamps_at_takeoff(table):
+    horizon = table.horizon(0.0, DT, 10)
     # 8 full steps (0.267 s), one of 13.3 ms up to the take-off at 0.28 s, then 0-length steps
     np.testing.assert_allclose(horizon.step_durations_s[:8], DT)
     assert horizon.step_durations_s[8] == pytest.approx(0.28 - 8 * DT)
     assert horizon.step_durations_s[9] == 0.0
     assert horizon.takeoff_clamped.tolist() == [False] * 9 + [True]
-    np.testing.assert_allclose(horizon.x_d[9], reference.x[280])
-    np.testing.assert_allclose(horizon.x_d[10], reference.x[280])
+    np.testing.assert_allclose(horizon.x_d[9], table.x[280])
+    np.testing.assert_allclose(horizon.x_d[10], table.x[280])
     np.testing.assert_array_equal(horizon.f_d[9], 0.0)
     assert not horizon.contact[9].any()
     # front only, then double contact, then rear only (front lifts off at 0.18 s)
@@ -53,9 +56,9 @@ def test_horizon_from_touchdown_clamps_at_takeoff(reference):
     assert horizon.contact[7].tolist() == [False, True]
 
 
-def test_straddling_steps_keep_a_leg_in_contact_and_average_the_force(reference):
+def test_straddling_steps_keep_a_leg_in_contact_and_average_the_force(reference, table):
     """A step is in contact for a leg if any of its samples is; f_d is the step's mean force."""
-    horizon = reference.horizon(0.05, DT, 10)
+    horizon = table.horizon(0.05, DT, 10)
     # step 0 covers samples [50, 83): the rear leg touches down at sample 80
     assert horizon.contact[0].tolist() == [True, True]
     np.testing.assert_allclose(horizon.f_d[0], reference.f[50:83].mean(axis=0))
@@ -64,37 +67,26 @@ def test_straddling_steps_keep_a_leg_in_contact_and_average_the_force(reference)
     assert horizon.contact[3].tolist() == [True, True]
     np.testing.assert_allclose(horizon.f_d[3], reference.f[150:183].mean(axis=0))
     # lever arm of the rear leg in step 0: taken within its contact samples (80..82)
-    np.testing.assert_allclose(horizon.r_world_m[0, 1], reference.r_world_m[81, 1])
+    np.testing.assert_allclose(horizon.r_world_m[0, 1], table.r_world_m[81, 1])
 
 
-def test_state_reference_is_interpolated_between_samples(reference):
-    horizon = reference.horizon(0.0105, DT, 3)
-    np.testing.assert_allclose(horizon.x_d[0], 0.5 * (reference.x[10] + reference.x[11]))
+def test_state_reference_is_interpolated_between_samples(table):
+    horizon = table.horizon(0.0105, DT, 3)
+    np.testing.assert_allclose(horizon.x_d[0], 0.5 * (table.x[10] + table.x[11]))
 
 
-def test_horizon_in_flight_is_ballistic_and_unclamped(reference):
-    horizon = reference.horizon(0.30, DT, 10)
+def test_horizon_in_flight_is_ballistic_and_unclamped(table):
+    horizon = table.horizon(0.30, DT, 10)
     np.testing.assert_allclose(horizon.step_durations_s, DT)
     assert not horizon.contact.any() and not horizon.takeoff_clamped.any()
     np.testing.assert_array_equal(horizon.f_d, 0.0)
     # the horizon runs past the gait's end (0.58 s): references hold the last sample
-    np.testing.assert_allclose(horizon.x_d[-1], reference.x[-1])
+    np.testing.assert_allclose(horizon.x_d[-1], table.x[-1])
 
 
-def test_bad_references_and_times_raise_typed_errors(model, gait, reference):
-    q = gait["q"].copy()
-    q[10, 2] = np.nan
-    with pytest.raises(JumpReferenceError, match=r"q has a non-finite value at index \[10, 2\]"):
-        JumpReference(model, gait["t"], q, gait["dq"], gait["f"], gait["contact"])
-    with pytest.raises(JumpReferenceError, match=r"reference f must have shape \(581, 4\)"):
-        JumpReference(model, gait["t"], gait["q"], gait["dq"], gait["f"][:, :3], gait["contact"])
-    with pytest.raises(JumpReferenceError, match="contact must be boolean"):
-        JumpReference(model, gait["t"], gait["q"], gait["dq"], gait["f"],
-                      gait["contact"].astype(float))
-    t = gait["t"].copy()
-    t[5] += 3e-4
-    with pytest.raises(JumpReferenceError, match="uniform step"):
-        JumpReference(model, t, gait["q"], gait["dq"], gait["f"], gait["contact"])
+def test_times_outside_the_reference_raise_typed_errors(table):
     for bad in (-0.01, 0.6, np.nan):
-        with pytest.raises(JumpReferenceError, match="outside the reference"):
-            reference.horizon(bad, DT, 10)
+        with pytest.raises(HorizonError, match="outside the reference"):
+            table.horizon(bad, DT, 10)
+    with pytest.raises(HorizonError, match="dt_s > 0"):
+        table.horizon(0.0, 0.0, 10)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from a1_robot.planar_model import PlanarModel
-from jump_mpc.horizon_reference import JumpReference, JumpReferenceError
+from jump_mpc.horizon_reference import HorizonError, HorizonTable
 from jump_mpc.jumping_mpc import JumpingMpc, MpcInputError, MpcStatus
 from jump_mpc.mpc_settings import load_mpc_settings
 from jump_mpc.srb_model import (
@@ -17,6 +17,7 @@ from jump_mpc.srb_model import (
     discretize,
     srb_state,
 )
+from jump_planner.gait_file import load_gait
 
 GAITS = Path(__file__).resolve().parents[3] / "gaits"
 RATE_HZ = 30.0
@@ -38,17 +39,22 @@ def settings():
     return load_mpc_settings()
 
 
-def _reference(model, distance="0.70"):
-    gait = np.load(GAITS / f"periodic_D{distance}.npz")
-    return JumpReference(model, gait["t"], gait["q"], gait["dq"], gait["f"], gait["contact"])
+def _table(model, distance="0.70"):
+    reference = load_gait(GAITS / f"periodic_D{distance}.npz", model).placed(0, 0.0, 0.0)
+    return HorizonTable(model, reference)
 
 
 @pytest.fixture(scope="module")
-def reference(model):
-    return _reference(model)
+def table(model):
+    return _table(model)
 
 
-def test_at_the_reference_the_mpc_keeps_the_reference_forces(model, settings, reference):
+@pytest.fixture(scope="module")
+def reference(table):
+    return table.reference
+
+
+def test_at_the_reference_the_mpc_keeps_the_reference_forces(model, settings, reference, table):
     """Measured = reference, on 1 ms samples: f* = f_d up to OSQP's tolerance.
 
     With the residual correction the reference is an exact solution of the MPC's model, so the
@@ -58,7 +64,7 @@ def test_at_the_reference_the_mpc_keeps_the_reference_forces(model, settings, re
     mpc = JumpingMpc(model, settings, RATE_HZ, N)
     worst_force, worst_tau = 0.0, 0.0
     for i in range(0, reference.takeoff_index, 33):
-        result = mpc.solve(reference, reference.t[i], reference.q[i], reference.dq[i])
+        result = mpc.solve(table, reference.t[i], reference.q[i], reference.dq[i])
         assert result.status is MpcStatus.SOLVED
         worst_force = max(worst_force, np.abs(result.forces_n - result.reference_forces_n).max())
         worst_tau = max(worst_tau, np.abs(result.delta_tau_nm).max())
@@ -69,29 +75,29 @@ def test_at_the_reference_the_mpc_keeps_the_reference_forces(model, settings, re
 
 
 def test_without_correction_the_paper_srb_mpc_departs_from_the_reference(model, settings,
-                                                                         reference):
+                                                                         reference, table):
     """The paper's plain SRB prediction: at the reference it still corrects (documented why)."""
     plain = dataclasses.replace(settings, reference_residual_correction=False)
     mpc = JumpingMpc(model, plain, RATE_HZ, N)
-    result = mpc.solve(reference, 0.0, reference.q[0], reference.dq[0])
+    result = mpc.solve(table, 0.0, reference.q[0], reference.dq[0])
     print(f"plain SRB at the reference: |f* - f_d| = "
           f"{np.abs(result.forces_n - result.reference_forces_n).max():.1f} N")
     assert np.abs(result.forces_n - result.reference_forces_n).max() > 5.0
 
 
-def test_delta_tau_is_the_force_map_of_the_correction(model, settings, reference):
+def test_delta_tau_is_the_force_map_of_the_correction(model, settings, reference, table):
     mpc = JumpingMpc(model, settings, RATE_HZ, N)
     q = reference.q[100]
     v = reference.dq[100].copy()
     v[0] -= 0.2
-    result = mpc.solve(reference, reference.t[100], q, v)
+    result = mpc.solve(table, reference.t[100], q, v)
     assert result.ok and result.contact.tolist() == [True, True]
     correction = (result.forces_n - result.reference_forces_n).reshape(2, 2)
     np.testing.assert_allclose(result.delta_tau_nm,
                                model.joint_torques_from_forces(q, correction), atol=1e-12)
     assert np.abs(result.delta_tau_nm).max() > 0.1
     # a step with the front leg in the air: its correction and torques are exactly 0
-    late = mpc.solve(reference, reference.t[200], reference.q[200], v)
+    late = mpc.solve(table, reference.t[200], reference.q[200], v)
     assert late.contact.tolist() == [False, True]
     assert late.forces_n[0] == 0.0 and late.forces_n[1] == 0.0
     assert late.delta_tau_nm[0] == 0.0 and late.delta_tau_nm[1] == 0.0
@@ -108,7 +114,7 @@ def _planar_state(model, q_ref, v_ref, x):
     return q, v
 
 
-def _run_stance(model, reference, settings, x0, controller, residual_plant):
+def _run_stance(model, table, settings, x0, controller, residual_plant):
     """Step an SRB plant at 1 ms from ``x0`` to the take-off; return the take-off state error.
 
     Args:
@@ -121,8 +127,9 @@ def _run_stance(model, reference, settings, x0, controller, residual_plant):
     """
     params = SrbParams.from_planar_model(model)
     a_c = continuous_state_matrix()
+    reference = table.reference
     h = reference.sample_step_s
-    feet = reference.r_world_m + reference.x[:, None, 0:2]
+    feet = table.r_world_m + table.x[:, None, 0:2]
     mpc = JumpingMpc(model, settings, RATE_HZ, N)
     x = x0.copy()
     next_solve_s, held, correction = 0.0, None, None
@@ -130,7 +137,7 @@ def _run_stance(model, reference, settings, x0, controller, residual_plant):
         if controller is not None and reference.t[i] >= next_solve_s - 1e-9:
             q, v = _planar_state(model, reference.q[i], reference.dq[i], x)
             np.testing.assert_allclose(srb_state(model, q, v), x, atol=1e-9)
-            result = mpc.solve(reference, reference.t[i], q, v)
+            result = mpc.solve(table, reference.t[i], q, v)
             assert result.ok, result.solver_status
             held, correction = result.forces_n, result.forces_n - result.reference_forces_n
             next_solve_s += 1.0 / RATE_HZ
@@ -143,15 +150,15 @@ def _run_stance(model, reference, settings, x0, controller, residual_plant):
         f = f.reshape(2, 2)
         f[~reference.contact[i]] = 0.0
         f[:, 1] = np.maximum(f[:, 1], 0.0)  # the ground only pushes
-        b_c = continuous_input_matrix(params, feet[i] - x[0:2], reference.inertia_kg_m2[i])
+        b_c = continuous_input_matrix(params, feet[i] - x[0:2], table.inertia_kg_m2[i])
         a_d, b_d = discretize(a_c, b_c, h)
         x = a_d @ x + b_d @ f.reshape(4)
         if residual_plant:
-            b_r = continuous_input_matrix(params, reference.r_world_m[i],
-                                          reference.inertia_kg_m2[i])
+            b_r = continuous_input_matrix(params, table.r_world_m[i],
+                                          table.inertia_kg_m2[i])
             a_r, b_rd = discretize(a_c, b_r, h)
-            x += reference.x[i + 1] - a_r @ reference.x[i] - b_rd @ reference.f[i]
-    return (x - reference.x[reference.takeoff_index])[:6]
+            x += table.x[i + 1] - a_r @ table.x[i] - b_rd @ reference.f[i]
+    return (x - table.x[reference.takeoff_index])[:6]
 
 
 def _score(error):
@@ -169,10 +176,10 @@ def _report(label, open_loop, closed_loop):
 @pytest.mark.parametrize("sign", [1.0, -1.0])
 def test_closed_loop_mpc_reduces_the_takeoff_error(model, settings, distance, sign):
     """Default settings, plant following the reference under f_d, correction held (eq. 8)."""
-    reference = _reference(model, distance)
-    x0 = reference.x[0] + sign * PERTURBATION
-    open_loop = _run_stance(model, reference, settings, x0, None, residual_plant=True)
-    closed_loop = _run_stance(model, reference, settings, x0, "correction", residual_plant=True)
+    table = _table(model, distance)
+    x0 = table.x[0] + sign * PERTURBATION
+    open_loop = _run_stance(model, table, settings, x0, None, residual_plant=True)
+    closed_loop = _run_stance(model, table, settings, x0, "correction", residual_plant=True)
     _report(f"D={distance} sign {sign:+.0f} (reference-following plant)", open_loop, closed_loop)
     assert _score(closed_loop) < 0.2 * _score(open_loop)
 
@@ -181,47 +188,47 @@ def test_closed_loop_mpc_reduces_the_takeoff_error(model, settings, distance, si
 def test_closed_loop_on_the_plain_srb_plant_with_the_papers_mpc(model, settings, distance):
     """The brief's plant (the SRB model, ZOH of f*) with the paper's plain SRB prediction."""
     plain = dataclasses.replace(settings, reference_residual_correction=False)
-    reference = _reference(model, distance)
-    x0 = reference.x[0] + PERTURBATION
-    open_loop = _run_stance(model, reference, plain, x0, None, residual_plant=False)
-    closed_loop = _run_stance(model, reference, plain, x0, "force", residual_plant=False)
+    table = _table(model, distance)
+    x0 = table.x[0] + PERTURBATION
+    open_loop = _run_stance(model, table, plain, x0, None, residual_plant=False)
+    closed_loop = _run_stance(model, table, plain, x0, "force", residual_plant=False)
     _report(f"D={distance} (plain SRB plant, paper's MPC)", open_loop, closed_loop)
     assert _score(closed_loop) < 0.2 * _score(open_loop)
 
 
-def test_bad_measured_state_raises_typed_errors(model, settings, reference):
+def test_bad_measured_state_raises_typed_errors(model, settings, reference, table):
     mpc = JumpingMpc(model, settings, RATE_HZ, N)
     q, v = reference.q[0].copy(), reference.dq[0].copy()
     q_nan = q.copy()
     q_nan[1] = np.nan
     with pytest.raises(MpcInputError, match="measured q is not finite"):
-        mpc.solve(reference, 0.0, q_nan, v)
+        mpc.solve(table, 0.0, q_nan, v)
     v_inf = v.copy()
     v_inf[4] = np.inf
     with pytest.raises(MpcInputError, match="measured v is not finite"):
-        mpc.solve(reference, 0.0, q, v_inf)
+        mpc.solve(table, 0.0, q, v_inf)
     with pytest.raises(MpcInputError, match=r"measured q must have shape \(7,\), got \(6,\)"):
-        mpc.solve(reference, 0.0, q[:6], v)
-    with pytest.raises(JumpReferenceError, match="outside the reference"):
-        mpc.solve(reference, 1.0, q, v)
-    with pytest.raises(MpcInputError, match="reference must be a JumpReference"):
+        mpc.solve(table, 0.0, q[:6], v)
+    with pytest.raises(HorizonError, match="outside the reference"):
+        mpc.solve(table, 1.0, q, v)
+    with pytest.raises(MpcInputError, match="table must be a HorizonTable"):
         mpc.solve({"q": reference.q}, 0.0, q, v)
-    x = reference.x[0].copy()
+    x = table.x[0].copy()
     x[6] = 0.0
     with pytest.raises(MpcInputError, match="gravity entry"):
-        mpc.solve_srb_state(reference, 0.0, x, q)
+        mpc.solve_srb_state(table, 0.0, x, q)
     with pytest.raises(ValueError, match="horizon_steps"):
         JumpingMpc(model, settings, RATE_HZ, 0)
     with pytest.raises(ValueError, match="rate_hz"):
         JumpingMpc(model, settings, float("nan"), N)
 
 
-def test_a_failed_solve_falls_back_to_the_reference(model, settings, reference):
+def test_a_failed_solve_falls_back_to_the_reference(model, settings, reference, table):
     capped = dataclasses.replace(settings, osqp=dataclasses.replace(settings.osqp, max_iter=1))
     mpc = JumpingMpc(model, capped, RATE_HZ, N)
     x_q, x_v = _planar_state(model, reference.q[50], reference.dq[50],
-                             reference.x[50] + PERTURBATION)
-    result = mpc.solve(reference, reference.t[50], x_q, x_v)
+                             table.x[50] + PERTURBATION)
+    result = mpc.solve(table, reference.t[50], x_q, x_v)
     assert result.status is MpcStatus.FAILED and not result.ok
     assert "maximum iterations" in result.solver_status
     np.testing.assert_array_equal(result.forces_n, result.reference_forces_n)
@@ -260,17 +267,16 @@ def _with_torque_rows(settings, margin_nm, steps):
 def test_torque_rows_keep_the_feedforward_within_the_limit(model, settings):
     """A perturbation that makes the MPC ask beyond a tight limit (the URDF's minus 18 N m):
     with the rows the first step's motor torques stay within it; without them they do not."""
-    gait = np.load(GAITS / "periodic_D0.70.npz")
-    reference = JumpReference(model, gait["t"], gait["q"], gait["dq"], gait["f"],
-                              gait["contact"], tau_nm=gait["tau"])
+    table = _table(model)
+    reference = table.reference
     i = 200  # the rear pair alone in contact, pushing off
     q, v = _planar_state(model, reference.q[i], reference.dq[i],
-                         reference.x[i] - 3.0 * PERTURBATION)
+                         table.x[i] - 3.0 * PERTURBATION)
     free = JumpingMpc(model, _with_torque_rows(settings, 18.0, 0), RATE_HZ, N)
     limited = JumpingMpc(model, _with_torque_rows(settings, 18.0, 2), RATE_HZ, N)
     limit = limited.torque_limit_nm[np.repeat(reference.contact[i], 2)]
-    asked = _motor_torques(free, free.solve(reference, reference.t[i], q, v), q)
-    result = limited.solve(reference, reference.t[i], q, v)
+    asked = _motor_torques(free, free.solve(table, reference.t[i], q, v), q)
+    result = limited.solve(table, reference.t[i], q, v)
     assert result.ok, result.solver_status
     kept = _motor_torques(limited, result, q)
     print(f"limit {limit}: asked {np.round(asked, 2)}, with the rows {np.round(kept, 2)}")
@@ -281,13 +287,12 @@ def test_torque_rows_keep_the_feedforward_within_the_limit(model, settings):
 def test_torque_rows_never_exclude_the_reference(model, settings):
     """A limit below the reference's own torques (the URDF's minus 30 N m, 3.5 N m): each
     solve at the reference stays feasible and keeps the reference forces."""
-    gait = np.load(GAITS / "periodic_D0.70.npz")
-    reference = JumpReference(model, gait["t"], gait["q"], gait["dq"], gait["f"],
-                              gait["contact"], tau_nm=gait["tau"])
+    table = _table(model)
+    reference = table.reference
     mpc = JumpingMpc(model, _with_torque_rows(settings, 30.0, 3), RATE_HZ, N)
     beyond = 0
     for i in range(0, reference.takeoff_index, 33):
-        result = mpc.solve(reference, reference.t[i], reference.q[i], reference.dq[i])
+        result = mpc.solve(table, reference.t[i], reference.q[i], reference.dq[i])
         assert result.ok, result.solver_status
         beyond += int(np.any(np.abs(result.horizon.tau_d[0]) > mpc.torque_limit_nm))
         assert np.abs(result.forces_n - result.reference_forces_n).max() < 2.0

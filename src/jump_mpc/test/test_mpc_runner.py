@@ -1,4 +1,4 @@
-"""mpc_node's core: when a solve is due on the robot clock, the references it keeps by
+"""mpc_node's core: when a solve is due on the robot clock, the jump references it keeps by
 ``(jump_index, kind)`` and the ones it refuses, and what a solve (or a failed or skipped one)
 publishes. TrackerState samples are built directly; references come from the gait library
 through the jump sequencer, as the gait library node sends them."""
@@ -10,23 +10,20 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from a1_robot.interfaces import JUMP_REFERENCE_CHANNELS, TrackerState
+from a1_robot.interfaces import TrackerState
+from a1_robot.jump_reference import JumpReference
 from a1_robot.planar_model import PlanarModel
+from jump_mpc.horizon_reference import HorizonError
 from jump_mpc.jumping_mpc import JumpingMpc
-from jump_mpc.mpc_runner import REFERENCES_KEPT, MpcRunner, ReferenceSamplesError, reference_key
+from jump_mpc.mpc_runner import REFERENCES_KEPT, MpcRunner
 from jump_mpc.mpc_settings import load_mpc_settings
 from jump_planner.gait_library import GaitLibrary
-from jump_planner.jump_sequencer import (
-    JumpSequencer,
-    ReferenceSegment,
-    reference_header,
-    reference_samples,
-)
+from jump_planner.jump_sequencer import JumpSequencer
 
 GAITS = Path(__file__).resolve().parents[3] / "gaits"
 RATE_HZ = 30.0
 START_S = 10.0
-"""Robot time of the start segment's planned start (and, in these tests, its measured one)."""
+"""Robot time of the start reference's planned start (and, in these tests, its measured one)."""
 FRONTS = np.array([0.2, 0.9, 1.6, 2.3])
 SPAN_M = 0.361
 
@@ -47,7 +44,7 @@ def settings():
 
 
 @pytest.fixture(scope="module")
-def segments():
+def references():
     """The run's first two references: start from stone 0, periodic from stone 1."""
     sequencer = JumpSequencer(GaitLibrary.load(GAITS), lead_time_s=0.15)
     sequencer.set_footholds(FRONTS, FRONTS - SPAN_M)
@@ -63,24 +60,23 @@ def runner(model, settings):
 
 
 @pytest.fixture
-def loaded(runner, segments):
-    for segment in segments:
-        runner.add_reference(reference_header(segment), reference_samples(segment))
+def loaded(runner, references):
+    for reference in references:
+        runner.add_reference(reference)
     return runner
 
 
-def tracker_on(segment: ReferenceSegment, time_in_segment_s: float, serial: int = 0,
+def tracker_on(reference: JumpReference, time_in_segment_s: float, serial: int = 0,
                stamp_s: float | None = None, **changes) -> TrackerState:
-    """The tracker state of the loop following ``segment``, measured on its reference."""
-    gait = segment.gait
-    i = min(round(time_in_segment_s / (gait.t[1] - gait.t[0])), len(gait.t) - 1)
+    """The tracker state of the loop following ``reference``, measured on it."""
+    i = reference.sample_index(time_in_segment_s)
     values = dict(
         stamp_s=START_S + time_in_segment_s if stamp_s is None else stamp_s,
         loop_mode="active", state_valid=True, phase="jumping", segments_received=serial + 1,
-        pending_segments=0, serial=serial, jump_index=segment.jump_index, kind=segment.kind,
-        nominal_start_s=segment.start_time_s, time_in_segment_s=time_in_segment_s,
+        pending_segments=0, serial=serial, jump_index=reference.jump_index, kind=reference.kind,
+        nominal_start_s=reference.start_time_s, time_in_segment_s=time_in_segment_s,
         takeoff_time_s=0.4, support_z_m=0.0, mpc_active=True, contact_front=True,
-        contact_rear=True, q=gait.q[i].copy(), v=gait.dq[i].copy(),
+        contact_rear=True, q=reference.q[i].copy(), v=reference.dq[i].copy(),
     )
     values.update(changes)
     return TrackerState(**values)
@@ -88,99 +84,46 @@ def tracker_on(segment: ReferenceSegment, time_in_segment_s: float, serial: int 
 
 # ---- references
 
-def test_reference_key_is_jump_index_and_kind():
-    assert reference_key({"jump_index": 3.0, "kind": 1.0}) == (3, "periodic")
-    assert reference_key({"jump_index": 0.0, "kind": 2.0}) == (0, "stop")
-
-
-@pytest.mark.parametrize(("jump_index", "kind"), [(0.0, 3.0), (0.0, -1.0), (0.0, 0.5),
-                                                   (1.5, 0.0)])
-def test_reference_key_refuses_what_names_no_segment(jump_index, kind):
-    with pytest.raises(ReferenceSamplesError, match="not a segment"):
-        reference_key({"jump_index": jump_index, "kind": kind})
-
-
-def test_add_reference_returns_its_key_and_counts_it(runner, segments):
-    start, periodic = segments
-    assert runner.add_reference(reference_header(start), reference_samples(start)) == (0, "start")
-    assert runner.add_reference(reference_header(periodic),
-                                reference_samples(periodic)) == (1, "periodic")
+def test_add_reference_returns_its_key_and_counts_it(runner, references):
+    start, periodic = references
+    assert runner.add_reference(start) == (0, "start")
+    assert runner.add_reference(periodic) == (1, "periodic")
     assert runner.counters.references == 2 and runner.counters.rejected_references == 0
 
 
-def bad_samples(segment: ReferenceSegment, column: str) -> np.ndarray:
-    samples = reference_samples(segment)
-    samples[5, JUMP_REFERENCE_CHANNELS.index(column)] = np.nan
-    return samples
-
-
-@pytest.mark.parametrize(
-    "make",
-    [
-        pytest.param(lambda s: (dict(reference_header(s), kind=3.0), reference_samples(s)),
-                     id="kind-index-out-of-range"),
-        pytest.param(lambda s: (dict(reference_header(s), kind=1.5), reference_samples(s)),
-                     id="kind-not-an-integer"),
-        pytest.param(lambda s: (reference_header(s), reference_samples(s)[:, :-1]),
-                     id="24-columns"),
-        pytest.param(lambda s: (reference_header(s), reference_samples(s).ravel()),
-                     id="one-dimensional"),
-        pytest.param(lambda s: (reference_header(s), reference_samples(s)[:1]),
-                     id="one-sample"),
-        pytest.param(lambda s: (reference_header(s), bad_samples(s, "t_s")), id="nan-t"),
-        pytest.param(lambda s: (reference_header(s), bad_samples(s, "z_m")), id="nan-q"),
-        pytest.param(lambda s: (reference_header(s), bad_samples(s, "vx_m_s")), id="nan-dq"),
-        pytest.param(lambda s: (reference_header(s), bad_samples(s, "f_rear_z_n")),
-                     id="nan-f"),
-    ],
-)
-def test_a_bad_reference_is_refused_counted_and_not_kept(runner, segments, make):
-    header, samples = make(segments[0])
-    with pytest.raises(ReferenceSamplesError):
-        runner.add_reference(header, samples)
+def test_a_reference_the_mpc_cannot_use_is_refused_counted_and_not_kept(runner, references):
+    start = references[0]
+    q = start.q.copy()
+    q[:, 0] = 1.7e308  # finite, but the feet minus the CoM are not
+    with pytest.raises(HorizonError, match="lever arms"):
+        runner.add_reference(dataclasses.replace(start, q=q))
     assert runner.counters.rejected_references == 1
     assert runner.counters.references == 0
-    assert runner.step(tracker_on(segments[0], 0.1)) is None
-    assert runner.counters.skipped == 1  # nothing was kept under the header's key
+    assert runner.step(tracker_on(start, 0.1)) is None
+    assert runner.counters.skipped == 1  # nothing was kept under its key
 
 
-@pytest.mark.parametrize("field", ["kind", "jump_index"])
-def test_a_nan_header_index_is_a_refused_reference(runner, segments, field):
-    header = dict(reference_header(segments[0]), **{field: math.nan})
-    with pytest.raises(ReferenceSamplesError):
-        runner.add_reference(header, reference_samples(segments[0]))
-    assert runner.counters.rejected_references == 1
-
-
-def test_a_nan_contact_sample_is_a_refused_reference(runner, segments):
-    samples = bad_samples(segments[0], "contact_front")
-    with pytest.raises(ReferenceSamplesError):
-        runner.add_reference(reference_header(segments[0]), samples)
-
-
-def test_only_the_newest_references_are_kept(runner, segments):
-    start = segments[0]
+def test_only_the_newest_references_are_kept(runner, references):
+    start = references[0]
     for jump_index in range(REFERENCES_KEPT + 1):
-        header = dict(reference_header(start), jump_index=float(jump_index))
-        runner.add_reference(header, reference_samples(start))
+        runner.add_reference(dataclasses.replace(start, jump_index=jump_index))
     assert runner.step(tracker_on(start, 0.1, jump_index=0)) is None
     assert runner.counters.skipped == 1  # the oldest was dropped
     assert runner.step(tracker_on(start, 0.1, jump_index=1, serial=1)) is not None
 
 
-def test_a_reference_sent_again_replaces_the_old_one_and_stays(runner, segments):
-    start = segments[0]
+def test_a_reference_sent_again_replaces_the_old_one_and_stays(runner, references):
+    start = references[0]
     for jump_index in (0, 1, 2, 3, 0, 4):  # 0 again: it becomes the newest
-        header = dict(reference_header(start), jump_index=float(jump_index))
-        runner.add_reference(header, reference_samples(start))
+        runner.add_reference(dataclasses.replace(start, jump_index=jump_index))
     assert runner.step(tracker_on(start, 0.1, jump_index=0)) is not None
     assert runner.step(tracker_on(start, 0.1, jump_index=1, serial=1)) is None
 
 
 # ---- schedule
 
-def test_not_due_without_an_active_mpc_a_valid_state_or_a_segment(loaded, segments):
-    start = segments[0]
+def test_not_due_without_an_active_mpc_a_valid_state_or_a_reference(loaded, references):
+    start = references[0]
     for changes in ({"mpc_active": False}, {"state_valid": False}, {"serial": -1}):
         state = tracker_on(start, 0.1, **changes)
         assert not loaded.due(state)
@@ -188,8 +131,8 @@ def test_not_due_without_an_active_mpc_a_valid_state_or_a_segment(loaded, segmen
     assert loaded.counters.solves == 0 and loaded.counters.skipped == 0
 
 
-def test_due_at_a_new_serials_first_state_then_on_the_rate_grid(loaded, segments):
-    start = segments[0]
+def test_due_at_a_new_serials_first_state_then_on_the_rate_grid(loaded, references):
+    start = references[0]
     solved = []
     for k in range(101):  # 1 kHz for 0.1 s
         state = tracker_on(start, k * 1e-3)
@@ -203,15 +146,15 @@ def test_due_at_a_new_serials_first_state_then_on_the_rate_grid(loaded, segments
     assert loaded.counters.solves == 4
 
 
-def test_due_has_no_side_effect(loaded, segments):
-    state = tracker_on(segments[0], 0.0)
+def test_due_has_no_side_effect(loaded, references):
+    state = tracker_on(references[0], 0.0)
     assert loaded.due(state) and loaded.due(state)
     loaded.step(state)
-    assert not loaded.due(tracker_on(segments[0], 0.001))
+    assert not loaded.due(tracker_on(references[0], 0.001))
 
 
-def test_a_gap_solves_once_and_the_grid_stays_on_the_segments_clock(loaded, segments):
-    start = segments[0]
+def test_a_gap_solves_once_and_the_grid_stays_on_the_references_clock(loaded, references):
+    start = references[0]
     loaded.step(tracker_on(start, 0.0))
     assert loaded.step(tracker_on(start, 0.210)) is not None  # 6 periods missed
     assert loaded.counters.solves == 2
@@ -222,8 +165,8 @@ def test_a_gap_solves_once_and_the_grid_stays_on_the_segments_clock(loaded, segm
     assert loaded.counters.solves == 3
 
 
-def test_a_new_serial_is_due_at_once_off_the_grid(loaded, segments):
-    start, periodic = segments
+def test_a_new_serial_is_due_at_once_off_the_grid(loaded, references):
+    start, periodic = references
     loaded.step(tracker_on(start, 0.0))
     assert not loaded.due(tracker_on(start, 0.010))
     state = tracker_on(periodic, 0.0, serial=1, stamp_s=START_S + 0.710)
@@ -236,10 +179,10 @@ def test_a_new_serial_is_due_at_once_off_the_grid(loaded, segments):
 
 # ---- results
 
-def test_at_the_references_own_state_the_correction_is_small(loaded, segments):
-    for segment, serial in zip(segments, (0, 1), strict=True):
+def test_at_the_references_own_state_the_correction_is_small(loaded, references):
+    for reference, serial in zip(references, (0, 1), strict=True):
         for t in (0.0, 0.1, 0.2):
-            state = tracker_on(segment, t, serial=serial, stamp_s=START_S + serial + t)
+            state = tracker_on(reference, t, serial=serial, stamp_s=START_S + serial + t)
             torque = loaded.step(state)
             assert torque is not None
             assert torque.stamp_s == state.stamp_s and torque.serial == serial
@@ -250,12 +193,12 @@ def test_at_the_references_own_state_the_correction_is_small(loaded, segments):
     assert 0.0 < loaded.counters.max_friction_ratio < loaded.mpc.settings.friction_coefficient
 
 
-def test_the_state_is_shifted_into_the_references_frame(model, settings, segments):
-    start = segments[0]
+def test_the_state_is_shifted_into_the_references_frame(model, settings, references):
+    start = references[0]
     on_ground, on_box = (MpcRunner(JumpingMpc(model, settings, RATE_HZ, 10), model)
                          for _ in range(2))
     for runner in (on_ground, on_box):
-        runner.add_reference(reference_header(start), reference_samples(start))
+        runner.add_reference(start)
     state = tracker_on(start, 0.1)
     state.q[2] += 0.05  # off the reference, so the correction is not zero
     raised_q = state.q.copy()
@@ -266,28 +209,28 @@ def test_the_state_is_shifted_into_the_references_frame(model, settings, segment
     assert np.max(np.abs(a.delta_tau_nm)) > 1e-3
 
 
-def test_a_missing_reference_is_skipped_and_counted(loaded, segments):
-    state = tracker_on(segments[0], 0.1, jump_index=2)  # no start from stone 2
+def test_a_missing_reference_is_skipped_and_counted(loaded, references):
+    state = tracker_on(references[0], 0.1, jump_index=2)  # no start from stone 2
     assert loaded.step(state) is None
     assert loaded.counters.skipped == 1 and loaded.counters.solves == 0
     assert "no reference" in loaded.counters.last_problem
-    state = tracker_on(segments[0], 0.1, kind="stop", serial=1)  # (0, "stop"): none either
+    state = tracker_on(references[0], 0.1, kind="stop", serial=1)  # (0, "stop"): none either
     assert loaded.step(state) is None
     assert loaded.counters.skipped == 2
 
 
-def test_a_time_outside_the_reference_is_skipped_and_counted(loaded, segments):
-    state = tracker_on(segments[0], 5.0)  # the start reference lasts 0.7 s
+def test_a_time_outside_the_reference_is_skipped_and_counted(loaded, references):
+    state = tracker_on(references[0], 5.0)  # the start reference lasts 0.7 s
     assert loaded.step(state) is None
     assert loaded.counters.skipped == 1 and loaded.counters.solves == 0
     assert "MPC skipped" in loaded.counters.last_problem
 
 
-def test_a_failed_solve_publishes_nothing_and_is_counted(model, settings, segments):
+def test_a_failed_solve_publishes_nothing_and_is_counted(model, settings, references):
     capped = dataclasses.replace(settings, osqp=dataclasses.replace(settings.osqp, max_iter=1))
     runner = MpcRunner(JumpingMpc(model, capped, RATE_HZ, 10), model)
-    start = segments[0]
-    runner.add_reference(reference_header(start), reference_samples(start))
+    start = references[0]
+    runner.add_reference(start)
     state = tracker_on(start, 0.1)
     state.q[1] += 0.03
     state.q[2] += 0.1  # far enough off the reference that one iteration cannot solve it
@@ -297,15 +240,15 @@ def test_a_failed_solve_publishes_nothing_and_is_counted(model, settings, segmen
     assert runner.last_result is not None and not runner.last_result.ok
 
 
-def test_a_new_run_forgets_the_last_runs_disturbance_estimate(model, settings, segments):
-    """The estimate (switched on here) learns within a segment; a start segment (a new run)
+def test_a_new_run_forgets_the_last_runs_disturbance_estimate(model, settings, references):
+    """The estimate (switched on here) learns within a reference; a start reference (a new run)
     resets it, a periodic one keeps it."""
     estimating = dataclasses.replace(settings, disturbance=dataclasses.replace(
         settings.disturbance, max_acceleration=(3.0, 6.0, 30.0)))
     runner = MpcRunner(JumpingMpc(model, estimating, rate_hz=RATE_HZ, horizon_steps=10), model)
-    start, periodic = segments
-    for segment in segments:
-        runner.add_reference(reference_header(segment), reference_samples(segment))
+    start, periodic = references
+    for reference in references:
+        runner.add_reference(reference)
     for k in range(4):
         state = tracker_on(start, k / RATE_HZ)
         state.q[1] -= 0.002 * k  # sagging more than predicted: something pulls it down

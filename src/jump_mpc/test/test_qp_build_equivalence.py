@@ -29,7 +29,7 @@ from jump_mpc.condensed_qp import (
     state_weight_diagonal,
     torque_pattern,
 )
-from jump_mpc.horizon_reference import TIME_TOLERANCE_S, JumpReference
+from jump_mpc.horizon_reference import TIME_TOLERANCE_S, HorizonTable
 from jump_mpc.jumping_mpc import JumpingMpc
 from jump_mpc.mpc_settings import load_mpc_settings
 from jump_mpc.osqp_solver import DenseQpSolver
@@ -41,6 +41,7 @@ from jump_mpc.srb_model import (
     ZeroOrderHold,
     continuous_state_matrix,
 )
+from jump_planner.gait_file import load_gait
 
 GAITS = Path(__file__).resolve().parents[3] / "gaits"
 RATE_HZ = 30.0
@@ -50,19 +51,19 @@ DELTA_TAU_TOLERANCE_NM = 1e-4
 PERTURBATION = np.array([0.0, 0.02, 0.05, -0.1, 0.0, 0.0, 0.0])
 
 
-def _c336c4d_horizon(reference: JumpReference, t0: float, dt: float, num_steps: int) -> dict:
-    """c336c4d's ``JumpReference.horizon``: the fields the QP reads."""
+def _c336c4d_horizon(table: HorizonTable, t0: float, dt: float, num_steps: int) -> dict:
+    """c336c4d's ``JumpReference.horizon`` (now ``HorizonTable``'s): the fields the QP reads."""
     boundaries = [t0 + dt * k for k in range(num_steps + 1)]
-    takeoff = reference.takeoff_time_s
+    takeoff = table.reference.takeoff_time_s
     clamp = takeoff is not None and t0 < takeoff - TIME_TOLERANCE_S
     if clamp:
         boundaries = [min(b, takeoff) for b in boundaries]
     durations = [end - start for start, end in itertools.pairwise(boundaries)]
     clamped = [clamp and d <= TIME_TOLERANCE_S for d in durations]
-    last = len(reference.t) - 1
+    last = len(table.reference.t) - 1
     nearest, below, weights = [], [], []
     for time_s in boundaries:
-        position = (time_s - reference.t[0]) / reference.sample_step_s
+        position = (time_s - table.reference.t[0]) / table.sample_step_s
         nearest.append(min(max(round(position), 0), last))
         position = min(max(position, 0.0), float(last))
         i = min(int(position), last - 1)
@@ -72,9 +73,9 @@ def _c336c4d_horizon(reference: JumpReference, t0: float, dt: float, num_steps: 
     for k, step_clamped in enumerate(clamped):
         first = nearest[k]
         stop = first + 1 if step_clamped else max(nearest[k + 1], first + 1)
-        steps.append(_c336c4d_step(reference, first, min(stop, last + 1), step_clamped))
+        steps.append(_c336c4d_step(table, first, min(stop, last + 1), step_clamped))
     f_d, tau_d, contact, pitch_gains = (np.array(values) for values in zip(*steps, strict=True))
-    neighbours = np.stack((reference.x[:-1], reference.x[1:]), axis=1)
+    neighbours = np.stack((table.x[:-1], table.x[1:]), axis=1)
     return {
         "step_durations_s": np.array([0.0 if c else d
                                       for c, d in zip(clamped, durations, strict=True)]),
@@ -83,19 +84,19 @@ def _c336c4d_horizon(reference: JumpReference, t0: float, dt: float, num_steps: 
     }
 
 
-def _c336c4d_step(reference: JumpReference, first: int, stop: int, clamped: bool) -> tuple:
+def _c336c4d_step(table: HorizonTable, first: int, stop: int, clamped: bool) -> tuple:
     middle = (first + stop - 1) // 2
-    r = reference.r_world_m[middle].copy()
+    r = table.r_world_m[middle].copy()
     f_d, tau_d, contact = np.zeros(FORCE_SIZE), np.zeros(4), np.zeros(2, dtype=bool)
     if not clamped:
-        f_d = reference.f[first:stop].mean(axis=0)
-        tau_d = reference.tau_nm[first:stop].mean(axis=0)
+        f_d = table.reference.f[first:stop].mean(axis=0)
+        tau_d = table.reference.tau[first:stop].mean(axis=0)
         for leg in range(2):
-            in_contact = np.flatnonzero(reference.contact[first:stop, leg])
+            in_contact = np.flatnonzero(table.reference.contact[first:stop, leg])
             if len(in_contact):
                 contact[leg] = True
-                r[leg] = reference.r_world_m[first + in_contact[len(in_contact) // 2], leg]
-    gains = np.array([r[0, 1], -r[0, 0], r[1, 1], -r[1, 0]]) / reference.inertia_kg_m2[middle]
+                r[leg] = table.r_world_m[first + in_contact[len(in_contact) // 2], leg]
+    gains = np.array([r[0, 1], -r[0, 0], r[1, 1], -r[1, 0]]) / table.inertia_kg_m2[middle]
     return f_d, tau_d, contact, gains
 
 
@@ -182,26 +183,25 @@ def _settings(variant: str):
     return settings
 
 
-def _reference(model, name: str) -> tuple[JumpReference, dict]:
+def _table(model, name: str) -> tuple[HorizonTable, dict]:
     gait = dict(np.load(GAITS / f"{name}.npz"))
-    return JumpReference(model, gait["t"], gait["q"], gait["dq"], gait["f"], gait["contact"],
-                         tau_nm=gait["tau"]), gait
+    return HorizonTable(model, load_gait(GAITS / f"{name}.npz", model).placed(0, 0.0, 0.0)), gait
 
 
-def _solve_inputs(reference: JumpReference, gait: dict, seed: int) -> list[tuple]:
+def _solve_inputs(table: HorizonTable, gait: dict, seed: int) -> list[tuple]:
     """The stance's 30 Hz solves from touchdown, each on the 1 ms grid a little late (as the
     runner's tracker states come), from a perturbed state; then a few at random times."""
     rng = np.random.default_rng(seed)
-    end = reference.takeoff_time_s or float(reference.t[-1])
+    end = table.reference.takeoff_time_s or float(table.reference.t[-1])
     times = [t + 1e-3 * rng.integers(0, 3) for t in np.arange(0.0, end, 1.0 / RATE_HZ)]
-    times += rng.uniform(0.0, float(reference.t[-1]), 4).tolist()
+    times += rng.uniform(0.0, float(table.reference.t[-1]), 4).tolist()
     inputs = []
     for t in times:
-        t = min(t, float(reference.t[-1]))
+        t = min(t, float(table.reference.t[-1]))
         i = min(round(t * 1000), len(gait["t"]) - 1)
-        x0 = reference.state_at(t) + PERTURBATION * max(0.0, 1.0 - t / end)
+        x0 = table.state_at(t) + PERTURBATION * max(0.0, 1.0 - t / end)
         x0[:6] += rng.normal(0.0, 0.003, 6)
-        x0[6] = reference.x[0, 6]  # gravity, which the interpolation may round
+        x0[6] = table.x[0, 6]  # gravity, which the interpolation may round
         inputs.append((t, x0, gait["q"][i] + rng.normal(0.0, 0.005, 7)))
     return inputs
 
@@ -221,18 +221,18 @@ def _assert_close(name: str, new: np.ndarray, old: np.ndarray) -> float:
 @pytest.mark.parametrize("name", ["periodic_D0.70", "start_D0.90", "periodic_D0.60"])
 def test_the_qp_is_c336c4ds(model, variant, name):
     settings = _settings(variant)
-    reference, gait = _reference(model, name)
+    table, gait = _table(model, name)
     mpc = JumpingMpc(model, settings, RATE_HZ, N)
     builder = CondensedQpBuilder(N, mpc.params, settings, torque_limit_nm=mpc.torque_limit_nm,
                                  step_s=mpc.step_s)
     upper_triangle = np.triu_indices(FORCE_SIZE * N)
     rng = np.random.default_rng(7)
     worst = 0.0
-    for t, x0, q in _solve_inputs(reference, gait, seed=3):
+    for t, x0, q in _solve_inputs(table, gait, seed=3):
         disturbance = rng.normal(0.0, 2.0, 3) if variant == "disturbance" else None
         torque_map = mpc.torque_map(q) if variant == "torque rows" else None
-        new = builder.build(reference.horizon(t, mpc.step_s, N), x0, disturbance, torque_map)
-        old = _c336c4d_build(_c336c4d_horizon(reference, t, mpc.step_s, N), x0, mpc.params,
+        new = builder.build(table.horizon(t, mpc.step_s, N), x0, disturbance, torque_map)
+        old = _c336c4d_build(_c336c4d_horizon(table, t, mpc.step_s, N), x0, mpc.params,
                              settings, disturbance, torque_map, mpc.torque_limit_nm)
         worst = max(
             worst,
@@ -250,7 +250,7 @@ def test_the_qp_is_c336c4ds(model, variant, name):
 def test_the_corrections_are_c336c4ds(model, variant, name):
     """The MPC along a warm-started solve sequence against c336c4d's build on the same OSQP."""
     settings = _settings(variant)
-    reference, gait = _reference(model, name)
+    table, gait = _table(model, name)
     mpc = JumpingMpc(model, settings, RATE_HZ, N)
     torque_rows = settings.torque_limit.steps > 0
     solver = DenseQpSolver(
@@ -260,9 +260,9 @@ def test_the_corrections_are_c336c4ds(model, variant, name):
     )
     warm_x = warm_y = None
     worst = 0.0
-    for t, x0, q in _solve_inputs(reference, gait, seed=11):
-        result = mpc.solve_srb_state(reference, t, x0, q)
-        horizon = _c336c4d_horizon(reference, t, mpc.step_s, N)
+    for t, x0, q in _solve_inputs(table, gait, seed=11):
+        result = mpc.solve_srb_state(table, t, x0, q)
+        horizon = _c336c4d_horizon(table, t, mpc.step_s, N)
         torque_map = mpc.torque_map(q)
         old = _c336c4d_build(horizon, x0, mpc.params, settings,
                              torque_map=torque_map if torque_rows else None,

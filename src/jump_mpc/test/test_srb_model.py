@@ -10,7 +10,7 @@ from scipy.integrate import solve_ivp
 
 from a1_robot.planar_model import PlanarModel, pinocchio_state
 from a1_robot.robot_description import pinocchio_model
-from jump_mpc.horizon_reference import JumpReference
+from jump_mpc.horizon_reference import HorizonTable
 from jump_mpc.srb_model import (
     SrbModelError,
     SrbParams,
@@ -20,6 +20,7 @@ from jump_mpc.srb_model import (
     discretize,
     srb_state,
 )
+from jump_planner.gait_file import load_gait
 
 GAITS = Path(__file__).resolve().parents[3] / "gaits"
 R_STANCE = np.array([[0.18, -0.25], [-0.18, -0.25]])  # feet ahead/behind, below the CoM
@@ -164,33 +165,34 @@ def test_com_rows_reproduce_a_committed_gait_over_its_stance(model, params, dist
     update uses the CoM Jacobian at the knot's start, an O(h) difference that does not accumulate.
     A wrong mass (or gravity, or force sign) fails this by far more (checked below).
     """
-    gait = np.load(GAITS / f"periodic_D{distance}.npz")
-    ref = JumpReference(model, gait["t"], gait["q"], gait["dq"], gait["f"], gait["contact"])
+    reference = load_gait(GAITS / f"periodic_D{distance}.npz", model).placed(0, 0.0, 0.0)
+    table = HorizonTable(model, reference)
+    takeoff = reference.takeoff_index
     knot_step = 0.005
     a_c = continuous_state_matrix()
 
     def rollout(mass_kg):
         p = SrbParams(mass_kg=mass_kg, gravity_m_s2=params.gravity_m_s2)
-        x = ref.x[0].copy()
+        x = table.x[0].copy()
         states = [x]
-        for i in range(ref.takeoff_index):
-            b_c = continuous_input_matrix(p, ref.r_world_m[i], ref.inertia_kg_m2[i])
-            a_d, b_d = discretize(a_c, b_c, ref.sample_step_s)
-            x = a_d @ x + b_d @ ref.f[i]
+        for i in range(takeoff):
+            b_c = continuous_input_matrix(p, table.r_world_m[i], table.inertia_kg_m2[i])
+            a_d, b_d = discretize(a_c, b_c, table.sample_step_s)
+            x = a_d @ x + b_d @ reference.f[i]
             states.append(x)
         return np.array(states)
 
-    knots = np.arange(0, ref.takeoff_index + 1, 5)
-    expected_offset = -knot_step / 2 * (ref.x[knots, 3:5] - ref.x[0, 3:5])
+    knots = np.arange(0, takeoff + 1, 5)
+    expected_offset = -knot_step / 2 * (table.x[knots, 3:5] - table.x[0, 3:5])
 
     def errors(states):
-        position = states[knots, 0:2] - ref.x[knots, 0:2] - expected_offset
-        velocity = states[knots, 3:5] - ref.x[knots, 3:5]
+        position = states[knots, 0:2] - table.x[knots, 0:2] - expected_offset
+        velocity = states[knots, 3:5] - table.x[knots, 3:5]
         return np.abs(position).max(), np.abs(velocity).max()
 
     position_error, velocity_error = errors(rollout(params.mass_kg))
     print(f"D={distance}: CoM position {position_error * 1e3:.2f} mm, "
-          f"velocity {velocity_error * 1e3:.1f} mm/s over {ref.takeoff_index} ms of stance")
+          f"velocity {velocity_error * 1e3:.1f} mm/s over {takeoff} ms of stance")
     assert position_error < 1.5e-3
     assert velocity_error < 0.02
     wrong_position, wrong_velocity = errors(rollout(params.mass_kg * 1.1))

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from a1_robot.interfaces import JUMP_REFERENCE_KINDS
+from a1_robot.jump_reference import JumpReference
 from a1_robot.planar_model import LEGS, PLANAR_JOINTS, PlanarModel
 from a1_robot.yaml_checks import is_finite_number
 from jump_planner.jump_problem import BASE_COORDINATES, FORCE_COMPONENTS, GROUND_FORCE_SIZE
@@ -88,6 +89,10 @@ def project_force_limits() -> GroundForceLimits:
 class Gait:
     """One gait: samples at a fixed step (SI units, planar model coordinates).
 
+    A library entry, in its own frame (``x`` from the start stone's front foothold); what is
+    sent is the :class:`~a1_robot.jump_reference.JumpReference` it becomes once placed on the
+    course (:meth:`placed`).
+
     Attributes:
         t: (N,) sample times from 0 (s).
         q: (N, 7) ``[x, z, pitch, front thigh, front calf, rear thigh, rear calf]``.
@@ -129,6 +134,22 @@ class Gait:
     def duration_s(self) -> float:
         """Time of the last sample."""
         return float(self.t[-1])
+
+    def placed(self, jump_index: int, start_time_s: float,
+               front_foothold_x_m: float) -> JumpReference:
+        """Return this gait as the jump reference from stone ``jump_index`` (what is sent).
+
+        The gait's ``x`` is from its start stone's front foothold: shifted by that stone's
+        ``front_foothold_x_m`` to the course's; ``z`` stays as planned (stone heights are unknown
+        to the controllers). ``start_time_s``: when its ``t = 0`` is planned (ROS time).
+
+        Raises:
+            JumpReferenceError: arrays a jump reference cannot carry.
+        """
+        q = self.q.copy()
+        q[:, 0] += front_foothold_x_m
+        return JumpReference(jump_index, self.kind, self.distance_m, start_time_s, self.t, q,
+                             self.dq, self.tau, self.f, self.contact)
 
 
 def save_gait(gait: Gait, path: str | Path) -> Path:

@@ -4,10 +4,10 @@ Thin adapter around :class:`jump_planner.release_policy.ReleasePolicy` and
 :class:`jump_planner.jump_sequencer.JumpSequencer` (the timing and the policy are documented
 there). Inputs: the stones' x positions, from ``/terrain/stones`` (simulation) or a course file
 (``course_file``, hardware: a path, or a name in ``config/courses/`` such as ``case1``), and
-pd_node's ``/jump/tracker_state`` (the loop's mode, the segment it follows and its phase clock,
+pd_node's ``/jump/tracker_state`` (the loop's mode, the reference it follows and its phase clock,
 the state estimate: which stone the robot stands on when the run begins), on which every release
 is timed: the robot clock. Heights are never read. Outputs: ``/jump/reference`` (latched, the
-layout of :func:`a1_robot.interfaces.encode_jump_reference`) and ``/jump/planner_events`` (a
+encoding of :meth:`a1_robot.jump_reference.JumpReference.encode`) and ``/jump/planner_events`` (a
 stone it cannot serve, the run's end; also logged). Until the run begins it logs what it waits
 for, once and then every few seconds.
 
@@ -31,6 +31,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from a1_robot import interfaces
 from a1_robot.config_paths import DataDirNotFoundError, data_dir
 from a1_robot.course import ControllerCourse, CourseError, load_course, resolve_course_path
+from a1_robot.jump_reference import JumpReference
 from a1_robot.robot_config import RobotConfigError, load_robot_config
 from a1_robot.ros.arrays import channels_of, float64_multi_array
 from a1_robot.ros.node_main import run_node
@@ -39,12 +40,7 @@ from a1_robot.ros.topics import create_publisher, create_subscription
 from a1_robot.ros.waiting import WaitingLog
 from jump_planner.gait_file import GaitFileError
 from jump_planner.gait_library import GaitLibrary, GaitLibraryError
-from jump_planner.jump_sequencer import (
-    JumpSequencer,
-    PlannerEvent,
-    ReferenceSegment,
-    encode_reference,
-)
+from jump_planner.jump_sequencer import JumpSequencer, PlannerEvent
 from jump_planner.release_policy import ReleasePolicy
 from jump_planner.trajopt_settings import TrajoptSettingsError
 
@@ -62,7 +58,7 @@ PARAM_SPECS: dict[str, ParamSpec] = {
                     "(hardware); empty = /terrain/stones",
         read_only=True),
     "start_delay_s": ParamSpec(
-        description="delay from readiness to the start segment [s]", read_only=True,
+        description="delay from readiness to the start reference [s]", read_only=True,
         min_value=0.0, max_value=60.0),
     "lead_time_s": ParamSpec(
         description="release a reference this long before its touchdown [s]", read_only=True,
@@ -105,9 +101,9 @@ def footholds_from_markers(
     return front + centres[0], rear + centres[0]
 
 
-def encode_reference_message(segment: ReferenceSegment) -> Float64MultiArray:
-    """Return the ``/jump/reference`` message of a segment."""
-    return float64_multi_array(*encode_reference(segment))
+def jump_reference_message(reference: JumpReference) -> Float64MultiArray:
+    """Return the ``/jump/reference`` message of a jump reference."""
+    return float64_multi_array(*reference.encode())
 
 
 class GaitLibraryNode(Node):
@@ -150,7 +146,7 @@ class GaitLibraryNode(Node):
     def _set_stones(self, fronts: np.ndarray, rears: np.ndarray) -> None:
         current = self._sequencer.front_footholds_x_m
         if self._sequencer.started and len(fronts) != len(current):
-            # Stone indices of released segments must keep their meaning during a run.
+            # Stone indices of released references must keep their meaning during a run.
             self.get_logger().error(
                 f"ignoring stones: {len(fronts)} stones, the run started with {len(current)}")
             return
@@ -190,17 +186,17 @@ class GaitLibraryNode(Node):
         try:
             self._emit(self._policy.step(tracker))
         except ValueError as error:
-            # The sequencer reports library problems as events, but an encoding error
-            # (JumpReferenceLayoutError) or a sequencer bug would kill the executor: this is
+            # The sequencer reports library problems as events, but a reference it cannot
+            # build (JumpReferenceError) or a sequencer bug would kill the executor: this is
             # the last line of defence. Stop releasing, report (events only: cannot raise).
             self.get_logger().error(f"planner error: {error}")
             self._emit(self._sequencer.abort(f"planner error: {error}"))
         self._waiting.update()
 
-    def _emit(self, items: list[ReferenceSegment | PlannerEvent]) -> None:
+    def _emit(self, items: list[JumpReference | PlannerEvent]) -> None:
         for item in items:
-            if isinstance(item, ReferenceSegment):
-                self._ref_pub.publish(encode_reference_message(item))
+            if isinstance(item, JumpReference):
+                self._ref_pub.publish(jump_reference_message(item))
                 self.get_logger().info(
                     f"reference {item.kind} from stone {item.jump_index}: D = "
                     f"{item.distance_m:.3f} m, start {item.start_time_s:.3f} s"

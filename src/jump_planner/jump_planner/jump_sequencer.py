@@ -1,18 +1,21 @@
 """Which reference to send for each jump of a course, and when (the gait library node's core).
 
-Pure: gait library and stone x positions in, reference segments out; no rclpy.
+Pure: gait library and stone x positions in, jump references
+(:class:`a1_robot.jump_reference.JumpReference`) out; no rclpy.
 
-A run over stones ``s, s+1, ..., n`` (``s`` the stone the robot stands on) is a chain of segments,
-each the library's eq. (3) interpolation for the measured distance to the next stone:
+A run over stones ``s, s+1, ..., n`` (``s`` the stone the robot stands on) is a chain of jump
+references, each the library's eq. (3) interpolation for the measured distance to the next stone,
+placed on the course (:meth:`jump_planner.gait_file.Gait.placed`):
 
-- segment 0: ``start`` for ``D_s`` (standing on stone ``s`` -> touchdown on ``s+1``);
-- segment ``j``: ``periodic`` for ``D_{s+j}`` (touchdown on stone ``s+j`` -> touchdown on the next);
+- reference 0: ``start`` for ``D_s`` (standing on stone ``s`` -> touchdown on ``s+1``);
+- reference ``j``: ``periodic`` for ``D_{s+j}`` (touchdown on stone ``s+j`` -> touchdown on the
+  next);
 - last: ``stop`` for the distance of the jump that landed (touchdown -> standing).
 
-Each segment's ``start_time_s`` is the previous one's plus its duration (the nominal touchdown);
-a segment is released ``lead_time_s`` before that, i.e. during the previous jump's flight, from
-the distance measured then. Only the stones' x positions are used: their heights are unknown to
-the controllers, so the references do not depend on them.
+Each reference's ``start_time_s`` is the previous one's plus its duration (the nominal
+touchdown); a reference is released ``lead_time_s`` before that, i.e. during the previous jump's
+flight, from the distance measured then. Only the stones' x positions are used: their heights are
+unknown to the controllers, so the references do not depend on them.
 
 Policy for a stone it cannot serve (a distance outside the library's range, or any other
 :class:`~jump_planner.gait_library.GaitLibraryError` such as a kind the library lacks): no
@@ -29,25 +32,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from a1_robot.interfaces import JUMP_REFERENCE_KINDS, MultiArrayDim, encode_jump_reference
+from a1_robot.jump_reference import JumpReference
 from jump_planner.gait_file import Gait
 from jump_planner.gait_library import DistanceOutOfRangeError, GaitLibrary, GaitLibraryError
 
 LIBRARY_ERRORS = (DistanceOutOfRangeError, GaitLibraryError)
 """What :meth:`GaitLibrary.interpolate` raises for a jump it cannot serve."""
-
-
-@dataclass(frozen=True)
-class ReferenceSegment:
-    """One reference to publish: a gait placed on the course (world x), with its header."""
-
-    jump_index: int
-    """The stone the segment starts on (index in the course's stone list)."""
-    kind: str
-    distance_m: float
-    start_time_s: float
-    gait: Gait
-    """Samples with ``q[:, 0]`` shifted by the start stone's front foothold x."""
 
 
 @dataclass(frozen=True)
@@ -60,7 +50,7 @@ class PlannerEvent:
 
 @dataclass
 class JumpSequencer:
-    """Releases the reference segments of one run over a list of stones (see module doc)."""
+    """Releases the jump references of one run over a list of stones (see module doc)."""
 
     library: GaitLibrary
     lead_time_s: float
@@ -111,7 +101,7 @@ class JumpSequencer:
 
     @property
     def done(self) -> bool:
-        """Whether the run's last segment (a stop, or nothing to do) has been released."""
+        """Whether the run's last reference (a stop, or nothing to do) has been released."""
         return self._done
 
     def nearest_stone(self, trunk_x_m: float) -> int:
@@ -119,7 +109,7 @@ class JumpSequencer:
         middles = 0.5 * (self._front_footholds_x_m + self._rear_footholds_x_m)
         return int(np.argmin(np.abs(middles - trunk_x_m)))
 
-    def begin(self, stone_index: int, start_time_s: float) -> list[ReferenceSegment | PlannerEvent]:
+    def begin(self, stone_index: int, start_time_s: float) -> list[JumpReference | PlannerEvent]:
         """Start the run standing on ``stone_index`` at ``start_time_s``; returns what to send."""
         if not self.has_stones:
             raise ValueError("set_footholds() first")
@@ -128,15 +118,15 @@ class JumpSequencer:
         self._next_start_time_s = float(start_time_s)
         return self._release()
 
-    def step(self, now_s: float) -> list[ReferenceSegment | PlannerEvent]:
-        """Release the next segment once ``now_s`` is within ``lead_time_s`` of its start."""
+    def step(self, now_s: float) -> list[JumpReference | PlannerEvent]:
+        """Release the next reference once ``now_s`` is within ``lead_time_s`` of its start."""
         if not self._started or self._done:
             return []
         if now_s < self._next_start_time_s - self.lead_time_s:
             return []
         return self._release()
 
-    def _release(self) -> list[ReferenceSegment | PlannerEvent]:
+    def _release(self) -> list[JumpReference | PlannerEvent]:
         x = self._front_footholds_x_m
         i = self._next_index
         first = self._previous_distance_m is None
@@ -153,13 +143,13 @@ class JumpSequencer:
                 self._done = True
                 return [event, PlannerEvent(f"no jump: standing on stone {i}")]
             return [event, *self._stop(i, f"stone {i + 1} cannot be served")]
-        segment = self._placed(i, kind, distance, gait)
+        reference = self._placed(i, gait)
         self._previous_distance_m = distance
         self._next_index = i + 1
         self._next_start_time_s += gait.duration_s
-        return [segment]
+        return [reference]
 
-    def _stop(self, i: int, why: str) -> list[ReferenceSegment | PlannerEvent]:
+    def _stop(self, i: int, why: str) -> list[JumpReference | PlannerEvent]:
         self._done = True
         if self._previous_distance_m is None:
             return [PlannerEvent(f"no jump: standing on stone {i} ({why})")]
@@ -169,7 +159,7 @@ class JumpSequencer:
         except LIBRARY_ERRORS as error:
             return [PlannerEvent(f"cannot stop on stone {i} ({why}): {error}; no stop reference, "
                                  "the run ends at the touchdown", cannot_serve=True)]
-        return [self._placed(i, "stop", distance, gait),
+        return [self._placed(i, gait),
                 PlannerEvent(f"stopping on stone {i} ({why})")]
 
     def abort(self, why: str) -> list[PlannerEvent]:
@@ -177,28 +167,7 @@ class JumpSequencer:
         self._done = True
         return [PlannerEvent(f"planner stopped: {why}; no further references", cannot_serve=True)]
 
-    def _placed(self, i: int, kind: str, distance: float, gait: Gait) -> ReferenceSegment:
-        gait.q = gait.q.copy()
-        gait.q[:, 0] += self._front_footholds_x_m[i]
-        return ReferenceSegment(i, kind, distance, self._next_start_time_s, gait)
+    def _placed(self, i: int, gait: Gait) -> JumpReference:
+        """The gait from stone ``i``, planned to start at the next start time."""
+        return gait.placed(i, self._next_start_time_s, float(self._front_footholds_x_m[i]))
 
-
-def reference_header(segment: ReferenceSegment) -> dict[str, float]:
-    """Return the ``/jump/reference`` header of a segment (``JUMP_REFERENCE_HEADER``)."""
-    return {
-        "jump_index": float(segment.jump_index),
-        "distance_m": segment.distance_m,
-        "start_time_s": segment.start_time_s,
-        "kind": float(JUMP_REFERENCE_KINDS.index(segment.kind)),
-    }
-
-
-def encode_reference(segment: ReferenceSegment) -> tuple[list[MultiArrayDim], int, np.ndarray]:
-    """Return ``(dims, data_offset, data)`` of the segment's ``/jump/reference`` message."""
-    return encode_jump_reference(reference_header(segment), reference_samples(segment))
-
-
-def reference_samples(segment: ReferenceSegment) -> np.ndarray:
-    """Return the (N, 25) sample matrix of ``a1_robot.interfaces.JUMP_REFERENCE_CHANNELS``."""
-    g = segment.gait
-    return np.column_stack((g.t, g.q, g.dq, g.tau, g.f, g.contact.astype(np.float64)))

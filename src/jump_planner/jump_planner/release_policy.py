@@ -7,14 +7,14 @@ same references at the same points of the run:
 
 - **Begin**: at the first tracker state whose loop is ``active`` and waiting with a trusted
   state (the robot stands, armed): the run starts on the stone nearest the measured trunk x,
-  its start segment planned ``start_delay_s`` later on the robot clock.
-- **Next releases**: the sequencer's nominal clock is the followed segment's: its planned start
-  plus the time the loop has spent in it (``nominal_start_s + time_in_segment_s``), so a late or
-  early touchdown moves the releases with it; the next segment is released ``lead_time_s``
-  before its planned start.
+  its start reference planned ``start_delay_s`` later on the robot clock.
+- **Next releases**: the sequencer's nominal clock is the followed reference's: its planned
+  start plus the time the loop has spent in it (``nominal_start_s + time_in_segment_s``), so a
+  late or early touchdown moves the releases with it; the next reference is released
+  ``lead_time_s`` before its planned start.
 - **Abort**: once the run has begun, a loop that is no longer ``active`` (deactivated,
   estopped, tripped) ends it: nothing more is released.
-- **At the latest at take-off**: once the followed segment is past its take-off with nothing
+- **At the latest at take-off**: once the followed reference is past its take-off with nothing
   queued behind it, the next is released at once, unless the last one released has not
   arrived at the loop yet (``segments_received``): a release in transit is never doubled.
 """
@@ -24,7 +24,8 @@ from __future__ import annotations
 import math
 
 from a1_robot.interfaces import TrackerState
-from jump_planner.jump_sequencer import JumpSequencer, PlannerEvent, ReferenceSegment
+from a1_robot.jump_reference import JumpReference
+from jump_planner.jump_sequencer import JumpSequencer, PlannerEvent
 
 ACTIVE_MODE = "active"
 WAITING_PHASE = "waiting"
@@ -36,7 +37,7 @@ class ReleasePolicy:
 
     Args:
         sequencer: the sequencer, its stones set (``set_footholds``).
-        start_delay_s: the start segment begins this long after the loop is ready.
+        start_delay_s: the start reference begins this long after the loop is ready.
     """
 
     def __init__(self, sequencer: JumpSequencer, start_delay_s: float) -> None:
@@ -45,7 +46,7 @@ class ReleasePolicy:
         self.sequencer = sequencer
         self.start_delay_s = float(start_delay_s)
         self.released = 0
-        """Reference segments released so far."""
+        """Jump references released so far."""
 
     @staticmethod
     def ready(tracker: TrackerState) -> bool:
@@ -63,8 +64,8 @@ class ReleasePolicy:
             return math.inf
         return tracker.nominal_start_s + tracker.time_in_segment_s
 
-    def step(self, tracker: TrackerState) -> list[ReferenceSegment | PlannerEvent]:
-        """Return what to publish at this tracker state (segments and events, in order)."""
+    def step(self, tracker: TrackerState) -> list[JumpReference | PlannerEvent]:
+        """Return what to publish at this tracker state (references and events, in order)."""
         sequencer = self.sequencer
         if sequencer.done:
             return []
@@ -77,5 +78,5 @@ class ReleasePolicy:
             items = sequencer.begin(stone, tracker.stamp_s + self.start_delay_s)
         else:
             items = sequencer.step(self.nominal_time_s(tracker))
-        self.released += sum(isinstance(item, ReferenceSegment) for item in items)
+        self.released += sum(isinstance(item, JumpReference) for item in items)
         return items

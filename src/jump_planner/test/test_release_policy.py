@@ -1,6 +1,6 @@
 """The gait library node's release timing from the PD loop's tracker states: when a run begins
 and on which stone, the start delay, the next release lead_time_s before its start on the
-followed segment's clock, the immediate release past take-off (never doubled while one is in
+followed reference's clock, the immediate release past take-off (never doubled while one is in
 transit), and the abort when the loop leaves ``active``."""
 
 import math
@@ -10,9 +10,10 @@ import numpy as np
 import pytest
 
 from a1_robot.interfaces import TrackerState
+from a1_robot.jump_reference import JumpReference
 from a1_robot.robot_config import load_robot_config
 from jump_planner.gait_library import GaitLibrary
-from jump_planner.jump_sequencer import JumpSequencer, PlannerEvent, ReferenceSegment
+from jump_planner.jump_sequencer import JumpSequencer, PlannerEvent
 from jump_planner.release_policy import ReleasePolicy
 
 GAITS = Path(__file__).resolve().parents[3] / "gaits"
@@ -44,7 +45,7 @@ def make_policy(library, lead_time_s=0.15, stones=True) -> ReleasePolicy:
 
 
 def tracker(**changes) -> TrackerState:
-    """A loop standing armed on stone 0, waiting for its first segment."""
+    """A loop standing armed on stone 0, waiting for its first jump reference."""
     q = np.zeros(7)
     q[0] = changes.pop("x", MIDDLES[0])
     values = dict(
@@ -59,15 +60,15 @@ def tracker(**changes) -> TrackerState:
 
 def following(serial: int, nominal_start_s: float, t: float, kind="start", jump_index=0,
               takeoff_s=0.4, received=1, pending=0, late_s=0.0) -> TrackerState:
-    """The loop ``t`` into segment ``serial``, whose measured start was ``late_s`` late."""
+    """The loop ``t`` into reference ``serial``, whose measured start was ``late_s`` late."""
     return tracker(phase="jumping", serial=serial, jump_index=jump_index, kind=kind,
                    nominal_start_s=nominal_start_s, time_in_segment_s=t,
                    takeoff_time_s=takeoff_s, stamp_s=nominal_start_s + late_s + t,
                    segments_received=received, pending_segments=pending, mpc_active=True)
 
 
-def segments_of(items) -> list[ReferenceSegment]:
-    return [item for item in items if isinstance(item, ReferenceSegment)]
+def references_of(items) -> list[JumpReference]:
+    return [item for item in items if isinstance(item, JumpReference)]
 
 
 @pytest.mark.parametrize("delay", [-0.1, math.nan, math.inf])
@@ -103,7 +104,7 @@ def test_the_run_begins_on_the_stone_nearest_the_trunk_after_the_start_delay(lib
     items = policy.step(tracker(x=MIDDLES[1] + 0.1))
     assert len(items) == 1
     start = items[0]
-    assert isinstance(start, ReferenceSegment)
+    assert isinstance(start, JumpReference)
     assert start.kind == "start" and start.jump_index == 1
     assert start.distance_m == pytest.approx(FRONTS[2] - FRONTS[1])
     assert start.start_time_s == pytest.approx(START_S)
@@ -127,20 +128,20 @@ def test_while_the_start_has_not_begun_the_next_release_runs_on_the_robot_clock(
     release_s = START_S + durations[0] - lead
     assert policy.step(tracker(stamp_s=release_s - 0.002)) == []
     items = policy.step(tracker(stamp_s=release_s + 0.001))
-    assert [s.kind for s in segments_of(items)] == ["periodic"]
+    assert [s.kind for s in references_of(items)] == ["periodic"]
 
 
-def test_the_next_release_is_lead_time_before_its_start_on_the_followed_segments_clock(
+def test_the_next_release_is_lead_time_before_its_start_on_the_followed_references_clock(
     library, durations
 ):
     lead = 0.4  # longer than the start's 0.3 s flight: released before the take-off
     policy = make_policy(library, lead)
     policy.step(tracker())
-    t_release = durations[0] - lead  # 0.3 s into the start segment
-    # the loop started the segment 0.25 s late: its stamps are ahead of the segment's clock
+    t_release = durations[0] - lead  # 0.3 s into the start reference
+    # the loop started the reference 0.25 s late: its stamps are ahead of the reference's clock
     assert policy.step(following(0, START_S, t_release - 0.001, late_s=0.25)) == []
     items = policy.step(following(0, START_S, t_release + 0.001, late_s=0.25))
-    periodic = segments_of(items)
+    periodic = references_of(items)
     assert [s.kind for s in periodic] == ["periodic"]
     assert periodic[0].jump_index == 1
     assert periodic[0].start_time_s == pytest.approx(START_S + durations[0])
@@ -154,7 +155,7 @@ def test_past_takeoff_with_nothing_pending_it_releases_at_once_but_never_twice(
     policy.step(tracker())
     assert policy.step(following(0, START_S, 0.399)) == []
     items = policy.step(following(0, START_S, 0.400))  # the take-off: at once
-    assert [s.kind for s in segments_of(items)] == ["periodic"]
+    assert [s.kind for s in references_of(items)] == ["periodic"]
     assert policy.released == 2
     # the release is in transit: the loop has not received it yet
     assert policy.step(following(0, START_S, 0.401, received=1, pending=0)) == []
@@ -168,7 +169,7 @@ def test_past_takeoff_with_nothing_pending_it_releases_at_once_but_never_twice(
                                  takeoff_s=0.28, received=2)) == []
     items = policy.step(following(1, periodic_start, 0.280, kind="periodic", jump_index=1,
                                   takeoff_s=0.28, received=2))
-    assert [(s.kind, s.jump_index) for s in segments_of(items)] == [("periodic", 2)]
+    assert [(s.kind, s.jump_index) for s in references_of(items)] == [("periodic", 2)]
     assert policy.released == 3
 
 
@@ -179,7 +180,7 @@ def test_the_run_ends_with_a_stop_on_the_last_stone(library, durations):
     for serial in range(3):
         items = policy.step(following(serial, START_S + serial, 0.4, received=serial + 1,
                                       takeoff_s=0.28 if serial else 0.4))
-        kinds += [(s.kind, s.jump_index) for s in segments_of(items)]
+        kinds += [(s.kind, s.jump_index) for s in references_of(items)]
         if serial == 2:
             assert any(isinstance(i, PlannerEvent) and "stopping on stone 3" in i.message
                        for i in items)
@@ -188,7 +189,7 @@ def test_the_run_ends_with_a_stop_on_the_last_stone(library, durations):
     assert policy.step(following(3, START_S + 3, 0.1, kind="stop", received=4)) == []
 
 
-def test_nominal_time_is_the_stamp_unless_following_a_segment(library):
+def test_nominal_time_is_the_stamp_unless_following_a_reference(library):
     policy = make_policy(library)
     assert policy.nominal_time_s(tracker(stamp_s=7.0)) == 7.0
     assert policy.nominal_time_s(tracker(stamp_s=7.0, phase="standing")) == 7.0
