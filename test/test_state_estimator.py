@@ -85,8 +85,8 @@ def truth_row(core: SimCore) -> np.ndarray:
     truth = core.ground_truth()
     return np.array([
         truth.position_m[0], truth.position_m[2],
-        rpy_from_quaternion(truth.quaternion_wxyz)[1], truth.angular_velocity_radps[1],
-        truth.linear_velocity_mps[0], truth.linear_velocity_mps[2],
+        rpy_from_quaternion(truth.quaternion_wxyz)[1], truth.angular_velocity_rad_s[1],
+        truth.linear_velocity_m_s[0], truth.linear_velocity_m_s[2],
     ])
 
 

@@ -43,12 +43,12 @@ class GroundTruthStateSource:
         q[2] = pitch
         q[3:] = planar_joints_from_sdk(low_state.q)
         v = np.empty(7)
-        v[0:2] = truth.linear_velocity_mps[[0, 2]]
-        v[2] = truth.angular_velocity_radps[1]
+        v[0:2] = truth.linear_velocity_m_s[[0, 2]]
+        v[2] = truth.angular_velocity_rad_s[1]
         v[3:] = planar_joints_from_sdk(low_state.dq)
         contact = feet_in_contact(self.core.sim, self.core.data)
         lateral = LateralState(y_m=float(truth.position_m[1]), yaw_rad=float(yaw),
-                               yaw_rate_radps=float(truth.angular_velocity_radps[2]),
-                               vy_mps=float(truth.linear_velocity_mps[1]), roll_rad=float(roll),
-                               roll_rate_radps=float(truth.angular_velocity_radps[0]))
+                               yaw_rate_rad_s=float(truth.angular_velocity_rad_s[2]),
+                               vy_m_s=float(truth.linear_velocity_m_s[1]), roll_rad=float(roll),
+                               roll_rate_rad_s=float(truth.angular_velocity_rad_s[0]))
         return PlanarState(q=q, v=v, foot_contact=contact, lateral=lateral)

@@ -185,9 +185,9 @@ class HeadlessRecorder:
             self._next_odom_s = now_s + self.odom_period_s
             truth = harness.core.ground_truth()
             angular_body = rotation_from_quaternion(truth.quaternion_wxyz).T @ (
-                truth.angular_velocity_radps)
+                truth.angular_velocity_rad_s)
             bag.put_call(interfaces.GROUND_TRUTH_ODOM.name, ns, _serialized(odometry), now_s,
-                         truth.position_m, truth.quaternion_wxyz, truth.linear_velocity_mps,
+                         truth.position_m, truth.quaternion_wxyz, truth.linear_velocity_m_s,
                          angular_body)
         if now_s >= self._next_clock_s - 1e-9:
             self._next_clock_s = now_s + CLOCK_PERIOD_S

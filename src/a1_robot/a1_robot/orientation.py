@@ -38,14 +38,14 @@ def yaw_from_quaternion(quaternion_wxyz: Sequence[float] | np.ndarray) -> float:
 
 def pitch_rate_from_gyroscope(
     quaternion_wxyz: Sequence[float] | np.ndarray,
-    gyroscope_body_radps: Sequence[float] | np.ndarray,
+    gyroscope_body_rad_s: Sequence[float] | np.ndarray,
 ) -> float:
     """Return d(pitch)/dt [rad/s] from the body-frame gyroscope: ``cos(roll) w_y - sin(roll) w_z``.
 
     The Z-Y-X Euler kinematics; the world +y angular rate when roll and yaw are 0.
     """
     roll = roll_from_quaternion(quaternion_wxyz)
-    _, rate_y, rate_z = map(float, gyroscope_body_radps)
+    _, rate_y, rate_z = map(float, gyroscope_body_rad_s)
     return math.cos(roll) * rate_y - math.sin(roll) * rate_z
 
 
@@ -119,7 +119,7 @@ def rotation_angle_rad(a: Sequence[float] | np.ndarray, b: Sequence[float] | np.
 
 def integrate_body_rate(
     quaternion_wxyz: Sequence[float] | np.ndarray,
-    angular_velocity_body_radps: Sequence[float] | np.ndarray,
+    angular_velocity_body_rad_s: Sequence[float] | np.ndarray,
     dt_s: float,
 ) -> Quaternion:
     """Return the orientation turned by a constant body-frame rate for ``dt_s`` (renormalized).
@@ -127,7 +127,7 @@ def integrate_body_rate(
     The exact rotation of the rate vector's angle about its axis; a rate below 1e-12 rad per
     step leaves the orientation as it is.
     """
-    wx, wy, wz = (float(c) * dt_s for c in angular_velocity_body_radps)
+    wx, wy, wz = (float(c) * dt_s for c in angular_velocity_body_rad_s)
     angle = math.sqrt(wx * wx + wy * wy + wz * wz)
     if angle < 1e-12:
         w, x, y, z = map(float, quaternion_wxyz)

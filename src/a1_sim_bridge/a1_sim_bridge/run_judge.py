@@ -255,7 +255,7 @@ class RunJudge:
         return bool(
             feet_on_stone(self.sim, self.core.data, last.index).all()
             and truth.position_m[2] - last.top_z_m > STANDING_TRUNK_HEIGHT_M
-            and np.linalg.norm(truth.linear_velocity_mps) < STANDING_STILL_M_S
+            and np.linalg.norm(truth.linear_velocity_m_s) < STANDING_STILL_M_S
         )
 
     @property

@@ -255,23 +255,23 @@ class GroundTruth:
         sim_time_s: simulated time.
         position_m: (3,) trunk body origin.
         quaternion_wxyz: (4,) trunk orientation.
-        linear_velocity_mps: (3,) velocity of the trunk body origin, world frame.
-        angular_velocity_radps: (3,) trunk angular velocity, world frame.
+        linear_velocity_m_s: (3,) velocity of the trunk body origin, world frame.
+        angular_velocity_rad_s: (3,) trunk angular velocity, world frame.
     """
 
     sim_time_s: float
     position_m: np.ndarray
     quaternion_wxyz: np.ndarray
-    linear_velocity_mps: np.ndarray
-    angular_velocity_radps: np.ndarray
+    linear_velocity_m_s: np.ndarray
+    angular_velocity_rad_s: np.ndarray
 
     def body_frame_twist(self) -> tuple[np.ndarray, np.ndarray]:
-        """Return ``(linear_mps, angular_radps)``: the same twist expressed in the trunk frame.
+        """Return ``(linear_m_s, angular_rad_s)``: the same twist expressed in the trunk frame.
 
         nav_msgs/Odometry's convention (the twist is in ``child_frame_id``).
         """
         world_to_body = rotation_matrix(self.quaternion_wxyz).T
-        return world_to_body @ self.linear_velocity_mps, world_to_body @ self.angular_velocity_radps
+        return world_to_body @ self.linear_velocity_m_s, world_to_body @ self.angular_velocity_rad_s
 
 
 @dataclass(frozen=True)
@@ -584,8 +584,8 @@ class SimCore:
             sim_time_s=float(data.time),
             position_m=data.qpos[root_q : root_q + 3].copy(),
             quaternion_wxyz=quaternion,
-            linear_velocity_mps=data.qvel[root_v : root_v + 3].copy(),
-            angular_velocity_radps=angular_world,
+            linear_velocity_m_s=data.qvel[root_v : root_v + 3].copy(),
+            angular_velocity_rad_s=angular_world,
         )
 
     def stone_boxes(self) -> tuple[StoneBox, ...]:

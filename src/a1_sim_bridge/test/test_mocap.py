@@ -8,7 +8,7 @@ from a1_sim_bridge.sim_core import GroundTruth
 
 TRUTH = GroundTruth(sim_time_s=0.0, position_m=np.array([1.0, 0.02, 0.3]),
                     quaternion_wxyz=np.array([1.0, 0.0, 0.0, 0.0]),
-                    linear_velocity_mps=np.zeros(3), angular_velocity_radps=np.zeros(3))
+                    linear_velocity_m_s=np.zeros(3), angular_velocity_rad_s=np.zeros(3))
 
 
 def run(settings, steps=2000):

@@ -287,7 +287,7 @@ def test_imu_in_free_fall_reads_no_specific_force(core):
     for _ in range(100):
         state = core.step(off_command())
     assert np.linalg.norm(state.imu_accelerometer) < 0.05
-    assert core.ground_truth().linear_velocity_mps[2] == pytest.approx(-GRAVITY_M_S2 * 0.1, 0.02)
+    assert core.ground_truth().linear_velocity_m_s[2] == pytest.approx(-GRAVITY_M_S2 * 0.1, 0.02)
 
 
 def test_accelerometer_reads_the_specific_force_while_tilted_and_accelerating(core):
@@ -379,8 +379,8 @@ def test_imu_orientation_and_gyro_agree_with_the_ground_truth(core):
     np.testing.assert_allclose(state.imu_quaternion, truth.quaternion_wxyz, atol=1e-9)
     rotation = np.zeros(9)
     mujoco.mju_quat2Mat(rotation, truth.quaternion_wxyz)
-    body_rate = rotation.reshape(3, 3).T @ truth.angular_velocity_radps
-    assert np.linalg.norm(truth.angular_velocity_radps) > 0.1
+    body_rate = rotation.reshape(3, 3).T @ truth.angular_velocity_rad_s
+    assert np.linalg.norm(truth.angular_velocity_rad_s) > 0.1
     np.testing.assert_allclose(state.imu_gyroscope, body_rate, atol=1e-9)
     np.testing.assert_allclose(state.imu_rpy, rpy_from_quaternion(truth.quaternion_wxyz))
 

@@ -52,8 +52,8 @@ def test_odometry_pose_is_in_the_world_and_twist_in_the_child_frame():
     linear = np.array([twist.linear.x, twist.linear.y, twist.linear.z])
     angular = np.array([twist.angular.x, twist.angular.y, twist.angular.z])
     rotation = rotation_matrix(quaternion)
-    np.testing.assert_allclose(rotation @ linear, truth.linear_velocity_mps, atol=1e-12)
-    np.testing.assert_allclose(rotation @ angular, truth.angular_velocity_radps, atol=1e-12)
+    np.testing.assert_allclose(rotation @ linear, truth.linear_velocity_m_s, atol=1e-12)
+    np.testing.assert_allclose(rotation @ angular, truth.angular_velocity_rad_s, atol=1e-12)
     assert abs(linear[2] - 0.5) > 0.1  # really rotated, not the world-frame values
 
 

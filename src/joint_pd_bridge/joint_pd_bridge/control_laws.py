@@ -135,7 +135,7 @@ def cartesian_pd_torques(
     q: np.ndarray,
     v: np.ndarray,
     foot_target_m: np.ndarray,
-    foot_target_velocity_mps: np.ndarray,
+    foot_target_velocity_m_s: np.ndarray,
     kp_n_per_m: np.ndarray,
     kd_n_s_per_m: np.ndarray,
 ) -> np.ndarray:
@@ -146,7 +146,7 @@ def cartesian_pd_torques(
         q: (7,) measured planar coordinates (the targets' frame).
         v: (7,) their rates.
         foot_target_m: (2, 2) target foot positions, rows [front, rear], columns (x, z).
-        foot_target_velocity_mps: (2, 2) target foot velocities.
+        foot_target_velocity_m_s: (2, 2) target foot velocities.
         kp_n_per_m: (2,) stiffness per axis (x, z), per foot.
         kd_n_s_per_m: (2,) damping per axis, per foot.
 
@@ -155,7 +155,7 @@ def cartesian_pd_torques(
     """
     q, v, *fields = _finite_fields(
         ("q", q, (7,)), ("v", v, (7,)), ("foot_target_m", foot_target_m, (2, 2)),
-        ("foot_target_velocity_mps", foot_target_velocity_mps, (2, 2)),
+        ("foot_target_velocity_m_s", foot_target_velocity_m_s, (2, 2)),
         ("kp_n_per_m", kp_n_per_m, (2,)), ("kd_n_s_per_m", kd_n_s_per_m, (2,)),
     )
     target, target_velocity, kp, kd = (field.tolist() for field in fields)
@@ -194,7 +194,7 @@ def contact_feedforward(
 def yaw_differential_nm(
     y_m: float,
     yaw_rad: float,
-    yaw_rate_radps: float,
+    yaw_rate_rad_s: float,
     yaw_kp_nm_per_rad: float,
     yaw_kd_nm_s_per_rad: float,
     lateral_to_yaw_rad_per_m: float,
@@ -206,9 +206,9 @@ def yaw_differential_nm(
     Raises:
         ControlLawError: a non-finite input.
     """
-    _finite("lateral state", [y_m, yaw_rad, yaw_rate_radps], (3,))
+    _finite("lateral state", [y_m, yaw_rad, yaw_rate_rad_s], (3,))
     yaw_target = _clip(-lateral_to_yaw_rad_per_m * y_m, -max_yaw_target_rad, max_yaw_target_rad)
-    delta = yaw_kp_nm_per_rad * (yaw_target - yaw_rad) - yaw_kd_nm_s_per_rad * yaw_rate_radps
+    delta = yaw_kp_nm_per_rad * (yaw_target - yaw_rad) - yaw_kd_nm_s_per_rad * yaw_rate_rad_s
     return _clip(delta, -max_differential_nm, max_differential_nm)
 
 

@@ -46,25 +46,25 @@ ExpectedContact = Callable[[], tuple[bool, bool] | None]
 
 
 def world_yaw_rate(
-    quaternion_wxyz: np.ndarray | list[float], gyroscope_body_radps: np.ndarray | list[float]
+    quaternion_wxyz: np.ndarray | list[float], gyroscope_body_rad_s: np.ndarray | list[float]
 ) -> float:
     """Return the world-z component [rad/s] of the body rate ``R(q) omega_body``."""
-    return rotate_to_world(quaternion_wxyz, gyroscope_body_radps)[2]
+    return rotate_to_world(quaternion_wxyz, gyroscope_body_rad_s)[2]
 
 
 def lateral_from_estimate(estimate: StateEstimate, y_m: float = 0.0,
-                          vy_mps: float = 0.0) -> LateralState:
+                          vy_m_s: float = 0.0) -> LateralState:
     """Return the lateral state of an estimate with ``y``, ``v_y`` from elsewhere (default 0)."""
     quaternion = estimate.quaternion_wxyz.tolist()  # plain floats for the per-element maths
     roll_rate, _, yaw_rate = rotate_to_world(
-        quaternion, estimate.angular_velocity_body_radps.tolist())
+        quaternion, estimate.angular_velocity_body_rad_s.tolist())
     return LateralState(
         y_m=y_m,
         yaw_rad=yaw_from_quaternion(quaternion),
-        yaw_rate_radps=yaw_rate,
-        vy_mps=vy_mps,
+        yaw_rate_rad_s=yaw_rate,
+        vy_m_s=vy_m_s,
         roll_rad=roll_from_quaternion(quaternion),
-        roll_rate_radps=roll_rate,
+        roll_rate_rad_s=roll_rate,
     )
 
 
@@ -146,7 +146,7 @@ class EstimatedStateSource:
                 f"position std {np.round(estimate.position_std_m, 4).tolist()} m, velocity std "
                 f"{np.round(estimate.velocity_std_m_s, 3).tolist()} m/s)"
             )
-        lateral = lateral_from_estimate(estimate, lateral_filter.y_m, lateral_filter.vy_mps)
+        lateral = lateral_from_estimate(estimate, lateral_filter.y_m, lateral_filter.vy_m_s)
         return PlanarState(q=estimate.q, v=estimate.v, foot_contact=estimate.foot_contact_sdk,
                            lateral=lateral)
 

@@ -365,7 +365,7 @@ class JumpController:
             extra = self._out_of_plane_torques(q, out_of_plane)
             if any(contact_pattern):
                 delta_yaw = yaw_differential_nm(
-                    lateral.y_m, lateral.yaw_rad, lateral.yaw_rate_radps,
+                    lateral.y_m, lateral.yaw_rad, lateral.yaw_rate_rad_s,
                     config.yaw_kp_nm_per_rad, config.yaw_kd_nm_s_per_rad,
                     config.lateral_to_yaw_rad_per_m, config.max_yaw_target_rad,
                     config.max_differential_nm,

@@ -133,17 +133,17 @@ def out_of_plane_command(
     force = [0.0, 0.0]
     delta = 0.0
     if stance_pairs:
-        total = _clip(-gains.y_kp_n_per_m * lateral.y_m - gains.y_kd_n_s_per_m * lateral.vy_mps,
+        total = _clip(-gains.y_kp_n_per_m * lateral.y_m - gains.y_kd_n_s_per_m * lateral.vy_m_s,
                       gains.max_force_n)
         force = [total / stance_pairs if down else 0.0 for down in contact_legs]
         if stance_pairs == 2:
             moment = (-gains.yaw_kp_nm_per_rad * lateral.yaw_rad
-                      - gains.yaw_kd_nm_s_per_rad * lateral.yaw_rate_radps)
+                      - gains.yaw_kd_nm_s_per_rad * lateral.yaw_rate_rad_s)
             share = _clip(moment / (hip_x_m[0] - hip_x_m[1]), gains.max_force_n / 2)
             force = [force[0] + share, force[1] - share]
         lateral_roll = sum(foot_depth_m[pair] * force[pair] for pair in (0, 1))
         roll_moment = (-gains.roll_kp_nm_per_rad * lateral.roll_rad
-                       - gains.roll_kd_nm_s_per_rad * lateral.roll_rate_radps - lateral_roll)
+                       - gains.roll_kd_nm_s_per_rad * lateral.roll_rate_rad_s - lateral_roll)
         delta = _clip(roll_moment / (2 * foot_half_width_m * stance_pairs), gains.max_force_n / 2)
     sin_yaw = math.sin(lateral.yaw_rad)
     q = []

@@ -58,16 +58,16 @@ class LateralFilter:
         self._max_step_s = MAX_PREDICTION_TICKS * self.period_s
         self.initialized = False
         self.y_m = 0.0
-        self.vy_mps = 0.0
+        self.vy_m_s = 0.0
         self._p = [0.0, 0.0, 0.0]  # covariance [p_yy, p_yv, p_vv]
         self._time_s = 0.0
         self._fused_s = 0.0
 
     def _forget(self) -> None:
         self.initialized = False
-        self.y_m = self.vy_mps = 0.0
+        self.y_m = self.vy_m_s = 0.0
 
-    def predict(self, now_s: float, accel_world_y_mps2: float) -> None:
+    def predict(self, now_s: float, accel_world_y_m_s2: float) -> None:
         """Advance to ``now_s`` with the world lateral acceleration (forget a lost stream)."""
         if self.initialized and now_s - self._fused_s > self.max_age_s:
             self._forget()
@@ -75,9 +75,9 @@ class LateralFilter:
             self._time_s = now_s
             return
         dt = min(max(now_s - self._time_s, 0.0), self._max_step_s)
-        a = accel_world_y_mps2 if math.isfinite(accel_world_y_mps2) else 0.0
-        self.y_m += self.vy_mps * dt + 0.5 * a * dt * dt
-        self.vy_mps += a * dt
+        a = accel_world_y_m_s2 if math.isfinite(accel_world_y_m_s2) else 0.0
+        self.y_m += self.vy_m_s * dt + 0.5 * a * dt * dt
+        self.vy_m_s += a * dt
         pyy, pyv, pvv = self._p
         q = self._q_accel * dt / self.period_s  # white acceleration noise over dt
         self._p = [pyy + 2 * dt * pyv + dt * dt * pvv + 0.25 * dt**4 * q,
@@ -95,7 +95,7 @@ class LateralFilter:
             return False
         if not self.initialized:
             self.initialized = True
-            self.y_m, self.vy_mps = y_m, 0.0
+            self.y_m, self.vy_m_s = y_m, 0.0
             self._p = [self._r, 0.0, INITIAL_VELOCITY_STD_MPS**2]
             self._history.clear()
             self._history.append((self._time_s, y_m))
@@ -108,7 +108,7 @@ class LateralFilter:
         s = pyy + self._r
         k_y, k_v = pyy / s, pyv / s
         self.y_m += k_y * innovation
-        self.vy_mps += k_v * innovation
+        self.vy_m_s += k_v * innovation
         self._p = [(1 - k_y) * pyy, (1 - k_y) * pyv, pvv - k_v * pyv]
         dy = k_y * innovation
         self._history = deque(((t, y + dy) for t, y in self._history), self._history.maxlen)
@@ -117,6 +117,6 @@ class LateralFilter:
 
 
 def world_lateral_acceleration(quaternion_wxyz: list[float],
-                               specific_force_body_mps2: list[float]) -> float:
+                               specific_force_body_m_s2: list[float]) -> float:
     """Return the world ``y`` of ``R(q) f`` [m/s^2]: the lateral acceleration (gravity: z only)."""
-    return rotate_to_world(quaternion_wxyz, specific_force_body_mps2)[1]
+    return rotate_to_world(quaternion_wxyz, specific_force_body_m_s2)[1]

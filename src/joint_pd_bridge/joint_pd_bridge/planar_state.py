@@ -60,22 +60,22 @@ class LateralState:
     Attributes:
         y_m: trunk origin's lateral offset from the course's centre line (y = 0).
         yaw_rad: heading (rotation about world +z, 0 = along the course, + to the left).
-        yaw_rate_radps: its rate.
-        vy_mps: lateral velocity (0 from a source that cannot measure it: no damping then).
+        yaw_rate_rad_s: its rate.
+        vy_m_s: lateral velocity (0 from a source that cannot measure it: no damping then).
         roll_rad: roll (Z-Y-X, + right side down).
-        roll_rate_radps: the world-x component of the trunk's angular velocity.
+        roll_rate_rad_s: the world-x component of the trunk's angular velocity.
     """
 
     y_m: float
     yaw_rad: float
-    yaw_rate_radps: float
-    vy_mps: float
+    yaw_rate_rad_s: float
+    vy_m_s: float
     roll_rad: float
-    roll_rate_radps: float
+    roll_rate_rad_s: float
 
     def __post_init__(self) -> None:
-        values = [self.y_m, self.yaw_rad, self.yaw_rate_radps, self.vy_mps, self.roll_rad,
-                  self.roll_rate_radps]
+        values = [self.y_m, self.yaw_rad, self.yaw_rate_rad_s, self.vy_m_s, self.roll_rad,
+                  self.roll_rate_rad_s]
         if not all_finite(values):
             raise StateError(f"lateral state is not finite: {values}")
 

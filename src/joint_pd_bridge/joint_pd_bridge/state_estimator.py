@@ -162,7 +162,7 @@ class StateEstimate:
             slipping).
         foot_contact_sdk: (4,) bool, each foot's contact, SDK leg order (FR, FL, RR, RL).
         quaternion_wxyz: (4,) trunk orientation in the world (heading at initialization = +x).
-        angular_velocity_body_radps: (3,) trunk angular velocity, body frame (the gyroscope).
+        angular_velocity_body_rad_s: (3,) trunk angular velocity, body frame (the gyroscope).
         footholds_m: (2, 2) ground contact point under each pair's feet as last latched, rows
             ``[front, rear]``, columns ``(x, z)``: ``z`` is the top of the stone the pair stands
             on (the foot sphere centre is one radius above; rolling moves ``x`` with the
@@ -186,7 +186,7 @@ class StateEstimate:
     stance_used: np.ndarray
     foot_contact_sdk: np.ndarray
     quaternion_wxyz: np.ndarray
-    angular_velocity_body_radps: np.ndarray
+    angular_velocity_body_rad_s: np.ndarray
     footholds_m: np.ndarray
     position_std_m: np.ndarray
     foothold_relative_std_m: float
@@ -470,7 +470,7 @@ class StateEstimator:
             stance_used=flags[2:4],
             foot_contact_sdk=flags[4:],
             quaternion_wxyz=floats[_E_QUAT],
-            angular_velocity_body_radps=floats[_E_GYRO],
+            angular_velocity_body_rad_s=floats[_E_GYRO],
             footholds_m=floats[_E_FOOTHOLDS].reshape(2, 2),
             position_std_m=floats[_E_POS_STD],
             foothold_relative_std_m=relative_std,

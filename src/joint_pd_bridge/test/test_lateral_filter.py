@@ -32,15 +32,15 @@ def run(filter_: LateralFilter, seconds: float, y_of, a_of, latency_s=0.015, pos
 def test_before_the_first_pose_it_reports_zero_and_the_first_pose_initializes_it():
     f = lateral_filter()
     f.predict(0.0, 5.0)
-    assert not f.initialized and (f.y_m, f.vy_mps) == (0.0, 0.0)
+    assert not f.initialized and (f.y_m, f.vy_m_s) == (0.0, 0.0)
     assert f.fuse(0.01, 0.2)
-    assert f.initialized and f.y_m == 0.2 and f.vy_mps == 0.0
+    assert f.initialized and f.y_m == 0.2 and f.vy_m_s == 0.0
 
 
 def test_a_constant_lateral_velocity_is_found_from_late_noisy_poses():
     f = lateral_filter()
     run(f, 1.0, lambda t: 0.01 + 0.2 * t, lambda t: 0.0, noise_m=0.001)
-    assert f.vy_mps == pytest.approx(0.2, abs=0.02)
+    assert f.vy_m_s == pytest.approx(0.2, abs=0.02)
     assert f.y_m == pytest.approx(0.01 + 0.2 * 0.999, abs=0.003)  # now, not 15 ms ago
 
 
@@ -48,7 +48,7 @@ def test_the_imu_carries_the_estimate_between_poses():
     f = lateral_filter()
     run(f, 0.5, lambda t: 0.5 * 2.0 * t * t, lambda t: 2.0)
     t = 0.499
-    assert f.vy_mps == pytest.approx(2.0 * t, abs=0.01)
+    assert f.vy_m_s == pytest.approx(2.0 * t, abs=0.01)
     assert f.y_m == pytest.approx(t * t, abs=0.002)
 
 
@@ -83,7 +83,7 @@ def test_a_lost_motion_capture_makes_it_forget_instead_of_integrating_a_bias():
     assert f.initialized and f.y_m == pytest.approx(0.05, abs=0.002)
     for tick in range(500, 2500):  # 2 s with no pose and a 1-degree tilt's false acceleration
         f.predict(tick * PERIOD_S, 0.17)
-    assert not f.initialized and (f.y_m, f.vy_mps) == (0.0, 0.0)
+    assert not f.initialized and (f.y_m, f.vy_m_s) == (0.0, 0.0)
     assert f.fuse(0.01, 0.04) and f.y_m == 0.04  # the next pose starts it again
 
 
@@ -93,4 +93,4 @@ def test_a_skipped_tick_is_predicted_over_its_time():
     f.fuse(0.0, 0.0)
     f.predict(0.001, 1.0)
     f.predict(0.003, 1.0)  # one LowState rejected in between
-    assert f.vy_mps == pytest.approx(0.003)
+    assert f.vy_m_s == pytest.approx(0.003)

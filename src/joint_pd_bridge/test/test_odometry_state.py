@@ -67,7 +67,7 @@ def test_a_yawed_sample_keeps_the_lateral_state_in_the_world_frame():
     assert state.v[0] == pytest.approx(math.cos(yaw))  # the forward share of the body velocity
     assert state.lateral.y_m == pytest.approx(-0.04)
     assert state.lateral.yaw_rad == pytest.approx(yaw)
-    assert state.lateral.yaw_rate_radps == pytest.approx(0.7)
+    assert state.lateral.yaw_rate_rad_s == pytest.approx(0.7)
 
 
 def test_contacts_are_foot_forces_at_or_above_the_threshold():
