@@ -88,7 +88,7 @@ class Horizon:
         x_start: (7,) SRB state reference at ``t0``, ``x_d[0]``.
         step_values: (N, 25) each step's values row (:data:`_STEP_VALUES`), which the arrays
             below are views of.
-        boundary_states: the reference and the interpolation of ``x_d`` (computed on demand:
+        boundary_states: the table and the interpolation of ``x_d`` (computed on demand:
             the QP needs only ``x_start``).
         clamped: per step, whether it is at or after the take-off clamp.
 
