@@ -10,7 +10,8 @@
 - ``a1-jump plot BAG --video`` renders an MP4 of a fresh headless bag (one frame per 1/30 s of
   robot time) where an offscreen GL exists, and says so (exit 3) where none does.
 - ``a1-jump replay --mpc`` reproduces a fresh headless bag's corrections and fails after a
-  deliberate change of an MPC weight.
+  deliberate change of an MPC weight; a longer run (more references than the MPC runner keeps)
+  with failed solves replays bit for bit, and a correction with no counterpart either way fails.
 - ``a1-jump replay BAG --rate R --topics ...`` republishes a fresh headless bag over DDS: an
   rclpy subscriber in this process (the test's private loopback domain) receives every recorded
   message of each topic, byte for byte, at the recorded stamps scaled by ``1 / R``, ``/clock``
@@ -206,17 +207,78 @@ def headless_bag(tmp_path_factory) -> Path:
     return bag
 
 
+def changed_mpc_config(tmp_path: Path, change: Callable[[dict], None]) -> Path:
+    """``config/mpc_node.yaml`` after ``change(its ros__parameters)``, written to ``tmp_path``."""
+    settings = yaml.safe_load((REPO / "config" / "mpc_node.yaml").read_text())
+    change(settings["mpc_node"]["ros__parameters"])
+    path = tmp_path / "mpc_node.yaml"
+    path.write_text(yaml.safe_dump(settings))
+    return path
+
+
 def test_replay_mpc_passes_on_a_fresh_bag_and_fails_after_an_mpc_weight_change(
     headless_bag, tmp_path
 ):
     from a1_jump_bringup.cli import main
 
     assert main(["replay", str(headless_bag), "--mpc"]) == 0
-    changed = tmp_path / "mpc_node.yaml"
-    settings = yaml.safe_load((REPO / "config" / "mpc_node.yaml").read_text())
-    settings["mpc_node"]["ros__parameters"]["force_weight"] *= 2.0
-    changed.write_text(yaml.safe_dump(settings))
+    changed = changed_mpc_config(
+        tmp_path, lambda params: params.update(force_weight=2.0 * params["force_weight"]))
     assert main(["replay", str(headless_bag), "--mpc", "--mpc-config", str(changed)]) == 1
+
+
+def test_replay_mpc_reproduces_a_longer_run_with_failed_solves_exactly_and_no_more(
+    headless_bag, tmp_path
+):
+    """More references than the MPC runner keeps, and solves that publish nothing.
+
+    ``REFERENCES_KEPT`` jumps are one reference more than :class:`MpcRunner` keeps prepared: the
+    replay must add them as the run did, in the recorded order between the tracker states, not
+    all first. 50 OSQP iterations make some solves fail (no correction; the warm start is
+    forgotten), which the replay must repeat: it steps the MPC on every tracker state the
+    harness stepped it on, not only on those of the recorded corrections. A headless replay
+    is then bit-identical (same inputs, same order, the same lifted wall-time cap).
+    """
+    from a1_jump_bringup.cli import main
+    from a1_jump_bringup.harness import HarnessSettings, LockstepHarness, summary_of
+    from a1_jump_bringup.headless_recorder import HeadlessRecorder
+    from a1_jump_bringup.replay_cli import replay_mpc
+    from a1_robot.config_paths import data_dir
+    from a1_robot.course import course_from_mapping
+    from a1_robot.recording import BagWriter
+    from jump_mpc.mpc_runner import REFERENCES_KEPT
+    from jump_mpc.mpc_settings import load_mpc_settings
+    from jump_planner.gait_library import GaitLibrary
+
+    capped = changed_mpc_config(tmp_path, lambda params: params["osqp"].update(max_iter=50))
+    case1 = yaml.safe_load((REPO / "config" / "courses" / "case1.yaml").read_text())
+    course = course_from_mapping({"distances_m": case1["distances_m"][:REFERENCES_KEPT]},
+                                 "test", "short_case1")
+    harness = LockstepHarness(course, HarnessSettings.from_config(use_mpc=True),
+                              GaitLibrary.load(data_dir("gaits", "jump_planner", "*.npz")),
+                              mpc_settings=load_mpc_settings(capped))
+    bag = tmp_path / "bag"
+    recorder = HeadlessRecorder(BagWriter(bag))
+    result = harness.run(recorder=recorder)
+    recorder.finish(summary_of(result))
+    counters = harness.runner.counters
+    assert 0 < counters.failures < counters.solves  # the case this test is about
+    assert counters.references == REFERENCES_KEPT + 1
+
+    report = replay_mpc(bag, capped)
+    published = counters.solves - counters.failures
+    assert (report.recorded, report.matched) == (published, published), report.format()
+    assert np.all(report.max_abs_nm == 0.0), report.format()
+    assert (report.unrecorded, report.failed) == (0, counters.failures)
+    assert main(["replay", str(bag), "--mpc", "--mpc-config", str(capped)]) == 0
+    # with the file's 2000 iterations the run's failed solves succeed: corrections the bag
+    # does not have, so the replay fails
+    assert replay_mpc(bag).unrecorded == counters.failures
+    assert main(["replay", str(bag), "--mpc"]) == 1
+    # and the other way: recorded corrections whose solve now fails have no counterpart
+    capped_on_default = replay_mpc(headless_bag, capped)
+    assert capped_on_default.matched < capped_on_default.recorded, capped_on_default.format()
+    assert main(["replay", str(headless_bag), "--mpc", "--mpc-config", str(capped)]) == 1
 
 
 def test_plot_writes_every_figure_of_a_headless_bag(headless_bag, tmp_path):

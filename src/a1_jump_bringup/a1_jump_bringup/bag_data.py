@@ -78,20 +78,28 @@ def _dims(msg: Any) -> list[MultiArrayDim]:
     return [MultiArrayDim(d.label, int(d.size), int(d.stride)) for d in msg.layout.dim]
 
 
+def bag_metadata(path: Path) -> dict:
+    """Return the bag's ``metadata.yaml``'s ``rosbag2_bagfile_information``.
+
+    Raises:
+        BagReadError: no directory or no metadata.
+    """
+    meta_path = Path(path) / "metadata.yaml"
+    if not meta_path.is_file():
+        raise BagReadError(f"{path}: no metadata.yaml (not a rosbag2 bag, or not closed)")
+    return yaml.safe_load(meta_path.read_text())["rosbag2_bagfile_information"]
+
+
 def mcap_file(path: Path) -> Path:
     """Return the bag's ``.mcap`` file from its ``metadata.yaml``.
 
     Raises:
         BagReadError: no directory, no metadata, or not an MCAP bag.
     """
-    path = Path(path)
-    meta_path = path / "metadata.yaml"
-    if not meta_path.is_file():
-        raise BagReadError(f"{path}: no metadata.yaml (not a rosbag2 bag, or not closed)")
-    info = yaml.safe_load(meta_path.read_text())["rosbag2_bagfile_information"]
+    info = bag_metadata(path)
     if info.get("storage_identifier") != "mcap":
         raise BagReadError(f"{path}: storage {info.get('storage_identifier')!r}, not mcap")
-    return path / info["relative_file_paths"][0]
+    return Path(path) / info["relative_file_paths"][0]
 
 
 def read_bag(path: Path, topics: set[str] | None = None) -> BagData:
@@ -101,8 +109,7 @@ def read_bag(path: Path, topics: set[str] | None = None) -> BagData:
         BagReadError: see :func:`mcap_file`; an array topic of another layout.
     """
     file = mcap_file(path)
-    info = yaml.safe_load((Path(path) / "metadata.yaml").read_text())
-    data = BagData(Path(path), info["rosbag2_bagfile_information"])
+    data = BagData(Path(path), bag_metadata(path))
     rows: dict[str, list[tuple[float, np.ndarray]]] = defaultdict(list)
     messages: dict[str, list[tuple[float, Any]]] = defaultdict(list)
     with open(file, "rb") as stream:

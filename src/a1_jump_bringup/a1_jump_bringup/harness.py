@@ -83,6 +83,16 @@ solve never delays the simulation, so a loaded machine must not change a run (th
 stays). The nodes keep the file's cap: there a late correction is a stale one."""
 
 
+def without_wall_time_cap(settings: MpcSettings) -> MpcSettings:
+    """Return ``settings`` with OSQP's wall-time cap at :data:`MPC_WALL_TIME_LIMIT_S`.
+
+    The harness's MPC and ``a1-jump replay --mpc``'s: a loaded machine must change neither a run
+    nor its replay.
+    """
+    return dataclasses.replace(settings, osqp=dataclasses.replace(
+        settings.osqp, time_limit_s=MPC_WALL_TIME_LIMIT_S))
+
+
 @dataclass(frozen=True)
 class HarnessSettings:
     """Rates and timing of a run (defaults: the nodes' parameter files).
@@ -264,9 +274,7 @@ class LockstepHarness:
         self.runner: MpcRunner | None = None
         if settings.use_mpc:
             mpc_settings = load_mpc_settings() if mpc_settings is None else mpc_settings
-            mpc_settings = dataclasses.replace(mpc_settings, osqp=dataclasses.replace(
-                mpc_settings.osqp, time_limit_s=MPC_WALL_TIME_LIMIT_S))
-            mpc = JumpingMpc(self.model, mpc_settings,
+            mpc = JumpingMpc(self.model, without_wall_time_cap(mpc_settings),
                              rate_hz=settings.mpc_rate_hz,
                              horizon_steps=settings.mpc_horizon_steps)
             self.runner = MpcRunner(mpc, self.model)

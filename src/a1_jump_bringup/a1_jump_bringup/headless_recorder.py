@@ -49,6 +49,13 @@ CLOCK_PERIOD_S = 0.01
 """``/clock`` in a headless bag: every 10 ms of simulated time (sim_node: of wall time)."""
 STONE_RGBA = (0.55, 0.55, 0.55, 1.0)
 """The stones' colour in a headless bag."""
+MPC_TRACKER_TOPIC_KEY = "mpc_tracker_topic"
+"""``custom_data`` key: the recorded topic whose samples are the tracker states the run's MPC was
+stepped on, in order (``a1-jump replay --mpc`` steps its MPC on the same). A bag without it is
+a graph bag: mpc_node subscribes to ``/jump/tracker_state``."""
+HEADLESS_MPC_TRACKER_TOPIC = interfaces.LOOP_TRACKER_STATE.name
+"""The harness steps its MPC runner on every tick's tracker state, undecimated: the loop's
+topic, not the decimated ``/jump/tracker_state`` a headless bag carries for the graph's rates."""
 
 
 def _pose(types: dict, position: np.ndarray, quaternion_wxyz: np.ndarray) -> Any:
@@ -217,7 +224,8 @@ class HeadlessRecorder:
     def finish(self, summary: dict) -> dict[str, int]:
         """Close the bag with the run's summary in its ``custom_data``; returns the counts."""
         return self.bag.close({"loop_ticks": str(self.loop.ticks),
-                               "summary": json.dumps(summary)})
+                               "summary": json.dumps(summary),
+                               MPC_TRACKER_TOPIC_KEY: HEADLESS_MPC_TRACKER_TOPIC})
 
 
 @functools.cache

@@ -10,12 +10,18 @@
   published before a subscriber matches never reaches it. Before the node is destroyed, the
   reliable topics' last messages are given time to be acknowledged, or exiting drops them.
 - ``a1-jump replay BAG --mpc`` runs the MPC core (:class:`jump_mpc.mpc_runner.MpcRunner`, the
-  current ``config/mpc_node.yaml`` or ``--mpc-config``) on the recorded inputs: every recorded
-  reference, and the loop's tracker state at each recorded correction's stamp, in order (the
-  solves the node made, so the warm starts follow the same sequence). It reports the deviation
-  of its corrections from the recorded ones (max and RMS per motor) and its solve times; exit 1
-  when a deviation passes ``--tolerance-nm`` or a recorded correction has no counterpart: a
-  regression check for controller changes.
+  current ``config/mpc_node.yaml`` or ``--mpc-config``, OSQP's wall-time cap lifted as in the
+  harness) on the recorded inputs as the run's MPC got them: every tracker state it was stepped
+  on (the topic the bag's ``custom_data`` names, else mpc_node's ``/jump/tracker_state``) with
+  each reference added before the first tracker state logged at or after it. Stepping on every
+  one, not only on those of the recorded corrections, repeats the solves that published nothing
+  (a failed solve forgets its warm start); adding the references in order keeps the one in use
+  among the few the runner keeps. It pairs its corrections with the recorded ones by stamp and
+  serial and reports the deviation (max and RMS per motor) and its solves; exit 1 when a
+  recorded correction has no counterpart, the replay makes one the bag lacks, or a deviation
+  passes ``--tolerance-nm``: a regression check for controller changes. A headless bag
+  reproduces bit for bit; a graph bag cannot (README, *Replay*: mpc_node keeps the wall-time
+  cap, under which OSQP returns an inaccurate iterate that is published).
 """
 
 from __future__ import annotations
@@ -28,8 +34,9 @@ from pathlib import Path
 
 import numpy as np
 
-from a1_jump_bringup.bag_data import BagReadError, mcap_file, read_bag
+from a1_jump_bringup.bag_data import BagReadError, bag_metadata, mcap_file, read_bag
 from a1_robot import interfaces
+from a1_robot.recording import stamp_ns
 
 DEFAULT_WAIT_FOR_SUBSCRIBERS_S = 5.0
 """Measured: a subscriber in another process matched 2.8 s after the publishers were created
@@ -37,10 +44,10 @@ DEFAULT_WAIT_FOR_SUBSCRIBERS_S = 5.0
 ACK_TIMEOUT_S = 5.0
 """How long the reliable topics' last messages may take to be acknowledged at the end."""
 DEFAULT_TOLERANCE_NM = 0.05
-"""``--mpc``'s default bound on any motor's deviation. Measured: a headless bag reproduces
-exactly (0 N m); a graph bag within 8e-3 N m (the node's solves are not bit-identical to the
-replay's; the cause, OSQP's warm start or a tracker state taken twice, is not yet pinned down);
-doubling the force weight moves a correction by 1 N m, ten times the x weight by 10 N m."""
+"""``--mpc``'s default bound on any motor's deviation. A headless bag replays bit for bit (Case I:
+0 N m), so the bound only leaves room for another machine's last-digit floating point; it is far
+below what a setting change moves on Case I (halving OSQP's eps 0.21 N m, doubling the force
+weight 1.1 N m, ten times the x weight 12.5 N m)."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -87,31 +94,46 @@ class MpcReplayReport:
     """How far the re-run MPC's corrections are from the recorded ones.
 
     Attributes:
+        tracker_topic: the topic whose tracker states the MPC was stepped on.
         recorded: corrections in the bag.
-        matched: those the re-run produced at the same stamp and serial.
-        max_abs_nm, rms_nm: (4,) per pair motor (MPC_TORQUE_LAYOUT's dtau channels).
+        matched: those the re-run produced too, at the same stamp and serial.
+        unrecorded: corrections the re-run produced that the bag does not have.
+        max_abs_nm, rms_nm: (4,) per pair motor over the matched (MPC_TORQUE_LAYOUT's dtau
+            channels; inf when none matched).
         solve_ms: the re-run's solve times (ms).
+        failed: the re-run's solves that published nothing (a cap reached, infeasible).
+        references_refused: recorded references the re-run's MPC could not use (as mpc_node,
+            it goes on without them).
     """
 
+    tracker_topic: str
     recorded: int
     matched: int
+    unrecorded: int
     max_abs_nm: np.ndarray
     rms_nm: np.ndarray
     solve_ms: np.ndarray
+    failed: int
+    references_refused: int
 
     def within(self, tolerance_nm: float) -> bool:
-        """Every recorded correction reproduced within ``tolerance_nm``."""
-        return (self.recorded > 0 and self.matched == self.recorded
+        """Every recorded correction reproduced within ``tolerance_nm``, and no other one."""
+        return (self.recorded > 0 and self.matched == self.recorded and self.unrecorded == 0
                 and bool(np.all(self.max_abs_nm <= tolerance_nm)))
 
     def format(self) -> str:
         """Return the report as text."""
         names = interfaces.MPC_TORQUE_LAYOUT.channels[2:]
-        lines = [f"MPC replay: {self.matched} of {self.recorded} recorded corrections reproduced"]
+        lines = [f"MPC replay on {self.tracker_topic}: {self.matched} of {self.recorded} "
+                 f"recorded corrections reproduced (same stamp and serial), "
+                 f"{self.recorded - self.matched} without a counterpart, {self.unrecorded} "
+                 "produced that the bag does not have"]
         for name, peak, rms in zip(names, self.max_abs_nm, self.rms_nm, strict=True):
             lines.append(f"  {name:22s} max {peak:.3e} N m, RMS {rms:.3e} N m")
         if len(self.solve_ms):
-            lines.append(f"  solve ms p50 {np.percentile(self.solve_ms, 50):.2f}, p99 "
+            lines.append(f"  {len(self.solve_ms)} solves, {self.failed} failed, "
+                         f"{self.references_refused} references refused; solve ms p50 "
+                         f"{np.percentile(self.solve_ms, 50):.2f}, p99 "
                          f"{np.percentile(self.solve_ms, 99):.2f}, max {self.solve_ms.max():.2f}")
         return "\n".join(lines)
 
@@ -120,44 +142,77 @@ def replay_mpc(bag: Path, mpc_config: Path | None = None) -> MpcReplayReport:
     """Re-run the MPC core on ``bag``'s inputs (module docstring).
 
     Raises:
-        BagReadError: the bag has no corrections or no loop tracker state.
+        BagReadError: the bag has no corrections or no tracker states the MPC was stepped on.
     """
+    from a1_jump_bringup.harness import without_wall_time_cap
+    from a1_jump_bringup.headless_recorder import MPC_TRACKER_TOPIC_KEY
     from a1_robot.planar_model import PlanarModel
+    from jump_mpc.horizon_reference import HorizonError
     from jump_mpc.jumping_mpc import JumpingMpc
     from jump_mpc.mpc_runner import MpcRunner
     from jump_mpc.mpc_settings import load_mpc_node_settings
 
-    data = read_bag(bag, {interfaces.LOOP_TRACKER_STATE.name, interfaces.JUMP_REFERENCE.name,
+    tracker_topic = _mpc_tracker_topic(bag, MPC_TRACKER_TOPIC_KEY)
+    data = read_bag(bag, {tracker_topic.name, interfaces.JUMP_REFERENCE.name,
                           interfaces.JUMP_MPC_TORQUE.name})
     _, recorded = data.array(interfaces.JUMP_MPC_TORQUE)
-    times, trackers = data.array(interfaces.LOOP_TRACKER_STATE)
+    times, trackers = data.array(tracker_topic)
     if len(recorded) == 0 or len(times) == 0:
         raise BagReadError(f"{bag}: no {interfaces.JUMP_MPC_TORQUE.name} or no "
-                           f"{interfaces.LOOP_TRACKER_STATE.name}: nothing to replay")
+                           f"{tracker_topic.name}: nothing to replay")
     settings = load_mpc_node_settings(mpc_config)
     model = PlanarModel()
-    runner = MpcRunner(JumpingMpc(model, settings.mpc, rate_hz=settings.rate_hz,
+    runner = MpcRunner(JumpingMpc(model, without_wall_time_cap(settings.mpc),
+                                  rate_hz=settings.rate_hz,
                                   horizon_steps=settings.horizon_steps), model)
-    for _, reference in data.references:
-        runner.add_reference(reference)
-    stamps = trackers[:, 0]
-    deviations, matched = [], 0
+    references = data.references
+    replayed: dict[tuple[int, int], interfaces.MpcTorque] = {}
+    next_reference = 0
+    for time_s, row in zip(times, trackers, strict=True):
+        while next_reference < len(references) and references[next_reference][0] <= time_s:
+            try:  # as mpc_node: a reference it cannot use is counted (reported) and skipped
+                runner.add_reference(references[next_reference][1])
+            except HorizonError:
+                pass
+            next_reference += 1
+        torque = runner.step(interfaces.TrackerState.from_array(row))
+        if torque is not None:
+            replayed[_correction_key(torque)] = torque
+    deviations = []
     for row in recorded:
         wanted = interfaces.MpcTorque.from_array(row)
-        index = int(np.argmin(np.abs(stamps - wanted.stamp_s)))
-        if abs(stamps[index] - wanted.stamp_s) > 1e-7:
-            continue
-        torque = runner.step(interfaces.TrackerState.from_array(trackers[index]))
-        if torque is None or torque.serial != wanted.serial:
-            continue
-        matched += 1
-        deviations.append(torque.delta_tau_nm - wanted.delta_tau_nm)
+        torque = replayed.pop(_correction_key(wanted), None)
+        if torque is not None:
+            deviations.append(torque.delta_tau_nm - wanted.delta_tau_nm)
     errors = np.array(deviations).reshape(-1, 4)
+    matched = len(deviations)
     return MpcReplayReport(
-        recorded=len(recorded), matched=matched,
+        tracker_topic=tracker_topic.name, recorded=len(recorded), matched=matched,
+        unrecorded=len(replayed),
         max_abs_nm=np.abs(errors).max(axis=0) if matched else np.full(4, np.inf),
         rms_nm=np.sqrt(np.mean(errors**2, axis=0)) if matched else np.full(4, np.inf),
-        solve_ms=1e3 * np.array(runner.counters.solve_times_s))
+        solve_ms=1e3 * np.array(runner.counters.solve_times_s), failed=runner.counters.failures,
+        references_refused=runner.counters.rejected_references)
+
+
+def _mpc_tracker_topic(bag: Path, key: str) -> interfaces.Topic:
+    """The topic the run's MPC was stepped on: the bag's ``custom_data[key]``, else mpc_node's.
+
+    Raises:
+        BagReadError: no metadata; the key names no tracker-state topic.
+    """
+    name = (bag_metadata(bag).get("custom_data") or {}).get(
+        key, interfaces.JUMP_TRACKER_STATE.name)
+    topics = {t.name: t for t in (interfaces.JUMP_TRACKER_STATE, interfaces.LOOP_TRACKER_STATE)}
+    if name not in topics:
+        raise BagReadError(f"{bag}/metadata.yaml: custom_data.{key}: {name!r} is not one of "
+                           f"{sorted(topics)}")
+    return topics[name]
+
+
+def _correction_key(torque: interfaces.MpcTorque) -> tuple[int, int]:
+    """A correction's identity: the tracker state it was solved from (stamp in ns, serial)."""
+    return stamp_ns(torque.stamp_s), torque.serial
 
 
 def replay_dds(bag: Path, rate: float, topics: list[str] | None,
