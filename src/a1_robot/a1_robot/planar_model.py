@@ -108,6 +108,21 @@ class BoundFunction:
         self._evaluate()
         return self._buffer.ret() == 0
 
+    def values(self, inputs: list[float] | np.ndarray) -> list[float]:
+        """Return :attr:`output_values` as plain floats for ``inputs`` (:attr:`input_values`).
+
+        One assignment in, one list out, no lock and no copies of arrays: for one caller's own
+        data (:class:`PlanarData`) on a 1 kHz path. A matrix output is column-major: entry
+        ``(row, col)`` of a ``rows``-row output at ``offset + row + rows * col``.
+
+        Raises:
+            PlanarModelError: if CasADi's evaluation failed.
+        """
+        self.input_values[:] = inputs
+        if not self.evaluate():
+            raise PlanarModelError(f"CasADi evaluation of {self._function.name()} failed")
+        return self.output_values.tolist()
+
     def __call__(self, *args: np.ndarray) -> list[np.ndarray]:
         """Return the outputs for ``args``, each shaped as CasADi's (rows, cols) matrix (copies).
 

@@ -52,28 +52,21 @@ _SDK_FROM_PAIRS = np.array(
 """(12,) for each SDK motor, its column in ``[front thigh, front calf, rear thigh, rear calf,
 hip]``: one fancy index maps per-pair values to the motors (both legs of a pair alike)."""
 _LOWCMD_ROWS = ("q", "dq", "kp", "kd", "tau")
-"""The LowCmd fields :func:`lowcmd_from_pairs` fills, in the row order of its table."""
+"""The LowCmd fields :func:`pair_lowcmd` fills, in the row order of its table."""
 _PAIR_ARGUMENTS = ("q_des", "dq_des", "kp", "kd", "tau_nm")
 """:func:`lowcmd_from_pairs`' per-pair arguments, the same order (their names in errors)."""
+_PAIR_LOWCMD_ARGUMENTS = (*_PAIR_ARGUMENTS, "hip gains", "torque_limit_nm", "extra_tau_sdk_nm",
+                          "hip_q_rad")
+""":func:`pair_lowcmd`'s fields in the order it checks them (their names in errors)."""
 _LOWCMD_DEFAULT_ROWS = np.array([getattr(LowCmd(), name) for name in _LOWCMD_ROWS])
 """(5, 20) those fields of a default LowCmd (the unused slots 12..19 keep them)."""
+_LOWCMD_ROWS_SHAPE = _LOWCMD_DEFAULT_ROWS.shape
+_UNUSED_SLOTS = [row[NUM_MOTORS:].tolist() for row in _LOWCMD_DEFAULT_ROWS]
+"""Per field, the default values of slots 12..19."""
 _LOWCMD_DEFAULT_MODE = LowCmd().mode
 """A default LowCmd's modes (every slot servo), copied per command (cheaper than np.full)."""
-_ROW_SLOTS = _LOWCMD_DEFAULT_ROWS.shape[1]
-_PAIR_VALUES = len(_LOWCMD_ROWS) * _HIP_COLUMN
-"""Where the hips' values start in :func:`_lowcmd_values`' flat layout (after 4 per field)."""
-_MOTOR_SLOTS = np.array([row * _ROW_SLOTS + motor for row in range(len(_LOWCMD_ROWS))
-                         for motor in range(NUM_MOTORS)], dtype=np.intp)
-"""Flat positions of motors 0..11 of every field in the (5, 20) rows of a LowCmd."""
-_MOTOR_SOURCES = np.array([_PAIR_VALUES + row if column == _HIP_COLUMN
-                           else row * _HIP_COLUMN + column
-                           for row in range(len(_LOWCMD_ROWS)) for column in _SDK_FROM_PAIRS],
-                          dtype=np.intp)
-"""For each of :data:`_MOTOR_SLOTS`, its value's position in :func:`_lowcmd_values`' layout:
-two flat fancy indexes map every field to the motors at once (a 2D one costs four times more)."""
-
-
-_HIP_MOTORS = np.arange(0, NUM_MOTORS, 3)
+_SDK_COLUMNS = _SDK_FROM_PAIRS.tolist()
+_HIP_MOTORS = tuple(range(0, NUM_MOTORS, 3))
 """The SDK motor of each leg's hip (FR, FL, RR, RL)."""
 
 
@@ -130,6 +123,49 @@ def pairs_to_sdk(per_pair: np.ndarray, hip_value: float = 0.0) -> np.ndarray:
     return with_hip[_SDK_FROM_PAIRS]
 
 
+def pair_jacobian_index(offset: int = 0) -> tuple[int, ...]:
+    """Return where each pair's joint columns sit in a flat column-major (4, 7) foot Jacobian.
+
+    The planar model's foot Jacobian (rows ``[front x, front z, rear x, rear z]``) as CasADi
+    writes it, starting at ``offset`` of a flat output (:meth:`a1_robot.planar_model.
+    BoundFunction.values`): per pair, per axis ``(x, z)``, per joint ``(thigh, calf)``, the
+    (8,) layout :func:`swing_pd_torques` takes.
+    """
+    return tuple(offset + (2 * pair + axis) + 4 * column
+                 for pair, columns in enumerate(JOINT_COLUMNS) for axis in (0, 1)
+                 for column in range(columns.start, columns.stop))
+
+
+_PAIR_JACOBIAN = pair_jacobian_index()
+
+
+def swing_pd_torques(
+    feet: list[float],
+    feet_velocity: list[float],
+    pair_jacobians: list[float],
+    target: list[float],
+    target_velocity: list[float],
+    kp: list[float],
+    kd: list[float],
+) -> list[float]:
+    """Return eq. (10)'s per-motor torques (4,) from the feet's kinematics, in plain floats.
+
+    The law of :func:`cartesian_pd_torques` on values it has checked (finite, these sizes):
+    ``feet``, ``feet_velocity``, ``target``, ``target_velocity`` (4,) ``[front x, front z, rear
+    x, rear z]`` (m, m/s); ``pair_jacobians`` (8,) in :func:`pair_jacobian_index`'s layout;
+    ``kp``, ``kd`` (2,) per axis. The same products and sums as the numpy expressions
+    ``kp (p_d - p) + kd (v_d - v)`` and ``J[:, joints].T @ F``, without a dozen numpy calls.
+    """
+    torques = []
+    for pair in (0, 1):
+        x, z = 2 * pair, 2 * pair + 1
+        force_x = kp[0] * (target[x] - feet[x]) + kd[0] * (target_velocity[x] - feet_velocity[x])
+        force_z = kp[1] * (target[z] - feet[z]) + kd[1] * (target_velocity[z] - feet_velocity[z])
+        jx_thigh, jx_calf, jz_thigh, jz_calf = pair_jacobians[4 * pair : 4 * pair + 4]
+        torques += [jx_thigh * force_x + jz_thigh * force_z, jx_calf * force_x + jz_calf * force_z]
+    return torques
+
+
 def cartesian_pd_torques(
     model: PlanarModel,
     q: np.ndarray,
@@ -158,19 +194,11 @@ def cartesian_pd_torques(
         ("foot_target_velocity_m_s", foot_target_velocity_m_s, (2, 2)),
         ("kp_n_per_m", kp_n_per_m, (2,)), ("kd_n_s_per_m", kd_n_s_per_m, (2,)),
     )
-    target, target_velocity, kp, kd = (field.tolist() for field in fields)
-    feet, feet_velocity, jacobians = (value.tolist() for value in model.feet_state(q, v))
-    # plain floats over 2 feet x 2 axes (the same products and sums as the numpy expressions
-    # ``kp (p_d - p) + kd (v_d - v)`` and ``J[:, joints].T @ F``, without a dozen numpy calls)
-    torques = []
-    for pair, columns in enumerate(JOINT_COLUMNS):
-        force = [kp[axis] * (target[pair][axis] - feet[pair][axis])
-                 + kd[axis] * (target_velocity[pair][axis] - feet_velocity[pair][axis])
-                 for axis in range(2)]
-        jx, jz = jacobians[pair]
-        torques += [jx[column] * force[0] + jz[column] * force[1]
-                    for column in range(columns.start, columns.stop)]
-    return np.array(torques)
+    feet, feet_velocity, jacobians = model.feet_state(q, v)
+    flat_jacobian = jacobians.reshape(4, 7).ravel(order="F").tolist()
+    return np.array(swing_pd_torques(
+        feet.ravel().tolist(), feet_velocity.ravel().tolist(),
+        [flat_jacobian[k] for k in _PAIR_JACOBIAN], *(field.ravel().tolist() for field in fields)))
 
 
 def contact_feedforward(
@@ -187,8 +215,17 @@ def contact_feedforward(
     if delta_tau_nm is None:
         return tau_d.copy()
     delta = _finite("delta_tau_nm", delta_tau_nm, (4,))
-    return np.array([tau + _clip(d, -max_delta_tau_nm, max_delta_tau_nm)
-                     for tau, d in zip(tau_d.tolist(), delta.tolist(), strict=True)])
+    return np.array(feedforward_nm(tau_d.tolist(), delta.tolist(), max_delta_tau_nm))
+
+
+def feedforward_nm(
+    tau_d_nm: list[float], delta_tau_nm: list[float] | None, max_delta_tau_nm: float
+) -> list[float]:
+    """:func:`contact_feedforward` in plain floats, on finite (4,) values (a new list)."""
+    if delta_tau_nm is None:
+        return list(tau_d_nm)
+    bound = max_delta_tau_nm
+    return [tau + min(max(d, -bound), bound) for tau, d in zip(tau_d_nm, delta_tau_nm, strict=True)]
 
 
 def yaw_differential_nm(
@@ -207,6 +244,21 @@ def yaw_differential_nm(
         ControlLawError: a non-finite input.
     """
     _finite("lateral state", [y_m, yaw_rad, yaw_rate_rad_s], (3,))
+    return yaw_delta_nm(y_m, yaw_rad, yaw_rate_rad_s, yaw_kp_nm_per_rad, yaw_kd_nm_s_per_rad,
+                        lateral_to_yaw_rad_per_m, max_yaw_target_rad, max_differential_nm)
+
+
+def yaw_delta_nm(
+    y_m: float,
+    yaw_rad: float,
+    yaw_rate_rad_s: float,
+    yaw_kp_nm_per_rad: float,
+    yaw_kd_nm_s_per_rad: float,
+    lateral_to_yaw_rad_per_m: float,
+    max_yaw_target_rad: float,
+    max_differential_nm: float,
+) -> float:
+    """:func:`yaw_differential_nm` on finite values (a checked lateral state), unchecked."""
     yaw_target = _clip(-lateral_to_yaw_rad_per_m * y_m, -max_yaw_target_rad, max_yaw_target_rad)
     delta = yaw_kp_nm_per_rad * (yaw_target - yaw_rad) - yaw_kd_nm_s_per_rad * yaw_rate_rad_s
     return _clip(delta, -max_differential_nm, max_differential_nm)
@@ -220,12 +272,17 @@ def yaw_differential_torques(contact_legs: np.ndarray, delta_nm: float) -> np.nd
     contact = np.asarray(contact_legs, dtype=bool)
     if contact.shape != (2,):
         raise ControlLawError(f"contact_legs must be (2,) bool, got {contact.shape}")
-    in_contact = contact.tolist()
+    front, rear = contact.tolist()
+    return np.array(yaw_differential_sdk((front, rear), delta_nm))
+
+
+def yaw_differential_sdk(contact_legs: tuple[bool, bool], delta_nm: float) -> list[float]:
+    """:func:`yaw_differential_torques` in plain floats: (12,) for ``(front, rear)`` flags."""
     out = [0.0] * NUM_MOTORS
     for leg_index, (pair, side) in enumerate(zip(LEG_PAIR, LEG_SIDE, strict=True)):
-        if in_contact[pair]:
+        if contact_legs[pair]:
             out[3 * leg_index + 1] = delta_nm if side < 0.0 else -delta_nm  # right +, left -
-    return np.array(out)
+    return out
 
 
 def lowcmd_from_pairs(
@@ -250,40 +307,70 @@ def lowcmd_from_pairs(
     Raises:
         ControlLawError: a wrong shape or a non-finite value (nothing is commanded).
     """
-    values, limit = _lowcmd_values((q_des, dq_des, kp, kd, tau_nm), hip_kp_nm_per_rad,
-                                   hip_kd_nm_s_per_rad, torque_limit_nm)
-    if limit <= 0.0:
-        raise ControlLawError(f"torque_limit_nm must be > 0, got {limit}")
-    rows = _LOWCMD_DEFAULT_ROWS.copy()
-    rows.ravel()[_MOTOR_SLOTS] = values[_MOTOR_SOURCES]
-    q_sdk, dq_sdk, kp_sdk, kd_sdk, tau_sdk = rows
-    if hip_q_rad is not None:
-        q_sdk[_HIP_MOTORS] = _finite("hip_q_rad", hip_q_rad, (len(LEGS_SDK),))
-    tau = tau_sdk[:NUM_MOTORS]
-    if extra_tau_sdk_nm is not None:
-        tau += _finite("extra_tau_sdk_nm", extra_tau_sdk_nm, (NUM_MOTORS,))
-    # = np.clip for these finite values, without its wrapper
-    np.minimum(np.maximum(tau, -limit, out=tau), limit, out=tau)
-    return LowCmd(mode=_LOWCMD_DEFAULT_MODE.copy(), q=q_sdk, dq=dq_sdk, kp=kp_sdk, kd=kd_sdk,
-                  tau=tau_sdk)
-
-
-def _lowcmd_values(
-    per_pair: tuple[object, ...],
-    hip_kp_nm_per_rad: float,
-    hip_kd_nm_s_per_rad: float,
-    torque_limit_nm: float,
-) -> tuple[np.ndarray, float]:
-    """Return :func:`lowcmd_from_pairs`' validated values and torque limit.
-
-    The values (25,): the five per-pair fields (:data:`_LOWCMD_ROWS`, 4 each), then each
-    field's hip value (0 but for the hip gains).
-    """
     *arrays, hips, limit = _finite_fields(
         *[(name, value, (2 * PAIR_JOINTS,))
-          for name, value in zip(_PAIR_ARGUMENTS, per_pair, strict=True)],
+          for name, value in zip(_PAIR_ARGUMENTS, (q_des, dq_des, kp, kd, tau_nm), strict=True)],
         ("hip gains", [hip_kp_nm_per_rad, hip_kd_nm_s_per_rad], (2,)),
         ("torque_limit_nm", [torque_limit_nm], (1,)),
     )
+    extra = (None if extra_tau_sdk_nm is None
+             else _finite("extra_tau_sdk_nm", extra_tau_sdk_nm, (NUM_MOTORS,)).tolist())
+    hip_q = None if hip_q_rad is None else _finite("hip_q_rad", hip_q_rad, (len(LEGS_SDK),))
     hip_kp, hip_kd = hips.tolist()
-    return np.concatenate((*arrays, (0.0, 0.0, hip_kp, hip_kd, 0.0))), float(limit[0])
+    return pair_lowcmd(*(array.tolist() for array in arrays), hip_kp, hip_kd, float(limit[0]),
+                       extra, None if hip_q is None else hip_q.tolist())
+
+
+def pair_lowcmd(
+    q_des: list[float],
+    dq_des: list[float],
+    kp: list[float],
+    kd: list[float],
+    tau_nm: list[float],
+    hip_kp_nm_per_rad: float,
+    hip_kd_nm_s_per_rad: float,
+    torque_limit_nm: float,
+    extra_tau_sdk_nm: list[float] | None = None,
+    hip_q_rad: list[float] | None = None,
+) -> LowCmd:
+    """:func:`lowcmd_from_pairs` on plain floats of the right sizes (the 1 kHz path).
+
+    One finiteness test for every value (a sum); if it fails, the first non-finite field is
+    refused by name.
+
+    Raises:
+        ControlLawError: a non-finite value or a torque limit <= 0 (nothing is commanded).
+    """
+    fields = (q_des, dq_des, kp, kd, tau_nm, [hip_kp_nm_per_rad, hip_kd_nm_s_per_rad],
+              [torque_limit_nm], extra_tau_sdk_nm or [], hip_q_rad or [])
+    if not math.isfinite(sum([sum(values) for values in fields])):
+        for name, values in zip(_PAIR_LOWCMD_ARGUMENTS, fields, strict=True):
+            if not all_finite(values):
+                raise ControlLawError(f"{name} is not finite: {list(values)}")
+    limit = torque_limit_nm
+    if limit <= 0.0:
+        raise ControlLawError(f"torque_limit_nm must be > 0, got {limit}")
+    columns = _SDK_COLUMNS
+    q = [*q_des, 0.0]
+    q_sdk = [q[column] for column in columns]
+    if hip_q_rad is not None:
+        for motor, value in zip(_HIP_MOTORS, hip_q_rad, strict=True):
+            q_sdk[motor] = value
+    tau = [*tau_nm, 0.0]
+    tau_sdk = [tau[column] for column in columns]
+    if extra_tau_sdk_nm is not None:
+        tau_sdk = [value + extra for value, extra in zip(tau_sdk, extra_tau_sdk_nm, strict=True)]
+    # np.clip's values for these finite ones (numpy's maximum, then minimum)
+    tau_sdk = [value if -limit <= value <= limit else (limit if value > limit else -limit)
+               for value in tau_sdk]
+    dq = [*dq_des, 0.0]
+    kp_all = [*kp, hip_kp_nm_per_rad]
+    kd_all = [*kd, hip_kd_nm_s_per_rad]
+    unused = _UNUSED_SLOTS
+    rows = np.array([*q_sdk, *unused[0], *[dq[column] for column in columns], *unused[1],
+                     *[kp_all[column] for column in columns], *unused[2],
+                     *[kd_all[column] for column in columns], *unused[3],
+                     *tau_sdk, *unused[4]]).reshape(_LOWCMD_ROWS_SHAPE)
+    q_row, dq_row, kp_row, kd_row, tau_row = rows
+    return LowCmd(mode=_LOWCMD_DEFAULT_MODE.copy(), q=q_row, dq=dq_row, kp=kp_row, kd=kd_row,
+                  tau=tau_row)

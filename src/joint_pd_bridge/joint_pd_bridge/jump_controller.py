@@ -46,14 +46,14 @@ from a1_robot.sagittal_leg import foot_offset_m, thigh_joint_positions_in_trunk_
 from a1_robot.stance_command import stance_lowcmd
 from a1_robot.urdf import foot_collision_radius_m
 from joint_pd_bridge.control_laws import (
-    JOINT_COLUMNS,
     PAIR_JOINTS,
     ControlLawError,
-    cartesian_pd_torques,
-    contact_feedforward,
-    lowcmd_from_pairs,
-    yaw_differential_nm,
-    yaw_differential_torques,
+    feedforward_nm,
+    pair_jacobian_index,
+    pair_lowcmd,
+    swing_pd_torques,
+    yaw_delta_nm,
+    yaw_differential_sdk,
 )
 from joint_pd_bridge.controller_config import ControllerConfig
 from joint_pd_bridge.lateral_control import (
@@ -68,6 +68,17 @@ from joint_pd_bridge.reference_tracker import (
     TrackerEvent,
     TrackerPhase,
 )
+
+_PATTERNS = ((False, False), (True, False), (False, True), (True, True))
+"""Every ``(front, rear)`` contact pattern."""
+_POSITIONS = slice(0, 4)
+"""The feet's positions ``[front x, front z, rear x, rear z]`` in ``feet_state``'s outputs."""
+_VELOCITIES = slice(4, 8)
+"""Their velocities, the same order."""
+_FEET_STATE_JACOBIAN = pair_jacobian_index(_VELOCITIES.stop)
+"""The pairs' joint columns of the foot Jacobian in ``feet_state``'s outputs."""
+_FOOT_JACOBIAN = pair_jacobian_index(0)
+"""The same in ``foot_jacobians``' output."""
 
 
 @dataclass(frozen=True)
@@ -154,14 +165,31 @@ class JumpController:
         """(front, rear) hips' x in the trunk frame (the thigh joints sit on the hip axes)."""
         self._foot_half_width_m = float(np.abs(thighs[:, 1]).mean())
         """The feet's distance from the centre line, under their thigh joints (the roll lever)."""
-        self._gains_of: dict[tuple[bool, bool], tuple[np.ndarray, np.ndarray]] = {}
+        self._gains_of: dict[tuple[bool, bool], tuple[list[float], list[float]]] = {}
         self._gains_config: ControllerConfig | None = None
+        self._swing_gains_of: tuple[ControllerConfig | None, tuple[list[float], list[float]]] = (
+            None, ([], []))
+        data = model.create_data()  # evaluated in place, plain floats (the 1 kHz path)
+        self._feet_state = data.bind("feet_state")
+        self._foot_positions = data.bind("foot_positions")
+        self._foot_jacobians = data.bind("foot_jacobians")
+        self._contact_arrays = {pattern: np.array(pattern) for pattern in _PATTERNS}
+        for array in self._contact_arrays.values():
+            array.setflags(write=False)
 
-    def _joint_gains(self, contact_legs: tuple[bool, bool]) -> tuple[np.ndarray, np.ndarray]:
+    def _swing_gains(self) -> tuple[list[float], list[float]]:
+        """Return the swing feet's Cartesian ``(kp, kd)`` (2,) as floats (cached per config)."""
+        config = self.config
+        if self._swing_gains_of[0] is not config:
+            self._swing_gains_of = (config, (config.swing_kp_n_per_m.tolist(),
+                                             config.swing_kd_n_s_per_m.tolist()))
+        return self._swing_gains_of[1]
+
+    def _joint_gains(self, contact_legs: tuple[bool, bool]) -> tuple[list[float], list[float]]:
         """Return the motors' ``(kp, kd)`` (4,) for pairs on the contact law or the swing law.
 
         Cached per contact pattern (four of them; rebuilt if :attr:`config` is replaced): the
-        same arrays the per-tick ``np.where`` of the gains gave, without those numpy calls.
+        values the per-tick ``np.where`` of the gains gave, without those numpy calls.
         """
         if self._gains_config is not self.config:
             self._gains_of.clear()
@@ -172,12 +200,10 @@ class JumpController:
             contact_joints = np.repeat(contact_legs, PAIR_JOINTS)
             gains = (
                 np.where(contact_joints, np.tile(config.contact_kp_nm_per_rad, 2),
-                         np.tile(config.swing_joint_kp_nm_per_rad, 2)),
+                         np.tile(config.swing_joint_kp_nm_per_rad, 2)).tolist(),
                 np.where(contact_joints, np.tile(config.contact_kd_nm_s_per_rad, 2),
-                         np.tile(config.swing_joint_kd_nm_s_per_rad, 2)),
+                         np.tile(config.swing_joint_kd_nm_s_per_rad, 2)).tolist(),
             )
-            for array in gains:
-                array.setflags(write=False)
             self._gains_of[contact_legs] = gains
         return gains
 
@@ -192,7 +218,7 @@ class JumpController:
         Waiting (the run's first reference): the mean of both pairs' feet, the robot standing.
         Later (a touchdown): the front pair's feet, the ones that just landed.
         """
-        (_, front_z), (_, rear_z) = self.model.foot_positions(state.q).tolist()
+        _, front_z, _, rear_z = self._foot_positions.values(state.q)
         front_z -= self._foot_radius_m
         if self.tracker.phase is TrackerPhase.WAITING:
             return (front_z + (rear_z - self._foot_radius_m)) / 2  # numpy's mean of the two
@@ -204,6 +230,14 @@ class JumpController:
 
     def mpc_input(self, now_s: float, state: PlanarState) -> MpcInput | None:
         """Return what the MPC should solve now, or ``None`` (no reference or past its contacts)."""
+        active = self.mpc_reference(now_s)
+        if active is None:
+            return None
+        return MpcInput(active, now_s - active.start_s, self._in_reference_frame(state.q, active),
+                        state.v.copy())
+
+    def mpc_reference(self, now_s: float) -> ActiveReference | None:
+        """Return the reference the MPC solves for at ``now_s``, or ``None`` (:meth:`mpc_input`)."""
         active = self.tracker.active
         if self.tracker.phase is not TrackerPhase.JUMPING or active is None:
             return None
@@ -213,34 +247,37 @@ class JumpController:
             return None  # in flight the correction acts on no leg
         if t > reference.duration_s:
             return None
-        return MpcInput(active, t, self._in_reference_frame(state.q, active), state.v.copy())
+        return active
 
-    def _out_of_plane_torques(self, q: np.ndarray, command: OutOfPlaneCommand) -> np.ndarray:
+    def _out_of_plane_torques(
+        self, command: OutOfPlaneCommand, pair_jacobians: list[float] | None, q: list[float]
+    ) -> list[float]:
         """Return (12,) SDK torques: the hips' feed-forward, each foot's vertical force ``-J^T f``.
 
         ``J`` is the world-frame foot Jacobian of the leg's pair (the planar model's: one leg's
-        geometry), so a foot pushed down ``f`` newtons harder gets ``-J_z^T f``.
+        geometry), so a foot pushed down ``f`` newtons harder gets ``-J_z^T f``;
+        ``pair_jacobians`` (:func:`~joint_pd_bridge.control_laws.pair_jacobian_index`'s layout)
+        if this tick has them already, else they are evaluated at ``q`` when a force needs them.
         """
         out = [0.0] * (3 * len(LEG_PAIR))
-        jacobians = None
         for leg, (pair, hip_tau, force) in enumerate(zip(
                 LEG_PAIR, command.hip_tau_nm, command.vertical_force_n, strict=True)):
             out[3 * leg] = hip_tau
             if force != 0.0:
-                if jacobians is None:
-                    jacobians = self.model.foot_jacobians(q).tolist()
-                jz = jacobians[pair][1]
-                columns = JOINT_COLUMNS[pair]
-                out[3 * leg + 1] = -jz[columns.start] * force
-                out[3 * leg + 2] = -jz[columns.start + 1] * force
-        return np.array(out)
+                if pair_jacobians is None:
+                    values = self._foot_jacobians.values(q)
+                    pair_jacobians = [values[k] for k in _FOOT_JACOBIAN]
+                jz_thigh, jz_calf = pair_jacobians[4 * pair + 2 : 4 * pair + 4]
+                out[3 * leg + 1] = -jz_thigh * force
+                out[3 * leg + 2] = -jz_calf * force
+        return out
 
     def _swing_targets(
-        self, q: np.ndarray, v: np.ndarray, q_d: np.ndarray, dq_d: np.ndarray,
-        world_target: np.ndarray, world_velocity: np.ndarray,
+        self, q: list[float], v: list[float], q_d: np.ndarray, dq_d: np.ndarray,
+        world_target: list[float], world_velocity: list[float],
         time_to_touchdown_s: list[float], world_frame_s: float,
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Return the swing feet's (2, 2) targets and velocities, trunk frame to world frame.
+    ) -> tuple[list[float], list[float]]:
+        """Return the swing feet's (4,) targets and velocities, trunk frame to world frame.
 
         Far from its touchdown a swing foot follows the reference in the trunk's frame (the
         reference joint angles on the measured trunk): a world-frame target there feeds a trunk
@@ -253,19 +290,17 @@ class JumpController:
                    for remaining in time_to_touchdown_s]
         if min(weights) >= 1.0:
             return world_target, world_velocity
-        on_trunk_q = np.concatenate([q[:3], q_d[3:]])
-        on_trunk_v = np.concatenate([v[:3], dq_d[3:]])
-        trunk_target, trunk_velocity, _ = self.model.feet_state(on_trunk_q, on_trunk_v)
-        w = np.array(weights)[:, None]
-        return (w * world_target + (1.0 - w) * trunk_target,
-                w * world_velocity + (1.0 - w) * trunk_velocity)
+        trunk = self._feet_state.values([*q[:3], *q_d[3:].tolist(), *v[:3], *dq_d[3:].tolist()])
+        blend = [weights[k // 2] for k in range(4)]
+        return tuple(  # type: ignore[return-value]
+            [w * world + (1.0 - w) * on_trunk
+             for w, world, on_trunk in zip(blend, worlds, trunk[part], strict=True)]
+            for worlds, part in ((world_target, _POSITIONS), (world_velocity, _VELOCITIES)))
 
-    def _foot_depths_m(self, q: np.ndarray) -> tuple[float, float]:
+    def _foot_depths_m(self, q: list[float]) -> tuple[float, float]:
         """Return the (front, rear) feet's ground contact depth below their hip axes [m]."""
-        joints = q[3:].tolist()
         radius = self._foot_radius_m
-        return (radius - foot_offset_m(joints[0], joints[1])[1],
-                radius - foot_offset_m(joints[2], joints[3])[1])
+        return (radius - foot_offset_m(q[3], q[4])[1], radius - foot_offset_m(q[5], q[6])[1])
 
     def _in_reference_frame(self, q: np.ndarray, active: ActiveReference) -> np.ndarray:
         shifted = q.copy()
@@ -323,32 +358,44 @@ class JumpController:
         delta: np.ndarray | None,
         dropped: str | None,
     ) -> ControlOutput:
+        """The command of a jumping tick, in plain floats.
+
+        Its inputs were checked where they came in (the state, the reference, the correction,
+        the gains): the one finiteness test is the command's (:func:`~joint_pd_bridge.
+        control_laws.pair_lowcmd`).
+        """
         config = self.config
         reference = active.reference
         i = reference.sample_index(now_s - active.start_s)
         reference_contact = reference.contact[i].tolist()
-        landed = self.tracker.landed.tolist()
+        landed = self.tracker.landed_pairs
         contact_pattern = (reference_contact[0] and landed[0], reference_contact[1] and landed[1])
-        contact_legs = np.array(contact_pattern)
-        q_d, dq_d, tau_d = reference.q[i], reference.dq[i], reference.tau[i]
-        q = self._in_reference_frame(state.q, active)
-        feedforward = contact_feedforward(tau_d, delta, config.max_delta_tau_nm).tolist()
+        q_d, dq_d = reference.q[i], reference.dq[i]
+        q = state.q.tolist()
+        q[1] -= active.support_z_m  # the reference's frame
+        feedforward = feedforward_nm(reference.tau[i].tolist(),
+                                     None if delta is None else delta.tolist(),
+                                     config.max_delta_tau_nm)
         # per motor (4,), plain floats: the per-pair choices below are two-way selections
         tau = feedforward
+        pair_jacobians = None
         if not all(contact_pattern):
-            target, target_velocity, _ = self.model.feet_state(q_d, dq_d)
+            reference_feet = self._feet_state.values([*q_d.tolist(), *dq_d.tolist()])
+            target, target_velocity = reference_feet[_POSITIONS], reference_feet[_VELOCITIES]
+            v = state.v.tolist()
             if config.swing_world_frame_s > 0.0:
                 target, target_velocity = self._swing_targets(
-                    q, state.v, q_d, dq_d, target, target_velocity,
+                    q, v, q_d, dq_d, target, target_velocity,
                     reference.time_to_touchdown_s[i].tolist(), config.swing_world_frame_s)
-            swing = cartesian_pd_torques(
-                self.model, q, state.v, target, target_velocity, config.swing_kp_n_per_m,
-                config.swing_kd_n_s_per_m,
-            ).tolist()
+            feet = self._feet_state.values(q + v)
+            pair_jacobians = [feet[k] for k in _FEET_STATE_JACOBIAN]
+            swing_kp, swing_kd = self._swing_gains()
+            swing = swing_pd_torques(feet[_POSITIONS], feet[_VELOCITIES], pair_jacobians, target,
+                                     target_velocity, swing_kp, swing_kd)
             if config.swing_reference_feedforward:
                 # tau_d is a swing torque only where the reference itself swings; where it has
                 # the leg down (a late landing) tau_d is a stance torque, not for a leg in the air
-                reference_tau = tau_d.tolist()
+                reference_tau = reference.tau[i].tolist()
                 swing = [torque + (0.0 if reference_contact[j // PAIR_JOINTS] else reference_tau[j])
                          for j, torque in enumerate(swing)]
             tau = [feedforward[j] if contact_pattern[j // PAIR_JOINTS] else swing[j]
@@ -361,19 +408,20 @@ class JumpController:
             out_of_plane = out_of_plane_command(
                 lateral, contact_pattern, self._foot_depths_m(q), self._hip_x_m,
                 self._foot_half_width_m, config.hip_lateral)
-            hip_q = out_of_plane.hip_q_rad
-            extra = self._out_of_plane_torques(q, out_of_plane)
+            hip_q = list(out_of_plane.hip_q_rad)
+            extra = self._out_of_plane_torques(out_of_plane, pair_jacobians, q)
             if any(contact_pattern):
-                delta_yaw = yaw_differential_nm(
+                delta_yaw = yaw_delta_nm(
                     lateral.y_m, lateral.yaw_rad, lateral.yaw_rate_rad_s,
                     config.yaw_kp_nm_per_rad, config.yaw_kd_nm_s_per_rad,
                     config.lateral_to_yaw_rad_per_m, config.max_yaw_target_rad,
                     config.max_differential_nm,
                 )
-                extra += yaw_differential_torques(contact_legs, delta_yaw)
-        cmd = lowcmd_from_pairs(q_d[3:], dq_d[3:], kp, kd, tau, config.hip_kp_nm_per_rad,
-                                config.hip_kd_nm_s_per_rad, self._torque_limit_nm, extra,
-                                hip_q)
+                extra = [value + yaw for value, yaw in zip(
+                    extra, yaw_differential_sdk(contact_pattern, delta_yaw), strict=True)]
+        cmd = pair_lowcmd(q_d[3:].tolist(), dq_d[3:].tolist(), kp, kd, tau,
+                          config.hip_kp_nm_per_rad, config.hip_kd_nm_s_per_rad,
+                          self._torque_limit_nm, extra, hip_q)
         used = delta is not None and any(contact_pattern)
-        return ControlOutput(cmd, TrackerPhase.JUMPING, contact_legs, correction_used=used,
-                             correction_dropped=dropped)
+        return ControlOutput(cmd, TrackerPhase.JUMPING, self._contact_arrays[contact_pattern],
+                             correction_used=used, correction_dropped=dropped)

@@ -110,6 +110,12 @@ class ReferenceTracker:
         """(2,) bool [front, rear]: measured on the ground since the active reference started."""
         return self._landed.copy()
 
+    @property
+    def landed_pairs(self) -> tuple[bool, bool]:
+        """:attr:`landed` as ``(front, rear)`` flags (the 1 kHz controller's read)."""
+        front, rear = self._landed.tolist()
+        return front, rear
+
     def add(self, reference: JumpReference) -> None:
         """Queue the next jump reference (they start in the order they arrive)."""
         if not isinstance(reference, JumpReference):
