@@ -158,13 +158,21 @@ def composed_functions(functions: dict[str, ca.Function]) -> dict[str, ca.Functi
     - ``feet_state(q, v)`` -> ``foot_positions`` (4, 1), ``foot_velocities`` (4, 1),
       ``foot_jacobians`` (4, 7): the 1 kHz swing law's three at once;
     - ``foot_motion(q, v)`` -> ``foot_positions`` (4, 1), ``foot_velocities`` (4, 1): the
-      state estimator's leg kinematics.
+      state estimator's leg kinematics;
+    - ``centroidal_sample(q, v, w)`` -> ``com_position`` (2, 1), ``com_velocity(q, v)`` (2, 1),
+      ``foot_positions`` (4, 1), ``centroidal_angular_momentum(q, w)`` (1, 1): what the MPC's
+      reference prepares per sample (``w`` the velocity whose angular momentum is the locked
+      robot's pitch inertia).
     """
     q = ca.SX.sym("q", 7)
     v = ca.SX.sym("v", 7)
+    w = ca.SX.sym("w", 7)
     positions, velocities = functions["foot_positions"](q), functions["foot_velocities"](q, v)
     return {
         "feet_state": ca.Function("feet_state", [q, v], [
             positions, velocities, functions["foot_jacobians"](q)]),
         "foot_motion": ca.Function("foot_motion", [q, v], [positions, velocities]),
+        "centroidal_sample": ca.Function("centroidal_sample", [q, v, w], [
+            functions["com_position"](q), functions["com_velocity"](q, v), positions,
+            functions["centroidal_angular_momentum"](q, w)]),
     }

@@ -59,8 +59,8 @@ from a1_robot.planar_model import PlanarModel
 from jump_mpc.srb_model import (
     FORCE_SIZE,
     GRAVITY_INDEX,
+    PITCH_AXIS_VELOCITY,
     STATE_SIZE,
-    composite_pitch_inertia,
     pitch_gains_of_lever_arms,
 )
 
@@ -212,15 +212,20 @@ class HorizonTable:
         self._t_first, self._t_last = float(reference.t[0]), float(reference.t[-1])
         self._last = n - 1
         gravity = model.params.gravity_m_s2
+        # per sample, one in-place evaluation of the CoM, its velocity, the feet and the
+        # locked-joint pitch inertia (composite_pitch_inertia's angular momentum): the model's
+        # four numeric methods, at a fraction of their per-call cost
+        sample = model.create_data().bind("centroidal_sample")
+        pitch_axis = PITCH_AXIS_VELOCITY.tolist()
+        per_sample = np.array([sample.values([*q_i, *dq_i, *pitch_axis])
+                               for q_i, dq_i in zip(q.tolist(), dq.tolist(),
+                                                    strict=True)]).reshape(n, -1)
+        com = per_sample[:, 0:2]
         self.x = np.empty((n, STATE_SIZE))
-        self.r_world_m = np.empty((n, 2, 2))
-        self.inertia_kg_m2 = np.empty(n)
-        for i in range(n):
-            com = model.com_position(q[i])
-            self.x[i, 0:2] = com
-            self.x[i, 3:5] = model.com_velocity(q[i], dq[i])
-            self.r_world_m[i] = model.foot_positions(q[i]) - com
-            self.inertia_kg_m2[i] = composite_pitch_inertia(model, q[i])
+        self.x[:, 0:2] = com
+        self.x[:, 3:5] = per_sample[:, 2:4]
+        self.r_world_m = per_sample[:, 4:8].reshape(n, 2, 2) - com[:, np.newaxis, :]
+        self.inertia_kg_m2 = per_sample[:, 8].copy()
         self.x[:, 2] = q[:, 2]
         self.x[:, 5] = dq[:, 2]
         self.x[:, GRAVITY_INDEX] = gravity
