@@ -130,6 +130,7 @@ FAULT_WARNINGS: tuple[mujoco.mjtWarning, ...] = (
     mujoco.mjtWarning.mjWARN_BADCTRL,
 )
 """MuJoCo warnings after which the simulated state is not the robot's: the core faults."""
+_SITE = mujoco.mjtObj.mjOBJ_SITE
 _FAULT_WARNING_INDICES = np.array([int(w) for w in FAULT_WARNINGS], dtype=np.intp)
 
 
@@ -205,7 +206,8 @@ def _motor_law(
     q_des_all = cmd.q[:NUM_MOTORS].tolist()
     dq_des_all = cmd.dq[:NUM_MOTORS].tolist()
     for name, values in (("q", q_des_all), ("dq", dq_des_all)):
-        if any(map(math.isnan, values)):
+        # a sum is NaN if a term is (or +inf meets -inf): then look at each
+        if math.isnan(sum(values)) and any(map(math.isnan, values)):
             motors = [motor for motor, value in enumerate(values) if math.isnan(value)]
             raise CommandValueError(f"LowCmd {name} of motors {motors} is NaN")
     modes = cmd.mode[:NUM_MOTORS].tolist()
@@ -352,9 +354,16 @@ class SimCore:
         for constant in (self._motor_temperature_c, self._zero_ddq, self._zero_remote):
             constant.setflags(write=False)
         self._imu_velocity = np.empty(6)  # mj_objectVelocity's output: [angular; linear]
+        self._step_s = float(self.model.opt.timestep)
+        """The physics step [s] (read once: the core owns its model)."""
+        self._gravity = self.model.opt.gravity.tolist()
+        self._kd_implicit: list[float] | None = None
+        """The implicit damping last written to the motors (``None``: unknown)."""
         self._quat = _sensor_slice(self.model, IMU_QUAT_SENSOR)
         self._gyro = _sensor_slice(self.model, IMU_GYRO_SENSOR)
         self.data = mujoco.MjData(self.model)
+        self._warning_counts = self.data.warning.number
+        """MuJoCo's warning counters (a live view of the data's: one read per step)."""
         self.start_stone = start_stone
         self.steps = 0
         """Commands applied (= 1 ms steps) since the last reset."""
@@ -420,6 +429,7 @@ class SimCore:
         data.time = 0.0
         mujoco.mj_forward(model, data)
         model.actuator_biasprm[self._actuators, :] = 0.0
+        self._kd_implicit = None
         data.ctrl[:] = 0.0
         self.steps = 0
         self.last_law_nm = None
@@ -450,11 +460,10 @@ class SimCore:
         tau_est = np.zeros(NUM_MOTOR_SLOTS)
         tau_est[:NUM_MOTORS] = data.actuator_force[self._actuators]
         mujoco.mj_step1(model, data)
-        opt = model.opt
-        timestep_s = opt.timestep
+        timestep_s = self._step_s
         # R^T (a - g) in plain floats, a = (v(t + dt) - v(t)) / dt (the same operations as
         # the numpy expression, without its calls on 3-vectors)
-        gx, gy, gz = opt.gravity.tolist()
+        gx, gy, gz = self._gravity
         (ax, ay, az), (bx, by, bz) = self._imu_site_linear_velocity(), imu_velocity_before
         fx = (ax - bx) / timestep_s - gx
         fy = (ay - by) / timestep_s - gy
@@ -462,7 +471,8 @@ class SimCore:
         r = imu_rotation
         accelerometer = [r[0] * fx + r[3] * fy + r[6] * fz, r[1] * fx + r[4] * fy + r[7] * fz,
                          r[2] * fx + r[5] * fy + r[8] * fz]
-        if data.time <= time_before_s or data.warning.number.tobytes() != self._warnings_seen_bytes:
+        warnings = self._warning_counts.tobytes()
+        if data.time <= time_before_s or warnings != self._warnings_seen_bytes:
             self._check_health(time_before_s, when="a step")
         sensors = data.sensordata.tolist()
         # one sum is finite exactly when every term is (short of an overflow past 1e308, a
@@ -481,7 +491,9 @@ class SimCore:
         data = self.data
         law, ctrl, kd_implicit = _motor_law(cmd, data.qpos[self._qpos].tolist(),
                                             data.qvel[self._dof].tolist(), self._law_bounds_nm)
-        self.model.actuator_biasprm[self._actuators, 2] = [-kd for kd in kd_implicit]
+        if kd_implicit != self._kd_implicit:  # the gains change with the phase, not each step
+            self.model.actuator_biasprm[self._actuators, 2] = [-kd for kd in kd_implicit]
+            self._kd_implicit = kd_implicit
         data.ctrl[self._actuators] = ctrl
         return law
 
@@ -489,7 +501,7 @@ class SimCore:
         """The IMU site's linear velocity (3,) in the world, from the last velocity stage."""
         velocity = self._imu_velocity  # [angular; linear], world orientation, at the site
         mujoco.mj_objectVelocity(
-            self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self.sim.imu_site_id, velocity, 0
+            self.model, self.data, _SITE, self.sim.imu_site_id, velocity, 0
         )
         return velocity[3:].tolist()
 
@@ -553,7 +565,8 @@ class SimCore:
             dq_raw=dq.copy(),
             ddq_raw=self._zero_ddq,
             motor_temperature=self._motor_temperature_c,
-            foot_force=np.multiply(foot_force_n, FOOT_FORCE_COUNTS_PER_NEWTON, out=foot_force_n),
+            foot_force=(foot_force_n if FOOT_FORCE_COUNTS_PER_NEWTON == 1.0  # x 1.0: as is
+                        else np.multiply(foot_force_n, FOOT_FORCE_COUNTS_PER_NEWTON)),
             tick=round(data.time * MICROSECONDS_PER_SECOND) % _U32,
             wireless_remote=self._zero_remote,
         )
