@@ -34,7 +34,7 @@ import numpy as np
 
 from a1_robot.lowlevel import LowState
 from a1_robot.orientation import roll_from_quaternion, rotate_to_world, yaw_from_quaternion
-from joint_pd_bridge.lateral_filter import LateralFilter, world_lateral_acceleration
+from joint_pd_bridge.lateral_filter import LateralFilter
 from joint_pd_bridge.planar_state import LateralState, PlanarState, StateError
 from joint_pd_bridge.reference_tracker import ReferenceTracker, TrackerPhase
 from joint_pd_bridge.state_estimator import StateEstimate, StateEstimator
@@ -134,8 +134,7 @@ class EstimatedStateSource:
         estimate = self.estimator.update(low_state, expected)
         lateral_filter = self.lateral_filter
         if estimate.status.accepted:
-            lateral_filter.predict(estimate.time_s, world_lateral_acceleration(
-                estimate.quaternion_wxyz.tolist(), list(low_state.imu_accelerometer)))
+            lateral_filter.predict(estimate.time_s, estimate.lateral_acceleration_m_s2)
         if self._poses and self.robot_time is not None:
             estimate = self._fuse_poses(self.robot_time())
         self.last = estimate

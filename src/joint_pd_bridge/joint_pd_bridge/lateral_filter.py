@@ -21,9 +21,9 @@ time). Plain floats: two states per tick.
 from __future__ import annotations
 
 import math
-from collections import deque
 
 from a1_robot.orientation import rotate_to_world
+from joint_pd_bridge.pose_history import PoseHistory
 
 MAX_PREDICTION_TICKS = 10
 """A prediction spans at most this many periods (a clock jump is not integrated)."""
@@ -52,8 +52,7 @@ class LateralFilter:
         self.period_s = float(period_s)
         self._q_accel = acceleration_noise_m_s2_per_sqrt_hz ** 2 / period_s  # per-tick variance
         self._r = position_noise_m ** 2
-        self._history: deque[tuple[float, float]] = deque(
-            maxlen=max(1, math.ceil(max_age_s / period_s)) + 1)
+        self._history = PoseHistory(maxlen=max(1, math.ceil(max_age_s / period_s)) + 1)
         self.max_age_s = float(max_age_s)
         self._max_step_s = MAX_PREDICTION_TICKS * self.period_s
         self.initialized = False
@@ -84,7 +83,7 @@ class LateralFilter:
                    pyv + dt * pvv + 0.5 * dt**3 * q,
                    pvv + dt * dt * q]
         self._time_s = now_s
-        self._history.append((now_s, self.y_m))
+        self._history.append(now_s, self.y_m)
 
     def fuse(self, age_s: float, y_m: float) -> bool:
         """Correct with a lateral position captured ``age_s`` ago; returns whether it was fused.
@@ -98,11 +97,11 @@ class LateralFilter:
             self.y_m, self.vy_m_s = y_m, 0.0
             self._p = [self._r, 0.0, INITIAL_VELOCITY_STD_MPS**2]
             self._history.clear()
-            self._history.append((self._time_s, y_m))
+            self._history.append(self._time_s, y_m)
             self._fused_s = self._time_s
             return True
         captured_s = self._time_s - age_s
-        _, past_y = min(self._history, key=lambda entry: abs(entry[0] - captured_s))
+        (past_y,) = self._history.nearest(captured_s)
         innovation = y_m - past_y
         pyy, pyv, pvv = self._p
         s = pyy + self._r
@@ -110,8 +109,7 @@ class LateralFilter:
         self.y_m += k_y * innovation
         self.vy_m_s += k_v * innovation
         self._p = [(1 - k_y) * pyy, (1 - k_y) * pyv, pvv - k_v * pyv]
-        dy = k_y * innovation
-        self._history = deque(((t, y + dy) for t, y in self._history), self._history.maxlen)
+        self._history.shift(k_y * innovation)
         self._fused_s = self._time_s
         return True
 

@@ -27,6 +27,7 @@ from a1_robot.joint_order import LEGS_SDK, NUM_MOTORS
 from a1_robot.lowlevel import LowState
 
 PLANAR_DOF = 7
+_FLOAT64 = np.dtype(np.float64)
 FRONT_LEGS_SDK: tuple[int, ...] = tuple(i for i, leg in enumerate(LEGS_SDK) if leg[0] == "F")
 REAR_LEGS_SDK: tuple[int, ...] = tuple(i for i, leg in enumerate(LEGS_SDK) if leg[0] == "R")
 
@@ -47,10 +48,12 @@ def all_finite(values: np.ndarray | list[float] | tuple[float, ...]) -> bool:
     """Whether every value (an array of any shape, or a flat sequence of numbers) is finite.
 
     ``np.isfinite(values).all()`` in plain floats: on the handful of values of a tick, two numpy
-    calls cost several times more than the per-element test.
+    calls cost several times more. A sum is finite only if every term is, so one test of the
+    sum settles the common case; a sum that is not (a non-finite value, or finite ones whose
+    sum overflowed) is settled value by value.
     """
     flat = values.ravel().tolist() if isinstance(values, np.ndarray) else values
-    return all(map(math.isfinite, flat))
+    return math.isfinite(sum(flat)) or all(map(math.isfinite, flat))
 
 
 @dataclass(frozen=True)
@@ -97,13 +100,20 @@ class PlanarState:
     lateral: LateralState | None = None
 
     def __post_init__(self) -> None:
-        for name in ("q", "v"):
-            value = np.asarray(getattr(self, name), dtype=np.float64)
-            if value.shape != (PLANAR_DOF,):
-                raise StateError(f"state {name} must have shape ({PLANAR_DOF},), got {value.shape}")
-            if not all_finite(value):
-                raise StateError(f"state {name} is not finite: {value.tolist()}")
-            object.__setattr__(self, name, value)
+        q, v = self.q, self.v
+        if not (type(q) is np.ndarray and type(v) is np.ndarray and q.dtype == _FLOAT64
+                and v.dtype == _FLOAT64):  # float64 arrays (a source's) stay as they are
+            q, v = np.asarray(q, dtype=np.float64), np.asarray(v, dtype=np.float64)
+            object.__setattr__(self, "q", q)
+            object.__setattr__(self, "v", v)
+        if q.shape != (PLANAR_DOF,) or v.shape != (PLANAR_DOF,) or not all_finite(
+                q.tolist() + v.tolist()):
+            for name, value in (("q", q), ("v", v)):
+                if value.shape != (PLANAR_DOF,):
+                    raise StateError(
+                        f"state {name} must have shape ({PLANAR_DOF},), got {value.shape}")
+                if not all_finite(value):
+                    raise StateError(f"state {name} is not finite: {value.tolist()}")
         contact = np.asarray(self.foot_contact)
         if contact.shape != (len(LEGS_SDK),) or contact.dtype != bool:
             raise StateError(f"foot_contact must be (4,) bool, got {contact.shape} {contact.dtype}")

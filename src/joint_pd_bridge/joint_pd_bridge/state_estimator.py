@@ -79,7 +79,6 @@ with the velocity uncertainty.
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -119,6 +118,7 @@ from joint_pd_bridge.low_state_check import (
     check_low_state,
 )
 from joint_pd_bridge.planar_state import PAIR_MOTORS_SDK, all_finite
+from joint_pd_bridge.pose_history import PoseHistory
 from joint_pd_bridge.sagittal_filter import (
     NX,
     SagittalFilter,
@@ -172,6 +172,9 @@ class StateEstimate:
         foothold_relative_std_m: std of the trunk position relative to a latched foothold,
             the larger of ``x, z``, of the pair where it is smallest (the validity criterion).
         velocity_std_m_s: (2,) std of ``vx, vz``.
+        lateral_acceleration_m_s2: the world ``y`` of the last accepted LowState's specific
+            force, rotated with the reported orientation (gravity has no ``y``): the lateral
+            filter's input.
         time_s: estimator time since initialization.
         age_s: time since the last accepted LowState.
         valid: initialized, with age, velocity std and foothold-relative std within the bounds
@@ -191,6 +194,7 @@ class StateEstimate:
     position_std_m: np.ndarray
     foothold_relative_std_m: float
     velocity_std_m_s: np.ndarray
+    lateral_acceleration_m_s2: float
     time_s: float
     age_s: float
     valid: bool
@@ -245,6 +249,7 @@ class StateEstimator:
         self._pitch = 0.0
         self._pitch_rate = 0.0
         self._acc_world = (0.0, 0.0)
+        self._lateral_acceleration = 0.0
         self._foot_contact = [False] * NUM_LEGS
         self._sensed = (False, False)
         self._used = (False, False)
@@ -252,7 +257,7 @@ class StateEstimator:
         self._reference = LowStateReference()
         self._time_s = 0.0
         self._age_s = 0.0
-        self._history: deque[tuple[float, float, float]] = deque()
+        self._history = PoseHistory()
         """(estimator time, trunk x, trunk z) of the recent estimates, for delayed poses."""
         self._last = self._estimate(UpdateStatus.NOT_INITIALIZED)
 
@@ -306,17 +311,18 @@ class StateEstimator:
             r, r_dot = rolling_compensated(r, r_dot, pitch, pitch_rate, joints, joint_rates,
                                            self._foot_radius_m)
 
+        specific_force = values[VALUES_ACCELEROMETER]
         if self._initialized:
             kf = self._filter
             dt_s = max(0.0, elapsed_s - reference.predicted_s)
-            acc_x, _, acc_z = rotate_to_world(quat, values[VALUES_ACCELEROMETER])
+            acc_x, acc_y, acc_z = rotate_to_world(quat, specific_force)
             acc_world = (acc_x, acc_z - self._gravity)
             x, p = kf.predict(self._x, self._p, acc_world, dt_s, self._used)
             used, self._gated_s = kf.gate(x, p, sensed, expected_contact, r_dot, dt_s,
                                           self._gated_s)
             x, p = kf.latch(x, p, used, self._used, r)
             x, p = kf.correct(x, p, used, expected_contact, r, r_dot)
-            if not (all_finite(x) and all_finite(p)):
+            if not all_finite(x.tolist() + p.ravel().tolist()):
                 return self._reject(UpdateStatus.DIVERGED, None)
             self._x, self._p, self._used = x, p, used
             self._acc_world = acc_world
@@ -326,9 +332,12 @@ class StateEstimator:
             self._heading_inv = heading_inv
             self._initialize(r_centres, r, r_dot)
             self._used = sensed
+            acc_y = rotate_to_world(quat, specific_force)[1]
             status = UpdateStatus.ACCEPTED
         else:
+            acc_y = rotate_to_world(IDENTITY, specific_force)[1]  # the reported orientation
             status = UpdateStatus.NOT_INITIALIZED
+        self._lateral_acceleration = acc_y
         self._quat, self._gyro, self._pitch, self._pitch_rate = quat, gyro, pitch, pitch_rate
         self._joints, self._joint_rates = joints, joint_rates
         self._foot_contact, self._sensed = contact_list, sensed
@@ -357,11 +366,10 @@ class StateEstimator:
         if not 0.0 <= age_s <= self.settings.external_pose_max_age_s or not self._history:
             return False
         captured_s = self._time_s - age_s
-        _, past_x, past_z = min(self._history, key=lambda entry: abs(entry[0] - captured_s))
+        past_x, past_z = self._history.nearest(captured_s)
         self._x, self._p, correction = self._filter.fuse_position(
             self._x, self._p, (x_m - past_x, z_m - past_z))
-        dx, dz = float(correction[0]), float(correction[1])
-        self._history = deque([(t, x + dx, z + dz) for t, x, z in self._history])
+        self._history.shift(float(correction[0]), float(correction[1]))
         self._last = self._estimate(self._last.status)
         return True
 
@@ -370,10 +378,8 @@ class StateEstimator:
         if not self._initialized:
             return
         history = self._history
-        history.append((self._time_s, self._x.item(0), self._x.item(1)))
-        oldest = self._time_s - self.settings.external_pose_max_age_s
-        while history and history[0][0] < oldest:
-            history.popleft()
+        history.append(self._time_s, self._x.item(0), self._x.item(1))
+        history.drop_before(self._time_s - self.settings.external_pose_max_age_s)
 
     def predict(self) -> StateEstimate:
         """Advance the estimate by one period without a LowState (a missed cycle).
@@ -475,6 +481,7 @@ class StateEstimator:
             position_std_m=floats[_E_POS_STD],
             foothold_relative_std_m=relative_std,
             velocity_std_m_s=floats[_E_VEL_STD],
+            lateral_acceleration_m_s2=self._lateral_acceleration,
             time_s=self._time_s,
             age_s=self._age_s,
             valid=valid,
