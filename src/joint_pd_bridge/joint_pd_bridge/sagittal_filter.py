@@ -73,12 +73,13 @@ def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """
     if _lapack_solve is None:
         return np.linalg.solve(a, b)
-    return _lapack_solve(a, b, signature="dd->d")
+    return _lapack_solve(a, b)  # float64 operands select its dd->d loop (a signature= costs)
 
 
-_dot = np.dot
-"""``np.dot`` for the filter's products, not ``@``: the same BLAS call on these 2-D and 1-D
-float64 arrays, the same numbers, at half the overhead of the matmul ufunc on 8 x 8."""
+# The products below are ndarray.dot: np.dot's BLAS call and numbers, without the function's
+# __array_function__ dispatch (which costs as much again on 8 x 8), nor the matmul ufunc's.
+
+
 
 
 def std_from_variance(variance: float) -> float:
@@ -207,7 +208,7 @@ class SagittalFilter:
         px, pz, vx, vz, *footholds = x.tolist()
         x = np.array([px + (vx * dt_s + ax * half_dt2), pz + (vz * dt_s + az * half_dt2),
                       vx + ax * dt_s, vz + az * dt_s, *footholds])
-        return x, _dot(_dot(f, p), f_t) + q
+        return x, f.dot(p).dot(f_t) + q
 
     def _noise_scale(self, expected: Pattern | None, leg: int) -> float:
         if expected is not None and not expected[leg]:
@@ -297,12 +298,12 @@ class SagittalFilter:
             noise = self.measurement_noise(used, unexpected)
         measured = r + [-c for c in r_dot]
         y = np.array([measured[i] for i in rows])
-        hp = _dot(h, p)
-        innovation_cov = _dot(hp, h.T)
+        hp = h.dot(p)
+        innovation_cov = hp.dot(h.T)
         innovation_cov += noise
         gain_t = _solve(innovation_cov, hp)  # K^T = S^-1 H P (S, P symmetric)
-        x = x + _dot(y - _dot(h, x), gain_t)
-        p = p - _dot(hp.T, gain_t)
+        x = x + (y - h.dot(x)).dot(gain_t)
+        p = p - hp.T.dot(gain_t)
         return x, (p + p.T) * 0.5
 
     def measurement_noise(self, used: Pattern, unexpected: Pattern) -> np.ndarray:
@@ -330,6 +331,6 @@ class SagittalFilter:
         noise = self.settings.external_position_noise_m ** 2
         innovation_cov = p[POSITION, POSITION] + noise * np.eye(2)
         gain_t = _solve(innovation_cov, p[POSITION, :])  # K^T = S^-1 H P
-        correction = _dot(innovation, gain_t)
-        p = p - _dot(p[POSITION, :].T, gain_t)
+        correction = innovation.dot(gain_t)
+        p = p - p[POSITION, :].T.dot(gain_t)
         return x + correction, (p + p.T) * 0.5, correction
