@@ -303,8 +303,8 @@ class LockstepHarness:
         wall_start = time.perf_counter()
         loop.activate()
         low_state = core.step(loop.tick(None, 0.0).cmd)
-        while core.sim_time_s < max_time:
-            now = core.sim_time_s
+        now = core.sim_time_s  # simulated time moves only in core.step
+        while now < max_time:
             output = loop.tick(low_state, now, reference, correction)
             for message in output.messages:
                 log(message)
@@ -325,17 +325,16 @@ class LockstepHarness:
                 fault = str(error)
                 end_reason = "simulation fault"
                 break
+            now = core.sim_time_s
             if self.mocap is not None:
-                for sample in self.mocap.after_step(core.steps, core.sim_time_s,
-                                                    core.ground_truth):
+                for sample in self.mocap.after_step(core.steps, now, core.ground_truth):
                     self.state_source.add_pose(sample.stamp_s, sample.position_m)
             fallen = judge.after_step()
             if fallen is not None:
                 end_reason = fallen
                 log(fallen)
                 break
-            if judge.run_ended_s is not None and core.sim_time_s >= (
-                    judge.run_ended_s + settings.settle_s):
+            if judge.run_ended_s is not None and now >= judge.run_ended_s + settings.settle_s:
                 end_reason = "run ended"
                 break
         ended_standing = bool(fault is None and judge.run_ended_s is not None

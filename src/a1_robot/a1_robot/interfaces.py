@@ -471,7 +471,8 @@ class TrackerState:
         array = np.asarray(values, dtype=np.float64)
         # the scalars as plain floats: one conversion, then no numpy call per field
         v = array.tolist() if array.shape == (TRACKER_STATE_LAYOUT.size,) else None
-        if v is None or not all(map(math.isfinite, v)):
+        # a finite sum settles it; one that is not (a value, or an overflow) is looked into
+        if v is None or not (math.isfinite(sum(v)) or all(map(math.isfinite, v))):
             raise ArrayLayoutError(
                 f"tracker state must be {TRACKER_STATE_LAYOUT.size} finite values, got "
                 f"{array.shape}")

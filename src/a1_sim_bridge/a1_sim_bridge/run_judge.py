@@ -236,9 +236,10 @@ class RunJudge:
                 self._current.saturated_ticks += int(over > 0)
         _, trunk_y, trunk_z, *quaternion = core.trunk_pose()
         self.max_lateral_m = max(self.max_lateral_m, abs(trunk_y))
-        self._judge_pitch(quaternion)
+        now = core.sim_time_s
+        self._judge_pitch(quaternion, now)
         if self._current is not None:
-            self._record_contacts(self._current)
+            self._record_contacts(self._current, now)
         if self.fallen is None and trunk_z < self._lowest_top_m + FALLEN_TRUNK_HEIGHT_M:
             self.fallen = f"fallen: trunk at z = {trunk_z:.3f} m"
         return self.fallen
@@ -270,10 +271,6 @@ class RunJudge:
         """Motor-ticks on which the motor law asked more than the limit, over all motor-ticks."""
         return self.saturated_motor_ticks / self.motor_ticks if self.motor_ticks else 0.0
 
-    def _reference_time_s(self) -> float | None:
-        followed = self._followed
-        return None if followed is None else self.core.sim_time_s - followed.start_s
-
     def _pitch_reference(self, key: tuple[int, str]) -> tuple[float, list[float]] | None:
         """Return a reference's ``(sample step, pitch per sample)``, read once per reference."""
         cached = self._pitch_references.get(key)
@@ -285,7 +282,7 @@ class RunJudge:
             self._pitch_references[key] = cached
         return cached
 
-    def _judge_pitch(self, quaternion_wxyz: list[float]) -> None:
+    def _judge_pitch(self, quaternion_wxyz: list[float], now_s: float) -> None:
         followed = self._followed
         if followed is None or self.run_ended_s is not None:
             return
@@ -293,7 +290,7 @@ class RunJudge:
         if reference is None:
             return
         step, pitches = reference
-        t = self.core.sim_time_s - followed.start_s
+        t = now_s - followed.start_s
         i = min(max(round(t / step), 0), len(pitches) - 1)
         error = pitch_from_quaternion(quaternion_wxyz) - pitches[i]
         self._pitch_errors_sq += error * error
@@ -304,12 +301,12 @@ class RunJudge:
                 and math.isnan(current.takeoff_pitch_error_rad)):
             current.takeoff_pitch_error_rad = float(error)
 
-    def _past_takeoff_window(self) -> bool:
+    def _past_takeoff_window(self, now_s: float) -> bool:
         """Whether an all-feet-off now is the jump's flight, not a bounce at its landing."""
-        followed, t = self._followed, self._reference_time_s()
-        if followed is None or followed.takeoff_time_s is None or t is None:
+        followed = self._followed
+        if followed is None or followed.takeoff_time_s is None:
             return False
-        return t >= followed.takeoff_time_s - EARLY_TAKEOFF_S
+        return now_s - followed.start_s >= followed.takeoff_time_s - EARLY_TAKEOFF_S
 
     def _body_contacts(self, current: JumpRecord, hits: list[int]) -> None:
         """Add this step's non-foot robot-terrain contacts to the jump (calf tips apart).
@@ -332,7 +329,7 @@ class RunJudge:
             else:
                 current.body_contacts.add(name)
 
-    def _record_contacts(self, current: JumpRecord) -> None:
+    def _record_contacts(self, current: JumpRecord, now_s: float) -> None:
         """After a step: body contacts (the current jump), take-off, each foot's touchdown.
 
         A jump's touchdowns are recorded until all four feet are down or the next jump takes
@@ -344,12 +341,11 @@ class RunJudge:
             self._body_contacts(current, body)
         landing = self._landing
         if not current.airborne:
-            now = self.core.sim_time_s
-            if any(contact) or not self._past_takeoff_window():
+            if any(contact) or not self._past_takeoff_window(now_s):
                 current.feet_off_since_s = math.nan
             elif math.isnan(current.feet_off_since_s):
-                current.feet_off_since_s = now
-            elif now - current.feet_off_since_s >= FLIGHT_CONFIRM_S - 1e-9:
+                current.feet_off_since_s = now_s
+            elif now_s - current.feet_off_since_s >= FLIGHT_CONFIRM_S - 1e-9:
                 current.airborne = True
                 current.takeoff_s = current.feet_off_since_s
                 landing[:] = [j for j in landing if j is current]
@@ -367,7 +363,7 @@ class RunJudge:
                 continue
             landed = True
             if math.isnan(record.touchdown_s):
-                record.touchdown_s = self.core.sim_time_s
+                record.touchdown_s = now_s
             if positions is None:
                 positions = foot_positions_m(sim, data)
             target = self.stones[record.from_stone + 1]

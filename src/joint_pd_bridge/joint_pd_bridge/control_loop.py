@@ -452,12 +452,13 @@ class ControlLoop:
         return state
 
     def _check_safety(self, low_state: LowState, messages: list[str]) -> None:
-        for name, protect in (("position_protect", self._position_protect),
-                              ("power_protect", self._power_protect)):
-            why = protect.check(low_state)
-            if why is not None:
-                self._trip(why, name, messages)
-                return
+        why = self._position_protect.check(low_state)
+        if why is not None:
+            self._trip(why, "position_protect", messages)
+            return
+        why = self._power_protect.check(low_state)
+        if why is not None:
+            self._trip(why, "power_protect", messages)
 
     def _stand_up_cmd(self, now_s: float) -> LowCmd:
         assert self._stand_up_from is not None
@@ -534,7 +535,7 @@ class ControlLoop:
         feet = state.foot_contact.tolist() if valid else [False] * len(LEGS_SDK)
         contact = (any([feet[i] for i in FRONT_LEGS_SDK]), any([feet[i] for i in REAR_LEGS_SDK]))
         mpc_active = bool(valid and control is not None and control.fault is None and jumping
-                          and self.controller.mpc_input(now_s, state) is not None)
+                          and self.controller.mpc_reference(now_s) is not None)
         return TrackerState(
             stamp_s=now_s, loop_mode=self.mode, state_valid=valid,
             phase=tracker.phase.value, segments_received=self.references_received,

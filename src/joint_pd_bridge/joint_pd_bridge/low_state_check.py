@@ -124,11 +124,16 @@ def check_low_state(
     none: list[float] = []
     try:
         # exact sizes first: the copies below would broadcast a single value to every slot
-        fields = (state.imu_quaternion, state.imu_gyroscope, state.imu_accelerometer,
-                  state.foot_force, state.q, state.dq)
+        quaternion, gyroscope, accelerometer, foot_force, q, dq = fields = (
+            state.imu_quaternion, state.imu_gyroscope, state.imu_accelerometer, state.foot_force,
+            state.q, state.dq)
+        array = np.ndarray
         quat_shape, gyro_shape, acc_shape, force_shape, q_shape, dq_shape = (
-            [field.shape for field in fields]
-            if all([type(field) is np.ndarray for field in fields])
+            (quaternion.shape, gyroscope.shape, accelerometer.shape, foot_force.shape, q.shape,
+             dq.shape)
+            if (type(quaternion) is array and type(gyroscope) is array
+                and type(accelerometer) is array and type(foot_force) is array
+                and type(q) is array and type(dq) is array)
             else [np.shape(field) for field in fields])
         if (quat_shape != (4,) or gyro_shape != (3,) or acc_shape != (3,)
                 or force_shape != (NUM_LEGS,)
@@ -136,8 +141,7 @@ def check_low_state(
                 or len(dq_shape) != 1 or dq_shape[0] < NUM_MOTORS):
             return UpdateStatus.MALFORMED, IDENTITY, 0.0, none
         values = np.concatenate(
-            (state.imu_quaternion, state.imu_gyroscope, state.imu_accelerometer,
-             state.q[:NUM_MOTORS], state.dq[:NUM_MOTORS], state.foot_force),
+            (quaternion, gyroscope, accelerometer, q[:NUM_MOTORS], dq[:NUM_MOTORS], foot_force),
             dtype=np.float64, casting="unsafe",
         ).tolist()
         tick = int(state.tick)

@@ -54,16 +54,17 @@ def lowcmd_is_finite(cmd: LowCmd) -> bool:
     """
     total = 0.0
     for values in (cmd.q, cmd.dq, cmd.tau, cmd.kp, cmd.kd):
-        total += sum(map(abs, values[:NUM_MOTORS].tolist()))
+        total += sum(map(abs, values.tolist()[:NUM_MOTORS]))
     return total < FLOAT32_MAX
 
 
 def low_state_is_finite(state: LowState) -> bool:
     """Whether the joints (q, dq, tauEst of motors 0..11) and the IMU readings are finite."""
     total = 0.0
-    for values in (state.q[:NUM_MOTORS], state.dq[:NUM_MOTORS], state.tau_est[:NUM_MOTORS],
-                   state.imu_quaternion, state.imu_gyroscope, state.imu_accelerometer):
-        total += sum(values.tolist())
+    for values in (state.q.tolist()[:NUM_MOTORS], state.dq.tolist()[:NUM_MOTORS],
+                   state.tau_est.tolist()[:NUM_MOTORS], state.imu_quaternion.tolist(),
+                   state.imu_gyroscope.tolist(), state.imu_accelerometer.tolist()):
+        total += sum(values)
     return math.isfinite(total)
 
 

@@ -137,6 +137,8 @@ class SagittalFilter:
         self._h = {pattern: measurement_matrix(pattern) for pattern in PATTERNS}
         self._noise: dict[tuple[Pattern, Pattern], np.ndarray] = {}
         self._period_cache: dict[tuple[float, Pattern], tuple[np.ndarray, ...]] = {}
+        self._position_noise = settings.external_position_noise_m ** 2 * np.eye(2)
+        """``R`` of an external position (2 x 2)."""
 
     def initial_state(
         self, trunk_m: tuple[float, float], r: list[float], r_dot: list[float]
@@ -328,9 +330,9 @@ class SagittalFilter:
         ``external_position_noise_m``. ``correction`` (8,) is what was added to the state.
         """
         innovation = np.array(innovation_m)
-        noise = self.settings.external_position_noise_m ** 2
-        innovation_cov = p[POSITION, POSITION] + noise * np.eye(2)
-        gain_t = _solve(innovation_cov, p[POSITION, :])  # K^T = S^-1 H P
+        innovation_cov = p[POSITION, POSITION] + self._position_noise
+        rows = p[POSITION, :]
+        gain_t = _solve(innovation_cov, rows)  # K^T = S^-1 H P
         correction = innovation.dot(gain_t)
-        p = p - p[POSITION, :].T.dot(gain_t)
+        p = p - rows.T.dot(gain_t)
         return x + correction, (p + p.T) * 0.5, correction
