@@ -243,22 +243,9 @@ def yaw_differential_nm(
     Raises:
         ControlLawError: a non-finite input.
     """
-    _finite("lateral state", [y_m, yaw_rad, yaw_rate_rad_s], (3,))
-    return yaw_delta_nm(y_m, yaw_rad, yaw_rate_rad_s, yaw_kp_nm_per_rad, yaw_kd_nm_s_per_rad,
-                        lateral_to_yaw_rad_per_m, max_yaw_target_rad, max_differential_nm)
-
-
-def yaw_delta_nm(
-    y_m: float,
-    yaw_rad: float,
-    yaw_rate_rad_s: float,
-    yaw_kp_nm_per_rad: float,
-    yaw_kd_nm_s_per_rad: float,
-    lateral_to_yaw_rad_per_m: float,
-    max_yaw_target_rad: float,
-    max_differential_nm: float,
-) -> float:
-    """:func:`yaw_differential_nm` on finite values (a checked lateral state), unchecked."""
+    lateral = [y_m, yaw_rad, yaw_rate_rad_s]
+    if not all_finite(lateral):  # plain floats: the 1 kHz controller calls it every stance tick
+        raise ControlLawError(f"lateral state is not finite: {lateral}")
     yaw_target = _clip(-lateral_to_yaw_rad_per_m * y_m, -max_yaw_target_rad, max_yaw_target_rad)
     delta = yaw_kp_nm_per_rad * (yaw_target - yaw_rad) - yaw_kd_nm_s_per_rad * yaw_rate_rad_s
     return _clip(delta, -max_differential_nm, max_differential_nm)

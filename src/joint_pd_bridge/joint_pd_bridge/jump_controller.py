@@ -52,7 +52,7 @@ from joint_pd_bridge.control_laws import (
     pair_jacobian_index,
     pair_lowcmd,
     swing_pd_torques,
-    yaw_delta_nm,
+    yaw_differential_nm,
     yaw_differential_sdk,
 )
 from joint_pd_bridge.controller_config import ControllerConfig
@@ -411,7 +411,7 @@ class JumpController:
             hip_q = list(out_of_plane.hip_q_rad)
             extra = self._out_of_plane_torques(out_of_plane, pair_jacobians, q)
             if any(contact_pattern):
-                delta_yaw = yaw_delta_nm(
+                delta_yaw = yaw_differential_nm(
                     lateral.y_m, lateral.yaw_rad, lateral.yaw_rate_rad_s,
                     config.yaw_kp_nm_per_rad, config.yaw_kd_nm_s_per_rad,
                     config.lateral_to_yaw_rad_per_m, config.max_yaw_target_rad,
