@@ -61,10 +61,13 @@ lateral_stabilizer:
 # of 16 without; the legs' own stiffness holds roll, the lateral force's roll is still
 # cancelled). Swing pairs: each foot placed back on its line on the stone
 # (placement_gain of the trunk's offset, heading and roll corrected), |hip| <= max_hip_angle_rad.
-# All gains 0 = the hips at 0 as before.
+# All gains 0 = the hips at 0 as before. y_kp/y_kd were 600/120 until the library was re-planned
+# with grf.liftoff_ramp_s (config/trajopt.yaml): with it, 900/180 hold Case III and
+# random-s101-012 within 3 cm sideways (4.4 and 6.5 cm at 600/120) and measured flat, seed 5,
+# 38 of 40 (35 at 600/120); heights, seeds 3 and 4, 18 + 12 of 80 (17 + 14).
 hip_lateral:
-  y_kp_n_per_m: 600.0
-  y_kd_n_s_per_m: 120.0
+  y_kp_n_per_m: 900.0
+  y_kd_n_s_per_m: 180.0
   yaw_kp_nm_per_rad: 60.0
   yaw_kd_nm_s_per_rad: 6.0
   roll_kp_nm_per_rad: 0.0

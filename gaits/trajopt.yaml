@@ -39,12 +39,19 @@ cost:
   torque_weight: 0.005
 
 # Ground reaction force of one leg PAIR (two feet), world frame. normal_max_n is ~4.2 body
-# weights: it bounds the touchdown impacts (absorbed over one knot) and the last push before
-# lift-off; mu is the paper's friction cone (the simulator's stones have 1.0).
+# weights: it bounds the touchdown impacts (absorbed over one knot) and the push; mu is the
+# paper's friction cone (the simulator's stones have 1.0). liftoff_ramp_s: over this long before
+# each lift-off the normal-force bound falls linearly (to 1/4 of normal_max_n on the last knot
+# with 0.015 s and 5 ms knots; 0: off). Without it the optimizer pushes at the 500 N bound up to
+# the last knot and then drops to 0, which a real contact (and MuJoCo's soft one) cannot
+# follow: the contact lingers 1-6 ms and the trunk leaves with up to +35 % of the planned pitch
+# angular momentum. Measured against the library planned without it (`a1-jump eval --random 40
+# --height-range -0.06 0.05`, README "The robust loop"): seed 3 11 -> 17 of 40, seed 4 3 -> 14.
 grf:
   normal_min_n: 0.0
   normal_max_n: 500.0
   friction_coefficient: 0.6
+  liftoff_ramp_s: 0.015
 
 # Geometric constraints (eq. 2). Heights are above the stone top (all stones of a periodic gait
 # have their top at z = 0); foot centres stay >= the foot sphere radius above it.
@@ -54,11 +61,12 @@ geometry:
   leg_separation_m: 0.10       # trunk-frame x gap, front foot/knee ahead of rear foot/knee
   foot_below_trunk_m: 0.08     # foot centres at least this far below the trunk frame origin
 
-# Library distances (committed) and extra distances to probe for the feasible range.
 # Plan every motor torque within this fraction of the URDF's limit (33.5 N m): the rest is
 # headroom for the feedback (MPC corrections, the joint PD), which a gait planned at the limit
 # leaves none of (the robust-loop issue's torque figures).
 torque_limit_fraction: 0.85
+
+# Library distances (committed) and extra distances to probe for the feasible range.
 library_distances_m: [0.6, 0.7, 0.8, 0.9]
 probe_distances_m: [0.5, 1.0]
 

@@ -239,7 +239,7 @@ def test_ground_forces(gait):
 def test_the_push_ramps_down_before_each_lift_off(gait):
     # the settings' liftoff_ramp_s: over its last knots before a lift-off a pair's normal force
     # falls linearly, so the push does not vanish within one knot
-    ramp_s = gait.meta["settings"]["grf"].get("liftoff_ramp_s", 0.0)  # older files: none
+    ramp_s = gait.meta["settings"]["grf"]["liftoff_ramp_s"]
     step_s = gait.meta["settings"]["knot_step_s"]
     ramp = round(ramp_s / step_s)
     fz_max = gait.meta["normal_force_max_n"]
