@@ -249,15 +249,21 @@ class JumpReference:
         """Inverse of :meth:`encode`: the reference a ``/jump/reference`` message carries.
 
         Raises:
-            JumpReferenceError: labels, sizes, offset or data length not the layout's; a kind or
-                jump index in the header that is not a whole number (and a kind's index); a
-                non-finite contact; whatever the construction refuses.
+            JumpReferenceError: labels, sizes, offset or data length not the layout's (a channel
+                count other than the layout's is refused, not reshaped: the same numbers as
+                other rows would be other samples); a kind or jump index in the header that is
+                not a whole number (and a kind's index); a non-finite contact; whatever the
+                construction refuses.
         """
         data = np.asarray(data, dtype=np.float64)
         if len(dims) != 2:
             raise JumpReferenceError(f"expected 2 dimensions, got {len(dims)}")
-        header_names = dims[0].label.partition("|")[2].removeprefix(HEADER_LABEL_PREFIX)
+        sample_label, _, header_label = dims[0].label.partition("|")
+        header_names = header_label.removeprefix(HEADER_LABEL_PREFIX)
         channel_names = dims[1].label.removeprefix(CHANNEL_LABEL_PREFIX)
+        if sample_label != JUMP_REFERENCE_SAMPLE_LABEL:
+            raise JumpReferenceError(f"dims[0] label {dims[0].label!r} does not begin with "
+                                     f"{JUMP_REFERENCE_SAMPLE_LABEL + '|'!r}")
         if tuple(header_names.split(",")) != JUMP_REFERENCE_HEADER.channels:
             raise JumpReferenceError(f"header labels {header_names.split(',')} are not this "
                                      "layout's")
@@ -265,6 +271,11 @@ class JumpReference:
             raise JumpReferenceError(f"channel labels {channel_names.split(',')} are not this "
                                      "layout's")
         num, channels = dims[0].size, dims[1].size
+        if channels != JUMP_REFERENCE_CHANNELS.size:
+            raise JumpReferenceError(f"dims[1] size {channels} is not the layout's "
+                                     f"{JUMP_REFERENCE_CHANNELS.size} channels")
+        if num < 0:
+            raise JumpReferenceError(f"dims[0] size {num} is not a number of samples")
         if data_offset != JUMP_REFERENCE_HEADER.size or len(data) != data_offset + num * channels:
             raise JumpReferenceError(
                 f"data length {len(data)} / offset {data_offset} do not match {num} x {channels}")

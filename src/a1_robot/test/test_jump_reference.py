@@ -184,3 +184,27 @@ def test_decoding_refuses_another_layout():
                                dims[0].size, dims[0].stride), dims[1]]
     with pytest.raises(JumpReferenceError, match="header labels"):
         JumpReference.decode(reordered, offset, data)
+    unlabelled = [MultiArrayDim("rows|" + dims[0].label.partition("|")[2], dims[0].size,
+                                dims[0].stride), dims[1]]
+    with pytest.raises(JumpReferenceError, match=r"does not begin with 'sample\|'"):
+        JumpReference.decode(unlabelled, offset, data)
+
+
+def test_decoding_refuses_a_channel_count_or_sample_count_not_the_layouts():
+    reference = toy()
+    dims, offset, data = reference.encode()
+    channels = JUMP_REFERENCE_CHANNELS.size
+    # the layout's labels over one more (NaN) column: the lengths agree, the columns do not
+    wide = np.column_stack((reference.samples(), np.full(40, math.nan)))
+    wider = [MultiArrayDim(dims[0].label, 40, wide.size),
+             MultiArrayDim(dims[1].label, channels + 1, channels + 1)]
+    with pytest.raises(JumpReferenceError, match=r"dims\[1\] size 26 is not the layout's 25 "):
+        JumpReference.decode(wider, offset, np.concatenate((data[:offset], wide.ravel())))
+    # the 40 samples' numbers as 20 rows of 50: every other sample would decode as a reference
+    folded = [MultiArrayDim(dims[0].label, 20, data.size - offset),
+              MultiArrayDim(dims[1].label, 2 * channels, 2 * channels)]
+    with pytest.raises(JumpReferenceError, match=r"dims\[1\] size 50 "):
+        JumpReference.decode(folded, offset, data)
+    negative = [MultiArrayDim(dims[0].label, -1, -channels), dims[1]]
+    with pytest.raises(JumpReferenceError, match=r"dims\[0\] size -1 is not a number"):
+        JumpReference.decode(negative, offset, data[:offset])

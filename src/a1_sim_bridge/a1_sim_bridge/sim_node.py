@@ -505,7 +505,7 @@ class SimNode(Node):
     def _on_reference(self, msg: Float64MultiArray) -> None:
         try:
             reference = JumpReference.decode(*multi_array_parts(msg))
-        except (JumpReferenceError, KeyError):
+        except JumpReferenceError:
             return  # the MPC and pd_node refuse it too, and log why
         if self._server is not None:
             with self._server.lock:

@@ -73,7 +73,7 @@ from a1_robot import interfaces
 from a1_robot.bag_process import BagProcess
 from a1_robot.config_paths import config_dir
 from a1_robot.joint_order import NUM_MOTORS, SDK_JOINT_NAMES
-from a1_robot.jump_reference import JumpReference
+from a1_robot.jump_reference import JumpReference, JumpReferenceError
 from a1_robot.lowlevel import CommandValueError, LowState
 from a1_robot.orientation import rotation_from_quaternion
 from a1_robot.param_schema import ipv4_address_problem
@@ -433,7 +433,7 @@ class PdNode(LifecycleNode):
     def _on_reference(self, msg: Float64MultiArray) -> None:
         try:
             self._reference = JumpReference.decode(*multi_array_parts(msg))
-        except (ValueError, KeyError) as error:  # JumpReferenceError: layout, header, samples
+        except JumpReferenceError as error:  # layout, header or samples
             self._rejected["reference"] += 1
             self.get_logger().error(f"reference refused (never commanded): {error}")
 

@@ -24,7 +24,7 @@ from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 
 from a1_robot import interfaces
-from a1_robot.jump_reference import JumpReference
+from a1_robot.jump_reference import JumpReference, JumpReferenceError
 from a1_robot.planar_model import PlanarModel
 from a1_robot.ros.arrays import channels_message, channels_of, multi_array_parts
 from a1_robot.ros.diagnostics import diagnostic_array
@@ -87,7 +87,7 @@ class MpcNode(Node):
     def _on_reference(self, msg: Float64MultiArray) -> None:
         try:
             reference = JumpReference.decode(*multi_array_parts(msg))
-        except (ValueError, KeyError) as error:  # JumpReferenceError: layout, header, samples
+        except JumpReferenceError as error:  # layout, header or samples
             self.runner.counters.rejected_references += 1
             self.get_logger().error(f"reference refused: {error}")
             return
