@@ -3,11 +3,16 @@
 Reads with ``mcap-ros2-support`` (the decoder Foxglove's own Python tools use), so reading also
 checks that the bag is readable by a tool other than its writer. Array topics are checked
 against their :mod:`a1_robot.interfaces` layout by label: a bag of another layout is refused.
+A ``/jump/reference`` that :meth:`JumpReference.decode` refuses is not: a graph bag records
+what the planner published, also a reference the nodes refused, and the rest of the run is
+still worth plotting and replaying; such references are skipped, counted and reported.
 """
 
 from __future__ import annotations
 
+import sys
 from collections import defaultdict
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -19,7 +24,7 @@ from mcap_ros2.decoder import DecoderFactory
 
 from a1_robot import interfaces
 from a1_robot.interfaces import ArrayLayout, MultiArrayDim
-from a1_robot.jump_reference import JumpReference
+from a1_robot.jump_reference import JumpReference, JumpReferenceError
 
 
 class BagReadError(ValueError):
@@ -47,6 +52,8 @@ class BagData:
         metadata: ``metadata.yaml``'s ``rosbag2_bagfile_information``.
         arrays: per array topic (:data:`ARRAY_LAYOUTS`), ``(log time s (n,), values (n, C))``.
         references: each ``/jump/reference`` as ``(log time s, its jump reference)``.
+        refused_references: each ``/jump/reference`` decoding refused, as ``(log time s, why)``
+            (the nodes refused it too; not in ``references``).
         messages: every other topic's ``(log time s, decoded message)`` list.
     """
 
@@ -54,6 +61,7 @@ class BagData:
     metadata: dict
     arrays: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
     references: list[tuple[float, JumpReference]] = field(default_factory=list)
+    refused_references: list[tuple[float, str]] = field(default_factory=list)
     messages: dict[str, list[tuple[float, Any]]] = field(default_factory=dict)
 
     def array(self, topic: interfaces.Topic) -> tuple[np.ndarray, np.ndarray]:
@@ -102,8 +110,16 @@ def mcap_file(path: Path) -> Path:
     return Path(path) / info["relative_file_paths"][0]
 
 
-def read_bag(path: Path, topics: set[str] | None = None) -> BagData:
+def _to_stderr(line: str) -> None:
+    print(line, file=sys.stderr)
+
+
+def read_bag(path: Path, topics: set[str] | None = None,
+             report: Callable[[str], None] = _to_stderr) -> BagData:
     """Read a run's bag (every topic, or ``topics``).
+
+    Refused jump references are skipped (:attr:`BagData.refused_references`) and reported in one
+    line to ``report`` (default: stderr).
 
     Raises:
         BagReadError: see :func:`mcap_file`; an array topic of another layout.
@@ -120,7 +136,18 @@ def read_bag(path: Path, topics: set[str] | None = None) -> BagData:
     for name, items in rows.items():
         data.arrays[name] = (np.array([t for t, _ in items]), np.array([v for _, v in items]))
     data.messages = dict(messages)
+    if data.refused_references:
+        report(_refused_note(data))
     return data
+
+
+def _refused_note(data: BagData) -> str:
+    """One line saying how many references of ``data`` were refused, when and why."""
+    each = "; ".join(f"at {time_s:.3f} s: {why}" for time_s, why in data.refused_references[:3])
+    more = len(data.refused_references) - 3
+    return (f"{data.path}: {len(data.refused_references)} {interfaces.JUMP_REFERENCE.name} "
+            f"message(s) refused and skipped, as the nodes refused them ({each}"
+            f"{f'; and {more} more' if more > 0 else ''})")
 
 
 def _add(data: BagData, rows: dict, messages: dict, name: str, time_s: float, msg: Any,
@@ -131,8 +158,11 @@ def _add(data: BagData, rows: dict, messages: dict, name: str, time_s: float, ms
             rows[name].append((time_s, interfaces.decode_channels(
                 ARRAY_LAYOUTS[name], _dims(msg), msg.layout.data_offset, msg.data)))
         elif name == interfaces.JUMP_REFERENCE.name:
-            data.references.append((time_s, JumpReference.decode(
-                _dims(msg), msg.layout.data_offset, msg.data)))
+            try:
+                data.references.append((time_s, JumpReference.decode(
+                    _dims(msg), msg.layout.data_offset, msg.data)))
+            except JumpReferenceError as error:
+                data.refused_references.append((time_s, str(error)))
         else:
             messages[name].append((time_s, msg))
     except interfaces.ArrayLayoutError as error:

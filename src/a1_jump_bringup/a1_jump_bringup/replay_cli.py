@@ -102,8 +102,8 @@ class MpcReplayReport:
             channels; inf when none matched).
         solve_ms: the re-run's solve times (ms).
         failed: the re-run's solves that published nothing (a cap reached, infeasible).
-        references_refused: recorded references the re-run's MPC could not use (as mpc_node,
-            it goes on without them).
+        references_refused: recorded references the re-run's MPC could not use, those the
+            bag's reading refused included (as mpc_node, it goes on without them).
     """
 
     tracker_topic: str
@@ -130,11 +130,11 @@ class MpcReplayReport:
                  "produced that the bag does not have"]
         for name, peak, rms in zip(names, self.max_abs_nm, self.rms_nm, strict=True):
             lines.append(f"  {name:22s} max {peak:.3e} N m, RMS {rms:.3e} N m")
+        lines.append(f"  {len(self.solve_ms)} solves, {self.failed} failed, "
+                     f"{self.references_refused} references refused")
         if len(self.solve_ms):
-            lines.append(f"  {len(self.solve_ms)} solves, {self.failed} failed, "
-                         f"{self.references_refused} references refused; solve ms p50 "
-                         f"{np.percentile(self.solve_ms, 50):.2f}, p99 "
-                         f"{np.percentile(self.solve_ms, 99):.2f}, max {self.solve_ms.max():.2f}")
+            lines[-1] += (f"; solve ms p50 {np.percentile(self.solve_ms, 50):.2f}, p99 "
+                          f"{np.percentile(self.solve_ms, 99):.2f}, max {self.solve_ms.max():.2f}")
         return "\n".join(lines)
 
 
@@ -192,7 +192,7 @@ def replay_mpc(bag: Path, mpc_config: Path | None = None) -> MpcReplayReport:
         max_abs_nm=np.abs(errors).max(axis=0) if matched else np.full(4, np.inf),
         rms_nm=np.sqrt(np.mean(errors**2, axis=0)) if matched else np.full(4, np.inf),
         solve_ms=1e3 * np.array(runner.counters.solve_times_s), failed=runner.counters.failures,
-        references_refused=runner.counters.rejected_references)
+        references_refused=runner.counters.rejected_references + len(data.refused_references))
 
 
 def _mpc_tracker_topic(bag: Path, key: str) -> interfaces.Topic:
