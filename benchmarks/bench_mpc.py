@@ -50,7 +50,8 @@ def main() -> int:
     model = PlanarModel()
     settings = load_mpc_settings()
     paths = sorted(data_dir("gaits", "jump_planner", "*.npz").glob("periodic_D*.npz"))
-    references = [load_gait(path, model).placed(0, 0.0, 0.0) for path in paths]
+    gaits = [load_gait(path, model) for path in paths]
+    references = [gait.placed(0, 0.0, 0.0, distance_m=gait.distance_m) for gait in gaits]
     total, cpu, osqp_only, iterations, prepare, failures = [], [], [], [], [], 0
     mpc = JumpingMpc(model, settings, args.rate_hz, args.horizon)
     for _ in range(args.repeats):

@@ -110,7 +110,8 @@ def low_state(t_s: float, q=None, dq=None, tau_est=None) -> LowState:
 
 def reference(gait, nominal_start_s: float) -> JumpReference:
     """The gait placed on stone 0, as pd_node receives it."""
-    return JumpReference.decode(*gait.placed(0, nominal_start_s, 0.0).encode())
+    return JumpReference.decode(*gait.placed(0, nominal_start_s, 0.0,
+                                              distance_m=gait.distance_m).encode())
 
 
 def assert_damping(cmd: LowCmd) -> None:

@@ -32,7 +32,7 @@ def model():
 
 @pytest.fixture(scope="module")
 def table(model):
-    reference = load_gait(GAITS / "periodic_D0.70.npz", model).placed(0, 0.0, 0.0)
+    reference = load_gait(GAITS / "periodic_D0.70.npz", model).placed(0, 0.0, 0.0, distance_m=0.7)
     return HorizonTable(model, reference)
 
 

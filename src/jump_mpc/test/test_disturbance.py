@@ -36,7 +36,8 @@ def model():
 
 @pytest.fixture(scope="module")
 def table(model):
-    return HorizonTable(model, load_gait(GAITS / "periodic_D0.70.npz", model).placed(0, 0.0, 0.0))
+    reference = load_gait(GAITS / "periodic_D0.70.npz", model).placed(0, 0.0, 0.0, distance_m=0.7)
+    return HorizonTable(model, reference)
 
 
 def _measure(estimator, truth, reference=None, time_s=STEP_S, predicted_at_s=STEP_S):

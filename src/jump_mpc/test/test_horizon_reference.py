@@ -22,7 +22,7 @@ def model():
 
 @pytest.fixture(scope="module")
 def reference(model):
-    return load_gait(GAITS / "periodic_D0.70.npz", model).placed(0, 0.0, 0.0)
+    return load_gait(GAITS / "periodic_D0.70.npz", model).placed(0, 0.0, 0.0, distance_m=0.7)
 
 
 @pytest.fixture(scope="module")

@@ -40,7 +40,8 @@ def settings():
 
 
 def _table(model, distance="0.70"):
-    reference = load_gait(GAITS / f"periodic_D{distance}.npz", model).placed(0, 0.0, 0.0)
+    reference = load_gait(GAITS / f"periodic_D{distance}.npz", model).placed(
+        0, 0.0, 0.0, distance_m=float(distance))
     return HorizonTable(model, reference)
 
 

@@ -185,7 +185,8 @@ def _settings(variant: str):
 
 def _table(model, name: str) -> tuple[HorizonTable, dict]:
     gait = dict(np.load(GAITS / f"{name}.npz"))
-    return HorizonTable(model, load_gait(GAITS / f"{name}.npz", model).placed(0, 0.0, 0.0)), gait
+    return HorizonTable(model, load_gait(GAITS / f"{name}.npz", model).placed(
+        0, 0.0, 0.0, distance_m=float(gait["distance_m"]))), gait
 
 
 def _solve_inputs(table: HorizonTable, gait: dict, seed: int) -> list[tuple]:

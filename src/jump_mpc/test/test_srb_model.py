@@ -165,7 +165,8 @@ def test_com_rows_reproduce_a_committed_gait_over_its_stance(model, params, dist
     update uses the CoM Jacobian at the knot's start, an O(h) difference that does not accumulate.
     A wrong mass (or gravity, or force sign) fails this by far more (checked below).
     """
-    reference = load_gait(GAITS / f"periodic_D{distance}.npz", model).placed(0, 0.0, 0.0)
+    reference = load_gait(GAITS / f"periodic_D{distance}.npz", model).placed(
+        0, 0.0, 0.0, distance_m=float(distance))
     table = HorizonTable(model, reference)
     takeoff = reference.takeoff_index
     knot_step = 0.005

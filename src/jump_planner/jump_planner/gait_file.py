@@ -135,20 +135,22 @@ class Gait:
         """Time of the last sample."""
         return float(self.t[-1])
 
-    def placed(self, jump_index: int, start_time_s: float,
-               front_foothold_x_m: float) -> JumpReference:
+    def placed(self, jump_index: int, start_time_s: float, front_foothold_x_m: float, *,
+               distance_m: float) -> JumpReference:
         """Return this gait as the jump reference from stone ``jump_index`` (what is sent).
 
         The gait's ``x`` is from its start stone's front foothold: shifted by that stone's
         ``front_foothold_x_m`` to the course's; ``z`` stays as planned (stone heights are unknown
         to the controllers). ``start_time_s``: when its ``t = 0`` is planned (ROS time).
+        ``distance_m``: the header's D, the distance the planner measured on the course (a
+        kind with one gait serves a D within the library's tolerance of the gait's own).
 
         Raises:
             JumpReferenceError: arrays a jump reference cannot carry.
         """
         q = self.q.copy()
         q[:, 0] += front_foothold_x_m
-        return JumpReference(jump_index, self.kind, self.distance_m, start_time_s, self.t, q,
+        return JumpReference(jump_index, self.kind, distance_m, start_time_s, self.t, q,
                              self.dq, self.tau, self.f, self.contact)
 
 

@@ -143,7 +143,7 @@ class JumpSequencer:
                 self._done = True
                 return [event, PlannerEvent(f"no jump: standing on stone {i}")]
             return [event, *self._stop(i, f"stone {i + 1} cannot be served")]
-        reference = self._placed(i, gait)
+        reference = self._placed(i, gait, distance)
         self._previous_distance_m = distance
         self._next_index = i + 1
         self._next_start_time_s += gait.duration_s
@@ -159,7 +159,7 @@ class JumpSequencer:
         except LIBRARY_ERRORS as error:
             return [PlannerEvent(f"cannot stop on stone {i} ({why}): {error}; no stop reference, "
                                  "the run ends at the touchdown", cannot_serve=True)]
-        return [self._placed(i, gait),
+        return [self._placed(i, gait, distance),
                 PlannerEvent(f"stopping on stone {i} ({why})")]
 
     def abort(self, why: str) -> list[PlannerEvent]:
@@ -167,7 +167,8 @@ class JumpSequencer:
         self._done = True
         return [PlannerEvent(f"planner stopped: {why}; no further references", cannot_serve=True)]
 
-    def _placed(self, i: int, gait: Gait) -> JumpReference:
-        """The gait from stone ``i``, planned to start at the next start time."""
-        return gait.placed(i, self._next_start_time_s, float(self._front_footholds_x_m[i]))
+    def _placed(self, i: int, gait: Gait, distance_m: float) -> JumpReference:
+        """The gait from stone ``i`` for the measured ``distance_m``, at the next start time."""
+        return gait.placed(i, self._next_start_time_s, float(self._front_footholds_x_m[i]),
+                           distance_m=distance_m)
 

@@ -118,6 +118,19 @@ def test_a_reference_survives_the_wire(library):
     np.testing.assert_array_equal(got.samples(), reference.samples())
 
 
+def test_the_header_carries_the_measured_distance_also_from_a_kind_with_one_gait(library):
+    """A kind with one gait serves any D within the library's tolerance of its own, as itself:
+    the header still says the D measured on the course, not the gait's."""
+    one_each = GaitLibrary.from_gaits(
+        [g for items in library.gaits.values() for g in items if g.distance_m == 0.7])
+    fronts = np.array([0.0, 0.7 + 4e-10, 1.4 + 3e-10])
+    measured = np.diff(fronts).tolist()
+    assert all(d != 0.7 for d in measured) and one_each.distances_m("start") == (0.7,)
+    refs = references(run(one_each, fronts))
+    assert [s.kind for s in refs] == ["start", "periodic", "stop"]
+    assert [s.distance_m for s in refs] == [measured[0], measured[1], measured[1]]
+
+
 def test_bad_stones_are_rejected(library):
     seq = JumpSequencer(library, LEAD_S)
     for bad in ([0.0], [0.0, 0.0], [0.0, np.nan], [1.0, 0.5]):
