@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -19,7 +20,7 @@ from joint_pd_bridge.controller_config import load_controller_config
 from joint_pd_bridge.estimated_state import (
     EstimatedStateSource,
     expected_pair_contact,
-    world_yaw_rate,
+    lateral_from_estimate,
 )
 from joint_pd_bridge.estimator_settings import load_estimator_settings
 from joint_pd_bridge.jump_controller import JumpController
@@ -72,12 +73,21 @@ def test_a_valid_estimate_gives_its_own_numbers_and_a_heading_hold(model):
 
 
 def test_yaw_and_its_world_rate():
-    assert yaw_from_quaternion(about_z(0.4)) == pytest.approx(0.4, abs=1e-12)
-    # a body turning about its own z while pitched 90 deg nose-down turns about world -x: no yaw
+    def lateral(quaternion_wxyz: np.ndarray, gyroscope_body_rad_s: list[float]):
+        """The lateral state of an estimate with this orientation and body rate (y, v_y: 0)."""
+        return lateral_from_estimate(SimpleNamespace(  # the two fields it reads
+            quaternion_wxyz=quaternion_wxyz,
+            angular_velocity_body_rad_s=np.array(gyroscope_body_rad_s)))
+
+    assert lateral(about_z(0.4), [0.0, 0.0, 0.0]).yaw_rad == pytest.approx(0.4, abs=1e-12)
+    # a body turning about its own z while pitched 90 deg nose-down (its z along world +x)
+    # turns about world +x: a roll rate, no yaw
     pitched = np.array([math.cos(math.pi / 4), 0.0, math.sin(math.pi / 4), 0.0])
-    assert world_yaw_rate(pitched, np.array([0.0, 0.0, 1.0])) == pytest.approx(0.0, abs=1e-12)
-    assert world_yaw_rate(pitched, np.array([-1.0, 0.0, 0.0])) == pytest.approx(1.0, abs=1e-12)
-    assert world_yaw_rate(about_z(1.0), np.array([0.0, 0.0, 0.7])) == pytest.approx(0.7)
+    turning = lateral(pitched, [0.0, 0.0, 1.0])
+    assert turning.yaw_rate_rad_s == pytest.approx(0.0, abs=1e-12)
+    assert turning.roll_rate_rad_s == pytest.approx(1.0, abs=1e-12)
+    assert lateral(pitched, [-1.0, 0.0, 0.0]).yaw_rate_rad_s == pytest.approx(1.0, abs=1e-12)
+    assert lateral(about_z(1.0), [0.0, 0.0, 0.7]).yaw_rate_rad_s == pytest.approx(0.7)
 
 
 def test_an_invalid_estimate_raises_and_the_controller_falls_back(model):

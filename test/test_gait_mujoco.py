@@ -27,7 +27,7 @@ from a1_sim_bridge.contact_queries import (
 from a1_sim_bridge.mujoco_model import build_sim_model
 from a1_sim_bridge.run_judge import CALF_TIP_RADIUS_M
 from a1_sim_bridge.sim_core import SimCore
-from joint_pd_bridge.control_laws import lowcmd_from_pairs
+from joint_pd_bridge.control_laws import pair_lowcmd
 from jump_planner.gait_file import load_gait
 
 GAITS_DIR = Path(__file__).resolve().parents[1] / "gaits"
@@ -75,7 +75,7 @@ def play(start, stop):
     sim, data = core.sim, core.data
     (hip_kp, *leg_kp), (hip_kd, *leg_kd) = (sim.robot.standing_kp_nm_per_rad,
                                             sim.robot.standing_kd_nm_s_per_rad)
-    kp, kd = np.array(leg_kp * 2), np.array(leg_kd * 2)  # per pair: the thighs', the calves'
+    kp, kd = leg_kp * 2, leg_kd * 2  # per pair: the thighs', the calves'
     samples = [(start, i) for i in range(start.num_samples - 1)]
     samples += [(stop, i) for i in range(stop.num_samples)]
     airborne = False
@@ -83,8 +83,8 @@ def play(start, stop):
     touchdown = {"front": None, "rear": None}
     body_contacts = []  # (step, geom names) of every step where a non-foot geom touched terrain
     for n, (gait, i) in enumerate(samples):
-        core.step(lowcmd_from_pairs(gait.q[i, 3:], gait.dq[i, 3:], kp, kd, gait.tau[i], hip_kp,
-                                    hip_kd, TORQUE_LIMIT_NM))
+        core.step(pair_lowcmd(gait.q[i, 3:].tolist(), gait.dq[i, 3:].tolist(), kp, kd,
+                              gait.tau[i].tolist(), hip_kp, hip_kd, TORQUE_LIMIT_NM))
         touching = body_contacts_beyond_calf_tips(sim, data)
         if touching:
             body_contacts.append((n, touching))

@@ -33,7 +33,7 @@ from a1_robot.orientation import rpy_from_quaternion
 from a1_robot.stance_command import stance_lowcmd
 from a1_sim_bridge.mujoco_model import build_sim_model
 from a1_sim_bridge.sim_core import SimCore
-from joint_pd_bridge.control_laws import yaw_differential_torques
+from joint_pd_bridge.control_laws import yaw_differential_sdk
 from joint_pd_bridge.estimated_state import EstimatedStateSource
 from joint_pd_bridge.planar_state import PlanarState, StateError
 from jump_planner.gait_library import GaitLibrary
@@ -101,7 +101,7 @@ def test_more_right_thigh_torque_turns_the_standing_robot_left():
     sim = build_sim_model(load_course(resolve_course_path("case1")))
     core = SimCore(sim)
     cmd = stance_lowcmd(sim.robot)
-    cmd.tau[:12] += yaw_differential_torques(np.array([True, True]), 3.0)
+    cmd.tau[:12] += yaw_differential_sdk((True, True), 3.0)
     for _ in range(200):
         core.step(cmd)
     assert rpy_from_quaternion(core.ground_truth().quaternion_wxyz)[2] > np.radians(1.0)

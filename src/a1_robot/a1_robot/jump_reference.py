@@ -19,6 +19,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass, field
+from typing import TypeVar
 
 import numpy as np
 
@@ -71,6 +72,21 @@ _SAMPLE_DIM_LABEL = (f"{JUMP_REFERENCE_SAMPLE_LABEL}|{HEADER_LABEL_PREFIX}"
 
 class JumpReferenceError(ArrayLayoutError):
     """A malformed jump reference or ``/jump/reference`` message; the message names the field."""
+
+
+_Coordinates = TypeVar("_Coordinates", list[float], np.ndarray)
+
+
+def in_reference_frame(q: _Coordinates, support_z_m: float) -> _Coordinates:
+    """Return a copy of the (7,) planar ``q`` with ``z`` over the support its reference started on.
+
+    A reference's ``z`` is planned over its start stone, whose height the controllers do not
+    know: the controller and the MPC compare it with ``z - support_z_m`` (the measured support
+    height, :class:`joint_pd_bridge.reference_tracker.ActiveReference`), the reference's frame.
+    """
+    shifted = q.copy()
+    shifted[1] -= support_z_m
+    return shifted
 
 
 def _checked(name: str, value: object, width: int | None, samples: int | None,

@@ -12,7 +12,7 @@ from a1_robot.interfaces import (
     JUMP_REFERENCE_KINDS,
     MultiArrayDim,
 )
-from a1_robot.jump_reference import JumpReference, JumpReferenceError
+from a1_robot.jump_reference import JumpReference, JumpReferenceError, in_reference_frame
 
 STEP_S = 0.001
 
@@ -54,6 +54,16 @@ def test_the_encoding_is_the_layout_and_decodes_to_the_same_reference():
         np.testing.assert_array_equal(getattr(got, name), getattr(reference, name))
     assert got.contact.dtype == np.bool_
     np.testing.assert_array_equal(got.samples(), reference.samples())
+
+
+def test_the_reference_frame_measures_z_from_the_support_and_copies():
+    q = np.array([0.4, 0.33, 0.02, 0.8, -1.6, 0.8, -1.6])
+    for given in (q, q.tolist()):
+        shifted = in_reference_frame(given, 0.05)
+        assert type(shifted) is type(given) and shifted is not given
+        assert shifted[1] == 0.33 - 0.05 and list(shifted[:1]) + list(shifted[2:]) == \
+            list(given[:1]) + list(given[2:])
+        assert given[1] == 0.33  # the caller's q is left as it was
 
 
 def test_derived_timings():

@@ -33,9 +33,8 @@ import math
 
 import numpy as np
 
-from a1_robot.joint_order import LEG_PAIR, LEG_SIDE, LEGS_SDK, NUM_MOTORS
+from a1_robot.joint_order import LEG_PAIR, LEG_SIDE, NUM_MOTORS
 from a1_robot.lowlevel import LowCmd
-from a1_robot.planar_model import PlanarModel
 from joint_pd_bridge.planar_state import all_finite
 
 PAIR_JOINTS = 2
@@ -53,10 +52,8 @@ _SDK_FROM_PAIRS = np.array(
 hip]``: one fancy index maps per-pair values to the motors (both legs of a pair alike)."""
 _LOWCMD_ROWS = ("q", "dq", "kp", "kd", "tau")
 """The LowCmd fields :func:`pair_lowcmd` fills, in the row order of its table."""
-_PAIR_ARGUMENTS = ("q_des", "dq_des", "kp", "kd", "tau_nm")
-""":func:`lowcmd_from_pairs`' per-pair arguments, the same order (their names in errors)."""
-_PAIR_LOWCMD_ARGUMENTS = (*_PAIR_ARGUMENTS, "hip gains", "torque_limit_nm", "extra_tau_sdk_nm",
-                          "hip_q_rad")
+_PAIR_LOWCMD_ARGUMENTS = ("q_des", "dq_des", "kp", "kd", "tau_nm", "hip gains", "torque_limit_nm",
+                          "extra_tau_sdk_nm", "hip_q_rad")
 """:func:`pair_lowcmd`'s fields in the order it checks them (their names in errors)."""
 _LOWCMD_DEFAULT_ROWS = np.array([getattr(LowCmd(), name) for name in _LOWCMD_ROWS])
 """(5, 20) those fields of a default LowCmd (the unused slots 12..19 keep them)."""
@@ -72,31 +69,6 @@ _HIP_MOTORS = tuple(range(0, NUM_MOTORS, 3))
 
 class ControlLawError(ValueError):
     """A law got or produced a value it cannot command (shape, NaN); names it."""
-
-
-def _finite(name: str, value: object, shape: tuple[int, ...]) -> np.ndarray:
-    array = np.asarray(value, dtype=np.float64)
-    if array.shape != shape:
-        raise ControlLawError(f"{name} must have shape {shape}, got {array.shape}")
-    if not all_finite(array):
-        raise ControlLawError(f"{name} is not finite: {array.tolist()}")
-    return array
-
-
-def _finite_fields(*fields: tuple[str, object, tuple[int, ...]]) -> list[np.ndarray]:
-    """Return :func:`_finite` of each ``(name, value, shape)``, with one finiteness test for all.
-
-    A bad field (shape or value) goes through :func:`_finite` one field at a time, which refuses
-    the first bad one by name, as checking them in turn does.
-    """
-    try:
-        arrays = [np.asarray(value, dtype=np.float64) for _, value, _ in fields]
-        if all(array.shape == shape for array, (_, _, shape) in zip(arrays, fields, strict=True)):
-            if all_finite([x for array in arrays for x in array.ravel().tolist()]):
-                return arrays
-    except (TypeError, ValueError):
-        pass
-    return [_finite(name, value, shape) for name, value, shape in fields]
 
 
 def _clip(value: float, low: float, high: float) -> float:
@@ -136,9 +108,6 @@ def pair_jacobian_index(offset: int = 0) -> tuple[int, ...]:
                  for column in range(columns.start, columns.stop))
 
 
-_PAIR_JACOBIAN = pair_jacobian_index()
-
-
 def swing_pd_torques(
     feet: list[float],
     feet_velocity: list[float],
@@ -150,11 +119,12 @@ def swing_pd_torques(
 ) -> list[float]:
     """Return eq. (10)'s per-motor torques (4,) from the feet's kinematics, in plain floats.
 
-    The law of :func:`cartesian_pd_torques` on values it has checked (finite, these sizes):
     ``feet``, ``feet_velocity``, ``target``, ``target_velocity`` (4,) ``[front x, front z, rear
-    x, rear z]`` (m, m/s); ``pair_jacobians`` (8,) in :func:`pair_jacobian_index`'s layout;
-    ``kp``, ``kd`` (2,) per axis. The same products and sums as the numpy expressions
-    ``kp (p_d - p) + kd (v_d - v)`` and ``J[:, joints].T @ F``, without a dozen numpy calls.
+    x, rear z]`` (m, m/s), the planar model's feet in the targets' frame; ``pair_jacobians``
+    (8,) in :func:`pair_jacobian_index`'s layout; ``kp`` (N/m), ``kd`` (N s/m) (2,) per axis
+    ``(x, z)``. Per foot ``tau = J^T [kp (p_d - p) + kd (v_d - v)]`` (module docstring),
+    without a dozen numpy calls. Not checked here: a non-finite value reaches the torques,
+    which :func:`pair_lowcmd` refuses.
     """
     torques = []
     for pair in (0, 1):
@@ -166,62 +136,14 @@ def swing_pd_torques(
     return torques
 
 
-def cartesian_pd_torques(
-    model: PlanarModel,
-    q: np.ndarray,
-    v: np.ndarray,
-    foot_target_m: np.ndarray,
-    foot_target_velocity_m_s: np.ndarray,
-    kp_n_per_m: np.ndarray,
-    kd_n_s_per_m: np.ndarray,
-) -> np.ndarray:
-    """Return per-motor torques (4,) of eq. (10) for both pairs (use the swing pair's entries).
-
-    Args:
-        model: the planar model (kinematics).
-        q: (7,) measured planar coordinates (the targets' frame).
-        v: (7,) their rates.
-        foot_target_m: (2, 2) target foot positions, rows [front, rear], columns (x, z).
-        foot_target_velocity_m_s: (2, 2) target foot velocities.
-        kp_n_per_m: (2,) stiffness per axis (x, z), per foot.
-        kd_n_s_per_m: (2,) damping per axis, per foot.
-
-    Raises:
-        ControlLawError: a wrong shape or a non-finite input.
-    """
-    q, v, *fields = _finite_fields(
-        ("q", q, (7,)), ("v", v, (7,)), ("foot_target_m", foot_target_m, (2, 2)),
-        ("foot_target_velocity_m_s", foot_target_velocity_m_s, (2, 2)),
-        ("kp_n_per_m", kp_n_per_m, (2,)), ("kd_n_s_per_m", kd_n_s_per_m, (2,)),
-    )
-    feet, feet_velocity, jacobians = model.feet_state(q, v)
-    flat_jacobian = jacobians.reshape(4, 7).ravel(order="F").tolist()
-    return np.array(swing_pd_torques(
-        feet.ravel().tolist(), feet_velocity.ravel().tolist(),
-        [flat_jacobian[k] for k in _PAIR_JACOBIAN], *(field.ravel().tolist() for field in fields)))
-
-
-def contact_feedforward(
-    tau_d_nm: np.ndarray, delta_tau_nm: np.ndarray | None, max_delta_tau_nm: float
-) -> np.ndarray:
-    """Return eq. (8)'s feed-forward ``tau_d + clip(delta_tau)`` (4,) (its PD part is the motor's).
-
-    ``delta_tau_nm`` ``None`` means no MPC correction (PD + feed-forward alone).
-
-    Raises:
-        ControlLawError: a wrong shape or a non-finite input.
-    """
-    tau_d = _finite("tau_d_nm", tau_d_nm, (4,))
-    if delta_tau_nm is None:
-        return tau_d.copy()
-    delta = _finite("delta_tau_nm", delta_tau_nm, (4,))
-    return np.array(feedforward_nm(tau_d.tolist(), delta.tolist(), max_delta_tau_nm))
-
-
 def feedforward_nm(
     tau_d_nm: list[float], delta_tau_nm: list[float] | None, max_delta_tau_nm: float
 ) -> list[float]:
-    """:func:`contact_feedforward` in plain floats, on finite (4,) values (a new list)."""
+    """Return eq. (8)'s feed-forward ``tau_d + clip(delta_tau)`` (4,) per motor [N m] (a new list).
+
+    ``delta_tau_nm`` ``None``: no MPC correction (PD + feed-forward alone); each term clipped to
+    ``+-max_delta_tau_nm``. The PD part of eq. (8) is the motor's.
+    """
     if delta_tau_nm is None:
         return list(tau_d_nm)
     bound = max_delta_tau_nm
@@ -251,61 +173,16 @@ def yaw_differential_nm(
     return _clip(delta, -max_differential_nm, max_differential_nm)
 
 
-def yaw_differential_torques(contact_legs: np.ndarray, delta_nm: float) -> np.ndarray:
-    """Return (12,) SDK torques: ``+delta`` on right thighs, ``-delta`` on left ones.
-
-    Only the pairs in ``contact_legs`` ((2,) bool [front, rear]) get them; 0 elsewhere.
-    """
-    contact = np.asarray(contact_legs, dtype=bool)
-    if contact.shape != (2,):
-        raise ControlLawError(f"contact_legs must be (2,) bool, got {contact.shape}")
-    front, rear = contact.tolist()
-    return np.array(yaw_differential_sdk((front, rear), delta_nm))
-
-
 def yaw_differential_sdk(contact_legs: tuple[bool, bool], delta_nm: float) -> list[float]:
-    """:func:`yaw_differential_torques` in plain floats: (12,) for ``(front, rear)`` flags."""
+    """Return (12,) SDK torques: ``+delta`` on right thighs, ``-delta`` on left ones [N m].
+
+    Only the pairs flagged in ``contact_legs`` ``(front, rear)`` get them; 0 elsewhere.
+    """
     out = [0.0] * NUM_MOTORS
     for leg_index, (pair, side) in enumerate(zip(LEG_PAIR, LEG_SIDE, strict=True)):
         if contact_legs[pair]:
             out[3 * leg_index + 1] = delta_nm if side < 0.0 else -delta_nm  # right +, left -
     return out
-
-
-def lowcmd_from_pairs(
-    q_des: np.ndarray,
-    dq_des: np.ndarray,
-    kp: np.ndarray,
-    kd: np.ndarray,
-    tau_nm: np.ndarray,
-    hip_kp_nm_per_rad: float,
-    hip_kd_nm_s_per_rad: float,
-    torque_limit_nm: float,
-    extra_tau_sdk_nm: np.ndarray | None = None,
-    hip_q_rad: tuple[float, ...] | None = None,
-) -> LowCmd:
-    """Return the LowCmd of per-pair (4,) targets, gains and feed-forward; hips at ``hip_q_rad``.
-
-    ``hip_q_rad`` (4,) per SDK leg: the hips' targets (``None``: 0).
-    ``extra_tau_sdk_nm`` (12,) is added per motor (the lateral laws' torques). Each
-    motor's feed-forward is then clipped to ``+-torque_limit_nm``: neither the A1's motors nor
-    the SDK's safety functions limit ``tau`` (``A1_LOWLEVEL.md``), so the client must.
-
-    Raises:
-        ControlLawError: a wrong shape or a non-finite value (nothing is commanded).
-    """
-    *arrays, hips, limit = _finite_fields(
-        *[(name, value, (2 * PAIR_JOINTS,))
-          for name, value in zip(_PAIR_ARGUMENTS, (q_des, dq_des, kp, kd, tau_nm), strict=True)],
-        ("hip gains", [hip_kp_nm_per_rad, hip_kd_nm_s_per_rad], (2,)),
-        ("torque_limit_nm", [torque_limit_nm], (1,)),
-    )
-    extra = (None if extra_tau_sdk_nm is None
-             else _finite("extra_tau_sdk_nm", extra_tau_sdk_nm, (NUM_MOTORS,)).tolist())
-    hip_q = None if hip_q_rad is None else _finite("hip_q_rad", hip_q_rad, (len(LEGS_SDK),))
-    hip_kp, hip_kd = hips.tolist()
-    return pair_lowcmd(*(array.tolist() for array in arrays), hip_kp, hip_kd, float(limit[0]),
-                       extra, None if hip_q is None else hip_q.tolist())
 
 
 def pair_lowcmd(
@@ -320,10 +197,15 @@ def pair_lowcmd(
     extra_tau_sdk_nm: list[float] | None = None,
     hip_q_rad: list[float] | None = None,
 ) -> LowCmd:
-    """:func:`lowcmd_from_pairs` on plain floats of the right sizes (the 1 kHz path).
+    """Return the LowCmd of per-pair (4,) targets, gains and feed-forward; hips at ``hip_q_rad``.
 
-    One finiteness test for every value (a sum); if it fails, the first non-finite field is
-    refused by name.
+    Plain floats of these sizes (the 1 kHz path): ``q_des`` (rad), ``dq_des`` (rad/s), ``kp``,
+    ``kd``, ``tau_nm`` per pair motor ``[front thigh, front calf, rear thigh, rear calf]``;
+    both legs of a pair get them. ``hip_q_rad`` (4,) per SDK leg: the hips' targets (``None``:
+    0). ``extra_tau_sdk_nm`` (12,) is added per motor (the lateral laws' torques). Each motor's
+    feed-forward is then clipped to ``+-torque_limit_nm``: neither the A1's motors nor the SDK's
+    safety functions limit ``tau`` (``A1_LOWLEVEL.md``), so the client must. One finiteness
+    test for every value (a sum); if it fails, the first non-finite field is refused by name.
 
     Raises:
         ControlLawError: a non-finite value or a torque limit <= 0 (nothing is commanded).

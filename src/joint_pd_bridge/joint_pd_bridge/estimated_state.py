@@ -45,13 +45,6 @@ ExpectedContact = Callable[[], tuple[bool, bool] | None]
 """Returns the controller's ``(front, rear)`` stance expectation now, or ``None``."""
 
 
-def world_yaw_rate(
-    quaternion_wxyz: np.ndarray | list[float], gyroscope_body_rad_s: np.ndarray | list[float]
-) -> float:
-    """Return the world-z component [rad/s] of the body rate ``R(q) omega_body``."""
-    return rotate_to_world(quaternion_wxyz, gyroscope_body_rad_s)[2]
-
-
 def lateral_from_estimate(estimate: StateEstimate, y_m: float = 0.0,
                           vy_m_s: float = 0.0) -> LateralState:
     """Return the lateral state of an estimate with ``y``, ``v_y`` from elsewhere (default 0)."""

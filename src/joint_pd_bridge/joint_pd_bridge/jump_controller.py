@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from a1_robot.joint_order import LEG_PAIR
-from a1_robot.jump_reference import JumpReference
+from a1_robot.jump_reference import JumpReference, in_reference_frame
 from a1_robot.lowlevel import LowCmd
 from a1_robot.planar_model import PlanarModel, PlanarModelError
 from a1_robot.robot_config import RobotConfig
@@ -88,24 +88,6 @@ class TorqueCorrection:
     delta_tau_nm: np.ndarray
     stamp_s: float
     serial: int
-
-
-@dataclass(frozen=True)
-class MpcInput:
-    """What the MPC solves from: the active reference, the time on its clock, its frame's state.
-
-    Attributes:
-        active: the jump reference (build its :class:`jump_mpc.horizon_reference.HorizonTable`
-            once).
-        time_in_reference_s: now on the reference's clock.
-        q: (7,) measured coordinates in the reference's frame (``z - support_z_m``).
-        v: (7,) their rates.
-    """
-
-    active: ActiveReference
-    time_in_reference_s: float
-    q: np.ndarray
-    v: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -228,16 +210,13 @@ class JumpController:
         """Advance the reference tracker to ``now_s`` (touchdown detection); returns its events."""
         return self.tracker.update(now_s, state.pair_contact_any, self.support_height_m(state))
 
-    def mpc_input(self, now_s: float, state: PlanarState) -> MpcInput | None:
-        """Return what the MPC should solve now, or ``None`` (no reference or past its contacts)."""
-        active = self.mpc_reference(now_s)
-        if active is None:
-            return None
-        return MpcInput(active, now_s - active.start_s, self._in_reference_frame(state.q, active),
-                        state.v.copy())
-
     def mpc_reference(self, now_s: float) -> ActiveReference | None:
-        """Return the reference the MPC solves for at ``now_s``, or ``None`` (:meth:`mpc_input`)."""
+        """Return the reference the MPC solves for at ``now_s``, or ``None``.
+
+        ``None``: no reference followed, or past its contacts (in flight, or after its end).
+        The tracker state says so (``mpc_active``); the MPC takes the state in the reference's
+        frame (:func:`a1_robot.jump_reference.in_reference_frame`).
+        """
         active = self.tracker.active
         if self.tracker.phase is not TrackerPhase.JUMPING or active is None:
             return None
@@ -302,11 +281,6 @@ class JumpController:
         radius = self._foot_radius_m
         return (radius - foot_offset_m(q[3], q[4])[1], radius - foot_offset_m(q[5], q[6])[1])
 
-    def _in_reference_frame(self, q: np.ndarray, active: ActiveReference) -> np.ndarray:
-        shifted = q.copy()
-        shifted[1] -= active.support_z_m
-        return shifted
-
     # ---- commands
     def fallback(self, reason: str) -> ControlOutput:
         """Return the safe command (stance PD) for a tick that cannot be computed."""
@@ -368,11 +342,10 @@ class JumpController:
         reference = active.reference
         i = reference.sample_index(now_s - active.start_s)
         reference_contact = reference.contact[i].tolist()
-        landed = self.tracker.landed_pairs
+        landed = self.tracker.landed
         contact_pattern = (reference_contact[0] and landed[0], reference_contact[1] and landed[1])
         q_d, dq_d = reference.q[i], reference.dq[i]
-        q = state.q.tolist()
-        q[1] -= active.support_z_m  # the reference's frame
+        q = in_reference_frame(state.q.tolist(), active.support_z_m)
         feedforward = feedforward_nm(reference.tau[i].tolist(),
                                      None if delta is None else delta.tolist(),
                                      config.max_delta_tau_nm)

@@ -5,9 +5,11 @@ the out-of-plane laws (:mod:`joint_pd_bridge.lateral_control`) also need ``y`` a
 Proprioception cannot hold ``y`` (nothing measures it), but an external pose can: a constant
 acceleration-input Kalman filter on ``[y, v_y]`` predicts each tick with the world lateral
 acceleration (the accelerometer's specific force rotated to the world; gravity has no ``y``
-component) and corrects with each late motion-capture ``y`` the way the planar estimator
-fuses its ``x, z`` (:meth:`joint_pd_bridge.state_estimator.StateEstimator.fuse_position`):
-the innovation against the estimate of the capture time, applied now and to the kept history.
+component: the estimator's :attr:`~joint_pd_bridge.state_estimator.StateEstimate.
+lateral_acceleration_m_s2`) and corrects with each late motion-capture ``y`` the way the
+planar estimator fuses its ``x, z`` (:meth:`joint_pd_bridge.state_estimator.StateEstimator.
+fuse_position`): the innovation against the estimate of the capture time, applied now and to
+the kept history.
 
 Before the first pose it is not initialized and reports ``y = v_y = 0`` (the lateral law then
 holds the heading only); it is initialized at the first pose with that ``y`` and ``v_y = 0``.
@@ -22,7 +24,6 @@ from __future__ import annotations
 
 import math
 
-from a1_robot.orientation import rotate_to_world
 from joint_pd_bridge.pose_history import PoseHistory
 
 MAX_PREDICTION_TICKS = 10
@@ -113,8 +114,3 @@ class LateralFilter:
         self._fused_s = self._time_s
         return True
 
-
-def world_lateral_acceleration(quaternion_wxyz: list[float],
-                               specific_force_body_m_s2: list[float]) -> float:
-    """Return the world ``y`` of ``R(q) f`` [m/s^2]: the lateral acceleration (gravity: z only)."""
-    return rotate_to_world(quaternion_wxyz, specific_force_body_m_s2)[1]

@@ -106,13 +106,8 @@ class ReferenceTracker:
         return len(self._pending)
 
     @property
-    def landed(self) -> np.ndarray:
-        """(2,) bool [front, rear]: measured on the ground since the active reference started."""
-        return self._landed.copy()
-
-    @property
-    def landed_pairs(self) -> tuple[bool, bool]:
-        """:attr:`landed` as ``(front, rear)`` flags (the 1 kHz controller's read)."""
+    def landed(self) -> tuple[bool, bool]:
+        """``(front, rear)``: measured on the ground since the active reference started."""
         front, rear = self._landed.tolist()
         return front, rear
 
@@ -122,12 +117,6 @@ class ReferenceTracker:
             raise ReferenceTrackerError(f"expected a JumpReference, got "
                                         f"{type(reference).__name__}")
         self._pending.append(reference)
-
-    def time_in_reference(self, now_s: float) -> float:
-        """Return ``now_s`` on the active reference's clock (0 at its measured start)."""
-        if self.active is None:
-            raise ReferenceTrackerError("no active jump reference")
-        return now_s - self.active.start_s
 
     def update(
         self, now_s: float, pair_contact: np.ndarray, support_z_m: float

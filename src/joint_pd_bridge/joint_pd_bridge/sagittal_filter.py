@@ -76,12 +76,6 @@ def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return _lapack_solve(a, b)  # float64 operands select its dd->d loop (a signature= costs)
 
 
-# The products below are ndarray.dot: np.dot's BLAS call and numbers, without the function's
-# __array_function__ dispatch (which costs as much again on 8 x 8), nor the matmul ufunc's.
-
-
-
-
 def std_from_variance(variance: float) -> float:
     """``np.sqrt(np.maximum(variance, 0.0))`` of one float (numpy's maximum makes -0.0 0.0)."""
     return math.sqrt(variance) if variance > 0.0 or math.isnan(variance) else 0.0
@@ -127,6 +121,9 @@ def foothold_relative_variance(p: np.ndarray) -> float:
 
 class SagittalFilter:
     """The filter's steps for ``settings`` (module docstring). Not thread-safe (caches).
+
+    Its products are ``ndarray.dot``: ``np.dot``'s BLAS call and numbers, without the function's
+    ``__array_function__`` dispatch (which costs as much again on 8 x 8), nor the matmul ufunc's.
 
     Args:
         settings: noise levels and gates (``config/estimator.yaml``).

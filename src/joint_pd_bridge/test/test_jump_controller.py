@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from a1_robot.jump_reference import JumpReference
+from a1_robot.jump_reference import JumpReference, in_reference_frame
 from a1_robot.planar_model import PlanarModel
 from a1_robot.robot_config import load_robot_config
 from a1_robot.stance_command import stance_lowcmd
@@ -158,10 +158,13 @@ def test_the_mpc_gets_the_state_in_the_reference_frame(model, start_reference):
     state = PlanarState(q, np.zeros(7), ALL_DOWN)
     controller.observe(0.0, state)
     assert controller.tracker.active.support_z_m == pytest.approx(0.05, abs=1e-6)
-    request = controller.mpc_input(0.1, state)
-    assert request.time_in_reference_s == pytest.approx(0.1)
-    assert request.q[1] == pytest.approx(start_reference.q[0, 1], abs=1e-6)
-    assert controller.mpc_input(start_reference.takeoff_time_s + 0.01, state) is None  # flight
+    active = controller.mpc_reference(0.1)
+    assert active is controller.tracker.active and 0.1 - active.start_s == pytest.approx(0.1)
+    # what the tracker state carries, shifted as the MPC runner does
+    q_in_frame = in_reference_frame(state.q, active.support_z_m)
+    assert q_in_frame[1] == pytest.approx(start_reference.q[0, 1], abs=1e-6)
+    assert controller.mpc_reference(start_reference.takeoff_time_s + 0.01) is None  # flight
+    assert controller.mpc_reference(start_reference.duration_s + 0.01) is None  # past its end
 
 
 def test_the_out_of_plane_laws_only_act_with_a_lateral_state(model, start_reference):

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from joint_pd_bridge.lateral_filter import LateralFilter, world_lateral_acceleration
+from joint_pd_bridge.lateral_filter import LateralFilter
 
 PERIOD_S = 0.001
 
@@ -59,17 +59,6 @@ def test_poses_from_the_future_too_old_or_not_finite_are_refused(age_s, y_m):
     f.fuse(0.0, 0.0)
     assert not f.fuse(age_s, y_m)
     assert f.y_m == 0.0
-
-
-def test_world_lateral_acceleration_rotates_the_specific_force():
-    assert world_lateral_acceleration([1.0, 0.0, 0.0, 0.0], [0.1, 0.2, 9.81]) == pytest.approx(0.2)
-    half = math.sqrt(0.5)
-    # yawed 90 degrees left: the body's forward axis is the world's +y
-    assert world_lateral_acceleration([half, 0.0, 0.0, half], [0.3, 0.0, 9.81]) == \
-        pytest.approx(0.3)
-    # rolled 90 degrees: gravity's reaction along the body's z lies along world -y
-    assert world_lateral_acceleration([half, half, 0.0, 0.0], [0.0, 0.0, 9.81]) == \
-        pytest.approx(-9.81)
 
 
 def test_bad_settings_are_refused():

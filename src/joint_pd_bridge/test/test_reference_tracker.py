@@ -53,11 +53,10 @@ def test_next_reference_starts_at_the_measured_touchdown(touchdown_s):
     tracker.update(0.0, BOTH, 0.0)
     run(tracker, 0.001, 0.3, BOTH)
     assert run(tracker, 0.3, touchdown_s, NONE) == []  # airborne, no touchdown yet
-    assert tracker.time_in_reference(touchdown_s) == pytest.approx(touchdown_s)
+    assert tracker.active.serial == 0 and tracker.active.start_s == 0.0  # still the start's clock
     events = tracker.update(touchdown_s, FRONT, 0.05)
     assert [e.started.serial for e in events if e.started] == [1]
     assert tracker.active.start_s == touchdown_s and tracker.active.support_z_m == 0.05
-    assert tracker.time_in_reference(touchdown_s + 0.01) == pytest.approx(0.01)
 
 
 def test_a_contact_soon_after_take_off_is_not_a_touchdown():
@@ -91,11 +90,11 @@ def test_a_late_rear_leg_is_landed_only_once_measured_down():
     run(tracker, 0.001, 0.3, BOTH)
     run(tracker, 0.3, 0.6, NONE)
     tracker.update(0.6, FRONT, 0.0)
-    np.testing.assert_array_equal(tracker.landed, [True, False])
+    assert tracker.landed == (True, False)
     run(tracker, 0.601, 0.7, FRONT)  # the reference has the rear down from 0.08 s: late
-    np.testing.assert_array_equal(tracker.landed, [True, False])
+    assert tracker.landed == (True, False)
     tracker.update(0.7, BOTH, 0.0)
-    np.testing.assert_array_equal(tracker.landed, [True, True])
+    assert tracker.landed == (True, True)
 
 
 def test_a_stop_ends_the_run_when_it_runs_out():

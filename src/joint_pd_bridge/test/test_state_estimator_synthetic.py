@@ -91,6 +91,22 @@ def test_a_pitched_imu_gives_the_planar_pitch(estimator, standing_state):
     assert pitch_from_quaternion(estimate.quaternion_wxyz) == pytest.approx(pitch, abs=1e-12)
 
 
+@pytest.mark.parametrize(("quaternion_wxyz", "extra_body_m_s2", "lateral_m_s2"), [
+    ((1.0, 0.0, 0.0, 0.0), (0.1, 0.2, 0.0), 0.2),  # level: the body's y is the world's
+    ((math.cos(0.05), math.sin(0.05), 0.0, 0.0), (0.0, 0.0, 0.0), 0.0),  # rolled: gravity, no y
+    ((math.cos(0.4), 0.0, 0.0, math.sin(0.4)), (0.3, 0.0, 0.0), 0.0),  # the heading is removed
+])
+def test_the_lateral_acceleration_is_the_specific_force_rotated_to_the_world(
+        estimator, standing_state, quaternion_wxyz, extra_body_m_s2, lateral_m_s2):
+    """The lateral filter's input, on the first (initializing) and on a later LowState."""
+    for tick in (START_TICK, START_TICK + TICK_US):
+        state = standing_state(tick, quaternion_wxyz=quaternion_wxyz)
+        state.imu_accelerometer = state.imu_accelerometer + np.array(extra_body_m_s2)
+        estimate = estimator.update(state)
+        assert estimate.status is UpdateStatus.ACCEPTED
+        assert estimate.lateral_acceleration_m_s2 == pytest.approx(lateral_m_s2, abs=1e-12)
+
+
 def test_no_estimate_until_both_pairs_touch(estimator, standing_state):
     rear_in_the_air = standing_state(START_TICK, foot_force=(40, 40, 0, 0))
     estimate = estimator.update(rear_in_the_air)

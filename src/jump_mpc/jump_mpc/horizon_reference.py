@@ -213,7 +213,7 @@ class HorizonTable:
         self._last = n - 1
         gravity = model.params.gravity_m_s2
         # per sample, one in-place evaluation of the CoM, its velocity, the feet and the
-        # locked-joint pitch inertia (composite_pitch_inertia's angular momentum): the model's
+        # locked-joint pitch inertia (the angular momentum at PITCH_AXIS_VELOCITY): the model's
         # four numeric methods, at a fraction of their per-call cost
         sample = model.create_data().bind("centroidal_sample")
         pitch_axis = PITCH_AXIS_VELOCITY.tolist()

@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from a1_robot.interfaces import JUMP_REFERENCE_KINDS, MpcTorque, TrackerState
-from a1_robot.jump_reference import JumpReference
+from a1_robot.jump_reference import JumpReference, in_reference_frame
 from a1_robot.planar_model import PlanarModel
 from jump_mpc.horizon_reference import HorizonError, HorizonTable
 from jump_mpc.jumping_mpc import JumpingMpc, MpcInputError, MpcResult
@@ -127,8 +127,7 @@ class MpcRunner:
         table = self._tables.get((tracker.jump_index, tracker.kind))
         if table is None:
             return self._skip(f"no reference {tracker.kind} from stone {tracker.jump_index}")
-        q = tracker.q.copy()
-        q[1] -= tracker.support_z_m  # the reference's frame: z over the support it started on
+        q = in_reference_frame(tracker.q, tracker.support_z_m)
         try:
             result = self.mpc.solve(table, tracker.time_in_segment_s, q, tracker.v)
         except (HorizonError, MpcInputError) as error:

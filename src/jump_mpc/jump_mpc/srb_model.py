@@ -20,10 +20,12 @@ pitch axis (+y): ``(r x f)_y = r_z f_x - r_x f_z``, so an upward push ahead of t
 
 Mass and inertia: ``m`` is the planar model's total mass (the nominal 12 kg robot; the MPC
 knows nothing of payloads). ``I`` is the whole robot's locked-joint composite inertia about its
-CoM (``Iyy``) at a given configuration, :func:`composite_pitch_inertia`; the horizon takes it
-from the reference configuration of each step, so the legs' changing lever arms are accounted
-for, while the legs' own motion relative to the trunk (which makes the trunk pitch rate differ
-from ``L / I``) is the SRB model's approximation. The CoM rows are exact for the whole body.
+CoM (``Iyy``) at a given configuration: its angular momentum about the CoM when the locked robot
+turns about +y at 1 rad/s (:data:`PITCH_AXIS_VELOCITY`), which
+:class:`jump_mpc.horizon_reference.HorizonTable` evaluates at each reference sample, so the
+legs' changing lever arms are accounted for, while the legs' own motion relative to the trunk
+(which makes the trunk pitch rate differ from ``L / I``) is the SRB model's approximation. The
+CoM rows are exact for the whole body.
 
 Discretization: exact zero-order hold. The augmented matrix ``M = [[A_c, B_c], [0, 0]]`` is
 nilpotent (``M^3 = 0``: forces and gravity change velocities, velocities positions, nothing
@@ -56,7 +58,9 @@ POSITION_ROWS = slice(0, 3)
 VELOCITY_ROWS = slice(3, 6)
 """com_vx, com_vz, pitch_rate: the only rows of ``B_c`` that a force moves."""
 PITCH_AXIS_VELOCITY = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0])
-"""Planar velocity ``v`` rotating the whole (locked) robot about +y at 1 rad/s."""
+"""Planar velocity ``v`` rotating the whole (locked) robot about +y at 1 rad/s: the angular
+momentum about the CoM at it is ``L_y = Iyy * 1``, the pitch inertia (the motion also moves the
+CoM, but the angular momentum about the CoM does not depend on the CoM's velocity)."""
 
 
 class SrbModelError(ValueError):
@@ -79,16 +83,6 @@ class SrbParams:
     def from_planar_model(cls, model: PlanarModel) -> SrbParams:
         """Return the nominal robot's mass and gravity (the planar model's)."""
         return cls(mass_kg=float(model.total_mass_kg), gravity_m_s2=model.params.gravity_m_s2)
-
-
-def composite_pitch_inertia(model: PlanarModel, q: np.ndarray) -> float:
-    """Return the locked-joint composite inertia ``Iyy`` about the CoM at ``q`` (kg m^2).
-
-    With every joint locked the robot is one rigid body; rotating it about +y at 1 rad/s
-    (``v`` = :data:`PITCH_AXIS_VELOCITY`, which also moves the CoM, but the angular momentum
-    about the CoM does not depend on the CoM's velocity) gives ``L_y = I * 1``.
-    """
-    return model.centroidal_angular_momentum(q, PITCH_AXIS_VELOCITY)
 
 
 def continuous_state_matrix() -> np.ndarray:

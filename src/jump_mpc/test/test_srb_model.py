@@ -14,7 +14,6 @@ from jump_mpc.horizon_reference import HorizonTable
 from jump_mpc.srb_model import (
     SrbModelError,
     SrbParams,
-    composite_pitch_inertia,
     continuous_input_matrix,
     continuous_state_matrix,
     discretize,
@@ -117,18 +116,20 @@ def test_discretize_falls_back_to_expm_for_non_nilpotent_matrices():
     np.testing.assert_allclose(b_d, exact[:2, 2:], atol=1e-14)
 
 
-def test_composite_inertia_is_the_locked_joint_centroidal_inertia(model):
-    """L(q, v = pitch rate 1) equals Pinocchio's locked-joint centroidal inertia Iyy (ccrba)."""
+def test_the_horizons_pitch_inertia_is_the_locked_joint_centroidal_inertia(model):
+    """The HorizonTable's per-sample inertia (the angular momentum at PITCH_AXIS_VELOCITY)
+    equals Pinocchio's locked-joint centroidal inertia Iyy (ccrba) at the sample's q."""
     pin_model = pinocchio_model()
     data = pin_model.createData()
-    gait = np.load(GAITS / "periodic_D0.70.npz")
+    reference = load_gait(GAITS / "periodic_D0.70.npz", model).placed(
+        0, 0.0, 0.0, distance_m=0.7)
+    table = HorizonTable(model, reference)
     values = []
     for i in (0, 120, 250, 400):
-        q = gait["q"][i]
-        q3, v3 = pinocchio_state(q, np.zeros(7), pin_model)
+        q3, v3 = pinocchio_state(reference.q[i], np.zeros(7), pin_model)
         pin.ccrba(pin_model, data, q3, v3)
         expected = float(data.Ig.inertia[1, 1])
-        got = composite_pitch_inertia(model, q)
+        got = table.inertia_kg_m2[i]
         assert got == pytest.approx(expected, rel=1e-9)
         values.append(got)
     assert max(values) - min(values) > 1e-3  # it does change with the legs' configuration
