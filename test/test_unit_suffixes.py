@@ -13,8 +13,9 @@ from a1_robot import interfaces
 REPO = Path(__file__).resolve().parents[1]
 SCANNED_DIRS = ("src", "test", "benchmarks", "config", "docs", "scripts", "gaits")
 SUFFIXES = (".py", ".yaml", ".md", ".xml", ".sh")
-OTHER_DIALECT = re.compile(r"_(?:m" r"ps2?|rad" r"ps)(?![A-Za-z0-9])")
-"""The other spelling (written in pieces so that this file does not match itself)."""
+OTHER_DIALECT = re.compile(r"_(?:m" r"ps2?|rad" r"ps)(?![A-Za-z0-9])", re.IGNORECASE)
+"""The other spelling, in any case (a constant's too; written in pieces so that this file does
+not match itself)."""
 
 
 def scanned_files() -> list[Path]:
@@ -45,4 +46,5 @@ def test_the_scan_sees_the_layouts_dialect_and_would_see_the_other():
     assert not any(OTHER_DIALECT.search(c) for c in channels)
     assert [OTHER_DIALECT.search(f"vy_m{'ps'}").group(0), OTHER_DIALECT.search(
         f"a_m{'ps'}2 = 1").group(0)] == [f"_m{'ps'}", f"_m{'ps'}2"]
+    assert OTHER_DIALECT.search(f"STD_M{'PS'} = 0.5").group(0) == f"_M{'PS'}"  # constants too
     assert REPO / "src" / "a1_robot" / "a1_robot" / "interfaces.py" in scanned_files()

@@ -1,4 +1,10 @@
-"""The jumping controller's per-tick laws (paper eqs. 8-10), numpy in, numpy out.
+"""The jumping controller's per-tick laws (paper eqs. 8-10), plain floats in and out.
+
+Python floats and lists, not numpy arrays (:func:`pairs_to_sdk` aside): the controller calls
+them every 1 ms, where a numpy call on a few values costs more than the arithmetic. The one
+check of what reaches a motor is the command's: :func:`pair_lowcmd` refuses a non-finite value
+(:class:`ControlLawError`), so whatever a law was given or produced, the robot is never
+commanded from garbage (:func:`yaw_differential_nm` also refuses a non-finite lateral state).
 
 Per leg pair (front, rear), in :mod:`a1_robot.planar_model` coordinates; each motor of a pair
 (left and right) gets the same command.
@@ -19,12 +25,10 @@ Per leg pair (front, rear), in :mod:`a1_robot.planar_model` coordinates; each mo
   trunk CoM is off its centre line) and then drifts sideways off the stones. A contact pair's
   right thigh gets ``+delta`` and its left thigh ``-delta`` on top of the pair's torque, with
   ``delta = k_yaw (yaw_d - yaw) - d_yaw yaw_rate`` and ``yaw_d = -k_y y`` (heading back toward
-  the course's centre line), both clipped (:func:`yaw_differential_torques`). A positive thigh
-  torque swings a stance foot back, so the ground pushes that side forward: more on the right
-  than on the left turns the robot left (+yaw).
-
-:func:`lowcmd_from_pairs` refuses a non-finite value (:class:`ControlLawError`): the robot is
-never commanded from garbage.
+  the course's centre line), both clipped (:func:`yaw_differential_nm`; on the thighs:
+  :func:`yaw_differential_sdk`). A positive thigh torque swings a stance foot back, so the
+  ground pushes that side forward: more on the right than on the left turns the robot left
+  (+yaw).
 """
 
 from __future__ import annotations

@@ -24,7 +24,7 @@ MPC correction: a :class:`TorqueCorrection` is used only if it was solved for th
 reference (its serial), is no older than ``correction_timeout_s`` and is finite; otherwise it is
 dropped (PD + feed-forward alone) and the output says why.
 
-Never NaN: every command goes through :func:`joint_pd_bridge.control_laws.lowcmd_from_pairs`,
+Never NaN: every command goes through :func:`joint_pd_bridge.control_laws.pair_lowcmd`,
 which refuses non-finite values; a law error makes the tick fall back to the stance PD with a
 reason (:attr:`ControlOutput.fault`). The caller turns a state it cannot trust into
 :meth:`JumpController.fallback`.

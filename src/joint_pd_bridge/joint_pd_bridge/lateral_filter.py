@@ -28,7 +28,7 @@ from joint_pd_bridge.pose_history import PoseHistory
 
 MAX_PREDICTION_TICKS = 10
 """A prediction spans at most this many periods (a clock jump is not integrated)."""
-INITIAL_VELOCITY_STD_MPS = 0.5
+INITIAL_VELOCITY_STD_M_S = 0.5
 """Std of ``v_y`` when the first pose initializes the filter (the robot may be moving)."""
 
 
@@ -96,7 +96,7 @@ class LateralFilter:
         if not self.initialized:
             self.initialized = True
             self.y_m, self.vy_m_s = y_m, 0.0
-            self._p = [self._r, 0.0, INITIAL_VELOCITY_STD_MPS**2]
+            self._p = [self._r, 0.0, INITIAL_VELOCITY_STD_M_S**2]
             self._history.clear()
             self._history.append(self._time_s, y_m)
             self._fused_s = self._time_s

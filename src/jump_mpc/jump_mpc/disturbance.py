@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from jump_mpc.horizon_reference import HorizonTable
 from jump_mpc.mpc_settings import DisturbanceSettings
 
 VELOCITY_STATES = slice(3, 6)
@@ -41,13 +42,14 @@ class Prediction:
     """What one solve predicted for the next one (SI units).
 
     Attributes:
-        reference: the reference the solve used (compared by identity).
+        table: the jump reference's table the solve used (compared by identity: the same
+            reference, prepared once).
         time_s: end of the first step, in the reference's clock.
         step_s: duration of the first step (> 0).
         deviation: (7,) predicted state minus the reference state at ``time_s``.
     """
 
-    reference: object
+    table: HorizonTable
     time_s: float
     step_s: float
     deviation: np.ndarray
@@ -72,24 +74,24 @@ class DisturbanceEstimator:
         self.acceleration = np.zeros(DISTURBANCE_SIZE)
         self.updates = 0
 
-    def matches(self, prediction: Prediction | None, reference: object, time_s: float) -> bool:
-        """Whether a solve at ``time_s`` on ``reference`` measures ``prediction``."""
+    def matches(self, prediction: Prediction | None, table: HorizonTable, time_s: float) -> bool:
+        """Whether a solve at ``time_s`` on ``table`` measures ``prediction``."""
         return (
             prediction is not None
-            and prediction.reference is reference
+            and prediction.table is table
             and abs(time_s - prediction.time_s) <= SCHEDULE_TOLERANCE_STEPS * prediction.step_s
         )
 
     def update(
-        self, prediction: Prediction | None, reference: object, time_s: float,
+        self, prediction: Prediction | None, table: HorizonTable, time_s: float,
         deviation: np.ndarray,
     ) -> bool:
-        """Fold in the measured ``deviation`` (7,) from the reference at ``time_s``.
+        """Fold in the measured ``deviation`` (7,) from ``table``'s reference at ``time_s``.
 
         Returns:
             Whether the estimate was updated (``prediction`` matched, the estimate is enabled).
         """
-        if not (self.settings.enabled and self.matches(prediction, reference, time_s)):
+        if not (self.settings.enabled and self.matches(prediction, table, time_s)):
             return False
         step_s = prediction.step_s
         error = (deviation[VELOCITY_STATES] - prediction.deviation[VELOCITY_STATES]) / step_s

@@ -189,16 +189,19 @@ and the pitch gains of the forces that act (4, the gain or 0.0)."""
 
 
 class HorizonTable:
-    """One jump reference, precomputed per sample for the MPC.
+    """The MPC's table of one jump reference: per sample, what every solve needs (module doc).
 
     Args:
-        model: the planar model (CoM, feet, inertia).
-        reference: the jump reference (its ``t, q, dq, f, contact`` and per-motor ``tau``).
+        model: the planar model (CoM, feet, pitch inertia).
+        reference: the jump reference, checked at its construction (its ``t, q, dq, f,
+            contact`` and per-motor ``tau``).
 
     Attributes:
         reference: that reference.
-        x: (N, 7) SRB state per sample; r_world_m: (N, 2, 2) foot pairs minus CoM;
-            inertia_kg_m2: (N,) locked-joint pitch inertia.
+        sample_step_s: its sample step.
+        x: (S, 7) SRB state per sample (S the reference's samples, not the horizon's N steps);
+            r_world_m: (S, 2, 2) foot pairs minus CoM; inertia_kg_m2: (S,) locked-joint pitch
+            inertia (the angular momentum at :data:`~jump_mpc.srb_model.PITCH_AXIS_VELOCITY`).
 
     Raises:
         HorizonError: ``q`` that gives non-finite lever arms or a non-positive pitch inertia.

@@ -311,7 +311,7 @@ class JumpingMpc:
         first_step_s = float(horizon.step_durations_s[0])
         if self._estimating and solution.ok and first_step_s > 0.0 and contact.any():
             self._prediction = Prediction(
-                reference=table, time_s=t0 + first_step_s, step_s=first_step_s,
+                table=table, time_s=t0 + first_step_s, step_s=first_step_s,
                 deviation=qp.predicted_states(forces)[0] - horizon.x_d[1],
             )
         else:

@@ -40,13 +40,15 @@ def table(model):
     return HorizonTable(model, reference)
 
 
-def _measure(estimator, truth, reference=None, time_s=STEP_S, predicted_at_s=STEP_S):
-    """One update where the plant ran under ``truth`` and the prediction under the estimate."""
-    reference = object() if reference is None else reference
-    prediction = Prediction(reference, predicted_at_s, STEP_S, np.zeros(7))
+def _measure(estimator, truth, table=None, time_s=STEP_S, predicted_at_s=STEP_S):
+    """One update where the plant ran under ``truth`` and the prediction under the estimate.
+
+    ``table``: the solves' HorizonTable; compared by identity only, so any object stands in."""
+    table = object() if table is None else table
+    prediction = Prediction(table, predicted_at_s, STEP_S, np.zeros(7))
     deviation = np.zeros(7)
     deviation[3:6] = (np.asarray(truth) - estimator.acceleration) * STEP_S
-    return estimator.update(prediction, reference, time_s, deviation)
+    return estimator.update(prediction, table, time_s, deviation)
 
 
 def test_the_estimate_is_a_first_order_lowpass_of_the_truth():
@@ -73,13 +75,13 @@ def test_the_estimate_stays_within_its_bounds():
 
 def test_only_the_next_solve_on_the_same_reference_measures_a_prediction():
     estimator = DisturbanceEstimator(SETTINGS)
-    reference = object()
-    assert not estimator.update(None, reference, STEP_S, np.ones(7))
-    prediction = Prediction(reference, STEP_S, STEP_S, np.zeros(7))
+    table = object()  # compared by identity only
+    assert not estimator.update(None, table, STEP_S, np.ones(7))
+    prediction = Prediction(table, STEP_S, STEP_S, np.zeros(7))
     assert not estimator.update(prediction, object(), STEP_S, np.ones(7))  # another reference
-    assert not estimator.update(prediction, reference, 2 * STEP_S, np.ones(7))  # one skipped
+    assert not estimator.update(prediction, table, 2 * STEP_S, np.ones(7))  # one skipped
     assert not estimator.acceleration.any()
-    assert _measure(estimator, [0.0, -1.0, 0.0], reference, time_s=STEP_S + 0.001)  # a tick late
+    assert _measure(estimator, [0.0, -1.0, 0.0], table, time_s=STEP_S + 0.001)  # a tick late
 
 
 def test_the_response_is_the_rollout_of_the_acceleration_in_contact(table, model):
