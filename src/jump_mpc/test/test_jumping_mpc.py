@@ -59,20 +59,25 @@ def test_at_the_reference_the_mpc_keeps_the_reference_forces(model, settings, re
     """Measured = reference, on 1 ms samples: f* = f_d up to OSQP's tolerance.
 
     With the residual correction the reference is an exact solution of the MPC's model, so the
-    optimum is F_d itself; OSQP (eps 1e-5) returns it within 0.5 N, and the torque correction
-    stays below 0.05 N m (the force-to-torque map's gain is ~0.1-0.3 N m per N).
+    optimum is F_d itself. Solved to eps 1e-7 (OSQP's stopping tolerance, not the model, is then
+    what is left): within 0.1 N, the torque correction below 0.01 N m (the force-to-torque map's
+    gain is ~0.1-0.3 N m per N). At the shipped eps 1e-5, on the lift-off-ramp library, one solve
+    of this set stops after 125 iterations 1.8 N from F_d (0.14 N m): a stopping criterion
+    relative to forces of ~300 N, not an error of the model, hence the tight tolerance here.
     """
-    mpc = JumpingMpc(model, settings, RATE_HZ, N)
+    tight = dataclasses.replace(settings, osqp=dataclasses.replace(
+        settings.osqp, eps_abs=1e-7, eps_rel=1e-7))
+    mpc = JumpingMpc(model, tight, RATE_HZ, N)
     worst_force, worst_tau = 0.0, 0.0
     for i in range(0, reference.takeoff_index, 33):
         result = mpc.solve(table, reference.t[i], reference.q[i], reference.dq[i])
         assert result.status is MpcStatus.SOLVED
         worst_force = max(worst_force, np.abs(result.forces_n - result.reference_forces_n).max())
         worst_tau = max(worst_tau, np.abs(result.delta_tau_nm).max())
-        assert np.abs(result.predicted_forces_n - result.horizon.f_d).max() < 0.5
-    print(f"at the reference: |f* - f_d| <= {worst_force:.3f} N, |dtau| <= {worst_tau:.4f} N m")
-    assert worst_force < 0.5
-    assert worst_tau < 0.05
+        assert np.abs(result.predicted_forces_n - result.horizon.f_d).max() < 0.1
+    print(f"at the reference: |f* - f_d| <= {worst_force:.4f} N, |dtau| <= {worst_tau:.5f} N m")
+    assert worst_force < 0.1
+    assert worst_tau < 0.01
 
 
 def test_without_correction_the_paper_srb_mpc_departs_from_the_reference(model, settings,
