@@ -1,5 +1,7 @@
 """run_node's clean-up: executor shut down, then node destroyed, then rclpy shut down."""
 
+import signal
+
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -85,6 +87,32 @@ def test_ctrl_c_while_the_node_is_being_built_is_a_clean_exit(events):
 
     run_node(InterruptedWhileBuilding, [], recording_executor(events))  # no exception
     assert not rclpy.ok()
+
+
+def test_a_real_ctrl_c_while_the_node_is_being_built_never_lands_inside_rclpy(events):
+    # CI: a SIGINT inside create_publisher (publisher listed, its event handlers not yet) left
+    # the node half-registered and destroy_node failed with "list.remove(x): x not in list"
+    class SignalledWhileBuilding(Node):
+        def __init__(self):
+            super().__init__("node_main_probe")
+            try:
+                signal.raise_signal(signal.SIGINT)  # through rclpy's handler, as a Ctrl-C
+                for _ in range(1000):  # Python-level work in which a KeyboardInterrupt would land
+                    pass
+                events.append("built on")
+            except KeyboardInterrupt:
+                events.append("interrupted inside the constructor")
+                raise
+
+        def destroy_node(self):
+            events.append("destroy_node")  # rclpy shuts the context down on its own thread
+            super().destroy_node()
+
+    before = signal.getsignal(signal.SIGINT)
+    run_node(SignalledWhileBuilding, [], recording_executor(events))  # no exception
+    assert events == ["executor", "built on", "executor.shutdown", "destroy_node"]
+    assert not rclpy.ok()
+    assert signal.getsignal(signal.SIGINT) is before  # the caller's handler is back
 
 
 def test_an_rcl_failure_with_the_context_alive_still_propagates(events):

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import signal
 import sys
 from collections.abc import Callable
+from types import FrameType
 from typing import NoReturn
 
 import rclpy
@@ -22,7 +24,8 @@ def run_node(
     """Init rclpy, build the node, spin it until Ctrl-C or external shutdown, clean up.
 
     Clean-up, whatever ended the spin: the executor is shut down, then the node destroyed, then
-    rclpy shut down.
+    rclpy shut down. A Ctrl-C while the executor or node is built, or during clean-up, is held
+    until rclpy's call returns (:class:`_InterruptGate`): it ends the run, never mid-call.
 
     Args:
         make_node: builds the node (after ``rclpy.init``); its ``destroy_node`` must stop any
@@ -40,6 +43,53 @@ def run_node(
         check_params_files(sys.argv if args is None else args)
     except ParameterConfigError as error:
         _exit_bad_parameters(error)
+    gate = _InterruptGate()
+    # Before rclpy.init: rclpy's own SIGINT handler (which shuts the context down) chains to
+    # whatever Python handler it finds; replacing the handler later would drop rclpy's.
+    previous_handler = signal.signal(signal.SIGINT, gate)
+    try:
+        _init_build_spin(make_node, args, make_executor, gate)
+    finally:
+        signal.signal(signal.SIGINT, previous_handler)
+
+
+class _InterruptGate:
+    """SIGINT handler that holds Ctrl-C back while rclpy entities are built or destroyed.
+
+    A KeyboardInterrupt raised inside ``Node.create_publisher`` (after the publisher is listed,
+    before its event handlers are) leaves the node half-registered, and its ``destroy_node`` then
+    fails with ``ValueError: list.remove(x)`` (seen in CI: sim_node Ctrl-C'd while it started).
+    While held, a Ctrl-C is remembered and raised at the next :meth:`open`; rclpy's handler has
+    shut the context down meanwhile, so the constructor's next rcl call fails cleanly.
+    """
+
+    def __init__(self) -> None:
+        self.holding = True
+        self.pending = False
+
+    def __call__(self, signum: int, frame: FrameType | None) -> None:
+        if self.holding:
+            self.pending = True
+            return
+        raise KeyboardInterrupt
+
+    def open(self) -> None:
+        """Let Ctrl-C raise again; raise now if one came while held."""
+        self.holding = False
+        if self.pending:
+            raise KeyboardInterrupt
+
+    def hold(self) -> None:
+        """Hold Ctrl-C back (clean-up runs to its end; a second Ctrl-C is not a crash)."""
+        self.holding = True
+
+
+def _init_build_spin(
+    make_node: Callable[[], Node],
+    args: list[str] | None,
+    make_executor: Callable[[], Executor],
+    gate: _InterruptGate,
+) -> None:
     rclpy.init(args=args)
     node = None
     executor = None
@@ -50,6 +100,7 @@ def run_node(
         executor = make_executor()
         node = make_node()
         executor.add_node(node)
+        gate.open()
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -63,6 +114,7 @@ def run_node(
     except ParameterConfigError as error:
         _exit_bad_parameters(error)
     finally:
+        gate.hold()
         # Executor first: it stops running callbacks (and a multi-threaded one its threads)
         # before the node they use is destroyed.
         if executor is not None:
