@@ -63,8 +63,12 @@ geometry:
 
 # Plan every motor torque within this fraction of the URDF's limit (33.5 N m): the rest is
 # headroom for the feedback (MPC corrections, the joint PD), which a gait planned at the limit
-# leaves none of (the robust-loop issue's torque figures).
-torque_limit_fraction: 0.85
+# leaves none of (the robust-loop issue's torque figures). It binds in the rear push only (the
+# other phases plan below 18 N m). 0.70 (23.5 N m): random courses with heights and payload
+# (a1-jump eval --random 200 --seed 1 --height-range -0.06 0.05 --payload-range 0 2) 36 -> 48
+# of 200 against 0.85 (5 -> 16 of the 89 with 1-2 kg); flat (100, seed 1) 95 -> 90, heights
+# alone (seed 3) 18 -> 10 of 40: README, *The robust loop*.
+torque_limit_fraction: 0.70
 
 # Library distances (committed) and extra distances to probe for the feasible range.
 library_distances_m: [0.6, 0.7, 0.8, 0.9]
