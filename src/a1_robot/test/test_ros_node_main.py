@@ -157,3 +157,22 @@ def test_a_params_file_repeating_a_key_exits_2_before_any_node(events, tmp_path,
     assert exit_info.value.code == 2
     assert events == []  # neither the executor nor the node was built
     assert "line 4: key 'rate_hz' given twice (first at line 3)" in capfd.readouterr().err
+
+
+def test_run_node_off_the_main_thread_still_runs_and_cleans_up(events):
+    # only the main thread may set a signal handler: elsewhere run_node goes without the gate
+    import threading
+
+    errors = []
+
+    def target():
+        try:
+            run_node(node_raising(events, KeyboardInterrupt()), [], recording_executor(events))
+        except BaseException as error:  # noqa: BLE001 - reported to the test below
+            errors.append(error)
+
+    thread = threading.Thread(target=target)
+    thread.start()
+    thread.join(timeout=30.0)
+    assert not thread.is_alive() and errors == []
+    assert events == ["executor", "executor.shutdown", "destroy_node (rclpy ok: True)"]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import signal
 import sys
+import threading
 from collections.abc import Callable
 from types import FrameType
 from typing import NoReturn
@@ -44,6 +45,10 @@ def run_node(
     except ParameterConfigError as error:
         _exit_bad_parameters(error)
     gate = _InterruptGate()
+    if threading.current_thread() is not threading.main_thread():
+        # Python delivers signals to the main thread only, and only it may set a handler
+        _init_build_spin(make_node, args, make_executor, gate)
+        return
     # Before rclpy.init: rclpy's own SIGINT handler (which shuts the context down) chains to
     # whatever Python handler it finds; replacing the handler later would drop rclpy's.
     previous_handler = signal.signal(signal.SIGINT, gate)
