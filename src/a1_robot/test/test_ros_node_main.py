@@ -6,6 +6,7 @@ import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from std_msgs.msg import String
 
 from a1_robot.param_schema import ParameterConfigError
 from a1_robot.ros.node_main import run_node
@@ -96,9 +97,8 @@ def test_a_real_ctrl_c_while_the_node_is_being_built_never_lands_inside_rclpy(ev
         def __init__(self):
             super().__init__("node_main_probe")
             try:
-                signal.raise_signal(signal.SIGINT)  # through rclpy's handler, as a Ctrl-C
-                for _ in range(1000):  # Python-level work in which a KeyboardInterrupt would land
-                    pass
+                # through rclpy's handler, as a Ctrl-C; the Python handler runs before it returns
+                signal.raise_signal(signal.SIGINT)
                 events.append("built on")
             except KeyboardInterrupt:
                 events.append("interrupted inside the constructor")
@@ -176,3 +176,47 @@ def test_run_node_off_the_main_thread_still_runs_and_cleans_up(events):
     thread.join(timeout=30.0)
     assert not thread.is_alive() and errors == []
     assert events == ["executor", "executor.shutdown", "destroy_node (rclpy ok: True)"]
+
+
+def wait_for_shutdown(timeout_s=5.0):
+    """Return whether rclpy's handler shut the context down (it does so on its own thread)."""
+    import time
+
+    deadline = time.monotonic() + timeout_s
+    while rclpy.ok() and time.monotonic() < deadline:
+        time.sleep(0.005)
+    return not rclpy.ok()
+
+
+def test_a_held_ctrl_c_fails_the_next_rcl_call_cleanly_in_every_run(events):
+    # rclpy's handler must still be on top of the gate in a later run of the same process: it is
+    # what shuts the context down, so the constructor's next rcl call fails instead of hanging on
+    class NextCallFails(Node):
+        def __init__(self):
+            super().__init__("node_main_probe")
+            signal.raise_signal(signal.SIGINT)
+            events.append(f"context shut down: {wait_for_shutdown()}")
+            self.create_publisher(String, "probe", 1)  # RCLError: the context is shut down
+            events.append("built on")
+
+        def destroy_node(self):
+            events.append("destroy_node")
+            super().destroy_node()
+
+    for _ in range(2):
+        events.clear()
+        run_node(NextCallFails, [], recording_executor(events))  # no exception
+        assert events == ["executor", "context shut down: True", "executor.shutdown"]
+
+
+def test_a_second_ctrl_c_while_one_is_held_interrupts_at_once(events):
+    class SignalledTwice(Node):
+        def __init__(self):
+            super().__init__("node_main_probe")
+            signal.raise_signal(signal.SIGINT)  # held
+            events.append("held")
+            signal.raise_signal(signal.SIGINT)  # forced
+            events.append("built on")
+
+    run_node(SignalledTwice, [], recording_executor(events))  # the forced stop is a stop
+    assert events == ["executor", "held", "executor.shutdown"]  # never "built on"

@@ -13,6 +13,11 @@ import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import (
+    SignalHandlerOptions,
+    get_current_signal_handlers_options,
+    uninstall_signal_handlers,
+)
 
 from a1_robot.param_schema import ParameterConfigError, check_params_files
 
@@ -25,8 +30,9 @@ def run_node(
     """Init rclpy, build the node, spin it until Ctrl-C or external shutdown, clean up.
 
     Clean-up, whatever ended the spin: the executor is shut down, then the node destroyed, then
-    rclpy shut down. A Ctrl-C while the executor or node is built, or during clean-up, is held
-    until rclpy's call returns (:class:`_InterruptGate`): it ends the run, never mid-call.
+    rclpy shut down. A Ctrl-C while the node is built, or during clean-up, is held until the
+    step in progress is done (:class:`_InterruptGate`): it ends the run, never half-way through
+    rclpy's own bookkeeping; a second Ctrl-C forces it.
 
     Args:
         make_node: builds the node (after ``rclpy.init``); its ``destroy_node`` must stop any
@@ -49,12 +55,17 @@ def run_node(
         # Python delivers signals to the main thread only, and only it may set a handler
         _init_build_spin(make_node, args, make_executor, gate)
         return
-    # Before rclpy.init: rclpy's own SIGINT handler (which shuts the context down) chains to
-    # whatever Python handler it finds; replacing the handler later would drop rclpy's.
+    # rclpy's own SIGINT handler (which shuts the context down) chains to the handler it finds
+    # when it is installed, and setting a Python handler replaces it at the OS level: so the gate
+    # goes in under it (rclpy's is taken out first if an earlier init left it in: init would not
+    # install it again), and comes out after it.
+    if get_current_signal_handlers_options() != SignalHandlerOptions.NO:
+        uninstall_signal_handlers()
     previous_handler = signal.signal(signal.SIGINT, gate)
     try:
         _init_build_spin(make_node, args, make_executor, gate)
     finally:
+        uninstall_signal_handlers()  # rclpy's, back to the gate (try_shutdown leaves it in)
         signal.signal(signal.SIGINT, previous_handler)
 
 
@@ -65,7 +76,9 @@ class _InterruptGate:
     before its event handlers are) leaves the node half-registered, and its ``destroy_node`` then
     fails with ``ValueError: list.remove(x)`` (seen in CI: sim_node Ctrl-C'd while it started).
     While held, a Ctrl-C is remembered and raised at the next :meth:`open`; rclpy's handler has
-    shut the context down meanwhile, so the constructor's next rcl call fails cleanly.
+    shut the context down meanwhile, so the constructor's next rcl call fails cleanly. A second
+    Ctrl-C while one is held raises at once: a clean-up that hangs can still be interrupted.
+    (A Ctrl-C inside the executor's constructor, a window of microseconds, is not covered.)
     """
 
     def __init__(self) -> None:
@@ -73,8 +86,9 @@ class _InterruptGate:
         self.pending = False
 
     def __call__(self, signum: int, frame: FrameType | None) -> None:
-        if self.holding:
-            self.pending = True
+        first = not self.pending
+        self.pending = True
+        if self.holding and first:
             return
         raise KeyboardInterrupt
 
@@ -85,7 +99,7 @@ class _InterruptGate:
             raise KeyboardInterrupt
 
     def hold(self) -> None:
-        """Hold Ctrl-C back (clean-up runs to its end; a second Ctrl-C is not a crash)."""
+        """Hold Ctrl-C back again: clean-up runs to its end, unless Ctrl-C comes twice in all."""
         self.holding = True
 
 
