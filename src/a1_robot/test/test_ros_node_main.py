@@ -1,6 +1,8 @@
 """run_node's clean-up: executor shut down, then node destroyed, then rclpy shut down."""
 
 import signal
+import threading
+import time
 
 import pytest
 import rclpy
@@ -161,8 +163,6 @@ def test_a_params_file_repeating_a_key_exits_2_before_any_node(events, tmp_path,
 
 def test_run_node_off_the_main_thread_still_runs_and_cleans_up(events):
     # only the main thread may set a signal handler: elsewhere run_node goes without the gate
-    import threading
-
     errors = []
 
     def target():
@@ -180,8 +180,6 @@ def test_run_node_off_the_main_thread_still_runs_and_cleans_up(events):
 
 def wait_for_shutdown(timeout_s=5.0):
     """Return whether rclpy's handler shut the context down (it does so on its own thread)."""
-    import time
-
     deadline = time.monotonic() + timeout_s
     while rclpy.ok() and time.monotonic() < deadline:
         time.sleep(0.005)
