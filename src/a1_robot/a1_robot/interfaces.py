@@ -13,10 +13,11 @@ is a reliable stream. The numbers are in :data:`QOS_POLICIES` only.
 from __future__ import annotations
 
 import enum
-import math
 from dataclasses import dataclass
 
 import numpy as np
+
+from a1_robot.finite import all_finite
 
 
 class Reliability(enum.Enum):
@@ -471,8 +472,7 @@ class TrackerState:
         array = np.asarray(values, dtype=np.float64)
         # the scalars as plain floats: one conversion, then no numpy call per field
         v = array.tolist() if array.shape == (TRACKER_STATE_LAYOUT.size,) else None
-        # a finite sum settles it; one that is not (a value, or an overflow) is looked into
-        if v is None or not (math.isfinite(sum(v)) or all(map(math.isfinite, v))):
+        if v is None or not all_finite(v):
             raise ArrayLayoutError(
                 f"tracker state must be {TRACKER_STATE_LAYOUT.size} finite values, got "
                 f"{array.shape}")

@@ -37,9 +37,9 @@ import math
 
 import numpy as np
 
+from a1_robot.finite import all_finite
 from a1_robot.joint_order import LEG_PAIR, LEG_SIDE, NUM_MOTORS
 from a1_robot.lowlevel import LowCmd
-from joint_pd_bridge.planar_state import all_finite
 
 PAIR_JOINTS = 2
 """Actuated planar joints per leg pair (thigh, calf)."""

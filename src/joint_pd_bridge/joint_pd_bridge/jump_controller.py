@@ -37,6 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from a1_robot.finite import all_finite
 from a1_robot.joint_order import LEG_PAIR
 from a1_robot.jump_reference import JumpReference, in_reference_frame
 from a1_robot.lowlevel import LowCmd
@@ -61,7 +62,7 @@ from joint_pd_bridge.lateral_control import (
     OutOfPlaneCommand,
     out_of_plane_command,
 )
-from joint_pd_bridge.planar_state import PlanarState, all_finite
+from joint_pd_bridge.planar_state import PlanarState
 from joint_pd_bridge.reference_tracker import (
     ActiveReference,
     ReferenceTracker,

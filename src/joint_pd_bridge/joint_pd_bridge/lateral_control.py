@@ -37,9 +37,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from a1_robot.finite import all_finite
 from a1_robot.joint_order import LEG_PAIR, LEG_SIDE
 from a1_robot.settings import setting
-from joint_pd_bridge.planar_state import LateralState, all_finite
+from joint_pd_bridge.planar_state import LateralState
 
 MAX_HIP_PLACEMENT_RAD = 0.4
 """Bound on ``max_hip_angle_rad``: well inside the URDF's hip range (+-0.8 rad)."""

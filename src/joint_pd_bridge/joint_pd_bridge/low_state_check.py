@@ -18,11 +18,11 @@ import operator
 
 import numpy as np
 
+from a1_robot.finite import all_finite
 from a1_robot.joint_order import NUM_MOTORS
 from a1_robot.lowlevel import NUM_LEGS, LowState
 from a1_robot.orientation import IDENTITY, Quaternion, rotation_angle_rad
 from joint_pd_bridge.estimator_settings import EstimatorSettings
-from joint_pd_bridge.planar_state import all_finite
 
 TICKS_PER_SECOND = 1_000_000
 """The LowState tick counts microseconds."""

@@ -17,12 +17,12 @@ measure it leaves it ``None`` and the stabilizer does nothing.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
 
+from a1_robot.finite import all_finite
 from a1_robot.joint_order import LEGS_SDK, NUM_MOTORS
 from a1_robot.lowlevel import LowState
 
@@ -42,18 +42,6 @@ rear calf."""
 
 class StateError(ValueError):
     """A state that cannot drive the robot (wrong shape, not finite); names the field."""
-
-
-def all_finite(values: np.ndarray | list[float] | tuple[float, ...]) -> bool:
-    """Whether every value (an array of any shape, or a flat sequence of numbers) is finite.
-
-    ``np.isfinite(values).all()`` in plain floats: on the handful of values of a tick, two numpy
-    calls cost several times more. A sum is finite only if every term is, so one test of the
-    sum settles the common case; a sum that is not (a non-finite value, or finite ones whose
-    sum overflowed) is settled value by value.
-    """
-    flat = values.ravel().tolist() if isinstance(values, np.ndarray) else values
-    return math.isfinite(sum(flat)) or all(map(math.isfinite, flat))
 
 
 @dataclass(frozen=True)

@@ -83,6 +83,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from a1_robot.finite import all_finite
 from a1_robot.lowlevel import NUM_LEGS, LowState
 from a1_robot.orientation import (
     IDENTITY,
@@ -117,7 +118,7 @@ from joint_pd_bridge.low_state_check import (
     UpdateStatus,
     check_low_state,
 )
-from joint_pd_bridge.planar_state import PAIR_MOTORS_SDK, all_finite
+from joint_pd_bridge.planar_state import PAIR_MOTORS_SDK
 from joint_pd_bridge.pose_history import PoseHistory
 from joint_pd_bridge.sagittal_filter import (
     NX,

@@ -41,6 +41,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from a1_robot.finite import all_finite
 from a1_robot.planar_model import PlanarModel
 from jump_mpc.condensed_qp import (
     ROWS_PER_STEP,
@@ -51,7 +52,7 @@ from jump_mpc.condensed_qp import (
 from jump_mpc.disturbance import DISTURBANCE_SIZE, DisturbanceEstimator, Prediction
 from jump_mpc.horizon_reference import Horizon, HorizonTable
 from jump_mpc.mpc_settings import MpcSettings
-from jump_mpc.osqp_solver import DenseQpSolver, QpStatus, all_finite
+from jump_mpc.osqp_solver import DenseQpSolver, QpStatus
 from jump_mpc.srb_model import FORCE_SIZE, GRAVITY_INDEX, STATE_SIZE, SrbParams, srb_state
 
 

@@ -19,25 +19,17 @@ interface.
 from __future__ import annotations
 
 import enum
-import math
 from dataclasses import dataclass
 
 import numpy as np
 import osqp
 import scipy.sparse as sp
 
+from a1_robot.finite import all_finite
 from jump_mpc.mpc_settings import OsqpSettings
 
 OSQP_INFINITY = osqp.constant("OSQP_INFTY")
 """OSQP's infinity: bounds are clipped to it, as the interface's ``update`` does."""
-
-
-def all_finite(values: np.ndarray) -> bool:
-    """Return whether every entry of ``values`` is finite.
-
-    In plain Python: for the few dozen entries of this MPC's vectors, cheaper than numpy's calls.
-    """
-    return all(map(math.isfinite, values.tolist()))
 
 
 class QpStatus(enum.Enum):
