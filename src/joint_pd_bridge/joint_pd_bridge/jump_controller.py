@@ -62,7 +62,7 @@ from joint_pd_bridge.lateral_control import (
     OutOfPlaneCommand,
     out_of_plane_command,
 )
-from joint_pd_bridge.planar_state import PlanarState
+from joint_pd_bridge.planar_state import PAIR_CONTACT_PATTERNS, PlanarState
 from joint_pd_bridge.reference_tracker import (
     ActiveReference,
     ReferenceTracker,
@@ -70,8 +70,6 @@ from joint_pd_bridge.reference_tracker import (
     TrackerPhase,
 )
 
-_PATTERNS = ((False, False), (True, False), (False, True), (True, True))
-"""Every ``(front, rear)`` contact pattern."""
 _POSITIONS = slice(0, 4)
 """The feet's positions ``[front x, front z, rear x, rear z]`` in ``feet_state``'s outputs."""
 _VELOCITIES = slice(4, 8)
@@ -156,7 +154,7 @@ class JumpController:
         self._feet_state = data.bind("feet_state")
         self._foot_positions = data.bind("foot_positions")
         self._foot_jacobians = data.bind("foot_jacobians")
-        self._contact_arrays = {pattern: np.array(pattern) for pattern in _PATTERNS}
+        self._contact_arrays = {pattern: np.array(pattern) for pattern in PAIR_CONTACT_PATTERNS}
         for array in self._contact_arrays.values():
             array.setflags(write=False)
 
@@ -347,8 +345,8 @@ class JumpController:
         contact_pattern = (reference_contact[0] and landed[0], reference_contact[1] and landed[1])
         q_d, dq_d = reference.q[i], reference.dq[i]
         q = in_reference_frame(state.q.tolist(), active.support_z_m)
-        feedforward = feedforward_nm(reference.tau[i].tolist(),
-                                     None if delta is None else delta.tolist(),
+        tau_d = reference.tau[i].tolist()
+        feedforward = feedforward_nm(tau_d, None if delta is None else delta.tolist(),
                                      config.max_delta_tau_nm)
         # per motor (4,), plain floats: the per-pair choices below are two-way selections
         tau = feedforward
@@ -369,8 +367,7 @@ class JumpController:
             if config.swing_reference_feedforward:
                 # tau_d is a swing torque only where the reference itself swings; where it has
                 # the leg down (a late landing) tau_d is a stance torque, not for a leg in the air
-                reference_tau = reference.tau[i].tolist()
-                swing = [torque + (0.0 if reference_contact[j // PAIR_JOINTS] else reference_tau[j])
+                swing = [torque + (0.0 if reference_contact[j // PAIR_JOINTS] else tau_d[j])
                          for j, torque in enumerate(swing)]
             tau = [feedforward[j] if contact_pattern[j // PAIR_JOINTS] else swing[j]
                    for j in range(len(swing))]

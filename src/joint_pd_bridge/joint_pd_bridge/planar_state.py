@@ -30,6 +30,9 @@ PLANAR_DOF = 7
 _FLOAT64 = np.dtype(np.float64)
 FRONT_LEGS_SDK: tuple[int, ...] = tuple(i for i, leg in enumerate(LEGS_SDK) if leg[0] == "F")
 REAR_LEGS_SDK: tuple[int, ...] = tuple(i for i, leg in enumerate(LEGS_SDK) if leg[0] == "R")
+PAIR_CONTACT_PATTERNS: tuple[tuple[bool, bool], ...] = (
+    (False, False), (True, False), (False, True), (True, True))
+"""Every ``(front, rear)`` pattern of pairs in contact (the estimator's and the controller's)."""
 
 
 PAIR_MOTORS_SDK: tuple[tuple[int, ...], ...] = tuple(

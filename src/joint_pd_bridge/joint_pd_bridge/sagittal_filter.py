@@ -40,6 +40,7 @@ import math
 import numpy as np
 
 from joint_pd_bridge.estimator_settings import EstimatorSettings
+from joint_pd_bridge.planar_state import PAIR_CONTACT_PATTERNS
 
 try:  # np.linalg.solve's own LAPACK gufunc (numpy >= 1.8), for the fast path of _solve
     from numpy.linalg._umath_linalg import solve as _lapack_solve
@@ -54,9 +55,6 @@ VELOCITY = slice(2, 4)
 """The trunk velocity ``vx, vz`` in the state [m/s]."""
 FOOTHOLDS = (slice(4, 6), slice(6, 8))
 """The front and rear footholds ``(x, z)`` in the state [m]."""
-PATTERNS: tuple[tuple[bool, bool], ...] = ((False, False), (True, False), (False, True),
-                                           (True, True))
-"""Every ``(front, rear)`` pattern of pairs in an update."""
 _MAX_CACHED_PERIODS = 64
 
 Pattern = tuple[bool, bool]
@@ -131,7 +129,7 @@ class SagittalFilter:
 
     def __init__(self, settings: EstimatorSettings) -> None:
         self.settings = settings
-        self._h = {pattern: measurement_matrix(pattern) for pattern in PATTERNS}
+        self._h = {pattern: measurement_matrix(pattern) for pattern in PAIR_CONTACT_PATTERNS}
         self._noise: dict[tuple[Pattern, Pattern], np.ndarray] = {}
         self._period_cache: dict[tuple[float, Pattern], tuple[np.ndarray, ...]] = {}
         self._position_noise = settings.external_position_noise_m ** 2 * np.eye(2)
