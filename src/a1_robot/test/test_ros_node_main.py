@@ -2,7 +2,6 @@
 
 import signal
 import threading
-import time
 
 import pytest
 import rclpy
@@ -12,6 +11,7 @@ from std_msgs.msg import String
 
 from a1_robot.param_schema import ParameterConfigError
 from a1_robot.ros.node_main import run_node
+from a1_robot.testing import poll_until
 
 
 @pytest.fixture
@@ -180,10 +180,7 @@ def test_run_node_off_the_main_thread_still_runs_and_cleans_up(events):
 
 def wait_for_shutdown(timeout_s=5.0):
     """Return whether rclpy's handler shut the context down (it does so on its own thread)."""
-    deadline = time.monotonic() + timeout_s
-    while rclpy.ok() and time.monotonic() < deadline:
-        time.sleep(0.005)
-    return not rclpy.ok()
+    return bool(poll_until(lambda: not rclpy.ok(), timeout_s))
 
 
 def test_a_held_ctrl_c_fails_the_next_rcl_call_cleanly_in_every_run(events):
