@@ -11,9 +11,9 @@
   state. Later jumps of case1 are not asserted: the estimate's drift from MuJoCo's creeping feet
   grows per jump (the README's harness figures).
 - The paper's box experiment (5 cm box under the front feet, unknown): with PD + feed-forward
-  alone the rear feet land more than LANDING_BOUND_M short of their foothold, and PD + MPC
-  lands them closer (the paper: PD alone falls short, PD + MPC reaches the target; here MPC
-  narrows the shortfall but does not remove it, see the README's harness figures).
+  alone the rear feet land more than LANDING_BOUND_M short of their foothold and the run
+  fails; PD + MPC lands both pairs within LANDING_BOUND_M with no body contact and ends
+  standing (the paper: PD alone falls short, PD + MPC reaches the target).
 - The lateral stabilizer's sign on the simulated robot: more thigh torque on the right turns
   the robot left.
 """
@@ -86,15 +86,18 @@ def test_an_unknown_state_source_is_refused():
         HarnessSettings.from_config(use_mpc=True, state_source="guess")
 
 
-def test_the_box_experiment_falls_short_with_pd_alone_and_less_with_mpc(library):
+def test_the_box_experiment_fails_with_pd_alone_and_lands_with_mpc(library):
     course = load_course(resolve_course_path("experiment_box"))
-    rear_errors = {}
-    for use_mpc in (False, True):
-        result = LockstepHarness(course, HarnessSettings.from_config(use_mpc), library).run()
-        (jump,) = result.jumps
-        rear_errors[use_mpc] = jump.landing_error_m()[1]
-    assert rear_errors[False] < -LANDING_BOUND_M  # short, as in the paper's Fig. 8(b)
-    assert abs(rear_errors[True]) < abs(rear_errors[False])
+    results = {use_mpc: LockstepHarness(course, HarnessSettings.from_config(use_mpc),
+                                        library).run() for use_mpc in (False, True)}
+    (alone,) = results[False].jumps
+    assert not results[False].success
+    assert alone.landing_error_m()[1] < -LANDING_BOUND_M  # short, as in the paper's Fig. 8(b)
+    with_mpc = results[True]
+    assert with_mpc.success, with_mpc.failure_reasons
+    (jump,) = with_mpc.jumps
+    assert jump.landed and not jump.body_contacts
+    assert jump.max_landing_error_m() < LANDING_BOUND_M
 
 
 def test_more_right_thigh_torque_turns_the_standing_robot_left():

@@ -196,14 +196,18 @@ class JumpController:
     def support_height_m(self, state: PlanarState) -> float:
         """Return the measured height of the support under the feet, for a reference starting now.
 
-        Waiting (the run's first reference): the mean of both pairs' feet, the robot standing.
+        Waiting (the run's first reference): the rear pair's feet. The rear feet push last, so
+        the jump takes off from their surface, and the reference's flight is planned from z = 0
+        to z = 0: anchored there, a start with the front feet on a box (the paper's experiment)
+        lands where the reference does. (The mean of both pairs, tried first, put the frame
+        2.5 cm above the rear feet on a 5 cm box: the jump then landed as if on a 2.5 cm lower
+        stone, late, and the rear thighs struck the ground.)
         Later (a touchdown): the front pair's feet, the ones that just landed.
         """
         _, front_z, _, rear_z = self._foot_positions.values(state.q)
-        front_z -= self._foot_radius_m
         if self.tracker.phase is TrackerPhase.WAITING:
-            return (front_z + (rear_z - self._foot_radius_m)) / 2  # numpy's mean of the two
-        return front_z
+            return rear_z - self._foot_radius_m
+        return front_z - self._foot_radius_m
 
     def observe(self, now_s: float, state: PlanarState) -> list[TrackerEvent]:
         """Advance the reference tracker to ``now_s`` (touchdown detection); returns its events."""

@@ -15,7 +15,7 @@ JumpReference`). The tracker:
 - **Frame**: the references' ``z`` is planned as if every stone had the start stone's height
   (heights are unknown to the controllers). The tracker keeps ``support_z_m``, the measured
   height of the surface the current reference starts on (estimated by the caller from the feet:
-  the mean stance foot at the first reference, the front feet at each touchdown), and the
+  the rear feet at the first reference, the front feet at each touchdown), and the
   controller and MPC use ``z - support_z_m``: the reference's frame. ``x`` stays the course's
   (the stones' x are known).
 - **Landed legs**: a leg the reference has in contact counts as a contact leg only once it has

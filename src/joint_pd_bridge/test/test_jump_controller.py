@@ -11,6 +11,7 @@ from a1_robot.jump_reference import JumpReference, in_reference_frame
 from a1_robot.planar_model import PlanarModel
 from a1_robot.robot_config import load_robot_config
 from a1_robot.stance_command import stance_lowcmd
+from a1_robot.urdf import foot_collision_radius_m
 from joint_pd_bridge.controller_config import load_controller_config
 from joint_pd_bridge.jump_controller import JumpController, TorqueCorrection
 from joint_pd_bridge.planar_state import LateralState, PlanarState, StateError
@@ -165,6 +166,23 @@ def test_the_mpc_gets_the_state_in_the_reference_frame(model, start_reference):
     assert q_in_frame[1] == pytest.approx(start_reference.q[0, 1], abs=1e-6)
     assert controller.mpc_reference(start_reference.takeoff_time_s + 0.01) is None  # flight
     assert controller.mpc_reference(start_reference.duration_s + 0.01) is None  # past its end
+
+
+def test_a_start_with_the_front_feet_on_a_box_is_framed_on_the_rear_feet(model, start_reference):
+    # the reference's standing pose pitched nose-up about the rear feet until the front feet are
+    # 5 cm up, as on the paper's box: the jump takes off from the rear feet, whose stone is z = 0
+    q = start_reference.q[0].copy()
+    rear_before = model.foot_positions(q)[1]
+    span_m = model.foot_positions(q)[0, 0] - rear_before[0]
+    q[2] -= np.arcsin(0.05 / span_m)  # + pitch lowers the nose
+    q[:2] += rear_before - model.foot_positions(q)[1]  # the rear feet back where they stood
+    feet = model.foot_positions(q)
+    assert feet[0, 1] - feet[1, 1] == pytest.approx(0.05, abs=2e-3)
+    controller = controller_at(model, start_reference)
+    controller.observe(0.0, PlanarState(q, np.zeros(7), ALL_DOWN))
+    support_z_m = controller.tracker.active.support_z_m
+    assert support_z_m == pytest.approx(feet[1, 1] - foot_collision_radius_m(), abs=1e-9)
+    assert support_z_m == pytest.approx(0.0, abs=1e-3)  # the floor, not the box's 5 cm
 
 
 def test_the_out_of_plane_laws_only_act_with_a_lateral_state(model, start_reference):
