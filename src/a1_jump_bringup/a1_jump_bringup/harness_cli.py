@@ -12,7 +12,8 @@ keeping everything else of the course (heights, payload, box). ``--jumps N`` kee
 ``--state`` picks the controller's state: ``estimator`` (the PD node's state estimator on each
 LowState, what the robot runs, the default: ``harness.DEFAULT_STATE_SOURCE``) or
 ``ground-truth`` (MuJoCo's truth, for comparison); the landings are judged from the truth
-either way.
+either way. ``--takeoffs`` adds each jump's take-off against its reference's
+(:mod:`a1_jump_bringup.takeoff_report`).
 
 Exit code 0 on success, 1 on failure, 2 for a bad course, config or arguments.
 """
@@ -32,6 +33,7 @@ from a1_jump_bringup.harness import (
     LockstepHarness,
     format_result,
 )
+from a1_jump_bringup.takeoff_report import TakeoffRecorder, format_takeoffs
 from a1_robot.config_paths import data_dir
 from a1_robot.course import Course, CourseError, load_course, resolve_course_path
 from a1_robot.param_schema import ParameterConfigError
@@ -84,6 +86,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="keep only the course's first N jumps")
     parser.add_argument("--events", action="store_true",
                         help="also print the run's events (references, touchdowns, fallbacks)")
+    parser.add_argument("--takeoffs", action="store_true",
+                        help="also print each jump's take-off against its reference's (CoM "
+                             "velocity, launch angle, angular momentum, flight time)")
 
 
 def course_variant(course: Course, seed: int | None, jumps: int | None) -> Course:
@@ -131,8 +136,11 @@ def run(args: argparse.Namespace) -> int:
             FileNotFoundError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    result = harness.run()
+    takeoffs = TakeoffRecorder(harness.model) if args.takeoffs else None
+    result = harness.run(takeoffs)
     print(format_result(result))
+    if takeoffs is not None:
+        print(format_takeoffs(takeoffs.takeoffs))
     if args.events:
         print("events:")
         for line in result.events:
