@@ -2,13 +2,15 @@
 
 A jump's flight is decided when its last pair leaves the ground: the CoM's velocity and the
 angular momentum about the CoM are then fixed until the next touchdown. :class:`TakeoffRecorder`
-(a :meth:`~a1_jump_bringup.harness.LockstepHarness.run` recorder) reads MuJoCo's truth every
-tick. At the first tick of each followed reference with no foot on the ground once the
-reference's front pair has left (a bounce after a touchdown is not a take-off; a rear foot down
-again before the front lands undoes it) it records the take-off against the reference's: the
-CoM's velocity and the angular momentum of the planar model, at the measured state and at the
-reference's take-off sample; then the flight's length when a front foot touches down. Truth,
-not the controller's state: this measures the loop, not the estimate.
+(a :meth:`~a1_jump_bringup.harness.LockstepHarness.run` recorder) reads MuJoCo's true pose,
+velocities and contacts every tick. A take-off is the tick its rear pair leaves the ground with
+no foot left on it, once the followed reference's front pair has left (an airborne bounce after
+a touchdown is not one); a rear foot down again within :data:`LINGER_S` undoes it (a lingering
+contact), and the first touchdown after that, of either pair, ends its flight. It is recorded
+against the reference's take-off sample: the CoM's velocity and the angular momentum, both of
+the planar model (:class:`~a1_robot.planar_model.PlanarModel`) at the true trunk pose and the
+left/right mean joint angles, so a payload, roll and left/right differences are not in them.
+The state is the truth, not the controller's: this measures the loop, not the estimate.
 """
 
 from __future__ import annotations
@@ -28,13 +30,19 @@ from joint_pd_bridge.jump_controller import TorqueCorrection
 from joint_pd_bridge.planar_state import PlanarState
 from joint_pd_bridge.reference_tracker import ActiveReference
 
+LINGER_S = 0.03
+"""A rear foot down again within this long of the lift-off undoes it (a lingering contact);
+later, it is a (rear-first) landing that ends the flight."""
+
 if TYPE_CHECKING:  # for the annotation only
     from a1_jump_bringup.harness import LockstepHarness
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Takeoff:
     """One measured take-off and its reference's (SI units; velocities are the CoM's, x, z).
+
+    Compared by identity (``eq=False``): its fields hold numpy arrays.
 
     Attributes:
         serial: the reference's serial in the run (0: the start).
@@ -69,7 +77,7 @@ class Takeoff:
 
 
 class TakeoffRecorder:
-    """Records every jump's take-off (module docstring). Not thread-safe.
+    """Records every jump's take-off (module docstring). Not thread-safe; one run per recorder.
 
     Args:
         model: the planar model (the CoM and its angular momentum).
@@ -80,43 +88,55 @@ class TakeoffRecorder:
         self.takeoffs: list[Takeoff] = []
         self._recorded_serials: set[int] = set()
         self._airborne_since_s: float | None = None
+        self._rear_was_down = False
         self._truth: GroundTruthStateSource | None = None
 
     def __call__(self, harness: LockstepHarness, now_s: float, low_state: LowState | None,
                  output: LoopOutput, reference: JumpReference | None,
                  correction: TorqueCorrection | None) -> None:
-        """The harness's recorder signature: reads the truth and the followed reference."""
+        """The harness's recorder signature: reads the truth and the followed reference.
+
+        Raises:
+            ValueError: the recorder already followed another harness's run (its serials
+                restart at 0: every take-off would look recorded).
+        """
         if low_state is None:
             return
-        if self._truth is None or self._truth.core is not harness.core:
+        if self._truth is None:
             self._truth = GroundTruthStateSource(harness.core)
+        elif self._truth.core is not harness.core:
+            raise ValueError("a TakeoffRecorder records one run: make a new one per run")
         self.observe(now_s, self._truth.read(low_state), harness.controller.tracker.active)
 
     def observe(self, now_s: float, state: PlanarState, active: ActiveReference | None) -> None:
         """Advance with the true state at ``now_s`` and the reference followed then."""
         contact = state.pair_contact_any
+        rear_was_down, self._rear_was_down = self._rear_was_down, bool(contact[1])
         if self._airborne_since_s is not None:
-            if contact[0]:
-                flight_s = now_s - self._airborne_since_s
-                self.takeoffs[-1] = replace(self.takeoffs[-1], flight_s=flight_s)
-                self._airborne_since_s = None
-            elif contact[1]:  # a rear foot back down: that was not the take-off
+            if not contact.any():
+                return
+            airborne_s = now_s - self._airborne_since_s
+            self._airborne_since_s = None
+            if not contact[0] and airborne_s <= LINGER_S:  # the rear feet only left briefly
                 self._recorded_serials.discard(self.takeoffs.pop().serial)
-                self._airborne_since_s = None
+            else:  # the first touchdown, of either pair
+                self.takeoffs[-1] = replace(self.takeoffs[-1], flight_s=airborne_s)
             return
-        if (active is None or contact.any() or active.serial in self._recorded_serials
+        if (active is None or contact.any() or not rear_was_down
+                or active.serial in self._recorded_serials
                 or active.reference.takeoff_index is None):
             return
         reference = active.reference
         if now_s - active.start_s < _rear_push_start_s(reference):
             return  # a bounce after the touchdown, not a take-off
         planned = reference.takeoff_index  # its first flight sample
+        takeoff_s = float(reference.takeoff_time_s)
         model = self.model
         self._recorded_serials.add(active.serial)
         self._airborne_since_s = now_s
         self.takeoffs.append(Takeoff(
             serial=active.serial, kind=reference.kind, jump_index=reference.jump_index,
-            liftoff_delay_s=now_s - active.start_s - float(reference.t[planned]),
+            liftoff_delay_s=now_s - active.start_s - takeoff_s,
             com_velocity_m_s=model.com_velocity(state.q, state.v),
             planned_com_velocity_m_s=model.com_velocity(reference.q[planned],
                                                         reference.dq[planned]),
@@ -124,7 +144,7 @@ class TakeoffRecorder:
             planned_angular_momentum_n_m_s=model.centroidal_angular_momentum(
                 reference.q[planned], reference.dq[planned]),
             flight_s=math.nan,
-            planned_flight_s=reference.duration_s - float(reference.t[planned]),
+            planned_flight_s=reference.duration_s - takeoff_s,
         ))
 
 
@@ -136,8 +156,9 @@ def _rear_push_start_s(reference: JumpReference) -> float:
 
 def format_takeoffs(takeoffs: list[Takeoff]) -> str:
     """Return the take-offs as a table, one line per jump (measured / planned)."""
-    lines = ["take-offs (MuJoCo's truth; measured / planned):",
-             "serial kind      lift-off_ms  com_vx_m_s   com_vz_m_s  launch_deg  L_N_m_s"
+    lines = ["take-offs (planar model at MuJoCo's true state; measured / planned, "
+             "dlaunch = measured - planned):",
+             "serial kind      lift-off_ms  com_vx_m_s   com_vz_m_s  dlaunch_deg L_N_m_s"
              "        flight_ms"]
     for item in takeoffs:
         measured, planned = item.com_velocity_m_s, item.planned_com_velocity_m_s

@@ -81,6 +81,33 @@ def test_a_rear_foot_down_again_undoes_the_take_off(periodic):
     assert again.liftoff_delay_s == pytest.approx(3 * reference.sample_step_s)
 
 
+def test_a_rear_first_landing_ends_the_flight(periodic):
+    recorder = TakeoffRecorder(MODEL)
+    reference = periodic.reference
+    follow(recorder, periodic, range(len(reference.t)))
+    follow(recorder, periodic, [len(reference.t) - 1], contact=[False, True])  # nose-up landing
+    (takeoff,) = recorder.takeoffs
+    assert takeoff.flight_s == pytest.approx(
+        reference.duration_s - reference.takeoff_time_s, abs=1e-9)
+
+
+def test_no_take_off_without_a_lift_off(periodic):
+    # in the air since before the rear push (a long bounce, a reference started airborne)
+    recorder = TakeoffRecorder(MODEL)
+    follow(recorder, periodic, range(len(periodic.reference.t)), contact=[False, False])
+    assert recorder.takeoffs == []
+
+
+def test_a_recorder_records_one_run():
+    library = GaitLibrary.load(GAITS)
+    course = course_variant(load_course(resolve_course_path("case1")), None, 1)
+    settings = HarnessSettings.from_config(use_mpc=False, state_source="ground-truth")
+    recorder = TakeoffRecorder(MODEL)
+    LockstepHarness(course, settings, library).run(recorder)
+    with pytest.raises(ValueError, match="one run"):
+        LockstepHarness(course, settings, library).run(recorder)
+
+
 def test_the_harness_sees_every_jump_take_off():
     library = GaitLibrary.load(GAITS)
     course = course_variant(load_course(resolve_course_path("case1")), None, 3)

@@ -197,11 +197,9 @@ class JumpController:
         """Return the measured height of the support under the feet, for a reference starting now.
 
         Waiting (the run's first reference): the rear pair's feet. The rear feet push last, so
-        the jump takes off from their surface, and the reference's flight is planned from z = 0
-        to z = 0: anchored there, a start with the front feet on a box (the paper's experiment)
-        lands where the reference does. (The mean of both pairs, tried first, put the frame
-        2.5 cm above the rear feet on a 5 cm box: the jump then landed as if on a 2.5 cm lower
-        stone, late, and the rear thighs struck the ground.)
+        the jump takes off from their surface: with the front feet on a box (the paper's
+        experiment) the flight is then planned from the surface it really leaves (the mean of
+        both pairs would put that 2.5 cm above a 5 cm box's floor: README, *The robust loop*).
         Later (a touchdown): the front pair's feet, the ones that just landed.
         """
         _, front_z, _, rear_z = self._foot_positions.values(state.q)
