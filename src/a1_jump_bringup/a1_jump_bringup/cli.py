@@ -23,6 +23,8 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "sim-course": ("a1_jump_bringup.sim_course", "simulate a course, hold the stance"),
     "harness": ("a1_jump_bringup.harness_cli", "run a course closed loop in the lockstep harness"),
     "eval": ("a1_jump_bringup.eval_cli", "success rate over random courses, headless, parallel"),
+    "eval-compare": ("a1_jump_bringup.eval_compare",
+                     "two evaluations of the same courses, paired: gained, lost, McNemar p"),
     "trajopt": ("jump_planner.trajopt_cli", "optimize periodic/start/stop jumps, write gait files"),
     "plot-gait": ("jump_planner.plot_gait_cli", "PNG plots of a gait file"),
     "plot": ("a1_jump_bringup.bag_plot", "PNG plots of a run's bag"),
