@@ -1,4 +1,4 @@
-"""``a1-jump eval-compare BEFORE AFTER``: two evaluations of the same courses, course by course.
+"""``a1-jump eval-compare BEFORE AFTER [...]``: evaluations of the same courses, course by course.
 
 Two ``a1-jump eval --summary`` files of the same draw (same seed, ranges and count) differ by
 the change between them. Their success rates alone hide how chaotic these runs are: a change of
@@ -6,7 +6,8 @@ the change between them. Their success rates alone hide how chaotic these runs a
 change is paired: the courses it gained and lost, and the exact two-sided McNemar p-value (the
 binomial test of the discordant courses against 1/2): how often a change with no effect would
 move the success count at least this far. Courses are matched by name and checked to be the
-same course (distances, heights, payload); mismatched files are refused, not compared.
+same course (distances, heights, payload); mismatched files are refused, not compared. More
+pairs (the same change on other seeds' draws) are also pooled: their discordant courses add up.
 
 Written by hand: the exact binomial tail is three lines of ``math.comb``; the project does not
 depend on SciPy for it.
@@ -95,6 +96,18 @@ def paired_comparison(before: dict, after: dict, sources: tuple[str, str] = ("be
     )
 
 
+def pooled(comparisons: list[PairedComparison]) -> PairedComparison:
+    """Return the comparisons of several draws (other seeds) as one, its p-value recomputed."""
+    gained = sum(c.gained for c in comparisons)
+    lost = sum(c.lost for c in comparisons)
+    return PairedComparison(
+        courses=sum(c.courses for c in comparisons), gained=gained, lost=lost,
+        successes_before=sum(c.successes_before for c in comparisons),
+        successes_after=sum(c.successes_after for c in comparisons),
+        p_value=mcnemar_exact_p(gained, lost),
+    )
+
+
 def format_comparison(comparison: PairedComparison) -> str:
     """Return the comparison's printed line."""
     return (f"{comparison.courses} courses: success {comparison.successes_before} -> "
@@ -104,17 +117,30 @@ def format_comparison(comparison: PairedComparison) -> str:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add this subcommand's options."""
-    parser.add_argument("before", type=Path, help="an a1-jump eval --summary file")
-    parser.add_argument("after", type=Path, help="another, of the same courses")
+    parser.add_argument("summaries", type=Path, nargs="+", metavar="BEFORE AFTER",
+                        help="a1-jump eval --summary files in pairs of the same courses "
+                             "(more pairs: other draws, also pooled)")
 
 
 def run(args: argparse.Namespace) -> int:
-    """Print the comparison; exit 0, or 2 for files that cannot be compared."""
+    """Print each pair's comparison (and the pooled one); exit 0, or 2 for bad files."""
+    paths = args.summaries
+    if len(paths) % 2:
+        print(f"a1-jump eval-compare: {len(paths)} files: give them in BEFORE AFTER pairs",
+              file=sys.stderr)
+        return 2
+    pairs = list(zip(paths[::2], paths[1::2], strict=True))
+    comparisons = []
     try:
-        summaries = [json.loads(path.read_text()) for path in (args.before, args.after)]
-        comparison = paired_comparison(*summaries, sources=(str(args.before), str(args.after)))
+        for before, after in pairs:
+            summaries = [json.loads(path.read_text()) for path in (before, after)]
+            comparisons.append(paired_comparison(*summaries, sources=(str(before), str(after))))
     except (OSError, json.JSONDecodeError, EvalCompareError) as error:
         print(f"a1-jump eval-compare: {error}", file=sys.stderr)
         return 2
-    print(format_comparison(comparison))
+    for (before, after), comparison in zip(pairs, comparisons, strict=True):
+        print(f"{before} -> {after}: {format_comparison(comparison)}" if len(pairs) > 1
+              else format_comparison(comparison))
+    if len(pairs) > 1:
+        print(f"pooled: {format_comparison(pooled(comparisons))}")
     return 0

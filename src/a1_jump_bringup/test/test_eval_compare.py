@@ -62,3 +62,18 @@ def test_the_command_prints_the_comparison_and_refuses_a_bad_file(tmp_path, caps
         capsys.readouterr().out)
     assert main(["eval-compare", str(before), str(broken)]) == 2
     assert "a1-jump eval-compare:" in capsys.readouterr().err
+
+
+def test_pairs_of_draws_are_also_pooled(tmp_path, capsys):
+    files = []
+    for name, outcomes in (("a1", [False] * 3), ("b1", [True] * 3), ("a2", [False, True]),
+                           ("b2", [True, True])):
+        files.append(tmp_path / f"{name}.json")
+        files[-1].write_text(json.dumps(summary(outcomes)))
+    assert main(["eval-compare", *map(str, files)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == 3 and lines[0].endswith("gained 3, lost 0 (exact McNemar p = 0.250)")
+    assert lines[2] == ("pooled: 5 courses: success 1 -> 5; gained 4, lost 0 "
+                        "(exact McNemar p = 0.125)")
+    assert main(["eval-compare", *map(str, files[:3])]) == 2  # not in pairs
+    assert "BEFORE AFTER pairs" in capsys.readouterr().err
