@@ -8,19 +8,18 @@ binomial test of the discordant courses against 1/2): how often a change with no
 move the success count at least this far. Courses are matched by name and checked to be the
 same course (distances, heights, payload); mismatched files are refused, not compared. More
 pairs (the same change on other seeds' draws) are also pooled: their discordant courses add up.
-
-Written by hand: the exact binomial tail is three lines of ``math.comb``; the project does not
-depend on SciPy for it.
+The test is SciPy's exact binomial test (``scipy.stats.binomtest``).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from dataclasses import dataclass
 from pathlib import Path
+
+from scipy.stats import binomtest
 
 COURSE_FIELDS = ("distances_m", "heights_m", "payload_kg")
 """What makes two runs the same course, beside its name."""
@@ -49,11 +48,9 @@ def mcnemar_exact_p(gained: int, lost: int) -> float:
     """Return the exact two-sided McNemar p-value of ``gained`` against ``lost`` courses."""
     if gained < 0 or lost < 0:
         raise ValueError(f"counts must be >= 0, got {gained}, {lost}")
-    discordant = gained + lost
-    if discordant == 0:
+    if gained + lost == 0:
         return 1.0
-    tail = sum(math.comb(discordant, k) for k in range(min(gained, lost) + 1))
-    return min(1.0, 2.0 * tail / 2.0**discordant)
+    return float(binomtest(gained, gained + lost, 0.5).pvalue)
 
 
 def _outcomes(summary: dict, source: str) -> dict[str, tuple[bool, dict]]:
