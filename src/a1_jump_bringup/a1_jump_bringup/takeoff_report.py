@@ -86,7 +86,6 @@ class TakeoffRecorder:
     def __init__(self, model: PlanarModel) -> None:
         self.model = model
         self.takeoffs: list[Takeoff] = []
-        self._recorded_serials: set[int] = set()
         self._airborne_since_s: float | None = None
         self._rear_was_down = False
         self._truth: GroundTruthStateSource | None = None
@@ -118,21 +117,20 @@ class TakeoffRecorder:
             airborne_s = now_s - self._airborne_since_s
             self._airborne_since_s = None
             if not contact[0] and airborne_s <= LINGER_S:  # the rear feet only left briefly
-                self._recorded_serials.discard(self.takeoffs.pop().serial)
+                self.takeoffs.pop()
             else:  # the first touchdown, of either pair
                 self.takeoffs[-1] = replace(self.takeoffs[-1], flight_s=airborne_s)
             return
         if (active is None or contact.any() or not rear_was_down
-                or active.serial in self._recorded_serials
-                or active.reference.takeoff_index is None):
-            return
+                or active.reference.takeoff_index is None
+                or (self.takeoffs and self.takeoffs[-1].serial == active.serial)):
+            return  # serials only grow: the last take-off is the only one this could repeat
         reference = active.reference
         if now_s - active.start_s < _rear_push_start_s(reference):
             return  # a bounce after the touchdown, not a take-off
         planned = reference.takeoff_index  # its first flight sample
         takeoff_s = float(reference.takeoff_time_s)
         model = self.model
-        self._recorded_serials.add(active.serial)
         self._airborne_since_s = now_s
         self.takeoffs.append(Takeoff(
             serial=active.serial, kind=reference.kind, jump_index=reference.jump_index,
