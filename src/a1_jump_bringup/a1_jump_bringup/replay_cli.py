@@ -256,10 +256,13 @@ def replay_dds(bag: Path, rate: float, topics: list[str] | None,
                   f"{time.monotonic() - began:.2f} s", file=sys.stderr)
         with open(file, "rb") as stream:
             reader = make_reader(stream)
-            start_wall, start_log = time.monotonic(), None
+            start_wall, start_log = 0.0, None
             for _, channel, message in reader.iter_messages(topics=sorted(publishers)):
                 if start_log is None:
-                    start_log = message.log_time
+                    # the schedule starts with the first message in hand, not before the
+                    # index and first chunk are read: a late start would be made up by
+                    # publishing the backlog faster than the rate
+                    start_wall, start_log = time.monotonic(), message.log_time
                 due = start_wall + (message.log_time - start_log) * 1e-9 / rate
                 delay = due - time.monotonic()
                 if delay > 0:
