@@ -32,24 +32,25 @@ from collections import Counter
 from pathlib import Path
 
 import numpy as np
+from scipy.stats import binomtest
 
 from a1_jump_bringup.harness_cli import positive_int, seed
 from a1_robot.course import Course, CourseError, course_from_mapping
 
-WILSON_Z = 1.959964
-"""The normal quantile of a two-sided 95 % interval."""
+CONFIDENCE_LEVEL = 0.95
+"""The success rate's interval: two-sided 95 %."""
 DEFAULT_JUMPS = 10
 
 
-def wilson_interval(successes: int, trials: int, z: float = WILSON_Z) -> tuple[float, float]:
-    """Return the Wilson score interval of a binomial proportion (``(0, 1)`` without trials)."""
+def wilson_interval(successes: int, trials: int) -> tuple[float, float]:
+    """Return the 95 % Wilson score interval of a success rate (``(0, 1)`` without trials).
+
+    SciPy's (``binomtest(...).proportion_ci(method="wilson")``, no continuity correction).
+    """
     if trials == 0:
         return 0.0, 1.0
-    p = successes / trials
-    denominator = 1.0 + z * z / trials
-    centre = (p + z * z / (2 * trials)) / denominator
-    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denominator
-    return max(0.0, centre - half), min(1.0, centre + half)
+    interval = binomtest(successes, trials).proportion_ci(CONFIDENCE_LEVEL, method="wilson")
+    return float(interval.low), float(interval.high)
 
 
 def random_courses(
