@@ -8,7 +8,18 @@
 # Per joint of a leg (thigh, calf).
 contact_joint_pd:
   kp_nm_per_rad: [100.0, 100.0]
-  kd_nm_s_per_rad: [2.0, 2.0]
+  # Kd 4.5 (was 2) in the stances, with the MPC's pitch-rate weight x10 (config/mpc_node.yaml):
+  # heights and payload about twice as often, flat courses as before (README, *The robust
+  # loop*: 5 lost flat courses, 4 and 4.5 did not). In the run's start jump, from standing, more
+  # damping adds angular momentum instead (the box experiment's rear legs then fold onto the
+  # ground at its landing): 2 there.
+  kd_nm_s_per_rad: [4.5, 4.5]
+  start_kd_nm_s_per_rad: [2.0, 2.0]
+  # A pair's Kd at the tick it goes onto this law (its touchdown), blended linearly into the
+  # above over touchdown_ramp_s (0 = at once): the joints land with the impact's velocity, and
+  # Kd 5 on it asked the motors for up to 175 N m (Case II).
+  touchdown_kd_nm_s_per_rad: [2.0, 2.0]
+  touchdown_ramp_s: 0.03
 
 # Legs the reference has in the air (eq. 10): tau = J^T [Kp (p_d - p) + Kd (v_d - v)], world x, z,
 # per foot, toward the reference foot trajectory (its last sample is the pre-landing foothold on

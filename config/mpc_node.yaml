@@ -18,7 +18,9 @@ mpc_node:
       pitch: 2.0e+4
       com_vx: 2.0e+3
       com_vz: 2.0e+3
-      pitch_rate: 5.0e+1
+      # x10 (was 50) with the stances' Kd 4.5 (jump_controller.yaml), against the angular momentum
+      # that Kd adds to their take-offs (README, *The robust loop*)
+      pitch_rate: 5.0e+2
     # alpha, per force component (per N^2): small, so the MPC departs from f_d to fix state errors.
     force_weight: 1.0e-3
     # The last horizon step's state weights are this times the above ("dominant weights at the last

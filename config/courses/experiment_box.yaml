@@ -8,3 +8,5 @@ description: "Experiment: 0.6 m jump from flat ground, 5 cm box under the front 
 distances_m: [0.6]
 front_box_height_m: 0.05
 flat_ground: true
+# The experiment's target (the robust-loop issue's): every foot within 3 cm of its foothold.
+landing_tolerance_m: 0.03

@@ -86,6 +86,7 @@ _REASONS = (
     ("fallen", re.compile(r"^fallen")),
     ("fault", re.compile(r"^fault")),
     ("foot off its stone", re.compile(r"^jump \d+: feet")),
+    ("foot off its target", re.compile(r"^jump \d+: a foot landed")),
     ("body contact", re.compile(r"^jump \d+: body touched")),
     ("jumps not started", re.compile(r"^only \d+ of")),
     ("not standing at the end", re.compile(r"^not standing")),

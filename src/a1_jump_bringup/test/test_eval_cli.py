@@ -45,9 +45,12 @@ def test_wilson_interval_matches_published_values(k, n, low, high):
 def test_failures_are_tallied_by_kind_and_first_jump():
     reasons = ["jump 4: feet ['FR'] not on stone 5", "jump 6: body touched ['trunk']",
                "fallen: trunk at z = 0.1 m", "not standing on the last stone at the end (x)",
-               "only 7 of 10 jumps started", "something new"]
+               "only 7 of 10 jumps started",
+               "jump 5: a foot landed 58.0 mm from its foothold (the course's tolerance: 30.0 mm)",
+               "something new"]
     assert failure_kinds(reasons) == ["foot off its stone", "body contact", "fallen",
-                                      "not standing at the end", "jumps not started", "other"]
+                                      "not standing at the end", "jumps not started",
+                                      "foot off its target", "other"]
     assert first_failed_jump(reasons) == 4
     assert first_failed_jump(["fallen: x"]) is None
     runs = [{"summary": {"success": False, "torque": {"max_asked_nm": 40.0,

@@ -8,6 +8,7 @@ wall-time cap: a loaded machine does not change a run).
 - Case I lands all ten jumps and its trunk stays within LATERAL_BOUND_M of the centre line.
 - A random flat course whose trunk drifted 40 cm sideways off its stones before the hips'
   out-of-plane laws (``random-s101-012``, ``a1-jump eval --random 16 --seed 101``) lands now.
+- Case II (unknown heights) lands all ten jumps on their stones and ends standing.
 - Case III (an unknown 2 kg payload) lands all ten jumps; the stop after the last one is not
   asserted (see the README's robust-loop figures: the robot lands but does not always end
   standing).
@@ -61,6 +62,16 @@ def test_a_course_that_drifted_off_its_stones_sideways_now_lands(library):
     assert course.name == "random-s101-012"
     result = run_default(course, library)
     assert result.success, result.failure_reasons
+    assert result.lateral_drift_m < LATERAL_BOUND_M
+
+
+def test_case2_with_unknown_heights_lands_every_jump_on_its_stone(library):
+    course = load_course(resolve_course_path("case2"))
+    assert len(set(course.heights_m)) > 1
+    result = run_default(course, library)
+    # success: every foot on its stone, nothing else touching, standing at the end
+    assert result.success, result.failure_reasons
+    assert len(result.jumps) == 10 and result.fault is None
     assert result.lateral_drift_m < LATERAL_BOUND_M
 
 

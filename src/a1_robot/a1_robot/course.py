@@ -13,6 +13,8 @@ A course file is a YAML mapping::
     margin_m: 0.05              # optional, default 0.05: stone top beyond the feet, each end
     stone_width_m: 0.5          # optional, default 0.5: stone top size across (y)
     flat_ground: false          # optional, default false: see below
+    landing_tolerance_m: 0.03   # optional, default 0 (none): a jump also fails if a foot lands
+                                #   further than this in x from its foothold
 
 Geometry (world frame, x forward, z up, metres): stone 0 is the start stone, centred at x = 0
 with its top at z = 0; stone ``i + 1`` is centred ``distances_m[i]`` ahead of stone ``i`` with its
@@ -53,6 +55,7 @@ PAYLOAD_RANGE_KG = (0.0, 5.0)
 FRONT_BOX_HEIGHT_RANGE_M = (0.0, 0.15)
 MAX_MARGIN_M = 0.5
 MAX_STONE_WIDTH_M = 5.0
+MAX_LANDING_TOLERANCE_M = 0.5
 
 
 class CourseError(ValueError):
@@ -143,6 +146,7 @@ class Course:
     margin_m: float = setting(default=DEFAULT_MARGIN_M, ge=0.0, le=MAX_MARGIN_M)
     stone_width_m: float = setting(default=DEFAULT_STONE_WIDTH_M, gt=0.0, le=MAX_STONE_WIDTH_M)
     flat_ground: bool = setting(default=False)
+    landing_tolerance_m: float = setting(default=0.0, ge=0.0, le=MAX_LANDING_TOLERANCE_M)
     path: Path | None = field(default=None, compare=False)
     description: str = setting(default="", compare=False)
 

@@ -94,6 +94,7 @@ def test_defaults_and_name_from_stem(tmp_path):
     assert course.name == "short" and course.path == path
     assert course.heights_m == (0.0, 0.0) and course.payload_kg == 0.0
     assert course.margin_m == DEFAULT_MARGIN_M and not course.flat_ground
+    assert course.landing_tolerance_m == 0.0  # none: the stone decides
 
 
 def test_overlapping_stones_are_refused():
@@ -124,6 +125,8 @@ def test_overlapping_stones_are_refused():
         ("distances_m: [0.7]\nfront_box_height_m: -0.05\n", "front_box_height_m", "must be >= 0.0"),
         ("distances_m: [0.7]\nstone_width_m: 0\n", "stone_width_m", "must be > 0.0"),
         ("distances_m: [0.7]\nflat_ground: yes please\n", "flat_ground", "true or false"),
+        ("distances_m: [0.7]\nlanding_tolerance_m: -0.03\n", "landing_tolerance_m",
+         "must be >= 0.0"),
         ("distances_m: [0.7]\nheights_m: [0.1]\nflat_ground: true\n", "heights_m", "all be 0"),
         ("heights_m: [0.0]\n", "distances_m", "missing"),
         ("distances_m: [0.7]\nname: 3\n", "name", "non-empty string"),

@@ -15,8 +15,9 @@ is judged by one rule (docs/architecture.md):
 - a **body contact** is any robot geom but a foot touching terrain, except a calf's tip
   (:data:`CALF_TIP_RADIUS_M`);
 - **fallen**: the trunk within :data:`FALLEN_TRUNK_HEIGHT_M` of the lowest stone top;
-- **success**: every jump landed all four feet on its stone with no body contact, and the robot
-  ends standing still on the last stone. Torque is reported (the motor law's peak and the
+- **success**: every jump landed all four feet on its stone (and, where the course sets a
+  ``landing_tolerance_m``, every foot within it of its foothold in x) with no body contact, and
+  the robot ends standing still on the last stone. Torque is reported (the motor law's peak and the
   fraction of motor-ticks it asked beyond the limit), not judged: the motors clamp it.
 """
 
@@ -378,6 +379,7 @@ class RunJudge:
     def failures(self, jumps_planned: int, ended_standing: bool, end_reason: str) -> list[str]:
         """Why the run is not a success (empty if it is): docs/architecture.md's rule."""
         reasons = []
+        tolerance = self.sim.course.landing_tolerance_m
         if self.fallen:
             reasons.append(self.fallen)
         if len(self.jumps) < jumps_planned:
@@ -388,6 +390,10 @@ class RunJudge:
                           if not ok]
                 reasons.append(f"jump {j.from_stone}: feet {missed} not on stone "
                                f"{j.from_stone + 1}")
+            elif tolerance > 0.0 and j.max_landing_error_m() > tolerance:
+                reasons.append(f"jump {j.from_stone}: a foot landed "
+                               f"{1e3 * j.max_landing_error_m():.1f} mm from its foothold "
+                               f"(the course's tolerance: {1e3 * tolerance:.1f} mm)")
             if j.body_contacts:
                 reasons.append(f"jump {j.from_stone}: body touched {sorted(j.body_contacts)}")
         if not ended_standing:

@@ -634,6 +634,7 @@ def true_course(sim: SimModel) -> dict[str, object]:
         "margin_m": course.margin_m,
         "stone_width_m": course.stone_width_m,
         "flat_ground": course.flat_ground,
+        "landing_tolerance_m": course.landing_tolerance_m,
         "robot_variant": sim.variant.name,
         "stones": [
             {

@@ -34,6 +34,11 @@ class ControllerConfig:
     Attributes:
         contact_kp_nm_per_rad: (2,) motor Kp of a contact leg's (thigh, calf).
         contact_kd_nm_s_per_rad: (2,) motor Kd of a contact leg's (thigh, calf).
+        start_contact_kd_nm_s_per_rad: (2,) the same in the run's start jump (from standing).
+        touchdown_kd_nm_s_per_rad: (2,) a contact leg's Kd at the tick its pair goes onto the
+            contact law; it blends linearly into the contact Kd over ``touchdown_ramp_s`` (0:
+            the contact Kd at once).
+        touchdown_ramp_s: that blend's length.
         swing_kp_n_per_m: (2,) Cartesian stiffness of a swing foot, world (x, z).
         swing_kd_n_s_per_m: (2,) Cartesian damping of a swing foot, world (x, z).
         swing_joint_kp_nm_per_rad: (2,) motor Kp toward q_d under the Cartesian law.
@@ -57,6 +62,13 @@ class ControllerConfig:
         "contact_joint_pd.kp_nm_per_rad", length=2, gt=0.0, le=KP_MAX, note=LOWCMD_FIELD)
     contact_kd_nm_s_per_rad: np.ndarray = setting(
         "contact_joint_pd.kd_nm_s_per_rad", length=2, ge=0.0, le=KD_MAX, note=LOWCMD_FIELD)
+    start_contact_kd_nm_s_per_rad: np.ndarray = setting(
+        "contact_joint_pd.start_kd_nm_s_per_rad", length=2, ge=0.0, le=KD_MAX,
+        note=LOWCMD_FIELD)
+    touchdown_kd_nm_s_per_rad: np.ndarray = setting(
+        "contact_joint_pd.touchdown_kd_nm_s_per_rad", length=2, ge=0.0, le=KD_MAX,
+        note=LOWCMD_FIELD)
+    touchdown_ramp_s: float = setting("contact_joint_pd.touchdown_ramp_s", ge=0.0)
     swing_kp_n_per_m: np.ndarray = setting("swing_cartesian_pd.kp_n_per_m", length=2, gt=0.0)
     swing_kd_n_s_per_m: np.ndarray = setting("swing_cartesian_pd.kd_n_s_per_m", length=2, ge=0.0)
     swing_joint_kp_nm_per_rad: np.ndarray = setting(

@@ -9,7 +9,8 @@ sample at the tick's time on the reference's clock:
 
 - a leg pair the reference has in contact, and that has landed: ``tau = tau_d + delta_tau``
   feed-forward, the joint PD toward ``q_d, dq_d`` closed by the motor with the contact gains
-  (eqs. 8-9);
+  (eqs. 8-9; the run's start jump has its own Kd, and a pair's Kd blends in from the
+  touchdown Kd over ``touchdown_ramp_s`` after it goes onto this law);
 - otherwise: the Cartesian PD of eq. (10) toward the reference foot position and velocity (the
   planar model's feet at ``q_d, dq_d``; the last sample of a flight is the pre-landing foothold
   on the next stone), optionally with the reference torque and a light motor damping;
@@ -146,7 +147,8 @@ class JumpController:
         """(front, rear) hips' x in the trunk frame (the thigh joints sit on the hip axes)."""
         self._foot_half_width_m = float(np.abs(thighs[:, 1]).mean())
         """The feet's distance from the centre line, under their thigh joints (the roll lever)."""
-        self._gains_of: dict[tuple[bool, bool], tuple[list[float], list[float]]] = {}
+        self._gains_of: dict[tuple[tuple[bool, bool], bool],
+                             tuple[list[float], list[float]]] = {}
         self._gains_config: ControllerConfig | None = None
         self._swing_gains_of: tuple[ControllerConfig | None, tuple[list[float], list[float]]] = (
             None, ([], []))
@@ -154,6 +156,8 @@ class JumpController:
         self._feet_state = data.bind("feet_state")
         self._foot_positions = data.bind("foot_positions")
         self._foot_jacobians = data.bind("foot_jacobians")
+        self._contact_since_s: list[float | None] = [None, None]
+        """When each pair (front, rear) went onto the contact law (``None``: not on it)."""
         self._contact_arrays = {pattern: np.array(pattern) for pattern in PAIR_CONTACT_PATTERNS}
         for array in self._contact_arrays.values():
             array.setflags(write=False)
@@ -166,27 +170,64 @@ class JumpController:
                                              config.swing_kd_n_s_per_m.tolist()))
         return self._swing_gains_of[1]
 
-    def _joint_gains(self, contact_legs: tuple[bool, bool]) -> tuple[list[float], list[float]]:
+    def _joint_gains(
+        self, contact_legs: tuple[bool, bool], start: bool
+    ) -> tuple[list[float], list[float]]:
         """Return the motors' ``(kp, kd)`` (4,) for pairs on the contact law or the swing law.
 
-        Cached per contact pattern (four of them; rebuilt if :attr:`config` is replaced): the
-        values the per-tick ``np.where`` of the gains gave, without those numpy calls.
+        ``start``: the reference is the run's start jump (its contact legs get the start
+        jump's Kd). Cached per contact pattern and kind (rebuilt if :attr:`config` is
+        replaced): the values the per-tick ``np.where`` of the gains gave, without those numpy
+        calls.
         """
         if self._gains_config is not self.config:
             self._gains_of.clear()
             self._gains_config = self.config
-        gains = self._gains_of.get(contact_legs)
+        gains = self._gains_of.get((contact_legs, start))
         if gains is None:
             config = self.config
             contact_joints = np.repeat(contact_legs, PAIR_JOINTS)
+            contact_kd = (config.start_contact_kd_nm_s_per_rad if start
+                          else config.contact_kd_nm_s_per_rad)
             gains = (
                 np.where(contact_joints, np.tile(config.contact_kp_nm_per_rad, 2),
                          np.tile(config.swing_joint_kp_nm_per_rad, 2)).tolist(),
-                np.where(contact_joints, np.tile(config.contact_kd_nm_s_per_rad, 2),
+                np.where(contact_joints, np.tile(contact_kd, 2),
                          np.tile(config.swing_joint_kd_nm_s_per_rad, 2)).tolist(),
             )
-            self._gains_of[contact_legs] = gains
+            self._gains_of[(contact_legs, start)] = gains
         return gains
+
+    def _touchdown_damping(
+        self, now_s: float, contact_legs: tuple[bool, bool], kd: list[float]
+    ) -> list[float]:
+        """Return the motors' Kd (4,) with each pair just put on the contact law still blending.
+
+        A pair's contact Kd starts at the touchdown Kd and reaches its contact Kd
+        ``touchdown_ramp_s`` later: the joints arrive with the impact's velocity, and a stiff
+        damping there asks for its whole torque in one tick (README, *The robust loop*). Any
+        onset counts: a touchdown, a late landing, the run's first reference (from standing)
+        and the first jumping tick after a fallback.
+        """
+        since = self._contact_since_s
+        for pair, on_contact in enumerate(contact_legs):
+            if not on_contact:
+                since[pair] = None
+            elif since[pair] is None:
+                since[pair] = now_s
+        config = self.config
+        ramp_s = config.touchdown_ramp_s
+        weights = [(pair, (now_s - began) / ramp_s) for pair, began in enumerate(since)
+                   if began is not None and 0.0 <= now_s - began < ramp_s]
+        if not weights:
+            return kd
+        kd = list(kd)  # the cached list stays as it is
+        touchdown_kd = config.touchdown_kd_nm_s_per_rad.tolist()
+        for pair, weight in weights:
+            for joint in range(PAIR_JOINTS):
+                motor = PAIR_JOINTS * pair + joint
+                kd[motor] = touchdown_kd[joint] + weight * (kd[motor] - touchdown_kd[joint])
+        return kd
 
     # ---- references and phase
     def add_reference(self, reference: JumpReference) -> None:
@@ -285,6 +326,7 @@ class JumpController:
     # ---- commands
     def fallback(self, reason: str) -> ControlOutput:
         """Return the safe command (stance PD) for a tick that cannot be computed."""
+        self._contact_since_s = [None, None]
         return ControlOutput(self._stance_cmd(), self.tracker.phase, np.zeros(2, dtype=bool),
                              fault=reason)
 
@@ -318,6 +360,7 @@ class JumpController:
         tracker = self.tracker
         active = tracker.active
         if tracker.phase is not TrackerPhase.JUMPING or active is None:
+            self._contact_since_s = [None, None]
             return ControlOutput(self._stance_cmd(), tracker.phase, np.zeros(2, dtype=bool))
         delta, dropped = self._usable_correction(now_s, correction, active.serial)
         try:
@@ -373,7 +416,8 @@ class JumpController:
                          for j, torque in enumerate(swing)]
             tau = [feedforward[j] if contact_pattern[j // PAIR_JOINTS] else swing[j]
                    for j in range(len(swing))]
-        kp, kd = self._joint_gains(contact_pattern)
+        kp, kd = self._joint_gains(contact_pattern, reference.kind == "start")
+        kd = self._touchdown_damping(now_s, contact_pattern, kd)
         extra = None
         hip_q = None
         lateral = state.lateral

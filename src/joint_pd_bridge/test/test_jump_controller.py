@@ -67,7 +67,7 @@ def test_waiting_for_the_first_reference_is_the_stance_command(model, start_refe
 
 def test_contact_legs_get_the_reference_and_the_motor_pd(model, start_reference):
     controller = started(model, start_reference)
-    config = controller.config
+    config = controller.config = dataclasses.replace(controller.config, touchdown_ramp_s=0.0)
     i = 100
     state = state_on_reference(start_reference, i)
     out = controller.command(i * 0.001, state)
@@ -78,7 +78,7 @@ def test_contact_legs_get_the_reference_and_the_motor_pd(model, start_reference)
     assert cmd.tau[1] == pytest.approx(start_reference.tau[i, 0])
     assert cmd.tau[11] == pytest.approx(start_reference.tau[i, 3])
     assert cmd.kp[2] == config.contact_kp_nm_per_rad[1]
-    assert cmd.kd[7] == config.contact_kd_nm_s_per_rad[0]
+    assert cmd.kd[7] == config.start_contact_kd_nm_s_per_rad[0]  # a start reference
     np.testing.assert_array_equal(cmd.q[[0, 3, 6, 9]], 0.0)
 
 
@@ -117,6 +117,49 @@ def test_a_leg_down_in_the_reference_but_not_landed_swings_without_stance_torque
     # on its reference foot target: the Cartesian PD is 0, so nothing else may be sent
     np.testing.assert_allclose(out.cmd.tau[[7, 8, 10, 11]], 0.0, atol=1e-6)
     assert out.cmd.kp[7] == controller.config.swing_joint_kp_nm_per_rad[0]
+
+
+def test_a_pair_put_on_the_contact_law_blends_in_its_damping(model, start_reference):
+    config = dataclasses.replace(
+        load_controller_config(), contact_kd_nm_s_per_rad=np.array([5.0, 4.0]),
+        touchdown_kd_nm_s_per_rad=np.array([1.0, 2.0]), touchdown_ramp_s=0.02)
+    reference = dataclasses.replace(start_reference, kind="periodic")  # the contact Kd
+    front_down = np.array([True, True, False, False])
+    controller = controller_at(model, reference, config)
+
+    def kd_at(i, contact):
+        state = state_on_reference(reference, i, contact)
+        controller.observe(i * 0.001, state)
+        cmd = controller.command(i * 0.001, state).cmd
+        assert cmd.kp[[1, 2]].tolist() == config.contact_kp_nm_per_rad.tolist()  # not blended
+        return cmd.kd[[1, 2, 7, 8]].tolist()
+
+    swing = config.swing_joint_kd_nm_s_per_rad.tolist()
+    # the front pair goes on contact at the run's first tick, the rear is not down yet
+    assert kd_at(0, front_down) == [1.0, 2.0, *swing]
+    np.testing.assert_allclose(kd_at(10, front_down)[:2], [3.0, 3.0])  # half way
+    assert kd_at(100, front_down) == [5.0, 4.0, *swing]
+    # the rear lands late: its blend starts then, the front's stays done
+    assert kd_at(110, ALL_DOWN) == [5.0, 4.0, 1.0, 2.0]
+    np.testing.assert_allclose(kd_at(115, ALL_DOWN), [5.0, 4.0, 2.0, 2.5])
+    assert kd_at(130, ALL_DOWN) == [5.0, 4.0, 5.0, 4.0]
+    # a command stamped before the onset (a caller's clock stepping back: the tracker refuses
+    # that in observe) is not extrapolated below the touchdown Kd
+    late = controller.command(0.105, state_on_reference(reference, 105, ALL_DOWN)).cmd
+    assert late.kd[[1, 2, 7, 8]].tolist() == [5.0, 4.0, 5.0, 4.0]
+
+
+def test_the_start_jump_gets_its_own_contact_damping(model, start_reference):
+    config = dataclasses.replace(load_controller_config(),
+                                 contact_kd_nm_s_per_rad=np.array([5.0, 4.0]),
+                                 start_contact_kd_nm_s_per_rad=np.array([2.0, 3.0]),
+                                 touchdown_ramp_s=0.0)
+    for kind, expected in (("start", [2.0, 3.0]), ("periodic", [5.0, 4.0]), ("stop", [5.0, 4.0])):
+        reference = dataclasses.replace(start_reference, kind=kind)
+        controller = controller_at(model, reference, config)
+        controller.observe(0.0, state_on_reference(reference, 0))
+        out = controller.command(0.1, state_on_reference(reference, 100))
+        assert out.cmd.kd[[1, 2, 7, 8]].tolist() == [*expected, *expected], kind
 
 
 def test_a_fresh_correction_is_added_to_contact_legs_only(model, start_reference):
