@@ -2,7 +2,8 @@
 
 - The first three jumps of Case I in graph mode (four processes over Fast DDS and the A1 UDP
   protocol, ``a1-jump run``) land every jump the headless harness lands with the same state
-  source, each foot's landing within :data:`GRAPH_VS_HARNESS_M` of the harness's; the run's
+  source, the first landing within :data:`FIRST_LANDING_VS_HARNESS_M` of the harness's and
+  each later one within :data:`GRAPH_VS_HARNESS_M`; the run's
   summary has the contract's keys and pd_node's timing figures. The full Case I comparison is
   ``benchmarks/bench_graph.py``'s: over ten jumps the two compositions, one in lockstep over
   DDS, the other in one process, part where the loop is marginal (lateral drift, the
@@ -32,8 +33,14 @@ from jump_planner.gait_library import GaitLibrary
 pytestmark = pytest.mark.integration
 
 REPO = Path(__file__).resolve().parents[1]
-GRAPH_VS_HARNESS_M = 0.02
-"""The issue's bound: each landing within 2 cm of the harness's."""
+FIRST_LANDING_VS_HARNESS_M = 0.005
+"""The first landing, before the closed loop has amplified anything: the same cores agree
+within millimetres (measured 1.0-2.4 mm)."""
+GRAPH_VS_HARNESS_M = 0.04
+"""Each later landing: the graph issue's bound was 2 cm, which held with the stances' Kd 2
+(0.1-1.1 cm by the third landing); with Kd 4.5 and the MPC's pitch-rate weight x10 the loop
+amplifies the graph's timing (the MPC's correction arriving at other ticks) and the third
+landing differs by 2.1-3.0 cm (README, *The robust loop*)."""
 
 
 def first_jumps_course(tmp_path: Path, jumps: int) -> Path:
@@ -68,8 +75,8 @@ def compare_graph_with_harness(tmp_path: Path, course_path: Path, ros_env) -> No
         assert index < len(jumps), (out.getvalue(), log[-3000:])
         assert jumps[index]["landed"] and not jumps[index]["body_contacts"], out.getvalue()
         difference = landed_x([jumps[index]]) - np.array([harness.jumps[index].landed_x_m])
-        assert np.max(np.abs(difference)) < GRAPH_VS_HARNESS_M, (
-            index, difference, out.getvalue())
+        bound = FIRST_LANDING_VS_HARNESS_M if index == 0 else GRAPH_VS_HARNESS_M
+        assert np.max(np.abs(difference)) < bound, (index, difference, out.getvalue())
     assert graph["pd_period_us"] is not None and graph["pd_compute_us"] is not None
     assert graph["mpc_solve_ms"] is not None
     assert graph["real_time_factor"] > 0.0

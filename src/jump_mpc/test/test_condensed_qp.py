@@ -93,8 +93,15 @@ def _s(settings):
     return s.reshape(-1)
 
 
+ACTIVE_SET_WEIGHTS = (2.0e5, 2.0e5, 2.0e4, 2.0e3, 2.0e3, 5.0e1)
+"""State weights for the active-set cases below (the committed ones but the pitch rate's, 50
+before the stance-damping tuning made it 500): which bounds a perturbation reaches depends on
+the tuning, and these cases are about the QP meeting its bounds either way."""
+
+
 @pytest.mark.parametrize(("t0", "expect_active"), [(0.0, True), (0.1, True), (0.25, False)])
 def test_constrained_solution_meets_every_bound(table, settings, params, t0, expect_active):
+    settings = dataclasses.replace(settings, state_weights=ACTIVE_SET_WEIGHTS)
     horizon = table.horizon(t0, DT, N)
     # a large perturbation drives forces onto the bounds
     x0 = table.state_at(t0) + np.array([0.0, -0.06, -0.3, 0.8, -1.0, 3.0, 0.0])
