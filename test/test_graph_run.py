@@ -38,9 +38,9 @@ FIRST_LANDING_VS_HARNESS_M = 0.005
 within millimetres (measured 1.0-2.4 mm)."""
 GRAPH_VS_HARNESS_M = 0.04
 """Each later landing: the graph issue's bound was 2 cm, which held with the stances' Kd 2
-(0.1-1.1 cm by the third landing); with Kd 4.5 and the MPC's pitch-rate weight x10 the loop
-amplifies the graph's timing (the MPC's correction arriving at other ticks) and the third
-landing differs by 2.1-3.0 cm (README, *The robust loop*)."""
+(0.1-0.3 cm at the second landing, 0.6-1.1 cm at the third); with Kd 4.5 and the MPC's
+pitch-rate weight x10 the loop amplifies the graph's timing (the MPC's correction arriving at
+other ticks) and the third landing differs by 2.1-3.0 cm (README, *The robust loop*)."""
 
 
 def first_jumps_course(tmp_path: Path, jumps: int) -> Path:

@@ -390,9 +390,9 @@ class RunJudge:
                           if not ok]
                 reasons.append(f"jump {j.from_stone}: feet {missed} not on stone "
                                f"{j.from_stone + 1}")
-            elif tolerance > 0.0 and j.max_landing_error_m() > tolerance:
+            elif tolerance > 0.0 and (error := j.max_landing_error_m()) > tolerance:
                 reasons.append(f"jump {j.from_stone}: a foot landed "
-                               f"{1e3 * j.max_landing_error_m():.1f} mm from its foothold "
+                               f"{1e3 * error:.1f} mm from its foothold "
                                f"(the course's tolerance: {1e3 * tolerance:.1f} mm)")
             if j.body_contacts:
                 reasons.append(f"jump {j.from_stone}: body touched {sorted(j.body_contacts)}")

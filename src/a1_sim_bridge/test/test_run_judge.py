@@ -7,11 +7,8 @@ import pytest
 
 from a1_robot.course import load_course, resolve_course_path
 from a1_sim_bridge.mujoco_model import build_sim_model
-from a1_sim_bridge.run_judge import JumpRecord, RunJudge
+from a1_sim_bridge.run_judge import FRONT_LEGS, JumpRecord, RunJudge
 from a1_sim_bridge.sim_core import SimCore
-
-FRONT_FIRST = np.array([True, True, False, False])
-"""SDK leg order FR, FL, RR, RL: the front pair first."""
 
 
 @pytest.fixture(scope="module")
@@ -29,7 +26,7 @@ def judge_of(course) -> RunJudge:
 def landed_jump(judge: RunJudge, rear_short_m: float, on_stone: bool = True) -> JumpRecord:
     target = judge.stones[1]
     record = JumpRecord(0, "start", 0.6, target.front_foothold_x_m, target.rear_foothold_x_m)
-    record.landed_x_m = np.where(FRONT_FIRST, target.front_foothold_x_m,
+    record.landed_x_m = np.where(np.isin(np.arange(4), FRONT_LEGS), target.front_foothold_x_m,
                                  target.rear_foothold_x_m - rear_short_m)
     record.landed_on_stone[:] = on_stone
     return record

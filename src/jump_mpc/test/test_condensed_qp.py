@@ -14,7 +14,7 @@ from jump_mpc.condensed_qp import (
     step_matrices,
 )
 from jump_mpc.horizon_reference import HorizonTable
-from jump_mpc.mpc_settings import load_mpc_settings
+from jump_mpc.mpc_settings import WEIGHTED_STATES, load_mpc_settings
 from jump_mpc.osqp_solver import DenseQpSolver, QpSolverError, QpStatus
 from jump_mpc.srb_model import SrbParams
 from jump_planner.gait_file import load_gait
@@ -93,15 +93,17 @@ def _s(settings):
     return s.reshape(-1)
 
 
-ACTIVE_SET_WEIGHTS = (2.0e5, 2.0e5, 2.0e4, 2.0e3, 2.0e3, 5.0e1)
-"""State weights for the active-set cases below (the committed ones but the pitch rate's, 50
+ACTIVE_SET_PITCH_RATE_WEIGHT = 5.0e1
+"""The pitch-rate weight of the active-set cases below (the committed weights otherwise; 50
 before the stance-damping tuning made it 500): which bounds a perturbation reaches depends on
 the tuning, and these cases are about the QP meeting its bounds either way."""
 
 
 @pytest.mark.parametrize(("t0", "expect_active"), [(0.0, True), (0.1, True), (0.25, False)])
 def test_constrained_solution_meets_every_bound(table, settings, params, t0, expect_active):
-    settings = dataclasses.replace(settings, state_weights=ACTIVE_SET_WEIGHTS)
+    weights = list(settings.state_weights)
+    weights[WEIGHTED_STATES.index("pitch_rate")] = ACTIVE_SET_PITCH_RATE_WEIGHT
+    settings = dataclasses.replace(settings, state_weights=tuple(weights))
     horizon = table.horizon(t0, DT, N)
     # a large perturbation drives forces onto the bounds
     x0 = table.state_at(t0) + np.array([0.0, -0.06, -0.3, 0.8, -1.0, 3.0, 0.0])
