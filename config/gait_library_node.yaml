@@ -6,3 +6,5 @@ gait_library_node:
     course_file: ""        # hardware: a course YAML giving the stones' x; "" = /terrain/stones (simulation)
     start_delay_s: 1.0     # the start reference begins this long after pd_node is active and standing (robot clock)
     lead_time_s: 0.15      # release each next reference this long before its planned touchdown (in flight)
+    stance_anchor: "none"  # plan from the measured front feet: none (the footholds), start (the standing feet: hardware.yaml), touchdowns (also each landing: measured worse, README)
+    max_anchor_shift_m: 0.05  # front feet measured further than this from their foothold: planned from the foothold

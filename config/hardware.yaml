@@ -20,6 +20,9 @@ pd_node:
     power_limit_w: 2500.0
 # gait_library_node: without the simulator nothing publishes /terrain/stones, so the stones' x
 # come from a course file: the paper's hardware experiment (config/courses/experiment_box.yaml).
+# The robot is put down by hand, not on its foothold: the start jump is planned from where its
+# front feet stand (in the simulator they stand on the foothold to 0.02 mm).
 gait_library_node:
   ros__parameters:
     course_file: experiment_box
+    stance_anchor: start

@@ -92,6 +92,10 @@ hip_lateral:
 # at lift-off is no landing).
 touchdown:
   min_airborne_s: 0.05
+  # The planner re-plans each jump from where its front feet landed and sends it again
+  # (release_policy.py); the copy replaces the followed reference only this soon after its
+  # touchdown (later, the first one goes on: a joint-target step mid-stance would be worse).
+  reanchor_window_s: 0.02
 
 # |delta_tau_MPC| per motor is clipped to this before it is added (bounds what a bad solve can
 # do). The whole feed-forward is then clipped to the URDF's 33.5 N m per motor: neither the A1's

@@ -134,7 +134,7 @@ def _reference(contact: np.ndarray) -> JumpReference:
 
 
 def test_the_expected_contact_is_the_reference_phase():
-    tracker = ReferenceTracker(0.05)
+    tracker = ReferenceTracker(0.05, reanchor_window_s=0.02)
     assert expected_pair_contact(tracker, 0.0) == (True, True)  # waiting: standing
     contact = np.array([[True, True], [False, True], [False, False], [False, False]])
     tracker.add(_reference(contact))

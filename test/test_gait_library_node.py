@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from a1_robot import interfaces
-from a1_robot.course import course_from_mapping
+from a1_robot.course import course_from_mapping, load_course, resolve_course_path
 from a1_robot.jump_reference import JumpReference
 from a1_robot.robot_config import load_robot_config
 
@@ -58,6 +58,8 @@ class CourseClient:
             Float64MultiArray, interfaces.JUMP_TRACKER_STATE.name,
             qos_profile(interfaces.JUMP_TRACKER_STATE))
         self.trunk_x_m = course.stones(SPAN)[0].center_x_m
+        self.standing_q: np.ndarray | None = None
+        """The standing pose to report (``None``: the trunk at ``trunk_x_m``, joints at 0)."""
         self.node.create_subscription(
             Float64MultiArray, interfaces.JUMP_REFERENCE.name, self.references.append,
             qos_profile(interfaces.JUMP_REFERENCE))
@@ -84,8 +86,11 @@ class CourseClient:
         from a1_robot.ros.arrays import channels_message
 
         taken = len(self.references)
-        q = np.zeros(7)
-        q[0] = self.trunk_x_m
+        if self.standing_q is None:
+            q = np.zeros(7)
+            q[0] = self.trunk_x_m
+        else:
+            q = self.standing_q
         state = interfaces.TrackerState(
             stamp_s=stamp_s, loop_mode="active", state_valid=True,
             phase="jumping" if taken else "waiting", segments_received=taken,
@@ -185,7 +190,10 @@ def test_hardware_mode_reads_the_stones_from_a_course_file(node_runner, tmp_path
 def test_the_hardware_graph_gives_the_node_its_course(node_runner, tmp_path, ros_domain_id):
     # No simulator on hardware, so nothing publishes /terrain/stones: config/hardware.yaml names
     # the course, the paper's hardware experiment (one 0.6 m jump), and the graph applies it.
+    # The robot is put down by hand: it plans the start from where the front feet stand (here
+    # 2 cm behind the foothold, so the jump is 0.62 m).
     from a1_jump_bringup.graphs import get_graph, params_file_paths, ros_arguments
+    from jump_planner.gait_library import GaitLibrary
 
     (node,) = [n for n in get_graph("hardware").nodes if n.executable == "gait_library_node"]
     files = params_file_paths(node, REPO / "config")
@@ -194,7 +202,11 @@ def test_the_hardware_graph_gives_the_node_its_course(node_runner, tmp_path, ros
          "-p", "start_delay_s:=0.2"],
         tmp_path, "gait_library_node")
     client = CourseClient(ros_domain_id, course_from_mapping({"distances_m": [0.7]}, "none"))
-    client.trunk_x_m = 0.0
+    (front_foothold_x_m, *_), _ = load_course(resolve_course_path("experiment_box")) \
+        .controller_view().footholds_x_m(SPAN)
+    start_gait = GaitLibrary.load(REPO / "gaits").interpolate(0.6, "start")
+    client.standing_q = start_gait.placed(0, 0.0, front_foothold_x_m - 0.02,
+                                          distance_m=0.6).q[0]
     try:
         client.spin_until(lambda: is_stop(client), started)
         refs = client.decoded()
@@ -202,7 +214,7 @@ def test_the_hardware_graph_gives_the_node_its_course(node_runner, tmp_path, ros
         client.close()
         node_runner.interrupt(started)
     assert kinds(refs) == ["start", "stop"]
-    assert [r.distance_m for r in refs] == pytest.approx([0.6, 0.6])
+    assert [r.distance_m for r in refs] == pytest.approx([0.62, 0.62], abs=1e-4)
 
 
 @pytest.mark.parametrize(

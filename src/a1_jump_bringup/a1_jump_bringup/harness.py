@@ -104,6 +104,10 @@ class HarnessSettings:
         loop: the PD loop's settings (``config/pd_node.yaml``).
         lead_time_s: the planner's release lead (``config/gait_library_node.yaml``).
         start_delay_s: standing time before the start reference (same file).
+        stance_anchor: where the planner plans references from (same file;
+            :data:`jump_planner.release_policy.STANCE_ANCHORS`).
+        max_anchor_shift_m: how far from their foothold the front feet are planned from (same
+            file).
         settle_s: standing time after the run's end before the harness stops.
         max_time_s: hard stop (``None``: the nominal duration + :data:`EXTRA_TIME_S`).
         state_source: one of :data:`STATE_SOURCES`.
@@ -119,6 +123,8 @@ class HarnessSettings:
     loop: LoopSettings
     lead_time_s: float
     start_delay_s: float
+    stance_anchor: str
+    max_anchor_shift_m: float
     settle_s: float = DEFAULT_SETTLE_S
     max_time_s: float | None = None
     state_source: str = DEFAULT_STATE_SOURCE
@@ -156,6 +162,8 @@ class HarnessSettings:
             loop=LoopSettings.from_params(pd),
             lead_time_s=float(planner["lead_time_s"]),
             start_delay_s=float(planner["start_delay_s"]),
+            stance_anchor=str(planner["stance_anchor"]),
+            max_anchor_shift_m=float(planner["max_anchor_shift_m"]),
             state_source=state_source,
             loop_period_s=1.0 / float(pd["loop_rate_hz"]),
             estimator_config=directory / ESTIMATOR_CONFIG_FILE,
@@ -278,9 +286,10 @@ class LockstepHarness:
                              rate_hz=settings.mpc_rate_hz,
                              horizon_steps=settings.mpc_horizon_steps)
             self.runner = MpcRunner(mpc, self.model)
-        sequencer = JumpSequencer(library, settings.lead_time_s)
+        sequencer = JumpSequencer(library, settings.lead_time_s, settings.max_anchor_shift_m)
         sequencer.set_footholds(*course.controller_view().footholds_x_m(self.robot.foot_span_m))
-        self.policy = ReleasePolicy(sequencer, settings.start_delay_s)
+        self.policy = ReleasePolicy(sequencer, settings.start_delay_s, self.model,
+                                    settings.stance_anchor)
         self.judge = RunJudge(self.sim, self.core)
         self.trace: list[tuple[float, np.ndarray]] = []
         """(time, the controller's q (world)) every 10 ms, for plots."""

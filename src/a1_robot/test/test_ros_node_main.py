@@ -215,3 +215,26 @@ def test_a_second_ctrl_c_while_one_is_held_interrupts_at_once(events):
 
     run_node(SignalledTwice, [], recording_executor(events))  # the forced stop is a stop
     assert events == ["executor", "held", "executor.shutdown"]  # never "built on"
+
+
+def test_a_real_ctrl_c_while_spinning_ends_the_spin_between_callbacks(events):
+    # CI: a SIGINT raised as KeyboardInterrupt inside the executor landed in rclpy's Task
+    # constructor; its __del__ then printed a traceback. The first Ctrl-C now only shuts the
+    # context down (rclpy's handler, from its own thread), and the spin ends after the
+    # callback, not inside it (a spin that did not end would hang here).
+    class InterruptedWhileSpinning(Node):
+        def __init__(self):
+            super().__init__("node_main_probe")
+            self.create_timer(0.001, self._tick)
+
+        def _tick(self):
+            if "callback went on" not in events:
+                signal.raise_signal(signal.SIGINT)  # once: a second one would force a stop
+                events.append("callback went on")
+
+        def destroy_node(self):
+            events.append("destroy_node")
+            super().destroy_node()
+
+    run_node(InterruptedWhileSpinning, [], recording_executor(events))  # a clean stop
+    assert events == ["executor", "callback went on", "executor.shutdown", "destroy_node"]

@@ -59,7 +59,7 @@ from joint_pd_bridge.planar_state import (
     PlanarStateSource,
     StateError,
 )
-from joint_pd_bridge.reference_tracker import ReferenceTracker, TrackerPhase
+from joint_pd_bridge.reference_tracker import TrackerPhase
 from joint_pd_bridge.safety import (
     PositionProtect,
     PowerProtect,
@@ -416,7 +416,7 @@ class ControlLoop:
             np.max(np.abs(self._stance_q - start)) / self.settings.stand_up_speed_rad_s)
         self._activated_at_s = self._now_s
         # A new activation is a new run: nothing of a reference followed before it goes on.
-        self.controller.tracker = ReferenceTracker(self.controller.tracker.min_airborne_s)
+        self.controller.tracker = self.controller.new_tracker()
         self.references_received = 0
         self._position_protect.reset()
         self._power_protect.reset()
@@ -493,7 +493,14 @@ class ControlLoop:
                                  f"{reference.start_time_s:.3f} s, before this activation",
                                  messages)
             else:
-                controller.add_reference(reference)
+                try:
+                    replaced = controller.add_reference(reference)
+                except ValueError as error:  # ReferenceTrackerError: a copy it refuses
+                    self.events.occur("reference_refused", f"reference refused: {error}",
+                                      messages)
+                else:
+                    if replaced is not None:
+                        messages.append(replaced)
                 self.references_received += 1
         if state is None:
             self.events.hold("state_fallback", "stance PD until the state is trusted again",

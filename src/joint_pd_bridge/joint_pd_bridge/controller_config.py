@@ -54,6 +54,8 @@ class ControllerConfig:
         hip_lateral: the hips' out-of-plane laws (:mod:`joint_pd_bridge.lateral_control`).
         touchdown_min_airborne_s: the front feet must have been off the ground this long after
             the reference's take-off before a contact counts as the touchdown.
+        reanchor_window_s: the followed reference's re-anchored copy replaces it only this long
+            after its measured start (:mod:`joint_pd_bridge.reference_tracker`).
         max_delta_tau_nm: per-motor bound on the MPC correction.
         path: the file it came from (``None`` if built in code).
     """
@@ -91,6 +93,7 @@ class ControllerConfig:
     max_differential_nm: float = setting("lateral_stabilizer.max_differential_nm", ge=0.0)
     hip_lateral: LateralGains = setting()
     touchdown_min_airborne_s: float = setting("touchdown.min_airborne_s", ge=0.0)
+    reanchor_window_s: float = setting("touchdown.reanchor_window_s", ge=0.0)
     max_delta_tau_nm: float = setting(ge=0.0)
     path: Path | None = field(default=None, compare=False)
 

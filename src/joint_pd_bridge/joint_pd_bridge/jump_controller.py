@@ -138,7 +138,7 @@ class JumpController:
         """The URDF's motor torque limit (33.5 N m): the feed-forward is clipped to it."""
         self.config = config
         self.correction_timeout_s = float(correction_timeout_s)
-        self.tracker = ReferenceTracker(config.touchdown_min_airborne_s)
+        self.tracker = self.new_tracker()
         self._stance = stance_lowcmd(robot)
         self._foot_radius_m = foot_collision_radius_m()
         thighs = thigh_joint_positions_in_trunk_m()
@@ -230,9 +230,14 @@ class JumpController:
         return kd
 
     # ---- references and phase
-    def add_reference(self, reference: JumpReference) -> None:
-        """Queue the next jump reference."""
-        self.tracker.add(reference)
+    def new_tracker(self) -> ReferenceTracker:
+        """A tracker for a new run, with this controller's touchdown settings."""
+        return ReferenceTracker(self.config.touchdown_min_airborne_s,
+                                self.config.reanchor_window_s)
+
+    def add_reference(self, reference: JumpReference) -> str | None:
+        """Queue the next jump reference (or replace it: :meth:`ReferenceTracker.add`)."""
+        return self.tracker.add(reference)
 
     def support_height_m(self, state: PlanarState) -> float:
         """Return the measured height of the support under the feet, for a reference starting now.

@@ -21,6 +21,13 @@ JumpReference`). The tracker:
 - **Landed legs**: a leg the reference has in contact counts as a contact leg only once it has
   been measured on the ground since the reference started (a late rear touchdown keeps its swing
   law until it lands: the paper's "actual contact states").
+- **Re-anchored references**: the planner re-plans a jump from where its front feet really
+  landed (:mod:`jump_planner.release_policy`) and sends it again under the same key
+  ``(jump_index, kind)`` and planned start. One for the reference being followed replaces it
+  (same serial, measured start and support height) if it arrives within ``reanchor_window_s``
+  of that start; later it is refused and the first one goes on. One for a queued reference
+  replaces it in the queue. A copy of a jump is never a second jump: a reference whose key was
+  already followed in this run (and is no longer) is refused.
 - **End**: a reference without a flight (``stop``) that has run out, or a touchdown with no next
   reference, ends the run: the robot is to stand (stance PD).
 """
@@ -85,15 +92,22 @@ class ReferenceTracker:
 
     Args:
         min_airborne_s: the front feet's measured flight needed to arm the touchdown.
+        reanchor_window_s: how long after its measured start the followed reference can still
+            be replaced by its re-anchored copy (module docstring).
     """
 
-    def __init__(self, min_airborne_s: float) -> None:
-        if not (np.isfinite(min_airborne_s) and min_airborne_s >= 0.0):
-            raise ValueError(f"min_airborne_s must be finite and >= 0, got {min_airborne_s}")
+    def __init__(self, min_airborne_s: float, reanchor_window_s: float) -> None:
+        for name, value in (("min_airborne_s", min_airborne_s),
+                            ("reanchor_window_s", reanchor_window_s)):
+            if not (np.isfinite(value) and value >= 0.0):
+                raise ValueError(f"{name} must be finite and >= 0, got {value}")
         self.min_airborne_s = float(min_airborne_s)
+        self.reanchor_window_s = float(reanchor_window_s)
         self.phase = TrackerPhase.WAITING
         self.active: ActiveReference | None = None
         self._pending: deque[JumpReference] = deque()
+        self._followed: set[tuple[int, str]] = set()
+        """The keys of the references started in this run."""
         self._serial = -1
         self._front_airborne_since_s: float | None = None
         self._landed = np.zeros(2, dtype=bool)
@@ -111,12 +125,41 @@ class ReferenceTracker:
         front, rear = self._landed.tolist()
         return front, rear
 
-    def add(self, reference: JumpReference) -> None:
-        """Queue the next jump reference (they start in the order they arrive)."""
+    def add(self, reference: JumpReference) -> str | None:
+        """Queue the next jump reference (they start in the order they arrive).
+
+        Returns:
+            ``None`` if queued; what it replaced if it is a re-anchored copy (module docstring).
+
+        Raises:
+            ReferenceTrackerError: not a jump reference, or a copy of the followed reference
+                that came too late (the followed one goes on); nothing changed.
+        """
         if not isinstance(reference, JumpReference):
             raise ReferenceTrackerError(f"expected a JumpReference, got "
                                         f"{type(reference).__name__}")
+        for index, queued in enumerate(self._pending):
+            if _same_jump(queued, reference):
+                self._pending[index] = reference
+                return (f"queued {_named(reference)} replaced: D {queued.distance_m:.3f} -> "
+                        f"{reference.distance_m:.3f} m")
+        active = self.active
+        if (self.phase is TrackerPhase.JUMPING and active is not None
+                and _same_jump(active.reference, reference)):
+            age_s = self._last_now_s - active.start_s
+            if age_s > self.reanchor_window_s + SAMPLE_TOLERANCE_S:
+                raise ReferenceTrackerError(
+                    f"re-anchored {_named(reference)} came {1e3 * age_s:.0f} ms after its start "
+                    f"(window {1e3 * self.reanchor_window_s:.0f} ms): the first one goes on")
+            previous = active.reference
+            self.active = ActiveReference(reference, active.serial, active.start_s,
+                                          active.support_z_m)
+            return (f"followed {_named(reference)} re-anchored {1e3 * age_s:.0f} ms after its "
+                    f"start: D {previous.distance_m:.3f} -> {reference.distance_m:.3f} m")
+        if reference.key in self._followed:
+            raise ReferenceTrackerError(f"{_named(reference)} was already followed in this run")
         self._pending.append(reference)
+        return None
 
     def update(
         self, now_s: float, pair_contact: np.ndarray, support_z_m: float
@@ -183,6 +226,7 @@ class ReferenceTracker:
         self, now_s: float, contact: np.ndarray, support_z_m: float, why: str
     ) -> TrackerEvent:
         reference = self._pending.popleft()
+        self._followed.add(reference.key)
         self._serial += 1
         self.active = ActiveReference(reference, self._serial, now_s, float(support_z_m))
         self.phase = TrackerPhase.JUMPING
@@ -197,3 +241,12 @@ class ReferenceTracker:
         self.phase = TrackerPhase.STANDING
         self.end_reason = why
         return TrackerEvent(now_s, f"run ends: {why}", ended=True)
+
+
+def _same_jump(a: JumpReference, b: JumpReference) -> bool:
+    """Whether ``b`` is a copy of ``a``'s jump: the same key and planned start."""
+    return a.key == b.key and abs(a.start_time_s - b.start_time_s) <= SAMPLE_TOLERANCE_S
+
+
+def _named(reference: JumpReference) -> str:
+    return f"{reference.kind} reference from stone {reference.jump_index}"

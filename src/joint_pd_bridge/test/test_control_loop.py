@@ -407,6 +407,15 @@ def test_a_reference_planned_before_activation_is_refused_and_a_later_one_queued
     assert out.tracker.phase == "waiting" and out.tracker.serial == -1
 
 
+def test_a_re_planned_copy_replaces_the_queued_reference_and_says_so(make_loop, start_gait):
+    loop, _ = activated(make_loop, t_s=1.0)
+    loop.tick(low_state(1.001), 1.001, reference=reference(start_gait, nominal_start_s=1.5))
+    copy = reference(start_gait, nominal_start_s=1.5)  # same key and start: the planner's copy
+    out = loop.tick(low_state(1.002), 1.002, reference=copy)
+    assert any("queued start reference from stone 0 replaced" in m for m in out.messages)
+    assert loop.controller.tracker.pending == 1 and out.tracker.segments_received == 2
+
+
 def test_a_reference_is_not_taken_before_the_loop_is_active(make_loop, start_gait):
     loop, _ = make_loop()
     loop.tick(low_state(1.0), 1.0, reference=reference(start_gait, 2.0))

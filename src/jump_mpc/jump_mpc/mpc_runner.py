@@ -14,7 +14,10 @@ lockstep harness composes the same object with the same messages.
   trusted state).
 - **References, by key**: each one is prepared (:class:`~jump_mpc.horizon_reference.
   HorizonTable`, ~10 ms) when it arrives, keyed by ``(jump_index, kind)``, before the touchdown
-  that starts it; the tracker state names the reference it follows by the same key.
+  that starts it; the tracker state names the reference it follows by the same key. A later
+  one with the key of the reference being followed (the planner's copy re-planned from the
+  measured touchdown) replaces it, and a solve is due at once on it: the correction solved on
+  the first one is not left to act against the copy for a whole period.
 - **Runs**: a new serial on a ``start`` reference begins a run (every run starts from standing):
   the MPC forgets the last run (:meth:`~jump_mpc.jumping_mpc.JumpingMpc.reset`: its warm
   start and its disturbance estimate, which knows the last run's payload, not this one's).
@@ -80,6 +83,10 @@ class MpcRunner:
         self.last_result: MpcResult | None = None
         self._tables: OrderedDict[tuple[int, str], HorizonTable] = OrderedDict()
         self._serial = -1
+        self._followed_key: tuple[int, str] | None = None
+        """The key of the reference the last solve was due for."""
+        self._replanned = False
+        """That reference was replaced since: a solve is due off the grid."""
         self._next_due_s = np.inf
 
     def add_reference(self, reference: JumpReference) -> tuple[int, str]:
@@ -98,6 +105,8 @@ class MpcRunner:
             self.counters.rejected_references += 1
             raise
         key = reference.key
+        if key == self._followed_key:
+            self._replanned = True  # re-planned while followed: solve on it at once
         self._tables[key] = table
         self._tables.move_to_end(key)
         while len(self._tables) > REFERENCES_KEPT:
@@ -109,7 +118,7 @@ class MpcRunner:
         """Whether a solve is due at this tracker state (module docstring); no side effect."""
         if not (tracker.mpc_active and tracker.state_valid and tracker.serial >= 0):
             return False
-        if tracker.serial != self._serial:
+        if tracker.serial != self._serial or self._replanned:
             return True
         return tracker.stamp_s >= self._next_due_s - DUE_TOLERANCE_S
 
@@ -122,6 +131,8 @@ class MpcRunner:
             self._next_due_s = tracker.stamp_s
             if tracker.kind == RUN_START_KIND:
                 self.mpc.reset()
+        self._followed_key = (tracker.jump_index, tracker.kind)
+        self._replanned = False
         while self._next_due_s <= tracker.stamp_s + DUE_TOLERANCE_S:
             self._next_due_s += self.period_s
         table = self._tables.get((tracker.jump_index, tracker.kind))

@@ -177,6 +177,22 @@ def test_a_new_serial_is_due_at_once_off_the_grid(loaded, references):
     assert loaded.due(tracker_on(periodic, 0.034, serial=1, stamp_s=START_S + 0.744))
 
 
+def test_a_copy_of_the_followed_reference_is_solved_on_at_once_and_the_grid_stays(
+    loaded, references
+):
+    start, periodic = references
+    loaded.step(tracker_on(start, 0.0))
+    copy = dataclasses.replace(start, distance_m=start.distance_m + 0.02)  # the planner's
+    loaded.add_reference(periodic)  # another key: nothing due
+    assert not loaded.due(tracker_on(start, 0.002))
+    loaded.add_reference(copy)
+    assert loaded.due(tracker_on(start, 0.002))
+    assert loaded.step(tracker_on(start, 0.002)) is not None
+    assert loaded.counters.solves == 2
+    assert not loaded.due(tracker_on(start, 0.003))
+    assert loaded.due(tracker_on(start, 0.034))  # start + 1 / 30 Hz, as before the copy
+
+
 # ---- results
 
 def test_at_the_references_own_state_the_correction_is_small(loaded, references):

@@ -32,6 +32,8 @@ from a1_robot import interfaces
 from a1_robot.config_paths import DataDirNotFoundError, data_dir
 from a1_robot.course import ControllerCourse, CourseError, load_course, resolve_course_path
 from a1_robot.jump_reference import JumpReference
+from a1_robot.param_schema import ParamValue
+from a1_robot.planar_model import PlanarModel
 from a1_robot.robot_config import RobotConfigError, load_robot_config
 from a1_robot.ros.arrays import channels_of, float64_multi_array
 from a1_robot.ros.node_main import run_node
@@ -41,7 +43,7 @@ from a1_robot.ros.waiting import WaitingLog
 from jump_planner.gait_file import GaitFileError
 from jump_planner.gait_library import GaitLibrary, GaitLibraryError
 from jump_planner.jump_sequencer import JumpSequencer, PlannerEvent
-from jump_planner.release_policy import ReleasePolicy
+from jump_planner.release_policy import STANCE_ANCHORS, ReleasePolicy
 from jump_planner.trajopt_settings import TrajoptSettingsError
 
 NODE_NAME = "gait_library_node"
@@ -50,6 +52,12 @@ GAITS_SUBDIR = "gaits"
 GAIT_FILE_GLOB = "*.npz"
 LIBRARY_LOAD_ERRORS = (GaitLibraryError, GaitFileError, TrajoptSettingsError)
 """What :meth:`GaitLibrary.load` raises for a bad library or bad ``config/trajopt.yaml``."""
+
+
+def _stance_anchor(value: ParamValue) -> str | None:
+    return None if value in STANCE_ANCHORS else f"must be one of {STANCE_ANCHORS}"
+
+
 PARAM_SPECS: dict[str, ParamSpec] = {
     "gait_directory": ParamSpec(
         description="directory of the gait library; empty = the default", read_only=True),
@@ -63,6 +71,12 @@ PARAM_SPECS: dict[str, ParamSpec] = {
     "lead_time_s": ParamSpec(
         description="release a reference this long before its touchdown [s]", read_only=True,
         min_value=0.001, max_value=1.0),
+    "stance_anchor": ParamSpec(
+        description=f"plan references from the measured front feet: one of {STANCE_ANCHORS} "
+                    "(the start; also each touchdown)", read_only=True, check=_stance_anchor),
+    "max_anchor_shift_m": ParamSpec(
+        description="front feet measured further than this from their foothold are not "
+                    "planned from [m]", read_only=True, min_value=0.0, max_value=0.2),
 }
 
 
@@ -120,11 +134,16 @@ class GaitLibraryNode(Node):
                      else default_gait_directory())
         try:
             # A run needs all three kinds: refuse to start without them.
-            library = GaitLibrary.load(directory, required_kinds=interfaces.JUMP_REFERENCE_KINDS)
+            model = PlanarModel()
+            library = GaitLibrary.load(directory, model,
+                                       required_kinds=interfaces.JUMP_REFERENCE_KINDS)
         except LIBRARY_LOAD_ERRORS as error:
             raise ParameterConfigError(f"gait_directory: {error}") from None
-        self._sequencer = JumpSequencer(library, float(self.params["lead_time_s"]))
-        self._policy = ReleasePolicy(self._sequencer, float(self.params["start_delay_s"]))
+        self._sequencer = JumpSequencer(library, float(self.params["lead_time_s"]),
+                                        float(self.params["max_anchor_shift_m"]))
+        self._policy = ReleasePolicy(
+            self._sequencer, float(self.params["start_delay_s"]),
+            model, str(self.params["stance_anchor"]))
         self._tracker: interfaces.TrackerState | None = None
         self._ref_pub = create_publisher(self, interfaces.JUMP_REFERENCE)
         self._event_pub = create_publisher(self, interfaces.JUMP_PLANNER_EVENTS)

@@ -14,8 +14,18 @@ placed on the course (:meth:`jump_planner.gait_file.Gait.placed`):
 
 Each reference's ``start_time_s`` is the previous one's plus its duration (the nominal
 touchdown); a reference is released ``lead_time_s`` before that, i.e. during the previous jump's
-flight, from the distance measured then. Only the stones' x positions are used: their heights are
-unknown to the controllers, so the references do not depend on them.
+flight, for the stones' distance ``D_{s+j}``. Only the stones' x positions are used: their
+heights are unknown to the controllers, so the references do not depend on them.
+
+**Anchored at the measured stance** (when the caller measures it): the start reference is
+planned from the standing front feet (``begin``), and each later one again once its
+touchdown has been measured (:meth:`JumpSequencer.reanchor`): a periodic one's ``D`` from the
+front feet's measured x to the next stone's front foothold, the gait placed at the measured x,
+same jump index, kind and planned start (a copy the loop swaps in; a stop keeps its ``D``).
+The feed-forward then plans the jump the robot has to make, instead of the MPC making up the
+difference. A measured stance further than ``max_anchor_shift_m`` from its foothold (a foot
+off its stone, or a bad estimate), or a distance the library cannot serve, keeps the stones'
+plan (an event says so).
 
 Policy for a stone it cannot serve (a distance outside the library's range, or any other
 :class:`~jump_planner.gait_library.GaitLibraryError` such as a kind the library lacks): no
@@ -33,7 +43,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from a1_robot.jump_reference import JumpReference
-from jump_planner.gait_file import Gait
 from jump_planner.gait_library import DistanceOutOfRangeError, GaitLibrary, GaitLibraryError
 
 LIBRARY_ERRORS = (DistanceOutOfRangeError, GaitLibraryError)
@@ -54,11 +63,14 @@ class JumpSequencer:
 
     library: GaitLibrary
     lead_time_s: float
+    max_anchor_shift_m: float = 0.05
+    """A measured stance further than this from its foothold is not planned from."""
     _front_footholds_x_m: np.ndarray = field(init=False, default_factory=lambda: np.zeros(0))
     _rear_footholds_x_m: np.ndarray = field(init=False, default_factory=lambda: np.zeros(0))
     _next_index: int = field(init=False, default=-1)
     _next_start_time_s: float = field(init=False, default=0.0)
     _previous_distance_m: float | None = field(init=False, default=None)
+    _last_released: JumpReference | None = field(init=False, default=None)
     _done: bool = field(init=False, default=False)
     _started: bool = field(init=False, default=False)
 
@@ -109,14 +121,64 @@ class JumpSequencer:
         middles = 0.5 * (self._front_footholds_x_m + self._rear_footholds_x_m)
         return int(np.argmin(np.abs(middles - trunk_x_m)))
 
-    def begin(self, stone_index: int, start_time_s: float) -> list[JumpReference | PlannerEvent]:
-        """Start the run standing on ``stone_index`` at ``start_time_s``; returns what to send."""
+    def begin(
+        self, stone_index: int, start_time_s: float, front_feet_x_m: float | None = None
+    ) -> list[JumpReference | PlannerEvent]:
+        """Start the run standing on ``stone_index`` at ``start_time_s``; returns what to send.
+
+        ``front_feet_x_m``: the standing front feet's measured x, planned from (module
+        docstring); ``None``: from the stone's front foothold.
+        """
         if not self.has_stones:
             raise ValueError("set_footholds() first")
         self._started = True
         self._next_index = int(stone_index)
         self._next_start_time_s = float(start_time_s)
-        return self._release()
+        anchor = None if front_feet_x_m is None else self._anchor(int(stone_index),
+                                                                  front_feet_x_m)
+        if isinstance(anchor, PlannerEvent):
+            return [anchor, *self._release()]
+        return self._release(anchor)
+
+    def reanchor(self, jump_index: int, front_feet_x_m: float) -> list[JumpReference |
+                                                                         PlannerEvent]:
+        """Plan the reference from stone ``jump_index`` again from its measured touchdown.
+
+        A periodic one gets the distance from the measured front feet to the next stone, a
+        stop keeps its (the landed jump's) distance; both are placed at the measured feet.
+        Returns the copy to send (module docstring), an event if the stones' plan is kept, or
+        nothing if that reference is not the last one released (it is no longer the next to
+        follow, or it is the start: planned from the stance in :meth:`begin`).
+        """
+        last = self._last_released
+        if (last is None or last.kind == "start" or last.jump_index != int(jump_index)
+                or (last.kind == "periodic" and self._next_index != int(jump_index) + 1)):
+            return []
+        anchor = self._anchor(last.jump_index, front_feet_x_m)
+        if isinstance(anchor, PlannerEvent):
+            return [anchor]
+        distance = (float(self._front_footholds_x_m[last.jump_index + 1] - anchor)
+                    if last.kind == "periodic" else last.distance_m)
+        try:
+            gait = self.library.interpolate(distance, last.kind)
+        except LIBRARY_ERRORS as error:
+            return [PlannerEvent(f"stone {last.jump_index}: kept the stones' D = "
+                                 f"{last.distance_m:.3f} m; from the measured stance: {error}")]
+        reference = gait.placed(last.jump_index, last.start_time_s, anchor, distance_m=distance)
+        self._next_start_time_s += reference.duration_s - last.duration_s
+        self._previous_distance_m = distance
+        self._last_released = reference
+        return [reference]
+
+    def _anchor(self, i: int, front_feet_x_m: float) -> float | PlannerEvent:
+        """The measured front feet's x on stone ``i``, or why it is not planned from."""
+        foothold = float(self._front_footholds_x_m[i])
+        shift = float(front_feet_x_m) - foothold
+        if not abs(shift) <= self.max_anchor_shift_m:  # also NaN
+            return PlannerEvent(
+                f"stone {i}: front feet measured {1e3 * shift:+.0f} mm from the foothold "
+                f"(more than {1e3 * self.max_anchor_shift_m:.0f} mm): planned from the foothold")
+        return float(front_feet_x_m)
 
     def step(self, now_s: float) -> list[JumpReference | PlannerEvent]:
         """Release the next reference once ``now_s`` is within ``lead_time_s`` of its start."""
@@ -126,14 +188,15 @@ class JumpSequencer:
             return []
         return self._release()
 
-    def _release(self) -> list[JumpReference | PlannerEvent]:
+    def _release(self, anchor_x_m: float | None = None) -> list[JumpReference | PlannerEvent]:
         x = self._front_footholds_x_m
         i = self._next_index
         first = self._previous_distance_m is None
         last_stone = i >= len(x) - 1
         if last_stone:
             return self._stop(i, "the course ends")
-        distance = float(x[i + 1] - x[i])
+        start_x = x[i] if anchor_x_m is None else anchor_x_m
+        distance = float(x[i + 1] - start_x)
         kind = "start" if first else "periodic"
         try:
             gait = self.library.interpolate(distance, kind)
@@ -143,8 +206,9 @@ class JumpSequencer:
                 self._done = True
                 return [event, PlannerEvent(f"no jump: standing on stone {i}")]
             return [event, *self._stop(i, f"stone {i + 1} cannot be served")]
-        reference = self._placed(i, gait, distance)
+        reference = gait.placed(i, self._next_start_time_s, float(start_x), distance_m=distance)
         self._previous_distance_m = distance
+        self._last_released = reference
         self._next_index = i + 1
         self._next_start_time_s += gait.duration_s
         return [reference]
@@ -159,16 +223,12 @@ class JumpSequencer:
         except LIBRARY_ERRORS as error:
             return [PlannerEvent(f"cannot stop on stone {i} ({why}): {error}; no stop reference, "
                                  "the run ends at the touchdown", cannot_serve=True)]
-        return [self._placed(i, gait, distance),
-                PlannerEvent(f"stopping on stone {i} ({why})")]
+        self._last_released = gait.placed(i, self._next_start_time_s,
+                                          float(self._front_footholds_x_m[i]),
+                                          distance_m=distance)
+        return [self._last_released, PlannerEvent(f"stopping on stone {i} ({why})")]
 
     def abort(self, why: str) -> list[PlannerEvent]:
         """End the run now: nothing more is released; returns the event to report."""
         self._done = True
         return [PlannerEvent(f"planner stopped: {why}; no further references", cannot_serve=True)]
-
-    def _placed(self, i: int, gait: Gait, distance_m: float) -> JumpReference:
-        """The gait from stone ``i`` for the measured ``distance_m``, at the next start time."""
-        return gait.placed(i, self._next_start_time_s, float(self._front_footholds_x_m[i]),
-                           distance_m=distance_m)
-

@@ -17,6 +17,13 @@ same references at the same points of the run:
 - **At the latest at take-off**: once the followed reference is past its take-off with nothing
   queued behind it, the next is released at once, unless the last one released has not
   arrived at the loop yet (``segments_received``): a release in transit is never doubled.
+- **Anchored at the measured stance** (``stance_anchor``, :data:`STANCE_ANCHORS`): ``start``
+  plans the start reference from the standing front feet; ``touchdowns`` also re-plans each
+  later reference at its first tracker state (its measured touchdown, front feet down) from the
+  front feet that landed (:meth:`~jump_planner.jump_sequencer.JumpSequencer.reanchor`); the
+  copy goes out at once and the loop swaps it in if it arrives within its
+  ``reanchor_window_s``. The feet's x is the planar model's forward kinematics of the tracker
+  state's ``q``. ``none``: every reference from the stones' footholds.
 """
 
 from __future__ import annotations
@@ -25,8 +32,12 @@ import math
 
 from a1_robot.interfaces import TrackerState
 from a1_robot.jump_reference import JumpReference
+from a1_robot.planar_model import PlanarModel
 from jump_planner.jump_sequencer import JumpSequencer, PlannerEvent
 
+STANCE_ANCHORS = ("none", "start", "touchdowns")
+"""Where references are planned from: footholds only; the start from the standing feet; also
+each touchdown from the landed feet (module docstring)."""
 ACTIVE_MODE = "active"
 WAITING_PHASE = "waiting"
 JUMPING_PHASE = "jumping"
@@ -38,13 +49,25 @@ class ReleasePolicy:
     Args:
         sequencer: the sequencer, its stones set (``set_footholds``).
         start_delay_s: the start reference begins this long after the loop is ready.
+        stance_model: the planar model measuring where the front feet stand (needed unless
+            ``stance_anchor`` is ``none``).
+        stance_anchor: one of :data:`STANCE_ANCHORS` (module docstring).
     """
 
-    def __init__(self, sequencer: JumpSequencer, start_delay_s: float) -> None:
+    def __init__(self, sequencer: JumpSequencer, start_delay_s: float,
+                 stance_model: PlanarModel | None = None, stance_anchor: str = "none") -> None:
         if not (math.isfinite(start_delay_s) and start_delay_s >= 0.0):
             raise ValueError(f"start_delay_s must be finite and >= 0, got {start_delay_s}")
+        if stance_anchor not in STANCE_ANCHORS or (stance_anchor != "none"
+                                                   and stance_model is None):
+            raise ValueError(f"stance_anchor must be one of {STANCE_ANCHORS} (with a stance "
+                             f"model unless none), got {stance_anchor!r}")
         self.sequencer = sequencer
         self.start_delay_s = float(start_delay_s)
+        self._feet = None if stance_anchor == "none" else stance_model.create_data().bind(
+            "foot_positions")
+        self._at_touchdowns = stance_anchor == "touchdowns"
+        self._anchored_serial = -1
         self.released = 0
         """Jump references released so far."""
 
@@ -67,16 +90,35 @@ class ReleasePolicy:
     def step(self, tracker: TrackerState) -> list[JumpReference | PlannerEvent]:
         """Return what to publish at this tracker state (references and events, in order)."""
         sequencer = self.sequencer
-        if sequencer.done:
-            return []
         if sequencer.started and tracker.loop_mode != ACTIVE_MODE:
-            return list(sequencer.abort(f"the PD loop left active ({tracker.loop_mode})"))
+            return [] if sequencer.done else list(
+                sequencer.abort(f"the PD loop left active ({tracker.loop_mode})"))
         if not sequencer.started:
             if not (sequencer.has_stones and self.ready(tracker)):
                 return []
             stone = sequencer.nearest_stone(float(tracker.q[0]))
-            items = sequencer.begin(stone, tracker.stamp_s + self.start_delay_s)
+            items = sequencer.begin(stone, tracker.stamp_s + self.start_delay_s,
+                                    self._front_feet_x_m(tracker))
         else:
-            items = sequencer.step(self.nominal_time_s(tracker))
+            items = self._reanchor(tracker)
+            if not sequencer.done:
+                items += sequencer.step(self.nominal_time_s(tracker))
         self.released += sum(isinstance(item, JumpReference) for item in items)
         return items
+
+    def _front_feet_x_m(self, tracker: TrackerState) -> float | None:
+        """The front feet's measured x (world, m), or ``None``: not measured."""
+        if self._feet is None or not tracker.state_valid:
+            return None
+        return self._feet.values(tracker.q)[0]
+
+    def _reanchor(self, tracker: TrackerState) -> list[JumpReference | PlannerEvent]:
+        """The re-planned copy of a reference at its first tracker state (module docstring)."""
+        if (not self._at_touchdowns or tracker.phase != JUMPING_PHASE
+                or tracker.serial <= self._anchored_serial or not tracker.contact_front):
+            return []
+        feet_x = self._front_feet_x_m(tracker)
+        if feet_x is None:
+            return []
+        self._anchored_serial = tracker.serial
+        return self.sequencer.reanchor(tracker.jump_index, feet_x)

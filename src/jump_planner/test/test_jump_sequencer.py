@@ -185,3 +185,74 @@ def test_abort_ends_the_run(library):
     assert seq.done and event.cannot_serve and "test" in event.message
     assert seq.step(100.0) == []
 
+
+
+def anchored_sequencer(library, fronts):
+    seq = JumpSequencer(library, LEAD_S, max_anchor_shift_m=0.05)
+    seq.set_footholds(fronts, np.asarray(fronts) - SPAN)
+    return seq
+
+
+def begun_at_the_first_periodic(library, fronts, start_feet_x_m=None):
+    """A sequencer that has released the start and the periodic from stone 1."""
+    seq = anchored_sequencer(library, fronts)
+    (start,) = seq.begin(0, 10.0, start_feet_x_m)
+    (periodic,) = seq.step(start.start_time_s + start.duration_s)
+    return seq, start, periodic
+
+
+FRONTS = np.array([0.2, 0.9, 1.68, 2.4])
+
+
+@pytest.mark.parametrize("short_m", [0.03, 0.0, -0.02])
+def test_the_start_is_planned_from_the_measured_front_feet(library, short_m):
+    _, start, _ = begun_at_the_first_periodic(library, FRONTS, FRONTS[0] - short_m)
+    assert start.distance_m == pytest.approx(FRONTS[1] - FRONTS[0] + short_m)
+    expected = library.interpolate(start.distance_m, "start")
+    assert start.q[0, 0] == pytest.approx(expected.q[0, 0] + FRONTS[0] - short_m)
+
+
+@pytest.mark.parametrize("short_m", [0.03, -0.02])
+def test_a_periodic_is_planned_again_from_its_measured_touchdown(library, short_m):
+    seq, _, periodic = begun_at_the_first_periodic(library, FRONTS)
+    (copy,) = seq.reanchor(1, FRONTS[1] - short_m)
+    assert (copy.key, copy.start_time_s) == (periodic.key, periodic.start_time_s)
+    assert copy.distance_m == pytest.approx(FRONTS[2] - FRONTS[1] + short_m)
+    expected = library.interpolate(copy.distance_m, "periodic")
+    np.testing.assert_allclose(copy.q[:, 0], expected.q[:, 0] + FRONTS[1] - short_m)
+    np.testing.assert_array_equal(copy.q[:, 1:], expected.q[:, 1:])
+    # its trunk travels the measured D (to stone 2's foothold); the next jump is as before
+    assert copy.q[-1, 0] - copy.q[0, 0] == pytest.approx(copy.distance_m)
+    (after,) = seq.step(copy.start_time_s + copy.duration_s)
+    assert (after.jump_index, after.start_time_s) == (2, copy.start_time_s + copy.duration_s)
+    assert seq.reanchor(1, FRONTS[1]) == []  # no longer the last released
+
+
+def test_the_stop_keeps_the_landed_jumps_distance_and_is_placed_at_the_measured_feet(library):
+    fronts = FRONTS[:3]
+    seq, _, _ = begun_at_the_first_periodic(library, fronts)
+    (copy,) = seq.reanchor(1, fronts[1] - 0.02)
+    stop, _ = seq.step(copy.start_time_s + copy.duration_s)
+    assert stop.kind == "stop" and stop.distance_m == pytest.approx(copy.distance_m)
+    (stop_copy,) = seq.reanchor(2, fronts[2] + 0.01)
+    assert (stop_copy.key, stop_copy.distance_m) == (stop.key, stop.distance_m)
+    np.testing.assert_allclose(stop_copy.q[:, 0], stop.q[:, 0] + 0.01)
+
+
+@pytest.mark.parametrize("shift_m", [-0.051, 0.06, np.nan])
+def test_a_stance_far_from_its_foothold_keeps_the_stones_plan(library, shift_m):
+    seq, _, _ = begun_at_the_first_periodic(library, FRONTS)
+    (event,) = seq.reanchor(1, FRONTS[1] + shift_m)
+    assert isinstance(event, PlannerEvent) and "planned from the foothold" in event.message
+    event, start = anchored_sequencer(library, FRONTS).begin(0, 10.0, FRONTS[0] + shift_m)
+    assert isinstance(event, PlannerEvent) and "planned from the foothold" in event.message
+    assert start.distance_m == pytest.approx(FRONTS[1] - FRONTS[0])
+
+
+def test_a_measured_distance_the_library_cannot_serve_keeps_the_stones_plan(library):
+    fronts = np.array([0.2, 0.9, 1.78])  # 0.88 m: 3 cm short needs 0.91 m, out of range
+    seq, _, periodic = begun_at_the_first_periodic(library, fronts)
+    (event,) = seq.reanchor(1, fronts[1] - 0.03)
+    assert isinstance(event, PlannerEvent) and "kept the stones' D = 0.880 m" in event.message
+    stop, _ = seq.step(periodic.start_time_s + periodic.duration_s)
+    assert stop.distance_m == pytest.approx(0.88)

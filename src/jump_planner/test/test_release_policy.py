@@ -1,9 +1,11 @@
 """The gait library node's release timing from the PD loop's tracker states: when a run begins
 and on which stone, the start delay, the next release lead_time_s before its start on the
 followed reference's clock, the immediate release past take-off (never doubled while one is in
-transit), and the abort when the loop leaves ``active``."""
+transit), the abort when the loop leaves ``active``, and each reference planned again from the
+measured stance."""
 
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +13,7 @@ import pytest
 
 from a1_robot.interfaces import TrackerState
 from a1_robot.jump_reference import JumpReference
+from a1_robot.planar_model import PlanarModel
 from a1_robot.robot_config import load_robot_config
 from jump_planner.gait_library import GaitLibrary
 from jump_planner.jump_sequencer import JumpSequencer, PlannerEvent
@@ -210,3 +213,63 @@ def test_a_loop_leaving_active_aborts_the_run_with_an_event(library, mode):
     assert policy.sequencer.done
     assert policy.step(following(0, START_S, 0.45)) == []  # nothing more, even active again
     assert policy.released == 1
+
+
+@pytest.fixture(scope="module")
+def model():
+    return PlanarModel()
+
+
+def anchored_policy(library, model, stance_anchor) -> ReleasePolicy:
+    sequencer = JumpSequencer(library, 0.15)
+    sequencer.set_footholds(FRONTS, FRONTS - SPAN_M)
+    return ReleasePolicy(sequencer, DELAY_S, model, stance_anchor)
+
+
+@pytest.mark.parametrize(("stance_anchor", "model_given"), [
+    ("feet", True), ("", True), ("start", False), ("touchdowns", False)])
+def test_an_unknown_anchor_or_one_without_a_model_is_refused(library, model, stance_anchor,
+                                                             model_given):
+    sequencer = JumpSequencer(library, 0.15)
+    with pytest.raises(ValueError, match="stance_anchor"):
+        ReleasePolicy(sequencer, DELAY_S, model if model_given else None, stance_anchor)
+
+
+def landed_short(library, model, policy, short_m=0.02):
+    """Begin (standing 1 cm ahead of stone 0's foothold), release the periodic, land it
+    ``short_m`` short of stone 1's foothold; returns (start, periodic, touchdown state)."""
+    standing = library.interpolate(0.7, "start").placed(0, 0.0, FRONTS[0] + 0.01,
+                                                        distance_m=0.7).q[0]
+    (start,) = references_of(policy.step(tracker(q=standing)))
+    assert policy.step(replace(following(0, START_S, 0.0), q=standing)) == []  # a start: begun
+    (periodic,) = references_of(policy.step(following(0, START_S, 0.4)))
+    landed = periodic.q[0].copy()
+    landed[0] -= short_m
+    assert model.foot_positions(landed)[0, 0] == pytest.approx(FRONTS[1] - short_m)
+    touchdown = replace(following(1, periodic.start_time_s, 0.0, kind="periodic", jump_index=1,
+                                  takeoff_s=0.28, received=2), q=landed)
+    return start, periodic, touchdown
+
+
+def test_anchored_at_the_start_the_start_is_planned_from_the_standing_feet_only(library, model):
+    policy = anchored_policy(library, model, "start")
+    start, _, touchdown = landed_short(library, model, policy)
+    assert start.distance_m == pytest.approx(FRONTS[1] - FRONTS[0] - 0.01)
+    assert start.q[0, 0] == pytest.approx(
+        library.interpolate(start.distance_m, "start").q[0, 0] + FRONTS[0] + 0.01)
+    assert policy.step(touchdown) == []  # the landing changes nothing
+
+
+def test_anchored_at_touchdowns_each_reference_is_planned_again_from_the_landed_feet(
+    library, model
+):
+    policy = anchored_policy(library, model, "touchdowns")
+    start, periodic, touchdown = landed_short(library, model, policy, short_m=0.02)
+    assert start.distance_m == pytest.approx(FRONTS[1] - FRONTS[0] - 0.01)
+    (copy,) = references_of(policy.step(touchdown))
+    assert (copy.key, copy.start_time_s) == (periodic.key, periodic.start_time_s)
+    assert copy.distance_m == pytest.approx(periodic.distance_m + 0.02)
+    assert policy.released == 3
+    assert policy.step(replace(touchdown, time_in_segment_s=0.001)) == []  # once per reference
+    in_flight = replace(touchdown, serial=2, contact_front=False)
+    assert policy.step(in_flight) == []  # no stance measured: nothing re-planned

@@ -76,9 +76,14 @@ class _InterruptGate:
     before its event handlers are) leaves the node half-registered, and its ``destroy_node`` then
     fails with ``ValueError: list.remove(x)`` (seen in CI: sim_node Ctrl-C'd while it started).
     While held, a Ctrl-C is remembered and raised at the next :meth:`open`; rclpy's handler has
-    shut the context down meanwhile, so the constructor's next rcl call fails cleanly. A second
-    Ctrl-C while one is held raises at once: a clean-up that hangs can still be interrupted.
-    (A Ctrl-C inside the executor's constructor, a window of microseconds, is not covered.)
+    shut the context down meanwhile, so the constructor's next rcl call fails cleanly. While the
+    executor spins (open), the first Ctrl-C raises nothing either: rclpy's handler above has shut
+    the context down, which wakes the executor and ends its spin (``ExternalShutdownException``)
+    between callbacks. Raised there, the interrupt could land inside rclpy's own objects (seen in
+    CI: in a ``Task``'s constructor, whose ``__del__`` then printed a traceback at sim_node's
+    exit). A second Ctrl-C raises at once, held or not: a spin or clean-up that hangs can still
+    be interrupted. (A Ctrl-C inside the executor's constructor, a window of microseconds, is not
+    covered.)
     """
 
     def __init__(self) -> None:
@@ -88,12 +93,12 @@ class _InterruptGate:
     def __call__(self, signum: int, frame: FrameType | None) -> None:
         first = not self.pending
         self.pending = True
-        if self.holding and first:
-            return
+        if first:
+            return  # rclpy's handler (called before this one) shut the context down
         raise KeyboardInterrupt
 
     def open(self) -> None:
-        """Let Ctrl-C raise again; raise now if one came while held."""
+        """Let the executor spin (a first Ctrl-C ends it); raise now if one came while held."""
         self.holding = False
         if self.pending:
             raise KeyboardInterrupt
