@@ -7,4 +7,5 @@ gait_library_node:
     start_delay_s: 1.0     # the start reference begins this long after pd_node is active and standing (robot clock)
     lead_time_s: 0.15      # release each next reference this long before its planned touchdown (in flight)
     stance_anchor: "none"  # plan from the measured front feet: none (the footholds), start (the standing feet: hardware.yaml), touchdowns (also each landing: measured worse, README)
-    max_anchor_shift_m: 0.05  # front feet measured further than this from their foothold: planned from the foothold
+    max_reanchor_delay_s: 0.005  # touchdowns: re-plan only from a tracker state this soon after the touchdown (pd_node swaps the copy in within touchdown.reanchor_window_s)
+    max_anchor_shift_m: 0.05  # front feet measured further than this from their foothold: at a landing planned from the foothold, at the start no jump

@@ -108,6 +108,7 @@ class HarnessSettings:
             :data:`jump_planner.release_policy.STANCE_ANCHORS`).
         max_anchor_shift_m: how far from their foothold the front feet are planned from (same
             file).
+        max_reanchor_delay_s: how soon after a touchdown it may re-plan (same file).
         settle_s: standing time after the run's end before the harness stops.
         max_time_s: hard stop (``None``: the nominal duration + :data:`EXTRA_TIME_S`).
         state_source: one of :data:`STATE_SOURCES`.
@@ -125,6 +126,7 @@ class HarnessSettings:
     start_delay_s: float
     stance_anchor: str
     max_anchor_shift_m: float
+    max_reanchor_delay_s: float
     settle_s: float = DEFAULT_SETTLE_S
     max_time_s: float | None = None
     state_source: str = DEFAULT_STATE_SOURCE
@@ -164,6 +166,7 @@ class HarnessSettings:
             start_delay_s=float(planner["start_delay_s"]),
             stance_anchor=str(planner["stance_anchor"]),
             max_anchor_shift_m=float(planner["max_anchor_shift_m"]),
+            max_reanchor_delay_s=float(planner["max_reanchor_delay_s"]),
             state_source=state_source,
             loop_period_s=1.0 / float(pd["loop_rate_hz"]),
             estimator_config=directory / ESTIMATOR_CONFIG_FILE,
@@ -289,7 +292,7 @@ class LockstepHarness:
         sequencer = JumpSequencer(library, settings.lead_time_s, settings.max_anchor_shift_m)
         sequencer.set_footholds(*course.controller_view().footholds_x_m(self.robot.foot_span_m))
         self.policy = ReleasePolicy(sequencer, settings.start_delay_s, self.model,
-                                    settings.stance_anchor)
+                                    settings.stance_anchor, settings.max_reanchor_delay_s)
         self.judge = RunJudge(self.sim, self.core)
         self.trace: list[tuple[float, np.ndarray]] = []
         """(time, the controller's q (world)) every 10 ms, for plots."""

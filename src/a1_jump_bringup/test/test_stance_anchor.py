@@ -3,9 +3,8 @@
 With ``stance_anchor: touchdowns`` every jump after the start is planned again at its measured
 touchdown, from where its front feet landed, and the loop follows that copy: its D is the
 distance from the front feet's true landing (MuJoCo's, judged) to the next stone's foothold,
-within what the estimate and the planar kinematics (one front foot for two) are off. The
-committed default (``start``) plans only the start from the measured stance (README: measured
-worse at every touchdown); a run then swaps nothing in.
+within what the estimate and the planar kinematics (one front foot for two) are off. (Off by
+default: measured worse at every touchdown, README.)
 """
 
 import dataclasses
@@ -52,9 +51,3 @@ def test_anchored_at_touchdowns_each_jump_is_planned_from_where_its_front_feet_l
         assert age_ms <= 1  # the planner's copy, one tick after the touchdown
         assert distance_m == pytest.approx(fronts[stone + 1] - landed_front_x,
                                            abs=STANCE_BOUND_M)
-
-
-def test_anchored_at_the_start_no_landing_swaps_its_reference():
-    _, result = run_case1("start")
-    assert result.success, result.failure_reasons
-    assert not any("re-anchored" in event for event in result.events)

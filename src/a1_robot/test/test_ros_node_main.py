@@ -236,5 +236,17 @@ def test_a_real_ctrl_c_while_spinning_ends_the_spin_between_callbacks(events):
             events.append("destroy_node")
             super().destroy_node()
 
-    run_node(InterruptedWhileSpinning, [], recording_executor(events))  # a clean stop
+    def watchdog():  # a spin the Ctrl-C did not end: end it, and fail below instead of hanging
+        if not done.wait(10.0):
+            events.append("watchdog")
+            rclpy.try_shutdown()
+
+    done = threading.Event()
+    guard = threading.Thread(target=watchdog)
+    guard.start()
+    try:
+        run_node(InterruptedWhileSpinning, [], recording_executor(events))  # a clean stop
+    finally:
+        done.set()
+        guard.join()
     assert events == ["executor", "callback went on", "executor.shutdown", "destroy_node"]

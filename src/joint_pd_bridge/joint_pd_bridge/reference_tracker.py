@@ -132,8 +132,9 @@ class ReferenceTracker:
             ``None`` if queued; what it replaced if it is a re-anchored copy (module docstring).
 
         Raises:
-            ReferenceTrackerError: not a jump reference, or a copy of the followed reference
-                that came too late (the followed one goes on); nothing changed.
+            ReferenceTrackerError: not a jump reference, a copy of the followed reference that
+                came too late (the followed one goes on; measured from the last tick's time), or
+                one whose key was already followed in this run; nothing changed.
         """
         if not isinstance(reference, JumpReference):
             raise ReferenceTrackerError(f"expected a JumpReference, got "

@@ -15,9 +15,9 @@ lockstep harness composes the same object with the same messages.
 - **References, by key**: each one is prepared (:class:`~jump_mpc.horizon_reference.
   HorizonTable`, ~10 ms) when it arrives, keyed by ``(jump_index, kind)``, before the touchdown
   that starts it; the tracker state names the reference it follows by the same key. A later
-  one with the key of the reference being followed (the planner's copy re-planned from the
-  measured touchdown) replaces it, and a solve is due at once on it: the correction solved on
-  the first one is not left to act against the copy for a whole period.
+  one with the key and planned start of the reference being followed (the planner's copy
+  re-planned from the measured touchdown) replaces it, and a solve is due at once on it: the
+  correction solved on the first one is not left to act against the copy for a whole period.
 - **Runs**: a new serial on a ``start`` reference begins a run (every run starts from standing):
   the MPC forgets the last run (:meth:`~jump_mpc.jumping_mpc.JumpingMpc.reset`: its warm
   start and its disturbance estimate, which knows the last run's payload, not this one's).
@@ -83,8 +83,8 @@ class MpcRunner:
         self.last_result: MpcResult | None = None
         self._tables: OrderedDict[tuple[int, str], HorizonTable] = OrderedDict()
         self._serial = -1
-        self._followed_key: tuple[int, str] | None = None
-        """The key of the reference the last solve was due for."""
+        self._followed: tuple[tuple[int, str], float] | None = None
+        """The key and planned start of the reference the last solve was due for."""
         self._replanned = False
         """That reference was replaced since: a solve is due off the grid."""
         self._next_due_s = np.inf
@@ -105,7 +105,7 @@ class MpcRunner:
             self.counters.rejected_references += 1
             raise
         key = reference.key
-        if key == self._followed_key:
+        if (key, reference.start_time_s) == self._followed:
             self._replanned = True  # re-planned while followed: solve on it at once
         self._tables[key] = table
         self._tables.move_to_end(key)
@@ -131,7 +131,7 @@ class MpcRunner:
             self._next_due_s = tracker.stamp_s
             if tracker.kind == RUN_START_KIND:
                 self.mpc.reset()
-        self._followed_key = (tracker.jump_index, tracker.kind)
+        self._followed = ((tracker.jump_index, tracker.kind), tracker.nominal_start_s)
         self._replanned = False
         while self._next_due_s <= tracker.stamp_s + DUE_TOLERANCE_S:
             self._next_due_s += self.period_s

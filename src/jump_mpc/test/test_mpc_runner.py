@@ -185,6 +185,8 @@ def test_a_copy_of_the_followed_reference_is_solved_on_at_once_and_the_grid_stay
     copy = dataclasses.replace(start, distance_m=start.distance_m + 0.02)  # the planner's
     loaded.add_reference(periodic)  # another key: nothing due
     assert not loaded.due(tracker_on(start, 0.002))
+    loaded.add_reference(dataclasses.replace(start, start_time_s=START_S + 60.0))
+    assert not loaded.due(tracker_on(start, 0.002))  # the same key in another run: no copy
     loaded.add_reference(copy)
     assert loaded.due(tracker_on(start, 0.002))
     assert loaded.step(tracker_on(start, 0.002)) is not None

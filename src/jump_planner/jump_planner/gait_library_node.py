@@ -74,6 +74,9 @@ PARAM_SPECS: dict[str, ParamSpec] = {
     "stance_anchor": ParamSpec(
         description=f"plan references from the measured front feet: one of {STANCE_ANCHORS} "
                     "(the start; also each touchdown)", read_only=True, check=_stance_anchor),
+    "max_reanchor_delay_s": ParamSpec(
+        description="re-plan a landed jump only from a tracker state at most this long after "
+                    "its touchdown [s]", read_only=True, min_value=0.0, max_value=0.1),
     "max_anchor_shift_m": ParamSpec(
         description="front feet measured further than this from their foothold are not "
                     "planned from [m]", read_only=True, min_value=0.0, max_value=0.2),
@@ -143,7 +146,7 @@ class GaitLibraryNode(Node):
                                         float(self.params["max_anchor_shift_m"]))
         self._policy = ReleasePolicy(
             self._sequencer, float(self.params["start_delay_s"]),
-            model, str(self.params["stance_anchor"]))
+            model, str(self.params["stance_anchor"]), float(self.params["max_reanchor_delay_s"]))
         self._tracker: interfaces.TrackerState | None = None
         self._ref_pub = create_publisher(self, interfaces.JUMP_REFERENCE)
         self._event_pub = create_publisher(self, interfaces.JUMP_PLANNER_EVENTS)
@@ -200,9 +203,7 @@ class GaitLibraryNode(Node):
                                     throttle_duration_sec=5.0)
             return
         self._tracker = tracker
-        if self._sequencer.done:
-            return
-        try:
+        try:  # after the run's last release too: the policy may still re-plan its stop
             self._emit(self._policy.step(tracker))
         except ValueError as error:
             # The sequencer reports library problems as events, but a reference it cannot

@@ -23,9 +23,9 @@ touchdown has been measured (:meth:`JumpSequencer.reanchor`): a periodic one's `
 front feet's measured x to the next stone's front foothold, the gait placed at the measured x,
 same jump index, kind and planned start (a copy the loop swaps in; a stop keeps its ``D``).
 The feed-forward then plans the jump the robot has to make, instead of the MPC making up the
-difference. A measured stance further than ``max_anchor_shift_m`` from its foothold (a foot
+difference. A landing measured further than ``max_anchor_shift_m`` from its foothold (a foot
 off its stone, or a bad estimate), or a distance the library cannot serve, keeps the stones'
-plan (an event says so).
+plan; a robot standing that far from its start foothold does not jump (an event says so).
 
 Policy for a stone it cannot serve (a distance outside the library's range, or any other
 :class:`~jump_planner.gait_library.GaitLibraryError` such as a kind the library lacks): no
@@ -38,11 +38,13 @@ is an event, never an exception, so the node's timer callback cannot die on a ba
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from a1_robot.jump_reference import JumpReference
+from jump_planner.gait_file import Gait
 from jump_planner.gait_library import DistanceOutOfRangeError, GaitLibrary, GaitLibraryError
 
 LIBRARY_ERRORS = (DistanceOutOfRangeError, GaitLibraryError)
@@ -73,6 +75,11 @@ class JumpSequencer:
     _last_released: JumpReference | None = field(init=False, default=None)
     _done: bool = field(init=False, default=False)
     _started: bool = field(init=False, default=False)
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.max_anchor_shift_m) and self.max_anchor_shift_m >= 0.0):
+            raise ValueError(f"max_anchor_shift_m must be finite and >= 0, got "
+                             f"{self.max_anchor_shift_m}")
 
     def set_footholds(self, front_x_m: np.ndarray, rear_x_m: np.ndarray) -> None:
         """Set the stones as the x of their front and rear footholds; heights never enter.
@@ -127,7 +134,9 @@ class JumpSequencer:
         """Start the run standing on ``stone_index`` at ``start_time_s``; returns what to send.
 
         ``front_feet_x_m``: the standing front feet's measured x, planned from (module
-        docstring); ``None``: from the stone's front foothold.
+        docstring); ``None``: from the stone's front foothold. Feet further than
+        ``max_anchor_shift_m`` from it (or not finite) start nothing: a jump planned from the
+        foothold would land as far off its next one (the robot stands; an event says why).
         """
         if not self.has_stones:
             raise ValueError("set_footholds() first")
@@ -136,8 +145,10 @@ class JumpSequencer:
         self._next_start_time_s = float(start_time_s)
         anchor = None if front_feet_x_m is None else self._anchor(int(stone_index),
                                                                   front_feet_x_m)
-        if isinstance(anchor, PlannerEvent):
-            return [anchor, *self._release()]
+        if isinstance(anchor, str):
+            self._done = True
+            return [PlannerEvent(f"{anchor}: no jump (put the robot on its foothold)",
+                                 cannot_serve=True)]
         return self._release(anchor)
 
     def reanchor(self, jump_index: int, front_feet_x_m: float) -> list[JumpReference |
@@ -151,12 +162,11 @@ class JumpSequencer:
         follow, or it is the start: planned from the stance in :meth:`begin`).
         """
         last = self._last_released
-        if (last is None or last.kind == "start" or last.jump_index != int(jump_index)
-                or (last.kind == "periodic" and self._next_index != int(jump_index) + 1)):
+        if last is None or last.kind == "start" or last.jump_index != int(jump_index):
             return []
         anchor = self._anchor(last.jump_index, front_feet_x_m)
-        if isinstance(anchor, PlannerEvent):
-            return [anchor]
+        if isinstance(anchor, str):
+            return [PlannerEvent(f"{anchor}: planned from the foothold")]
         distance = (float(self._front_footholds_x_m[last.jump_index + 1] - anchor)
                     if last.kind == "periodic" else last.distance_m)
         try:
@@ -164,20 +174,18 @@ class JumpSequencer:
         except LIBRARY_ERRORS as error:
             return [PlannerEvent(f"stone {last.jump_index}: kept the stones' D = "
                                  f"{last.distance_m:.3f} m; from the measured stance: {error}")]
-        reference = gait.placed(last.jump_index, last.start_time_s, anchor, distance_m=distance)
+        reference = self._placed(gait, last.jump_index, last.start_time_s, anchor, distance)
         self._next_start_time_s += reference.duration_s - last.duration_s
         self._previous_distance_m = distance
         self._last_released = reference
         return [reference]
 
-    def _anchor(self, i: int, front_feet_x_m: float) -> float | PlannerEvent:
+    def _anchor(self, i: int, front_feet_x_m: float) -> float | str:
         """The measured front feet's x on stone ``i``, or why it is not planned from."""
-        foothold = float(self._front_footholds_x_m[i])
-        shift = float(front_feet_x_m) - foothold
+        shift = float(front_feet_x_m) - float(self._front_footholds_x_m[i])
         if not abs(shift) <= self.max_anchor_shift_m:  # also NaN
-            return PlannerEvent(
-                f"stone {i}: front feet measured {1e3 * shift:+.0f} mm from the foothold "
-                f"(more than {1e3 * self.max_anchor_shift_m:.0f} mm): planned from the foothold")
+            return (f"stone {i}: front feet measured {1e3 * shift:+.0f} mm from the foothold "
+                    f"(more than {1e3 * self.max_anchor_shift_m:.0f} mm)")
         return float(front_feet_x_m)
 
     def step(self, now_s: float) -> list[JumpReference | PlannerEvent]:
@@ -206,9 +214,8 @@ class JumpSequencer:
                 self._done = True
                 return [event, PlannerEvent(f"no jump: standing on stone {i}")]
             return [event, *self._stop(i, f"stone {i + 1} cannot be served")]
-        reference = gait.placed(i, self._next_start_time_s, float(start_x), distance_m=distance)
+        reference = self._placed(gait, i, self._next_start_time_s, float(start_x), distance)
         self._previous_distance_m = distance
-        self._last_released = reference
         self._next_index = i + 1
         self._next_start_time_s += gait.duration_s
         return [reference]
@@ -223,10 +230,15 @@ class JumpSequencer:
         except LIBRARY_ERRORS as error:
             return [PlannerEvent(f"cannot stop on stone {i} ({why}): {error}; no stop reference, "
                                  "the run ends at the touchdown", cannot_serve=True)]
-        self._last_released = gait.placed(i, self._next_start_time_s,
-                                          float(self._front_footholds_x_m[i]),
-                                          distance_m=distance)
-        return [self._last_released, PlannerEvent(f"stopping on stone {i} ({why})")]
+        stop = self._placed(gait, i, self._next_start_time_s,
+                            float(self._front_footholds_x_m[i]), distance)
+        return [stop, PlannerEvent(f"stopping on stone {i} ({why})")]
+
+    def _placed(self, gait: Gait, i: int, start_time_s: float, front_x_m: float,
+                distance_m: float) -> JumpReference:
+        """``gait`` as the reference from stone ``i`` (the last released from now on)."""
+        self._last_released = gait.placed(i, start_time_s, front_x_m, distance_m=distance_m)
+        return self._last_released
 
     def abort(self, why: str) -> list[PlannerEvent]:
         """End the run now: nothing more is released; returns the event to report."""

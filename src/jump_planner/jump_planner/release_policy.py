@@ -20,10 +20,13 @@ same references at the same points of the run:
 - **Anchored at the measured stance** (``stance_anchor``, :data:`STANCE_ANCHORS`): ``start``
   plans the start reference from the standing front feet; ``touchdowns`` also re-plans each
   later reference at its first tracker state (its measured touchdown, front feet down) from the
-  front feet that landed (:meth:`~jump_planner.jump_sequencer.JumpSequencer.reanchor`); the
-  copy goes out at once and the loop swaps it in if it arrives within its
-  ``reanchor_window_s``. The feet's x is the planar model's forward kinematics of the tracker
-  state's ``q``. ``none``: every reference from the stones' footholds.
+  front feet that landed (:meth:`~jump_planner.jump_sequencer.JumpSequencer.reanchor`), if
+  that state is at most ``max_reanchor_delay_s`` into the reference (a later one would re-plan
+  mid-stance, and its copy could reach the loop after the loop's own ``reanchor_window_s``:
+  the loop would then refuse it while mpc_node, which cannot tell, solved on it); the copy goes
+  out at once and the loop swaps it in if it arrives within that window. The feet's x is the
+  planar model's forward kinematics of the tracker state's ``q``. ``none``: every reference
+  from the stones' footholds.
 """
 
 from __future__ import annotations
@@ -31,7 +34,7 @@ from __future__ import annotations
 import math
 
 from a1_robot.interfaces import TrackerState
-from a1_robot.jump_reference import JumpReference
+from a1_robot.jump_reference import SAMPLE_TOLERANCE_S, JumpReference
 from a1_robot.planar_model import PlanarModel
 from jump_planner.jump_sequencer import JumpSequencer, PlannerEvent
 
@@ -52,12 +55,17 @@ class ReleasePolicy:
         stance_model: the planar model measuring where the front feet stand (needed unless
             ``stance_anchor`` is ``none``).
         stance_anchor: one of :data:`STANCE_ANCHORS` (module docstring).
+        max_reanchor_delay_s: how far into a reference its first tracker state may be to be
+            re-planned from (``touchdowns``).
     """
 
     def __init__(self, sequencer: JumpSequencer, start_delay_s: float,
-                 stance_model: PlanarModel | None = None, stance_anchor: str = "none") -> None:
-        if not (math.isfinite(start_delay_s) and start_delay_s >= 0.0):
-            raise ValueError(f"start_delay_s must be finite and >= 0, got {start_delay_s}")
+                 stance_model: PlanarModel | None = None, stance_anchor: str = "none",
+                 max_reanchor_delay_s: float = 0.0) -> None:
+        for name, value in (("start_delay_s", start_delay_s),
+                            ("max_reanchor_delay_s", max_reanchor_delay_s)):
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"{name} must be finite and >= 0, got {value}")
         if stance_anchor not in STANCE_ANCHORS or (stance_anchor != "none"
                                                    and stance_model is None):
             raise ValueError(f"stance_anchor must be one of {STANCE_ANCHORS} (with a stance "
@@ -67,6 +75,7 @@ class ReleasePolicy:
         self._feet = None if stance_anchor == "none" else stance_model.create_data().bind(
             "foot_positions")
         self._at_touchdowns = stance_anchor == "touchdowns"
+        self.max_reanchor_delay_s = float(max_reanchor_delay_s)
         self._anchored_serial = -1
         self.released = 0
         """Jump references released so far."""
@@ -121,4 +130,9 @@ class ReleasePolicy:
         if feet_x is None:
             return []
         self._anchored_serial = tracker.serial
+        if tracker.time_in_segment_s > self.max_reanchor_delay_s + SAMPLE_TOLERANCE_S:
+            return [PlannerEvent(
+                f"stone {tracker.jump_index}: first seen {1e3 * tracker.time_in_segment_s:.0f} "
+                f"ms after its touchdown (more than {1e3 * self.max_reanchor_delay_s:.0f} ms): "
+                "not re-planned")]
         return self.sequencer.reanchor(tracker.jump_index, feet_x)

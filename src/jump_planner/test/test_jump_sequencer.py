@@ -240,13 +240,15 @@ def test_the_stop_keeps_the_landed_jumps_distance_and_is_placed_at_the_measured_
 
 
 @pytest.mark.parametrize("shift_m", [-0.051, 0.06, np.nan])
-def test_a_stance_far_from_its_foothold_keeps_the_stones_plan(library, shift_m):
+def test_a_stance_far_from_its_foothold_keeps_the_plan_or_starts_nothing(library, shift_m):
     seq, _, _ = begun_at_the_first_periodic(library, FRONTS)
     (event,) = seq.reanchor(1, FRONTS[1] + shift_m)
     assert isinstance(event, PlannerEvent) and "planned from the foothold" in event.message
-    event, start = anchored_sequencer(library, FRONTS).begin(0, 10.0, FRONTS[0] + shift_m)
-    assert isinstance(event, PlannerEvent) and "planned from the foothold" in event.message
-    assert start.distance_m == pytest.approx(FRONTS[1] - FRONTS[0])
+    seq = anchored_sequencer(library, FRONTS)
+    (event,) = seq.begin(0, 10.0, FRONTS[0] + shift_m)  # standing that far off: no jump
+    assert isinstance(event, PlannerEvent) and event.cannot_serve and seq.done
+    assert "no jump (put the robot on its foothold)" in event.message
+    assert seq.step(100.0) == []
 
 
 def test_a_measured_distance_the_library_cannot_serve_keeps_the_stones_plan(library):
@@ -256,3 +258,9 @@ def test_a_measured_distance_the_library_cannot_serve_keeps_the_stones_plan(libr
     assert isinstance(event, PlannerEvent) and "kept the stones' D = 0.880 m" in event.message
     stop, _ = seq.step(periodic.start_time_s + periodic.duration_s)
     assert stop.distance_m == pytest.approx(0.88)
+
+
+@pytest.mark.parametrize("shift_m", [-0.01, np.nan, np.inf])
+def test_a_bad_anchor_shift_is_refused(library, shift_m):
+    with pytest.raises(ValueError, match="max_anchor_shift_m"):
+        JumpSequencer(library, LEAD_S, max_anchor_shift_m=shift_m)

@@ -220,10 +220,13 @@ def model():
     return PlanarModel()
 
 
-def anchored_policy(library, model, stance_anchor) -> ReleasePolicy:
+REANCHOR_DELAY_S = 0.005
+
+
+def anchored_policy(library, model, stance_anchor, fronts=FRONTS) -> ReleasePolicy:
     sequencer = JumpSequencer(library, 0.15)
-    sequencer.set_footholds(FRONTS, FRONTS - SPAN_M)
-    return ReleasePolicy(sequencer, DELAY_S, model, stance_anchor)
+    sequencer.set_footholds(fronts, fronts - SPAN_M)
+    return ReleasePolicy(sequencer, DELAY_S, model, stance_anchor, REANCHOR_DELAY_S)
 
 
 @pytest.mark.parametrize(("stance_anchor", "model_given"), [
@@ -273,3 +276,30 @@ def test_anchored_at_touchdowns_each_reference_is_planned_again_from_the_landed_
     assert policy.step(replace(touchdown, time_in_segment_s=0.001)) == []  # once per reference
     in_flight = replace(touchdown, serial=2, contact_front=False)
     assert policy.step(in_flight) == []  # no stance measured: nothing re-planned
+
+
+def test_a_touchdown_first_seen_late_is_not_re_planned(library, model):
+    policy = anchored_policy(library, model, "touchdowns")
+    _, _, touchdown = landed_short(library, model, policy)
+    late = replace(touchdown, time_in_segment_s=REANCHOR_DELAY_S + 0.001)
+    (event,) = policy.step(late)
+    assert isinstance(event, PlannerEvent) and "not re-planned" in event.message
+    assert policy.step(replace(late, time_in_segment_s=0.007)) == []  # once per reference
+
+
+def test_anchored_at_touchdowns_the_stop_is_re_planned_after_the_last_release(library, model):
+    fronts = FRONTS[:2]  # one jump: start, then the stop on stone 1
+    policy = anchored_policy(library, model, "touchdowns", fronts)
+    standing = library.interpolate(0.7, "start").placed(0, 0.0, fronts[0],
+                                                        distance_m=0.7).q[0]
+    policy.step(tracker(q=standing))
+    (stop,) = references_of(policy.step(following(0, START_S, 0.4)))
+    assert stop.kind == "stop" and policy.sequencer.done
+    landed = stop.q[0].copy()
+    landed[0] -= 0.02
+    touchdown = replace(following(1, stop.start_time_s, 0.0, kind="stop", jump_index=1,
+                                  takeoff_s=None, received=2), q=landed)
+    (copy,) = references_of(policy.step(touchdown))
+    assert (copy.key, copy.start_time_s, copy.distance_m) == (
+        stop.key, stop.start_time_s, stop.distance_m)
+    np.testing.assert_allclose(copy.q[:, 0], stop.q[:, 0] - 0.02)

@@ -30,9 +30,9 @@ def run_node(
     """Init rclpy, build the node, spin it until Ctrl-C or external shutdown, clean up.
 
     Clean-up, whatever ended the spin: the executor is shut down, then the node destroyed, then
-    rclpy shut down. A Ctrl-C while the node is built, or during clean-up, is held until the
-    step in progress is done (:class:`_InterruptGate`): it ends the run, never half-way through
-    rclpy's own bookkeeping; a second Ctrl-C forces it.
+    rclpy shut down. A Ctrl-C ends the run without raising inside rclpy's own bookkeeping (the
+    build, the spin or the clean-up in progress ends first: :class:`_InterruptGate`); a second
+    Ctrl-C forces it.
 
     Args:
         make_node: builds the node (after ``rclpy.init``); its ``destroy_node`` must stop any
@@ -70,42 +70,36 @@ def run_node(
 
 
 class _InterruptGate:
-    """SIGINT handler that holds Ctrl-C back while rclpy entities are built or destroyed.
+    """SIGINT handler that never raises on the first Ctrl-C, so it never lands inside rclpy.
 
-    A KeyboardInterrupt raised inside ``Node.create_publisher`` (after the publisher is listed,
-    before its event handlers are) leaves the node half-registered, and its ``destroy_node`` then
-    fails with ``ValueError: list.remove(x)`` (seen in CI: sim_node Ctrl-C'd while it started).
-    While held, a Ctrl-C is remembered and raised at the next :meth:`open`; rclpy's handler has
-    shut the context down meanwhile, so the constructor's next rcl call fails cleanly. While the
-    executor spins (open), the first Ctrl-C raises nothing either: rclpy's handler above has shut
-    the context down, which wakes the executor and ends its spin (``ExternalShutdownException``)
-    between callbacks. Raised there, the interrupt could land inside rclpy's own objects (seen in
-    CI: in a ``Task``'s constructor, whose ``__del__`` then printed a traceback at sim_node's
-    exit). A second Ctrl-C raises at once, held or not: a spin or clean-up that hangs can still
-    be interrupted. (A Ctrl-C inside the executor's constructor, a window of microseconds, is not
-    covered.)
+    rclpy's own handler, above this one, shuts the context down (from its own thread: the
+    shutdown may follow the signal by a moment). Raised inside rclpy, a KeyboardInterrupt
+    leaves its objects half-built: inside ``Node.create_publisher`` (after the publisher is
+    listed, before its event handlers are) the node's ``destroy_node`` then fails with
+    ``ValueError: list.remove(x)`` (seen in CI: sim_node Ctrl-C'd while it started); inside
+    the executor's spin it landed in a ``Task``'s constructor, whose ``__del__`` printed a
+    traceback at sim_node's exit (CI). So the first Ctrl-C is only remembered: while the node is
+    built, the constructor's next rcl call fails cleanly on the shut-down context and
+    :meth:`start_spinning` raises it before the spin; while spinning, the shut-down context wakes
+    the executor and ends its spin (``ExternalShutdownException``) between callbacks. A second
+    Ctrl-C raises at once: a build, spin or clean-up that hangs can still be interrupted. (A
+    Ctrl-C inside the executor's constructor, a window of microseconds, is not covered.)
     """
 
     def __init__(self) -> None:
-        self.holding = True
         self.pending = False
 
     def __call__(self, signum: int, frame: FrameType | None) -> None:
         first = not self.pending
         self.pending = True
         if first:
-            return  # rclpy's handler (called before this one) shut the context down
+            return
         raise KeyboardInterrupt
 
-    def open(self) -> None:
-        """Let the executor spin (a first Ctrl-C ends it); raise now if one came while held."""
-        self.holding = False
+    def start_spinning(self) -> None:
+        """Raise now if a Ctrl-C came while the node was built (before the spin, not in it)."""
         if self.pending:
             raise KeyboardInterrupt
-
-    def hold(self) -> None:
-        """Hold Ctrl-C back again: clean-up runs to its end, unless Ctrl-C comes twice in all."""
-        self.holding = True
 
 
 def _init_build_spin(
@@ -124,7 +118,7 @@ def _init_build_spin(
         executor = make_executor()
         node = make_node()
         executor.add_node(node)
-        gate.open()
+        gate.start_spinning()
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -138,7 +132,6 @@ def _init_build_spin(
     except ParameterConfigError as error:
         _exit_bad_parameters(error)
     finally:
-        gate.hold()
         # Executor first: it stops running callbacks (and a multi-threaded one its threads)
         # before the node they use is destroyed.
         if executor is not None:
