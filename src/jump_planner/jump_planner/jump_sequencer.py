@@ -66,7 +66,8 @@ class JumpSequencer:
     library: GaitLibrary
     lead_time_s: float
     max_anchor_shift_m: float = 0.05
-    """A measured stance further than this from its foothold is not planned from."""
+    """A measured stance further than this from its foothold is not planned from (the node and
+    the harness pass ``config/gait_library_node.yaml``'s)."""
     _front_footholds_x_m: np.ndarray = field(init=False, default_factory=lambda: np.zeros(0))
     _rear_footholds_x_m: np.ndarray = field(init=False, default_factory=lambda: np.zeros(0))
     _next_index: int = field(init=False, default=-1)
