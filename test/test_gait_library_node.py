@@ -217,6 +217,51 @@ def test_the_hardware_graph_gives_the_node_its_course(node_runner, tmp_path, ros
     assert [r.distance_m for r in refs] == pytest.approx([0.62, 0.62], abs=1e-4)
 
 
+class LandingClient(CourseClient):
+    """A loop that follows each reference it takes and lands the last one 2 cm short."""
+
+    SHORT_M = 0.02
+
+    def tracker_state(self, stamp_s):
+        from a1_robot.ros.arrays import channels_message
+
+        taken = self.decoded()
+        if len(taken) < 2:  # standing, then past the start's take-off
+            return super().tracker_state(stamp_s)
+        landed = taken[1]  # the stop: its measured touchdown, first seen at once
+        q = landed.q[0].copy()
+        q[0] -= self.SHORT_M
+        state = interfaces.TrackerState(
+            stamp_s=stamp_s, loop_mode="active", state_valid=True, phase="jumping",
+            segments_received=len(taken), pending_segments=0, serial=1,
+            jump_index=landed.jump_index, kind=landed.kind,
+            nominal_start_s=landed.start_time_s, time_in_segment_s=0.0, takeoff_time_s=None,
+            support_z_m=0.0, mpc_active=True, contact_front=True, contact_rear=False, q=q,
+            v=np.zeros(7))
+        return channels_message(interfaces.TRACKER_STATE_LAYOUT, state.to_array())
+
+
+def test_anchored_at_touchdowns_the_node_re_plans_the_landed_stop(node_runner, tmp_path,
+                                                                  ros_domain_id):
+    # The stop is the run's last release: the node must still re-plan it at its touchdown.
+    started = node_runner.start(
+        [str(Path(sys.prefix) / "bin" / "gait_library_node"), "--ros-args",
+         "-p", "start_delay_s:=0.2", "-p", "stance_anchor:=touchdowns"],
+        tmp_path, "gait_library_node")
+    client = LandingClient(ros_domain_id, course_from_mapping({"distances_m": [0.7]}, "one"))
+    try:
+        client.spin_until(lambda: len(client.references) >= 3, started)
+        refs = client.decoded()
+    finally:
+        client.close()
+        node_runner.interrupt(started)
+    _, stop, copy = refs[:3]
+    assert kinds(refs[:3]) == ["start", "stop", "stop"]
+    assert (copy.key, copy.start_time_s, copy.distance_m) == (
+        stop.key, stop.start_time_s, stop.distance_m)
+    np.testing.assert_allclose(copy.q[:, 0], stop.q[:, 0] - LandingClient.SHORT_M, atol=1e-9)
+
+
 @pytest.mark.parametrize(
     ("keep", "damage", "message"),
     [
