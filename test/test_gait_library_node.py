@@ -111,11 +111,15 @@ class CourseClient:
         self.rclpy.try_shutdown(context=self.context)
 
 
-def run_node(node_runner, tmp_path, ros_domain_id, course, until):
+def run_node(node_runner, tmp_path, ros_domain_id, course, until, params=(),
+             client_type=CourseClient):
+    """Run the node (``params``: more ``name:=value`` overrides) against a ``client_type``
+    until ``until(client)``; returns references, events and the process."""
+    overrides = [arg for param in ("start_delay_s:=0.2", *params) for arg in ("-p", param)]
     started = node_runner.start(
-        [str(Path(sys.prefix) / "bin" / "gait_library_node"), "--ros-args",
-         "-p", "start_delay_s:=0.2"], tmp_path, "gait_library_node")
-    client = CourseClient(ros_domain_id, course)
+        [str(Path(sys.prefix) / "bin" / "gait_library_node"), "--ros-args", *overrides],
+        tmp_path, "gait_library_node")
+    client = client_type(ros_domain_id, course)
     try:
         client.spin_until(lambda: until(client), started)
         return client.decoded(), list(client.events), started
@@ -244,17 +248,10 @@ class LandingClient(CourseClient):
 def test_anchored_at_touchdowns_the_node_re_plans_the_landed_stop(node_runner, tmp_path,
                                                                   ros_domain_id):
     # The stop is the run's last release: the node must still re-plan it at its touchdown.
-    started = node_runner.start(
-        [str(Path(sys.prefix) / "bin" / "gait_library_node"), "--ros-args",
-         "-p", "start_delay_s:=0.2", "-p", "stance_anchor:=touchdowns"],
-        tmp_path, "gait_library_node")
-    client = LandingClient(ros_domain_id, course_from_mapping({"distances_m": [0.7]}, "one"))
-    try:
-        client.spin_until(lambda: len(client.references) >= 3, started)
-        refs = client.decoded()
-    finally:
-        client.close()
-        node_runner.interrupt(started)
+    refs, _, _ = run_node(node_runner, tmp_path, ros_domain_id,
+                          course_from_mapping({"distances_m": [0.7]}, "one"),
+                          lambda client: len(client.references) >= 3,
+                          params=("stance_anchor:=touchdowns",), client_type=LandingClient)
     _, stop, copy = refs[:3]
     assert kinds(refs[:3]) == ["start", "stop", "stop"]
     assert (copy.key, copy.start_time_s, copy.distance_m) == (

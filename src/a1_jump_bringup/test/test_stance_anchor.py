@@ -29,16 +29,11 @@ REANCHORED = re.compile(r"followed periodic reference from stone (\d+) re-anchor
                         r"after its start: D ([0-9.]+) -> ([0-9.]+) m")
 
 
-def run_case1(stance_anchor: str):
+def test_anchored_at_touchdowns_each_jump_is_planned_from_where_its_front_feet_landed():
     course = course_variant(load_course(resolve_course_path("case1")), seed=None, jumps=JUMPS)
     settings = dataclasses.replace(HarnessSettings.from_config(use_mpc=True),
-                                   stance_anchor=stance_anchor)
+                                   stance_anchor="touchdowns")
     result = LockstepHarness(course, settings, GaitLibrary.load(GAITS)).run()
-    return course, result
-
-
-def test_anchored_at_touchdowns_each_jump_is_planned_from_where_its_front_feet_landed():
-    course, result = run_case1("touchdowns")
     assert result.success, result.failure_reasons
     fronts, _ = course.controller_view().footholds_x_m(load_robot_config().foot_span_m)
     copies = {int(m[1]): (int(m[2]), float(m[4]))

@@ -178,7 +178,6 @@ class JumpSequencer:
         reference = self._placed(gait, last.jump_index, last.start_time_s, anchor, distance)
         self._next_start_time_s += reference.duration_s - last.duration_s
         self._previous_distance_m = distance
-        self._last_released = reference
         return [reference]
 
     def _anchor(self, i: int, front_feet_x_m: float) -> float | str:
