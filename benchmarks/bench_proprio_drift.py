@@ -22,48 +22,12 @@ import numpy as np
 
 from a1_jump_bringup.harness import HarnessSettings, LockstepHarness
 from a1_jump_bringup.harness_cli import course_variant
+from a1_jump_bringup.shadow_estimate import ShadowEstimate
 from a1_robot.config_paths import data_dir
 from a1_robot.course import load_course, resolve_course_path
-from joint_pd_bridge.estimator_settings import load_estimator_settings
-from joint_pd_bridge.state_estimator import StateEstimator
 from jump_planner.gait_library import GaitLibrary
 
 TARGET_MM_PER_JUMP = 5.0
-
-
-class ShadowEstimate:
-    """The proprioceptive estimator beside the run, and its errors against the truth."""
-
-    def __init__(self, harness: LockstepHarness) -> None:
-        settings = harness.settings
-        self.estimator = StateEstimator(load_estimator_settings(settings.estimator_config),
-                                        settings.loop_period_s, harness.model)
-        self.offset: np.ndarray | None = None
-        self.touchdowns: list[np.ndarray] = []
-        """(x, z, vx) error at each reference's start [m, m/s]."""
-        self.ticks: list[tuple[float, float, bool, bool]] = []
-        """(x, z) error, any pair sensed, any pair used, per tick."""
-        self._serial = -1
-
-    def __call__(self, harness: LockstepHarness, now_s: float, low_state: object,
-                 output: object, reference: object, correction: object) -> None:
-        """The harness's per-tick recorder hook."""
-        estimate = self.estimator.update(low_state, harness.loop.expected_contact())
-        if not estimate.valid:
-            return
-        truth = harness.core.ground_truth()
-        error = np.array([estimate.q[0] - truth.position_m[0],
-                          estimate.q[1] - truth.position_m[2],
-                          estimate.v[0] - truth.linear_velocity_m_s[0]])
-        if self.offset is None:
-            self.offset = error[:2].copy()
-        error[:2] -= self.offset
-        self.ticks.append((error[0], error[1], bool(estimate.contact.any()),
-                           bool(estimate.stance_used.any())))
-        tracker = output.tracker
-        if tracker is not None and tracker.serial > self._serial:
-            self._serial = tracker.serial
-            self.touchdowns.append(error)
 
 
 def main() -> int:
@@ -88,7 +52,7 @@ def main() -> int:
         print(f"error at each touchdown, {name} [mm]: "
               f"{np.round(1e3 * touchdowns[:, column]).astype(int).tolist()}")
     print(f"vx error at each touchdown [m/s]: {np.round(touchdowns[:, 2], 3).tolist()}")
-    steps = np.abs(np.diff(touchdowns[:, :2], axis=0)) * 1e3
+    steps = shadow.drift_per_jump_m() * 1e3
     verdicts = []
     for name, column in (("x", 0), ("z", 1)):
         mean, worst = steps[:, column].mean(), steps[:, column].max()

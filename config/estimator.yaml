@@ -67,8 +67,9 @@ contact:
 # disagrees with the predicted trunk velocity by more than this squared Mahalanobis distance
 # (chi-square, 2 dof: 13.8 = 0.1 % false alarms for a still foot) is sliding, lifting off or still
 # sinking into the ground: it is not used in this update, and its foothold is latched anew once
-# it agrees again. MuJoCo's feet slide up to ~2 m/s in the first 20 ms after a touchdown and rise
-# for ~5 ms with force still above the lift-off threshold.
+# it agrees again. MuJoCo's feet slide at up to ~0.7 m/s (p50 0.2) in the first 20 ms after a
+# touchdown (up to 1.5 on its default contact, config/robot.yaml) and rise for ~5 ms with force
+# still above the lift-off threshold.
 slip_detection:
   velocity_gate_chi2: 13.8
   # ... or whose foot moves faster than this relative to the predicted trunk velocity, whatever
@@ -91,7 +92,7 @@ plausibility:
   # orientation change allowed between accepted states: max * elapsed + margin.
   max_angular_speed_rad_s: 35.0
   orientation_step_margin_rad: 0.05
-  # Largest believable |accelerometer| (a 16 g sensor; MuJoCo's touchdown peaks are ~6 g).
+  # Largest believable |accelerometer| (a 16 g sensor; MuJoCo's touchdown peaks are ~5 g).
   max_specific_force_m_s2: 157.0
   # A tick advancing by more than this (or going backwards) is a corrupted or restarted clock.
   max_tick_gap_s: 0.1

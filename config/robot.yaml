@@ -20,6 +20,15 @@ stance:
 # Default sliding friction coefficient of feet (and the rest of the robot) on stones, floor
 # and box in the simulator. The controllers' friction cone uses a smaller mu (0.6 in the paper).
 foot_stone_friction: 1.0
+# Time constant [s] of the simulator's contact spring-damper between the robot and the terrain
+# (MuJoCo's solref, critically damped; at least 2 timesteps, 2 ms, or MuJoCo clamps it): how far a
+# landing foot sinks into the stone. Dropped 0.2 m standing (2 m/s at touchdown), the feet sink
+# 19 mm at MuJoCo's default 0.02, 9 mm at 0.01, 6.5 mm at 0.0075, 4 mm at 0.005, 1.6 mm at
+# 0.0025; a rubber foot on stone is a few mm (measure the robot's). Soft, the sunk foot rises
+# again under load at up to 0.8 m/s and leg odometry reads that as the trunk's. 0.0075 measured
+# best with the controller's gains (tuned on 0.02): stiffer drifts further sideways (README,
+# *The robust loop*).
+foot_stone_contact_time_constant_s: 0.0075
 
 # Joint PD that holds the stance (settling the simulator, the stance-hold check), per leg
 # (hip, thigh, calf). tau = kp (q_des - q) - kd dq, clipped to the URDF effort limit.

@@ -234,7 +234,7 @@ def test_replay_mpc_reproduces_a_longer_run_with_failed_solves_exactly_and_no_mo
 
     ``REFERENCES_KEPT`` jumps are one reference more than :class:`MpcRunner` keeps prepared: the
     replay must add them as the run did, in the recorded order between the tracker states, not
-    all first. 50 OSQP iterations make some solves fail (no correction; the warm start is
+    all first. 40 OSQP iterations make some solves fail (no correction; the warm start is
     forgotten), which the replay must repeat: it steps the MPC on every tracker state the
     harness stepped it on, not only on those of the recorded corrections. A headless replay
     is then bit-identical (same inputs, same order, the same lifted wall-time cap).
@@ -250,7 +250,7 @@ def test_replay_mpc_reproduces_a_longer_run_with_failed_solves_exactly_and_no_mo
     from jump_mpc.mpc_settings import load_mpc_settings
     from jump_planner.gait_library import GaitLibrary
 
-    capped = changed_mpc_config(tmp_path, lambda params: params["osqp"].update(max_iter=50))
+    capped = changed_mpc_config(tmp_path, lambda params: params["osqp"].update(max_iter=40))
     case1 = yaml.safe_load((REPO / "config" / "courses" / "case1.yaml").read_text())
     course = course_from_mapping({"distances_m": case1["distances_m"][:REFERENCES_KEPT]},
                                  "test", "short_case1")

@@ -12,6 +12,9 @@ wall-time cap: a loaded machine does not change a run).
 - Case III (an unknown 2 kg payload) lands all ten jumps; the stop after the last one is not
   asserted (see the README's robust-loop figures: the robot lands but does not always end
   standing).
+- On Case I, an estimator on proprioception alone beside the loop keeps the trunk's height
+  within PROPRIO_Z_DRIFT_BOUND_M per jump (it lost 16-23 mm a jump on MuJoCo's softer default
+  contact, whose sunk feet rose under load).
 """
 
 from pathlib import Path
@@ -20,6 +23,7 @@ import pytest
 
 from a1_jump_bringup.eval_cli import random_courses
 from a1_jump_bringup.harness import HarnessSettings, LockstepHarness
+from a1_jump_bringup.shadow_estimate import ShadowEstimate
 from a1_robot.course import load_course, resolve_course_path
 from jump_planner.gait_library import GaitLibrary
 
@@ -28,6 +32,8 @@ LATERAL_BOUND_M = 0.03
 """The robust-loop issue's bound on the trunk's sideways drift over a ten-jump course."""
 LANDING_BOUND_M = 0.06
 """A foot this far from its foothold still has 1 cm of stone (5 cm margin + 2 cm radius)."""
+PROPRIO_Z_DRIFT_BOUND_M = 0.005
+"""The robust-loop issue's bound on proprioception's drift per jump (z: 3.8 mm on Case I)."""
 
 
 @pytest.fixture(scope="module")
@@ -35,10 +41,14 @@ def library():
     return GaitLibrary.load(GAITS)
 
 
-def run_default(course, library):
+def default_harness(course, library):
     settings = HarnessSettings.from_config(use_mpc=True)
     assert settings.state_source == "estimator" and settings.mocap is not None
-    return LockstepHarness(course, settings, library).run()
+    return LockstepHarness(course, settings, library)
+
+
+def run_default(course, library):
+    return default_harness(course, library).run()
 
 
 def assert_every_jump_landed(result, jumps: int) -> None:
@@ -55,6 +65,15 @@ def test_case1_on_the_estimator_lands_every_jump_near_the_centre_line(library):
     assert_every_jump_landed(result, 10)
     assert result.lateral_drift_m < LATERAL_BOUND_M
     assert result.state_fallback_ticks == 0
+
+
+def test_on_case1_proprioception_alone_keeps_the_height_within_5_mm_a_jump(library):
+    harness = default_harness(load_course(resolve_course_path("case1")), library)
+    shadow = ShadowEstimate(harness)  # a second estimator, without the poses, beside the run
+    assert harness.run(recorder=shadow).success
+    drift = shadow.drift_per_jump_m()  # between the eleven touchdowns
+    assert len(drift) == 10
+    assert drift[:, 1].mean() < PROPRIO_Z_DRIFT_BOUND_M
 
 
 def test_a_course_that_drifted_off_its_stones_sideways_now_lands(library):

@@ -52,6 +52,8 @@ class RobotConfig:
         stance_thigh_rad: thigh angle of the standing stance (all legs).
         stance_calf_rad: calf angle of the standing stance (all legs).
         foot_stone_friction: default sliding friction coefficient between feet and terrain.
+        foot_stone_contact_time_constant_s: the simulator's robot-terrain contact stiffness,
+            as the time constant of its spring-damper [s].
         standing_kp_nm_per_rad: joint PD stiffness holding the stance, (hip, thigh, calf).
         standing_kd_nm_s_per_rad: joint PD damping holding the stance, (hip, thigh, calf).
         path: the file it was loaded from (``None`` if built in code).
@@ -62,6 +64,7 @@ class RobotConfig:
     stance_thigh_rad: float = setting("stance.thigh_rad")
     stance_calf_rad: float = setting("stance.calf_rad")
     foot_stone_friction: float = setting(gt=0.0)
+    foot_stone_contact_time_constant_s: float = setting(gt=0.0)
     standing_kp_nm_per_rad: tuple[float, float, float] = setting("standing_pd.kp_nm_per_rad",
                                                                  gt=0.0)
     standing_kd_nm_s_per_rad: tuple[float, float, float] = setting(

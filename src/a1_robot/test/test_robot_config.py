@@ -105,6 +105,8 @@ def test_sagittal_leg_matches_pinocchio_and_ik_inverts_it():
         (lambda r: r["stance"].update(thigh_rad=0.7), "stance", "feet must be under the hips"),
         (lambda r: r["stance"].update(calf_rad=-3.0), "stance.calf_rad", "outside the URDF"),
         (lambda r: r.update(foot_stone_friction=0.0), "foot_stone_friction", "must be > 0.0"),
+        (lambda r: r.update(foot_stone_contact_time_constant_s=-0.01),
+         "foot_stone_contact_time_constant_s", "must be > 0.0"),
         (lambda r: r["standing_pd"].update(kp_nm_per_rad=[1, 2]), "standing_pd.kp_nm_per_rad",
          "list of 3"),
         (lambda r: r["standing_pd"].update(kd_nm_s_per_rad=[1, -2, 1]),

@@ -31,7 +31,9 @@ What :func:`build_sim_model` makes (world frame: x forward, z up, metres; 1 ms t
 - Contacts: robot geoms (trunk, hips, thighs, calves, feet, payload) collide with terrain geoms
   only, never with each other (contype/conaffinity bits). All of them use the sliding friction
   ``friction`` (default: ``robot.yaml``'s ``foot_stone_friction``, 1.0), torsional 0.005,
-  rolling 0.0001 (MuJoCo's defaults), so every foot-terrain pair has exactly that friction.
+  rolling 0.0001 (MuJoCo's defaults), so every foot-terrain pair has exactly that friction, and
+  the contact time constant ``robot.yaml``'s ``foot_stone_contact_time_constant_s`` (solref,
+  damping ratio 1; MuJoCo's default 0.02 s lets a landing foot sink 15-18 mm).
 
 Joint orders: the MuJoCo hinge order is whatever the URDF lists (reported in
 :attr:`SimModel.joint_names_mujoco`, mapped with :attr:`SimModel.joint_order`); everything
@@ -55,6 +57,10 @@ from a1_robot.robot_description import RobotVariant, trunk_body_inertial, varian
 from a1_robot.urdf import JointLimit, a1_urdf_path, urdf_joint_limits
 
 TIMESTEP_S = 0.001
+MIN_CONTACT_TIME_CONSTANT_S = 2.0 * TIMESTEP_S
+"""MuJoCo's floor on a contact's time constant (shorter ones are clamped to it)."""
+CONTACT_DAMPING_RATIO = 1.0
+"""solref's damping ratio: critically damped, MuJoCo's default."""
 FLOOR_DEPTH_M = 1.0
 """Depth of the gaps: the floor lies this far below the lowest stone top."""
 PAYLOAD_SIZE_M = (0.15, 0.10, 0.04)
@@ -175,7 +181,20 @@ def _set_trunk_body_inertial(spec: mujoco.MjSpec, variant: RobotVariant) -> None
     base.fullinertia = [i[0, 0], i[1, 1], i[2, 2], i[0, 1], i[0, 2], i[1, 2]]
 
 
-def _prepare_robot_geoms(spec: mujoco.MjSpec, friction: float) -> None:
+@dataclass(frozen=True)
+class _Contact:
+    """What every robot and terrain geom shares: its contact's friction and stiffness."""
+
+    friction: float
+    time_constant_s: float
+
+    def apply(self, geom: mujoco.MjsGeom) -> None:
+        """Give ``geom`` this contact (MuJoCo mixes two geoms' values: equal ones stay)."""
+        geom.friction = [self.friction, TORSIONAL_FRICTION, ROLLING_FRICTION]
+        geom.solref = [self.time_constant_s, CONTACT_DAMPING_RATIO]
+
+
+def _prepare_robot_geoms(spec: mujoco.MjSpec, contact: _Contact) -> None:
     """Name every robot collision geom after its link, drop the IMU's dummy box, set contacts."""
     imu_link = spec.body(URDF_IMU_LINK)
     for geom in list(imu_link.geoms):
@@ -190,7 +209,7 @@ def _prepare_robot_geoms(spec: mujoco.MjSpec, friction: float) -> None:
         seen.add(name)
         geom.name = name
         geom.contype, geom.conaffinity = ROBOT_CONTYPE, ROBOT_CONAFFINITY
-        geom.friction = [friction, TORSIONAL_FRICTION, ROLLING_FRICTION]
+        contact.apply(geom)
     missing = [g for g in FOOT_GEOMS_SDK if g not in seen]
     if missing:
         raise ValueError(f"URDF has no collision sphere for {missing}")
@@ -233,7 +252,7 @@ def _add_imu(spec: mujoco.MjSpec) -> None:
 
 
 def _add_payload(
-    spec: mujoco.MjSpec, mass_kg: float, friction: float, variant: RobotVariant
+    spec: mujoco.MjSpec, mass_kg: float, contact: _Contact, variant: RobotVariant
 ) -> None:
     trunk_box = next(iter(spec.body(URDF_TRUNK_LINK).geoms))
     if trunk_box.type != mujoco.mjtGeom.mjGEOM_BOX:
@@ -258,18 +277,18 @@ def _add_payload(
     ]
     geom = body.add_geom(name=PAYLOAD_GEOM, type=mujoco.mjtGeom.mjGEOM_BOX, size=half.tolist())
     geom.contype, geom.conaffinity = ROBOT_CONTYPE, ROBOT_CONAFFINITY
-    geom.friction = [friction, TORSIONAL_FRICTION, ROLLING_FRICTION]
+    contact.apply(geom)
     geom.rgba = [0.8, 0.4, 0.1, 1.0]
 
 
-def _add_terrain_geom(spec: mujoco.MjSpec, name: str, friction: float, **kwargs: object) -> None:
+def _add_terrain_geom(spec: mujoco.MjSpec, name: str, contact: _Contact, **kwargs: object) -> None:
     geom = spec.worldbody.add_geom(name=name, **kwargs)
     geom.contype, geom.conaffinity = TERRAIN_CONTYPE, TERRAIN_CONAFFINITY
-    geom.friction = [friction, TORSIONAL_FRICTION, ROLLING_FRICTION]
+    contact.apply(geom)
 
 
 def _add_terrain(
-    spec: mujoco.MjSpec, course: Course, stones: tuple[Stone, ...], friction: float
+    spec: mujoco.MjSpec, course: Course, stones: tuple[Stone, ...], contact: _Contact
 ) -> None:
     if course.flat_ground:
         floor_z = stones[0].top_z_m
@@ -280,7 +299,7 @@ def _add_terrain(
             _add_terrain_geom(
                 spec,
                 stone_geom_name(stone.index),
-                friction,
+                contact,
                 type=mujoco.mjtGeom.mjGEOM_BOX,
                 pos=[stone.center_x_m, 0.0, floor_z + half_height],
                 size=[0.5 * stone.length_m, 0.5 * stone.width_m, half_height],
@@ -289,7 +308,7 @@ def _add_terrain(
     _add_terrain_geom(
         spec,
         FLOOR_GEOM,
-        friction,
+        contact,
         type=mujoco.mjtGeom.mjGEOM_PLANE,
         pos=[0.0, 0.0, floor_z],
         size=[0.0, 0.0, 0.05],
@@ -302,7 +321,7 @@ def _add_terrain(
         _add_terrain_geom(
             spec,
             FRONT_BOX_GEOM,
-            friction,
+            contact,
             type=mujoco.mjtGeom.mjGEOM_BOX,
             pos=[start.front_foothold_x_m, 0.0, start.top_z_m + half_height],
             size=[0.5 * box_length, 0.5 * start.width_m, half_height],
@@ -326,8 +345,9 @@ def build_sim_model(
             ``robot.foot_stone_friction``.
 
     Raises:
-        ValueError: non-positive friction, unknown variant, or a URDF that breaks this
-            builder's assumptions. ``CourseError`` if the course's stones overlap.
+        ValueError: non-positive friction, a contact time constant MuJoCo would clamp, unknown
+            variant, or a URDF that breaks this builder's assumptions. ``CourseError`` if the
+            course's stones overlap.
     """
     robot = load_robot_config() if robot is None else robot
     if variant is None:
@@ -337,6 +357,13 @@ def build_sim_model(
     friction = robot.foot_stone_friction if friction is None else float(friction)
     if not friction > 0.0:
         raise ValueError(f"friction must be positive, got {friction}")
+    time_constant_s = robot.foot_stone_contact_time_constant_s
+    if not time_constant_s >= MIN_CONTACT_TIME_CONSTANT_S:
+        raise ValueError(
+            f"{robot.path or 'robot config'}: foot_stone_contact_time_constant_s "
+            f"{time_constant_s} s is below 2 timesteps ({MIN_CONTACT_TIME_CONSTANT_S} s), "
+            "where MuJoCo clamps it")
+    contact = _Contact(friction, time_constant_s)
     stones = course.stones(robot.foot_span_m)
 
     spec = mujoco.MjSpec.from_file(str(a1_urdf_path()))
@@ -348,7 +375,7 @@ def build_sim_model(
     spec.option.timestep = TIMESTEP_S
     spec.body(TRUNK_BODY).add_freejoint(name=ROOT_JOINT)
     _set_trunk_body_inertial(spec, variant)
-    _prepare_robot_geoms(spec, friction)
+    _prepare_robot_geoms(spec, contact)
     limits = urdf_joint_limits()
     torque_limit_nm_sdk = _read_only(
         [limits[joint].effort_nm for joint in SDK_JOINT_NAMES], np.float64
@@ -356,8 +383,8 @@ def build_sim_model(
     _add_motors(spec, limits, torque_limit_nm_sdk)
     _add_imu(spec)
     if course.payload_kg > 0.0:
-        _add_payload(spec, course.payload_kg, friction, variant)
-    _add_terrain(spec, course, stones, friction)
+        _add_payload(spec, course.payload_kg, contact, variant)
+    _add_terrain(spec, course, stones, contact)
     model = spec.compile()
 
     def geom_id(name: str) -> int:

@@ -52,9 +52,10 @@ not one); the flight's take-off time is the start of that interval."""
 CALF_TIP_RADIUS_M = 0.035
 """A calf-box contact within this of its foot sphere's centre is the calf's tip, not the body:
 the URDF's calf collision box (16 mm thick) runs down to the foot centre, so a landing foot that
-sinks ~1 cm into the soft contact with its calf inclined touches the stone with the box's end,
-in the foot's own footprint. Such contacts are reported apart (``calf_tip_contacts``) and are
-not a body contact; anywhere else a calf, thigh, hip or the trunk touching terrain is."""
+sinks into the contact (up to ~1 cm; ``robot.yaml``'s contact time constant) with its calf
+inclined touches the stone with the box's end, in the foot's own footprint. Such contacts are
+reported apart (``calf_tip_contacts``) and are not a body contact; anywhere else a calf, thigh,
+hip or the trunk touching terrain is."""
 FRONT_LEGS = [i for i, leg in enumerate(LEGS_SDK) if leg[0] == "F"]
 REAR_LEGS = [i for i, leg in enumerate(LEGS_SDK) if leg[0] == "R"]
 

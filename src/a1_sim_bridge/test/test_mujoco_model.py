@@ -217,6 +217,18 @@ def test_friction_default_and_override(case1_sim):
         build_sim_model(course("case1"), friction=0.0)
 
 
+def test_every_robot_and_terrain_contact_has_the_configured_stiffness():
+    robot = load_robot_config()
+    sim = build_sim_model(course("case3"))  # with its payload's geom
+    contacting = np.concatenate((sim.robot_geom_ids, sim.terrain_geom_ids))
+    np.testing.assert_array_equal(sim.model.geom_solref[contacting],
+                                  [[robot.foot_stone_contact_time_constant_s, 1.0]]
+                                  * len(contacting))
+    too_stiff = dataclasses.replace(robot, foot_stone_contact_time_constant_s=0.0015)
+    with pytest.raises(ValueError, match="below 2 timesteps"):
+        build_sim_model(course("case1"), too_stiff)
+
+
 @pytest.mark.parametrize(
     ("name", "stone_index"), [("case1", 0), ("case2", 6), ("experiment_box", 0)]
 )

@@ -412,6 +412,30 @@ def test_foot_forces_carry_the_robot_weight(core):
     assert not core.step(off_command()).foot_force.any()
 
 
+def _deepest_foot_penetration_m(robot) -> float:
+    """Drop the standing robot 0.2 m (about 2 m/s at touchdown, a jump's) holding its stance."""
+    core = SimCore(build_sim_model(load_course(resolve_course_path("case1")), robot))
+    feet = set(core.sim.foot_geom_ids_sdk_legs.tolist())
+    core.data.qpos[core.sim.root_qpos_adr + 2] += 0.2
+    mujoco.mj_forward(core.model, core.data)
+    cmd, deepest = stance_command(), 0.0
+    for _ in range(500):
+        core.step(cmd)
+        data = core.data
+        for contact in data.contact[: data.ncon]:
+            if contact.geom1 in feet or contact.geom2 in feet:
+                deepest = min(deepest, contact.dist)
+    return -deepest
+
+
+def test_a_landing_foot_sinks_half_as_deep_as_on_mujocos_default_contact():
+    robot = load_robot_config()
+    configured = _deepest_foot_penetration_m(robot)
+    assert configured < 0.009  # 6.5 mm at 0.0075 s
+    mujoco_default = dataclasses.replace(robot, foot_stone_contact_time_constant_s=0.02)
+    assert _deepest_foot_penetration_m(mujoco_default) > 2.5 * configured  # 19 mm
+
+
 def test_reset_stands_the_robot_again(core):
     z0 = trunk_z(core)
     for _ in range(500):
