@@ -250,21 +250,22 @@ def jump(settings, model):
     return core, run(core, commands, StateEstimator(settings, PERIOD_S, model))
 
 
-# Bounds for the 0.6 m jump, about 1.5 x what is measured (printed by the test). Pitch comes
-# straight from the simulated IMU quaternion (exact in MuJoCo). The position and velocity errors
-# are dominated by MuJoCo's soft contacts: feet sink 7-16 mm into the ground at the landing and
-# creep forward at 0.1-0.2 m/s while loaded well inside their friction cone (|f_t| / f_n =
-# 0.3-0.4 at friction 1.0), which the leg kinematics reads as trunk motion; the take-off leaves
-# a velocity error of ~0.06 m/s that the flight integrates.
+# Bounds for the 0.6 m jump, about 2 x what is measured (printed by the test: x 4.0 / 7.9 mm,
+# z 2.0 / 3.4 mm, vx 0.012 / 0.025 m/s, vz 0.002 / 0.004 m/s, RMS / max). Pitch comes straight
+# from the simulated IMU quaternion (exact in MuJoCo). The position and velocity errors come
+# from the feet's give in MuJoCo's contact: they sink a few mm into the ground at the landing
+# (config/robot.yaml's contact time constant) and slide while loaded, which the leg kinematics
+# reads as trunk motion. On MuJoCo's default contact (20 ms) the feet sink 7-16 mm and creep
+# forward at 0.1-0.2 m/s: x 9.3 / 18.6 mm and vx 0.020 / 0.045 m/s there, beyond these bounds.
 JUMP_BOUNDS: dict[str, tuple[float, float]] = {  # channel: (RMS, max)
-    "x": (0.03, 0.05),
-    "z": (0.004, 0.01),
+    "x": (0.008, 0.016),
+    "z": (0.004, 0.007),
     "pitch": (1e-3, 2e-3),
     "pitch_rate": (1e-3, 2e-3),
-    "vx": (0.045, 0.09),
-    "vz": (0.025, 0.09),
+    "vx": (0.025, 0.05),
+    "vz": (0.005, 0.009),
 }
-LANDING_BOUNDS_M = {"x": 0.04, "z": 0.005}
+LANDING_BOUNDS_M = {"x": 0.008, "z": 0.005}  # measured: -3.8 and +2.1 mm
 
 
 def test_the_jump_against_ground_truth(jump):

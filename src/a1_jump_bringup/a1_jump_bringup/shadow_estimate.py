@@ -13,7 +13,11 @@ from __future__ import annotations
 import numpy as np
 
 from a1_jump_bringup.harness import LockstepHarness
+from a1_robot.jump_reference import JumpReference
+from a1_robot.lowlevel import LowState
+from joint_pd_bridge.control_loop import LoopOutput
 from joint_pd_bridge.estimator_settings import load_estimator_settings
+from joint_pd_bridge.jump_controller import TorqueCorrection
 from joint_pd_bridge.state_estimator import StateEstimator
 
 
@@ -31,8 +35,9 @@ class ShadowEstimate:
         """(x, z) error, any pair sensed, any pair used, per tick."""
         self._serial = -1
 
-    def __call__(self, harness: LockstepHarness, now_s: float, low_state: object,
-                 output: object, reference: object, correction: object) -> None:
+    def __call__(self, harness: LockstepHarness, now_s: float, low_state: LowState,
+                 output: LoopOutput, reference: JumpReference | None,
+                 correction: TorqueCorrection | None) -> None:
         """The harness's per-tick recorder hook."""
         estimate = self.estimator.update(low_state, harness.loop.expected_contact())
         if not estimate.valid:

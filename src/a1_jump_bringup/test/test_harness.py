@@ -8,8 +8,8 @@
 - The same three jumps with the controller closed on the PD node's state estimator (what the
   robot runs) instead of MuJoCo's truth land within the same LANDING_BOUND_M (measured: 2.4 cm
   at most, against 2.1 cm on the truth), judged from the truth, with no tick short of a trusted
-  state. Later jumps of case1 are not asserted: the estimate's drift from MuJoCo's creeping feet
-  grows per jump (the README's harness figures).
+  state. Later jumps of case1 are not asserted here (``test_robust_loop.py`` asserts the whole
+  course).
 - The paper's box experiment (5 cm box under the front feet, unknown), judged by its course's
   3 cm ``landing_tolerance_m`` (BOX_LANDING_BOUND_M): with PD + feed-forward alone the rear
   feet land more than that short of their foothold and the run fails on it; PD + MPC lands

@@ -58,7 +58,8 @@ from a1_robot.urdf import JointLimit, a1_urdf_path, urdf_joint_limits
 
 TIMESTEP_S = 0.001
 MIN_CONTACT_TIME_CONSTANT_S = 2.0 * TIMESTEP_S
-"""MuJoCo's floor on a contact's time constant (shorter ones are clamped to it)."""
+"""MuJoCo's floor on a contact's time constant: its ``refsafe`` flag (on by default) clamps
+shorter ones."""
 CONTACT_DAMPING_RATIO = 1.0
 """solref's damping ratio: critically damped, MuJoCo's default."""
 FLOOR_DEPTH_M = 1.0

@@ -221,7 +221,10 @@ def test_every_robot_and_terrain_contact_has_the_configured_stiffness():
     robot = load_robot_config()
     sim = build_sim_model(course("case3"))  # with its payload's geom
     contacting = np.concatenate((sim.robot_geom_ids, sim.terrain_geom_ids))
-    np.testing.assert_array_equal(sim.model.geom_solref[contacting],
+    model = sim.model
+    collidable = np.flatnonzero((model.geom_contype != 0) | (model.geom_conaffinity != 0))
+    assert sorted(collidable.tolist()) == sorted(contacting.tolist())
+    np.testing.assert_array_equal(model.geom_solref[contacting],
                                   [[robot.foot_stone_contact_time_constant_s, 1.0]]
                                   * len(contacting))
     too_stiff = dataclasses.replace(robot, foot_stone_contact_time_constant_s=0.0015)

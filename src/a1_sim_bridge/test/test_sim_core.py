@@ -428,7 +428,7 @@ def _deepest_foot_penetration_m(robot) -> float:
     return -deepest
 
 
-def test_a_landing_foot_sinks_half_as_deep_as_on_mujocos_default_contact():
+def test_a_landing_foot_sinks_a_third_as_deep_as_on_mujocos_default_contact():
     robot = load_robot_config()
     configured = _deepest_foot_penetration_m(robot)
     assert configured < 0.009  # 6.5 mm at 0.0075 s
