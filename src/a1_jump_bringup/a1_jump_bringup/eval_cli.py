@@ -29,12 +29,14 @@ import os
 import re
 import sys
 from collections import Counter
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
 import numpy as np
 from scipy.stats import binomtest
 
-from a1_jump_bringup.harness_cli import positive_int, seed
+from a1_jump_bringup.harness_cli import CONFIG_ERRORS, positive_int, seed
 from a1_robot.course import Course, CourseError, course_from_mapping
 
 CONFIDENCE_LEVEL = 0.95
@@ -106,22 +108,43 @@ def first_failed_jump(reasons: list[str]) -> int | None:
 
 
 _WORKER: dict = {}
+"""What every course's harness is built from, loaded once in the parent (workers fork it)."""
 
 
-def _init_worker(use_mpc: bool, state: str, mocap: bool) -> None:
+def _load_run_inputs(use_mpc: bool, state: str, mocap: bool) -> None:
+    """Load the settings files and the gait library into :data:`_WORKER`, before any fork.
+
+    In the parent, so that a bad file or a missing directory is one clear error (exit 2); in a
+    pool's initializer it killed each worker as it started, and the pool, respawning them,
+    waited for ever.
+
+    Raises:
+        the errors of :data:`~a1_jump_bringup.harness_cli.CONFIG_ERRORS`.
+    """
     from a1_jump_bringup.harness import HarnessSettings
     from a1_robot.config_paths import data_dir
+    from a1_robot.robot_config import load_robot_config
+    from joint_pd_bridge.controller_config import load_controller_config
+    from joint_pd_bridge.estimator_settings import load_estimator_settings
+    from jump_mpc.mpc_settings import load_mpc_settings
     from jump_planner.gait_library import GaitLibrary
 
-    _WORKER["settings"] = HarnessSettings.from_config(use_mpc=use_mpc, state_source=state,
-                                                      mocap=mocap)
-    _WORKER["library"] = GaitLibrary.load(data_dir("gaits", "jump_planner", "*.npz"))
+    settings = HarnessSettings.from_config(use_mpc=use_mpc, state_source=state, mocap=mocap)
+    _WORKER.update(
+        settings=settings,
+        library=GaitLibrary.load(data_dir("gaits", "jump_planner", "*.npz")),
+        robot=load_robot_config(),
+        controller_config=load_controller_config(),
+        mpc_settings=load_mpc_settings(),
+        estimator_settings=(load_estimator_settings(settings.estimator_config)
+                            if state == "estimator" else None),
+    )
 
 
 def _run_course(course: Course) -> dict:
     from a1_jump_bringup.harness import LockstepHarness, summary_of
 
-    result = LockstepHarness(course, _WORKER["settings"], _WORKER["library"]).run()
+    result = LockstepHarness(course, **_WORKER).run()
     return {
         "course": {"name": course.name, "distances_m": list(course.distances_m),
                    "heights_m": list(course.heights_m), "payload_kg": course.payload_kg},
@@ -132,16 +155,20 @@ def _run_course(course: Course) -> dict:
 
 def evaluate(courses: list[Course], use_mpc: bool, state: str, workers: int,
              progress: bool = True, mocap: bool = True) -> list[dict]:
-    """Run every course headless in ``workers`` processes; returns the runs in course order."""
+    """Run every course headless in ``workers`` processes; returns the runs in course order.
+
+    Raises:
+        the errors of :data:`~a1_jump_bringup.harness_cli.CONFIG_ERRORS` (a bad settings file
+        or gait library, before any course runs);
+        concurrent.futures.process.BrokenProcessPool: a worker process died (it is not
+            waited for).
+    """
+    _load_run_inputs(use_mpc, state, mocap)
     if workers <= 1:
-        _init_worker(use_mpc, state, mocap)
-        iterator = map(_run_course, courses)
-        runs = list(_progress(iterator, len(courses), progress))
-        return runs
+        return list(_progress(map(_run_course, courses), len(courses), progress))
     context = multiprocessing.get_context("fork")
-    with context.Pool(workers, initializer=_init_worker, initargs=(use_mpc, state, mocap)) as pool:
-        runs = list(_progress(pool.imap(_run_course, courses), len(courses), progress))
-    return runs
+    with ProcessPoolExecutor(workers, mp_context=context) as pool:
+        return list(_progress(pool.map(_run_course, courses), len(courses), progress))
 
 
 def _progress(iterator, total: int, enabled: bool):  # noqa: ANN001, ANN202 - an iterator
@@ -248,7 +275,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Evaluate; exit 0 (the rate is a figure, not a verdict), 2 for bad input."""
+    """Evaluate; exit 0 (the rate is a figure, not a verdict), 2 bad input, 1 a worker died."""
     for name in ("distance_range", "height_range", "payload_range"):
         low, high = getattr(args, name)
         if low > high:
@@ -261,8 +288,15 @@ def run(args: argparse.Namespace) -> int:
     except CourseError as error:
         print(f"a1-jump eval: {error}", file=sys.stderr)
         return 2
-    runs = evaluate(courses, not args.no_mpc, args.state, min(args.workers, len(courses)),
-                    progress=not args.no_progress, mocap=not args.no_mocap)
+    try:
+        runs = evaluate(courses, not args.no_mpc, args.state, min(args.workers, len(courses)),
+                        progress=not args.no_progress, mocap=not args.no_mocap)
+    except CONFIG_ERRORS as error:
+        print(f"a1-jump eval: {error}", file=sys.stderr)
+        return 2
+    except BrokenProcessPool as error:
+        print(f"a1-jump eval: a worker process died ({error}); no figures", file=sys.stderr)
+        return 1
     figures = report(runs)
     print(format_report(figures))
     if args.summary is not None:

@@ -44,6 +44,9 @@ from jump_mpc.mpc_settings import MpcSettingsError, load_mpc_settings
 from jump_planner.gait_library import GaitLibrary, GaitLibraryError
 
 DEFAULT_COURSE = "case1"
+CONFIG_ERRORS = (CourseError, RobotConfigError, ControllerConfigError, MpcSettingsError,
+                 EstimatorSettingsError, GaitLibraryError, ParameterConfigError, FileNotFoundError)
+"""What a bad course, settings file, gait library or missing directory raises: exit 2."""
 RANDOM_DISTANCE_MIN_M = 0.60
 RANDOM_DISTANCE_MAX_M = 0.90
 
@@ -131,9 +134,7 @@ def run(args: argparse.Namespace) -> int:
         harness = LockstepHarness(course, settings, library, robot=robot,
                                   controller_config=load_controller_config(),
                                   mpc_settings=load_mpc_settings())
-    except (CourseError, RobotConfigError, ControllerConfigError, MpcSettingsError,
-            EstimatorSettingsError, GaitLibraryError, ParameterConfigError,
-            FileNotFoundError) as error:
+    except CONFIG_ERRORS as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
     takeoffs = TakeoffRecorder(harness.model) if args.takeoffs else None

@@ -3,12 +3,16 @@ the success plot (drawn by the plot module, :mod:`a1_jump_bringup.bag_plot`)."""
 
 import json
 import math
+import os
+import signal
+import subprocess
+import sys
 from pathlib import Path
 
 import matplotlib.image
 import pytest
 
-from a1_jump_bringup import bag_plot
+from a1_jump_bringup import bag_plot, eval_cli
 from a1_jump_bringup.cli import main
 from a1_jump_bringup.eval_cli import (
     failure_kinds,
@@ -17,6 +21,7 @@ from a1_jump_bringup.eval_cli import (
     report,
     wilson_interval,
 )
+from a1_robot.config_paths import CONFIG_DIR_ENV
 
 
 def test_the_same_seed_draws_the_same_courses_within_the_ranges():
@@ -113,3 +118,35 @@ def test_eval_refuses_an_empty_range_with_exit_2(capsys):
     assert main(["eval", "--random", "1", "--distance-range", "0.9", "0.6"]) == 2
     assert "low above high" in capsys.readouterr().err
     assert math.isfinite(wilson_interval(0, 0)[1])
+
+
+def test_a_bad_settings_directory_is_one_clear_error_before_any_worker_starts(tmp_path):
+    # In a pool's initializer the same error killed each worker as it started and the pool
+    # respawned them for ever: a subprocess with a timeout, so that a hang fails the test.
+    entry = "from a1_jump_bringup.cli import main; raise SystemExit(main())"
+    command = [sys.executable, "-c", entry, "eval", "--random", "4", "--workers", "2",
+               "--no-progress"]
+    environment = {**os.environ, CONFIG_DIR_ENV: str(tmp_path)}  # no robot.yaml there
+    done = subprocess.run(command, env=environment, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2
+    assert CONFIG_DIR_ENV in done.stderr and "Traceback" not in done.stderr
+
+
+def test_a_worker_that_dies_ends_the_evaluation_with_exit_1(monkeypatch, capsys):
+    monkeypatch.setattr(eval_cli, "_run_course", _dies)
+    signal.signal(signal.SIGALRM, _hung)
+    signal.alarm(120)  # the pool this replaced waited for ever for a dead worker's result
+    try:
+        assert main(["eval", "--random", "2", "--jumps", "1", "--workers", "2",
+                     "--no-progress"]) == 1
+    finally:
+        signal.alarm(0)
+    assert "a worker process died" in capsys.readouterr().err
+
+
+def _dies(course):  # the worker function's stand-in (module level: the pool pickles it)
+    os._exit(3)
+
+
+def _hung(signum, frame):  # the alarm's handler
+    raise TimeoutError("a1-jump eval waited for a dead worker")
