@@ -134,13 +134,14 @@ def test_a_bad_settings_directory_is_one_clear_error_before_any_worker_starts(tm
 
 def test_a_worker_that_dies_ends_the_evaluation_with_exit_1(monkeypatch, capsys):
     monkeypatch.setattr(eval_cli, "_run_course", _dies)
-    signal.signal(signal.SIGALRM, _hung)
+    previous = signal.signal(signal.SIGALRM, _hung)
     signal.alarm(120)  # the pool this replaced waited for ever for a dead worker's result
     try:
         assert main(["eval", "--random", "2", "--jumps", "1", "--workers", "2",
                      "--no-progress"]) == 1
     finally:
         signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)
     assert "a worker process died" in capsys.readouterr().err
 
 
