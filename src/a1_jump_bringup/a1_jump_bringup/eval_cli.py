@@ -107,6 +107,10 @@ def first_failed_jump(reasons: list[str]) -> int | None:
     return min(jumps) if jumps else None
 
 
+class EvalInputError(ValueError):
+    """A settings file, the gait library or a directory the evaluation cannot start from."""
+
+
 _WORKER: dict = {}
 """What every course's harness is built from, loaded once in the parent (workers fork it)."""
 
@@ -157,18 +161,27 @@ def evaluate(courses: list[Course], use_mpc: bool, state: str, workers: int,
              progress: bool = True, mocap: bool = True) -> list[dict]:
     """Run every course headless in ``workers`` processes; returns the runs in course order.
 
+    An error inside a course (or Ctrl-C) cancels the courses not started; those running finish
+    first (the executor has no way to stop them).
+
     Raises:
-        the errors of :data:`~a1_jump_bringup.harness_cli.CONFIG_ERRORS` (a bad settings file
-        or gait library, before any course runs);
+        EvalInputError: a bad settings file or gait library, before any course runs.
         concurrent.futures.process.BrokenProcessPool: a worker process died (it is not
             waited for).
     """
-    _load_run_inputs(use_mpc, state, mocap)
+    try:
+        _load_run_inputs(use_mpc, state, mocap)
+    except CONFIG_ERRORS as error:
+        raise EvalInputError(str(error)) from error
     if workers <= 1:
         return list(_progress(map(_run_course, courses), len(courses), progress))
     context = multiprocessing.get_context("fork")
     with ProcessPoolExecutor(workers, mp_context=context) as pool:
-        return list(_progress(pool.map(_run_course, courses), len(courses), progress))
+        try:
+            return list(_progress(pool.map(_run_course, courses), len(courses), progress))
+        except BaseException:
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
 
 
 def _progress(iterator, total: int, enabled: bool):  # noqa: ANN001, ANN202 - an iterator
@@ -291,7 +304,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         runs = evaluate(courses, not args.no_mpc, args.state, min(args.workers, len(courses)),
                         progress=not args.no_progress, mocap=not args.no_mocap)
-    except CONFIG_ERRORS as error:
+    except EvalInputError as error:
         print(f"a1-jump eval: {error}", file=sys.stderr)
         return 2
     except BrokenProcessPool as error:

@@ -4,7 +4,6 @@ the success plot (drawn by the plot module, :mod:`a1_jump_bringup.bag_plot`)."""
 import json
 import math
 import os
-import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -132,22 +131,14 @@ def test_a_bad_settings_directory_is_one_clear_error_before_any_worker_starts(tm
     assert CONFIG_DIR_ENV in done.stderr and "Traceback" not in done.stderr
 
 
+@pytest.mark.timeout(120)  # the pool this replaced waited for ever for a dead worker's result
 def test_a_worker_that_dies_ends_the_evaluation_with_exit_1(monkeypatch, capsys):
     monkeypatch.setattr(eval_cli, "_run_course", _dies)
-    previous = signal.signal(signal.SIGALRM, _hung)
-    signal.alarm(120)  # the pool this replaced waited for ever for a dead worker's result
-    try:
-        assert main(["eval", "--random", "2", "--jumps", "1", "--workers", "2",
-                     "--no-progress"]) == 1
-    finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, previous)
+    assert main(["eval", "--random", "2", "--jumps", "1", "--workers", "2",
+                 "--no-progress"]) == 1
     assert "a worker process died" in capsys.readouterr().err
 
 
 def _dies(course):  # the worker function's stand-in (module level: the pool pickles it)
     os._exit(3)
 
-
-def _hung(signum, frame):  # the alarm's handler
-    raise TimeoutError("a1-jump eval waited for a dead worker")
