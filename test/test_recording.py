@@ -128,9 +128,13 @@ def test_pd_node_records_every_tick_and_a_signal_leaves_a_complete_bag(
             np.testing.assert_array_equal(getattr(cmd, name)[:12], getattr(sent, name)[:12],
                                           err_msg=name)
     assert not np.array_equal(cmds[0], cmds[-1])  # damping first, then the stance PD
-    # one LowState per answer, none lost: the fake robot's ticks advance 1000 us each
+    # one LowState per answer, none lost: the fake robot's ticks advance 1000 us each. A tick
+    # whose answer came late has none (new_state 0; the next tick reads it): that is the fake
+    # robot's thread starved on a loaded machine, 6-11 of ~3000 ticks seen, not a loss
     tick_us = data.column(interfaces.LOOP_LOW_STATE, "tick_us")
-    assert len(tick_us) >= ticks - 5, (len(tick_us), ticks)
+    new_state = data.column(interfaces.LOOP_TIMING, "new_state")
+    assert len(tick_us) == int(new_state.sum()), (len(tick_us), int(new_state.sum()))
+    assert len(tick_us) >= 0.99 * ticks, (len(tick_us), ticks)
     steps = np.diff(tick_us)
     assert np.all(steps == 1000.0), (np.unique(steps), np.flatnonzero(steps != 1000.0))
 
