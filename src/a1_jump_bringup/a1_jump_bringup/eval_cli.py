@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import binomtest
 
-from a1_jump_bringup.harness_cli import CONFIG_ERRORS, positive_int, seed
+from a1_jump_bringup.harness_cli import CONFIG_ERRORS, harness_inputs, positive_int, seed
 from a1_robot.course import Course, CourseError, course_from_mapping
 
 CONFIDENCE_LEVEL = 0.95
@@ -115,36 +115,6 @@ _WORKER: dict = {}
 """What every course's harness is built from, loaded once in the parent (workers fork it)."""
 
 
-def _load_run_inputs(use_mpc: bool, state: str, mocap: bool) -> None:
-    """Load the settings files and the gait library into :data:`_WORKER`, before any fork.
-
-    In the parent, so that a bad file or a missing directory is one clear error (exit 2); in a
-    pool's initializer it killed each worker as it started, and the pool, respawning them,
-    waited for ever.
-
-    Raises:
-        the errors of :data:`~a1_jump_bringup.harness_cli.CONFIG_ERRORS`.
-    """
-    from a1_jump_bringup.harness import HarnessSettings
-    from a1_robot.config_paths import data_dir
-    from a1_robot.robot_config import load_robot_config
-    from joint_pd_bridge.controller_config import load_controller_config
-    from joint_pd_bridge.estimator_settings import load_estimator_settings
-    from jump_mpc.mpc_settings import load_mpc_settings
-    from jump_planner.gait_library import GaitLibrary
-
-    settings = HarnessSettings.from_config(use_mpc=use_mpc, state_source=state, mocap=mocap)
-    _WORKER.update(
-        settings=settings,
-        library=GaitLibrary.load(data_dir("gaits", "jump_planner", "*.npz")),
-        robot=load_robot_config(),
-        controller_config=load_controller_config(),
-        mpc_settings=load_mpc_settings(),
-        estimator_settings=(load_estimator_settings(settings.estimator_config)
-                            if state == "estimator" else None),
-    )
-
-
 def _run_course(course: Course) -> dict:
     from a1_jump_bringup.harness import LockstepHarness, summary_of
 
@@ -169,8 +139,9 @@ def evaluate(courses: list[Course], use_mpc: bool, state: str, workers: int,
         concurrent.futures.process.BrokenProcessPool: a worker process died (it is not
             waited for).
     """
-    try:
-        _load_run_inputs(use_mpc, state, mocap)
+    try:  # in the parent, before any fork: in a pool's initializer a bad file killed each
+        # worker as it started, and the pool, respawning them, waited for ever
+        _WORKER.update(harness_inputs(use_mpc, state, mocap))
     except CONFIG_ERRORS as error:
         raise EvalInputError(str(error)) from error
     if workers <= 1:

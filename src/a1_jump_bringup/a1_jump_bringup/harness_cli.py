@@ -39,7 +39,7 @@ from a1_robot.course import Course, CourseError, load_course, resolve_course_pat
 from a1_robot.param_schema import ParameterConfigError
 from a1_robot.robot_config import RobotConfigError, load_robot_config
 from joint_pd_bridge.controller_config import ControllerConfigError, load_controller_config
-from joint_pd_bridge.estimator_settings import EstimatorSettingsError
+from joint_pd_bridge.estimator_settings import EstimatorSettingsError, load_estimator_settings
 from jump_mpc.mpc_settings import MpcSettingsError, load_mpc_settings
 from jump_planner.gait_library import GaitLibrary, GaitLibraryError
 
@@ -94,6 +94,28 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "velocity, launch angle, angular momentum, flight time)")
 
 
+def harness_inputs(use_mpc: bool, state_source: str, mocap: bool) -> dict:
+    """Return what :class:`LockstepHarness` is built from, beside its course, as its keywords.
+
+    Every settings file and the gait library, loaded once (``a1-jump eval`` builds each course's
+    harness from one such set).
+
+    Raises:
+        the errors of :data:`CONFIG_ERRORS`.
+    """
+    settings = HarnessSettings.from_config(use_mpc=use_mpc, state_source=state_source,
+                                           mocap=mocap)
+    return {
+        "settings": settings,
+        "library": GaitLibrary.load(data_dir("gaits", "jump_planner", "*.npz")),
+        "robot": load_robot_config(),
+        "controller_config": load_controller_config(),
+        "mpc_settings": load_mpc_settings(),
+        "estimator_settings": (load_estimator_settings(settings.estimator_config)
+                               if state_source == "estimator" else None),
+    }
+
+
 def course_variant(course: Course, seed: int | None, jumps: int | None) -> Course:
     """Return ``course`` with random distances (``seed``) and/or its first ``jumps`` jumps.
 
@@ -126,14 +148,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         course = course_variant(load_course(resolve_course_path(args.course)), args.seed,
                                 args.jumps)
-        robot = load_robot_config()
-        library = GaitLibrary.load(data_dir("gaits", "jump_planner", "*.npz"))
-        settings = HarnessSettings.from_config(use_mpc=not args.no_mpc,
-                                               state_source=args.state,
-                                               mocap=not args.no_mocap)
-        harness = LockstepHarness(course, settings, library, robot=robot,
-                                  controller_config=load_controller_config(),
-                                  mpc_settings=load_mpc_settings())
+        harness = LockstepHarness(course, **harness_inputs(not args.no_mpc, args.state,
+                                                            not args.no_mocap))
     except CONFIG_ERRORS as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
