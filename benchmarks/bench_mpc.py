@@ -3,14 +3,15 @@
 Each repeat is a run as the MPC runner sees one: one MPC, reset at the run's start, then the
 four periodic gaits' jumps in turn, each from its own freshly prepared reference (as a jump's
 reference arrives from the planner: its per-step cache starts empty), solved at every 1/30 s of
-its stance (touchdown to take-off) from the reference state plus a perturbation (CoM +2 cm z,
-pitch +0.05 rad, vx -0.1 m/s, decaying linearly to 0 at the take-off, so bounds become active
-and the warm start is exercised). The first solve of a run is cold; a jump's first solve starts
-from the previous jump's last solution, as in the runner. ``--repeats`` runs. Prints p50, p99
-and max of the whole solve (wall clock, and the solving thread's CPU time, which leaves out the
-preemption of a loaded machine), of OSQP alone (its own run time: update + solve), their
-ratio, and the iterations. Targets: p99 under 2 ms (the 33 ms period), and the whole solve
-within 2x of OSQP alone (the build must not dominate).
+its stance (touchdown to take-off) through ``JumpingMpc.solve`` as the MPC runner calls it (the
+planar state in, the SRB state computed inside the timed solve), from the reference's planar
+state plus a perturbation (trunk +2 cm z, pitch +0.05 rad, vx -0.1 m/s, decaying linearly to 0
+at the take-off, so bounds become active and the warm start is exercised). The first solve of a
+run is cold; a jump's first solve starts from the previous jump's last solution, as in the
+runner. ``--repeats`` runs. Prints p50, p99 and max of the whole solve (wall clock, and the
+solving thread's CPU time, which leaves out the preemption of a loaded machine), of OSQP alone
+(its own run time: update + solve), their ratio, and the iterations. Targets: p99 under 2 ms
+(the 33 ms period), and the whole solve within 2x of OSQP alone (the build must not dominate).
 
     .venv/bin/python benchmarks/bench_mpc.py [--repeats 50] [--rate-hz 30] [--horizon 10]
 """
@@ -32,7 +33,10 @@ from jump_planner.gait_file import load_gait
 TARGET_P99_S = 2e-3
 TARGET_RATIO = 2.0
 """Whole solve over OSQP alone, at the median."""
-PERTURBATION = np.array([0.0, 0.02, 0.05, -0.1, 0.0, 0.0, 0.0])
+PERTURBATION_Q = np.array([0.0, 0.02, 0.05, 0.0, 0.0, 0.0, 0.0])
+"""Added to the planar ``q`` (7,) at the touchdown: trunk z (m) and pitch (rad)."""
+PERTURBATION_V = np.array([-0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+"""Added to the planar ``v`` (7,) at the touchdown: trunk vx (m/s)."""
 
 
 def _percentiles(values: list[float]) -> str:
@@ -62,10 +66,12 @@ def main() -> int:
             prepare.append(time.perf_counter() - started)
             takeoff = reference.takeoff_time_s
             for t in np.arange(0.0, takeoff, 1.0 / args.rate_hz).tolist():
-                x = table.state_at(t) + PERTURBATION * (1.0 - t / takeoff)
-                q = reference.q[round(t * 1000)]
+                sample = round(t / reference.sample_step_s)
+                decay = 1.0 - t / takeoff
+                q = reference.q[sample] + PERTURBATION_Q * decay
+                v = reference.dq[sample] + PERTURBATION_V * decay
                 started_cpu = time.thread_time()
-                result = mpc.solve_srb_state(table, t, x, q)
+                result = mpc.solve(table, t, q, v)
                 cpu.append(time.thread_time() - started_cpu)
                 failures += not result.ok
                 total.append(result.solve_time_s)

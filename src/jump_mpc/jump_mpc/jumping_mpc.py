@@ -178,6 +178,9 @@ class JumpingMpc:
             self._constraints, settings.osqp, variable_entries=self._builder.torque_pattern
         )
         self._motor_share = 1.0 / model.params.motors_per_pair
+        self._data = model.create_data()
+        """This MPC's own evaluation buffers (the state's CoM, eq. 7's map), bound once."""
+        self._torques_of_forces = self._data.bind("leg_joint_torques_from_force")
         self.disturbance = DisturbanceEstimator(settings.disturbance)
         self._estimating = settings.disturbance.enabled
         """Whether solves predict for the estimate (off: no prediction is measured or kept)."""
@@ -231,10 +234,11 @@ class JumpingMpc:
                 that is not a :class:`HorizonTable`.
             HorizonError: a time outside the reference.
         """
+        started = time.perf_counter()
         q = _measured("q", q_measured)
         v = _measured("v", v_measured)
-        return self.solve_srb_state(table, time_in_reference_s, srb_state(self.model, q, v),
-                                    q)
+        x = srb_state(self.model, q, v, self._data)
+        return self._solve(table, time_in_reference_s, x, q, started)
 
     def solve_srb_state(
         self,
@@ -250,7 +254,18 @@ class JumpingMpc:
                 finite or with a gravity entry other than the model's.
             HorizonError: a time outside the reference.
         """
-        started = time.perf_counter()
+        return self._solve(table, time_in_reference_s, x_measured, q_for_torques,
+                           time.perf_counter())
+
+    def _solve(
+        self,
+        table: HorizonTable,
+        time_in_reference_s: float,
+        x_measured: np.ndarray,
+        q_for_torques: np.ndarray,
+        started: float,
+    ) -> MpcResult:
+        """:meth:`solve_srb_state`; ``started``: the clock of ``solve_time_s``."""
         if not isinstance(table, HorizonTable):
             raise MpcInputError(
                 f"table must be a HorizonTable (built once per jump reference), got "
@@ -305,7 +320,8 @@ class JumpingMpc:
             correction = (first - reference_first) * horizon.acting[0]
             delta_tau = (  # the rows' map when there is one, else the model's (one call each)
                 torque_map @ correction if torque_map is not None
-                else self.model.joint_torques_from_forces(q, correction.reshape(2, 2))
+                else np.array(self._torques_of_forces.values([*q.tolist(),
+                                                              *correction.tolist()]))
             )
         else:
             delta_tau = np.zeros(4)

@@ -43,7 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from a1_robot.planar_model import PlanarModel
+from a1_robot.planar_model import PlanarData, PlanarModel
 
 STATE_SIZE = 7
 FORCE_SIZE = 4
@@ -312,15 +312,25 @@ def discretize(a_c: np.ndarray, b_c: np.ndarray, dt_s: float) -> tuple[np.ndarra
     return a_d[0], b_d[0]
 
 
-def srb_state(model: PlanarModel, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+def srb_state(
+    model: PlanarModel, q: np.ndarray, v: np.ndarray, data: PlanarData | None = None
+) -> np.ndarray:
     """Return the SRB state (7,) of a planar configuration ``q`` (7,) and velocity ``v`` (7,).
 
     CoM position and velocity through the planar model, pitch and pitch rate of the trunk.
+    ``data``: the caller's own evaluation buffers (:meth:`PlanarModel.create_data`), for a
+    caller on a rate (the MPC): the same functions without the model's shared-buffer lock and
+    copies; ``q`` and ``v`` are then not checked here.
     """
     x = np.empty(STATE_SIZE)
-    x[0:2] = model.com_position(q)
+    if data is None:
+        x[0:2] = model.com_position(q)
+        x[3:5] = model.com_velocity(q, v)
+    else:
+        q_values = q.tolist()
+        x[0:2] = data.bind("com_position").values(q_values)
+        x[3:5] = data.bind("com_velocity").values([*q_values, *v.tolist()])
     x[2] = q[2]
-    x[3:5] = model.com_velocity(q, v)
     x[5] = v[2]
     x[GRAVITY_INDEX] = model.params.gravity_m_s2
     return x

@@ -153,6 +153,8 @@ def test_srb_state_of_a_planar_state(model):
     np.testing.assert_allclose(x[0:2], model.com_position(q))
     np.testing.assert_allclose(x[3:5], model.com_velocity(q, v))
     assert (x[2], x[5], x[6]) == (q[2], v[2], 9.81)
+    # the MPC's own evaluation buffers give the very same numbers (its solves use them)
+    np.testing.assert_array_equal(srb_state(model, q, v, model.create_data()), x)
 
 
 @pytest.mark.parametrize("distance", ["0.60", "0.70", "0.90"])
