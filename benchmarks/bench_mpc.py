@@ -1,4 +1,4 @@
-"""Per-solve time of the jumping MPC (horizon + QP build + OSQP + torque map) over the stances.
+"""Per-solve time of the jumping MPC (state, horizon, QP build, OSQP, torque map) over the stances.
 
 Each repeat is a run as the MPC runner sees one: one MPC, reset at the run's start, then the
 four periodic gaits' jumps in turn, each from its own freshly prepared reference (as a jump's
@@ -66,7 +66,7 @@ def main() -> int:
             prepare.append(time.perf_counter() - started)
             takeoff = reference.takeoff_time_s
             for t in np.arange(0.0, takeoff, 1.0 / args.rate_hz).tolist():
-                sample = round(t / reference.sample_step_s)
+                sample = reference.sample_index(t)
                 decay = 1.0 - t / takeoff
                 q = reference.q[sample] + PERTURBATION_Q * decay
                 v = reference.dq[sample] + PERTURBATION_V * decay
@@ -80,7 +80,7 @@ def main() -> int:
     print(f"{len(references)} periodic gaits x {args.repeats} runs x stance solves at "
           f"{args.rate_hz:g} Hz, N = {args.horizon}: {len(total)} solves, {failures} failed")
     print(f"reference preparation (once per jump): {_percentiles(prepare)}")
-    print(f"whole solve (build + OSQP):            {_percentiles(total)}")
+    print(f"whole solve (state, build, OSQP, map): {_percentiles(total)}")
     print(f"whole solve, thread CPU time:          {_percentiles(cpu)}")
     print(f"OSQP alone:                            {_percentiles(osqp_only)}")
     ratios = np.percentile(total, [50, 99]) / np.percentile(osqp_only, [50, 99])

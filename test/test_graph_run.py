@@ -2,16 +2,19 @@
 
 - The first three jumps of Case I in graph mode (four processes over Fast DDS and the A1 UDP
   protocol, ``a1-jump run``) land every jump the headless harness lands with the same state
-  source: each on its stone (the judge: every foot over it) touching nothing, the first
-  within :data:`FIRST_LANDING_VS_HARNESS_M` of the harness's landing (the same cores); the
+  source: each on its stone (the judge: every foot over it, which allows a foot up to 7 cm past
+  its foothold, the stone's 5 cm margin and the foot's radius: the harness tests' 5 cm is not
+  asked, as the harness's rear feet land 2-5 cm ahead and the graph's timing adds up to 4.8 cm)
+  touching nothing, the first within :data:`FIRST_LANDING_VS_HARNESS_M` of the harness's landing
+  (the same cores), the MPC's corrections added on about as many ticks as in the harness; the
   run's summary has the contract's keys and pd_node's timing figures. The graph is not the
-  harness tick for tick: the MPC's correction reaches pd_node 0-3 simulated ms after its
-  tracker state on an idle machine (the harness: 1 ms), more on a loaded one, and the loop
-  amplifies that. Measured: the first landing 0.1-0.7 mm from the harness's idle, 6.1 mm in a
-  fresh-clone CI run; the third 0.1-0.8 cm idle, 4.8 cm on one foot in another CI run. The
-  full Case I comparison is ``benchmarks/bench_graph.py``'s: over ten jumps the two
-  compositions, one in lockstep over DDS, the other in one process, part where the loop is
-  marginal (lateral drift, the robust-loop issue), which a test must not depend on.
+  harness tick for tick: the MPC's correction reaches pd_node 0-3 simulated ms after its tracker
+  state on an idle machine (the harness: 1 ms), more on a loaded one, and the loop amplifies
+  that. Measured: the first landing 0.1-0.7 mm from the harness's idle, 6.1 mm in the fresh-clone
+  CI run of 1f9e492; the third 0.1-0.8 cm idle, 4.8 cm on one foot in the CI run of cf56eda. The full Case I
+  comparison is ``benchmarks/bench_graph.py``'s: over ten jumps the two compositions, one in
+  lockstep over DDS, the other in one process, part where the loop is marginal (lateral drift,
+  the robust-loop issue), which a test must not depend on.
 - Killing mpc_node in the middle of a run leaves pd_node on PD + feed-forward alone: it logs the
   dropped (stale) correction once and goes on commanding, untripped.
 """
@@ -38,9 +41,13 @@ pytestmark = pytest.mark.integration
 
 REPO = Path(__file__).resolve().parents[1]
 FIRST_LANDING_VS_HARNESS_M = 0.015
-"""The first landing, before the loop has amplified much: a composition that differs (a frame,
-a sign, a missing feed-forward) moves it by centimetres; the MPC's latency alone moved it by
-0.1-6.1 mm (module docstring)."""
+"""The first landing, before the loop has amplified much: the MPC's latency alone moved it by
+0.1-6.1 mm (module docstring); a reference in another frame or a missing feed-forward moves it
+by centimetres. (Leaving the MPC out moves it by only 0.6 cm: CORRECTIONS_USED_VS_HARNESS
+checks that the MPC acts.)"""
+CORRECTIONS_USED_VS_HARNESS = 0.8
+"""The graph's stance ticks with an MPC correction added, at least this fraction of the
+harness's (the graph's first correction of a jump comes 0-3 ms later than the harness's)."""
 
 
 def first_jumps_course(tmp_path: Path, jumps: int) -> Path:
@@ -81,6 +88,12 @@ def compare_graph_with_harness(tmp_path: Path, course_path: Path, ros_env) -> No
                                                                              out.getvalue())
     assert graph["pd_period_us"] is not None and graph["pd_compute_us"] is not None
     assert graph["mpc_solve_ms"] is not None
+    # the MPC acts in the graph as in the harness: its corrections reach pd_node, which adds
+    # them on about as many stance ticks (the landings alone cannot tell: without the MPC the
+    # first one moves by 0.6 cm, less than the graph's timing moves it)
+    used = int(run.diagnostics["pd_node"]["ticks_correction_used"])
+    assert used >= CORRECTIONS_USED_VS_HARNESS * harness.corrections_used > 0, (
+        used, harness.corrections_used)
     assert graph["real_time_factor"] > 0.0
     assert graph["jumps_completed"] >= headless["jumps_completed"]
 

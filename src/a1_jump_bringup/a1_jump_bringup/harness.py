@@ -209,6 +209,7 @@ class HarnessResult:
     mpc_solve_times_s: tuple[float, ...] = ()
     mpc_max_friction_ratio: float = 0.0
     corrections_dropped: int = 0
+    corrections_used: int = 0
     max_abs_law_nm: float = 0.0
     saturated_fraction: float = 0.0
     torque_limit_nm: float = 0.0
@@ -371,6 +372,7 @@ class LockstepHarness:
             mpc_solve_times_s=tuple(counters.solve_times_s) if counters else (),
             mpc_max_friction_ratio=counters.max_friction_ratio if counters else 0.0,
             corrections_dropped=loop.events.ticks.get("correction_dropped", 0),
+            corrections_used=loop.events.ticks.get("correction_used", 0),
             max_abs_law_nm=judge.max_abs_law_nm, saturated_fraction=judge.saturated_fraction,
             torque_limit_nm=judge.torque_limit_nm, pitch_rmse_rad=judge.pitch_rmse_rad,
             lateral_drift_m=judge.max_lateral_m, state_source=settings.state_source,
@@ -471,8 +473,8 @@ def format_result(result: HarnessResult) -> str:
     lines += [jump_row(j.to_dict()) for j in result.jumps]
     if result.use_mpc:
         lines.append(f"MPC: {result.mpc_solves} solves, {result.mpc_failures} failed, max solve "
-                     f"{1e3 * result.mpc_max_solve_s:.1f} ms; corrections dropped on "
-                     f"{result.corrections_dropped} ticks")
+                     f"{1e3 * result.mpc_max_solve_s:.1f} ms; corrections used on "
+                     f"{result.corrections_used} ticks, dropped on {result.corrections_dropped}")
     lines.append(f"stance-PD fallback for want of a trusted state on "
                  f"{result.state_fallback_ticks} ticks")
     stats = result.state_error

@@ -217,6 +217,8 @@ class GraphRun:
         self.udp_port = free_udp_port()
         self.jumps: list[dict] = []
         """The judge's per-jump records at the end of :meth:`run`."""
+        self.diagnostics: dict[str, dict[str, str]] = {}
+        """Each node's last ``/diagnostics`` values at the end of :meth:`run`."""
 
     def node_arguments(self) -> dict[str, list[str]]:
         """Return each node's extra ``-p`` overrides for this run."""
@@ -276,6 +278,7 @@ class GraphRun:
                      for name, status in statuses.items() if status != 0]
         print(f"exit statuses: {statuses}", file=self.out)
         self.jumps = (outcome.evaluation or {}).get("jumps", [])
+        self.diagnostics = outcome.diagnostics
         summary = outcome.summary(self, failures)
         if self.bag is not None:
             if (self.bag / "metadata.yaml").is_file():

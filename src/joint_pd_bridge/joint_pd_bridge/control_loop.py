@@ -195,6 +195,10 @@ class LoopEvents:
         self.streaks[name] = self.streaks.get(name, 0) + 1
         out.append(message)
 
+    def count(self, name: str) -> None:
+        """A routine condition held this tick: counted, never reported."""
+        self.ticks[name] = self.ticks.get(name, 0) + 1
+
     def clear(self, name: str, message: str | None, out: list[str]) -> None:
         """Condition ``name`` no longer holds; ``message`` (if any) goes to ``out`` if it did."""
         if name in self._active:
@@ -526,6 +530,7 @@ class ControlLoop:
             self.events.hold("correction_dropped", f"MPC correction dropped: "
                              f"{output.correction_dropped}; PD + feed-forward alone", messages)
         elif output.correction_used:
+            self.events.count("correction_used")
             self.events.clear("correction_dropped", "MPC correction used again", messages)
         return output
 

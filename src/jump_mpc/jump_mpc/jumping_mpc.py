@@ -82,7 +82,9 @@ class MpcResult:
         contact: (2,) bool, legs in contact in the first step.
         predicted_forces_n: (N, 4) the whole optimal ``F`` (``F_d`` on failure).
         horizon: the reference horizon of this solve.
-        solve_time_s: QP build plus OSQP, wall clock.
+        solve_time_s: the whole solve, wall clock: from :meth:`JumpingMpc.solve`'s entry
+            (its checks and the SRB state) or :meth:`JumpingMpc.solve_srb_state`'s, through
+            horizon, build, OSQP, projection and torque map.
         osqp_time_s: OSQP's own run time.
         iterations: OSQP iterations.
         disturbance: (3,) the estimate this solve predicted with (com_vx, com_vz m/s^2,
@@ -179,7 +181,7 @@ class JumpingMpc:
         )
         self._motor_share = 1.0 / model.params.motors_per_pair
         self._data = model.create_data()
-        """This MPC's own evaluation buffers (the state's CoM, eq. 7's map), bound once."""
+        """This MPC's own evaluation buffers (the state's CoM, eq. 7's map): no model lock."""
         self._torques_of_forces = self._data.bind("leg_joint_torques_from_force")
         self.disturbance = DisturbanceEstimator(settings.disturbance)
         self._estimating = settings.disturbance.enabled

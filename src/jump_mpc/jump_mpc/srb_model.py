@@ -43,7 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from a1_robot.planar_model import PlanarData, PlanarModel
+from a1_robot.planar_model import PlanarData, PlanarModel, PlanarModelError
 
 STATE_SIZE = 7
 FORCE_SIZE = 4
@@ -320,13 +320,19 @@ def srb_state(
     CoM position and velocity through the planar model, pitch and pitch rate of the trunk.
     ``data``: the caller's own evaluation buffers (:meth:`PlanarModel.create_data`), for a
     caller on a rate (the MPC): the same functions without the model's shared-buffer lock and
-    copies; ``q`` and ``v`` are then not checked here.
+    copies, only the shapes checked (the caller checks finiteness).
+
+    Raises:
+        PlanarModelError: ``q`` or ``v`` not of shape (7,).
     """
     x = np.empty(STATE_SIZE)
     if data is None:
         x[0:2] = model.com_position(q)
         x[3:5] = model.com_velocity(q, v)
     else:
+        if np.shape(q) != (PlanarModel.NQ,) or np.shape(v) != (PlanarModel.NQ,):
+            raise PlanarModelError(f"q and v must have shape ({PlanarModel.NQ},), got "
+                                   f"{np.shape(q)} and {np.shape(v)}")
         q_values = q.tolist()
         x[0:2] = data.bind("com_position").values(q_values)
         x[3:5] = data.bind("com_velocity").values([*q_values, *v.tolist()])

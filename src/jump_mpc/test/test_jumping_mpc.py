@@ -1,11 +1,13 @@
 """The jumping MPC end to end: at the reference, in closed loop on SRB plants, on bad input."""
 
 import dataclasses
+import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+import jump_mpc.jumping_mpc as jumping_mpc
 from a1_robot.planar_model import PlanarModel
 from jump_mpc.horizon_reference import HorizonError, HorizonTable
 from jump_mpc.jumping_mpc import JumpingMpc, MpcInputError, MpcStatus
@@ -99,8 +101,9 @@ def test_delta_tau_is_the_force_map_of_the_correction(model, settings, reference
     result = mpc.solve(table, reference.t[100], q, v)
     assert result.ok and result.contact.tolist() == [True, True]
     correction = (result.forces_n - result.reference_forces_n).reshape(2, 2)
-    np.testing.assert_allclose(result.delta_tau_nm,
-                               model.joint_torques_from_forces(q, correction), atol=1e-12)
+    # the MPC's own buffers evaluate the model's very function: the same numbers
+    np.testing.assert_array_equal(result.delta_tau_nm,
+                                  model.joint_torques_from_forces(q, correction))
     assert np.abs(result.delta_tau_nm).max() > 0.1
     # a step with the front leg in the air: its correction and torques are exactly 0
     late = mpc.solve(table, reference.t[200], reference.q[200], v)
@@ -200,6 +203,21 @@ def test_closed_loop_on_the_plain_srb_plant_with_the_papers_mpc(model, settings,
     closed_loop = _run_stance(model, table, plain, x0, "force", residual_plant=False)
     _report(f"D={distance} (plain SRB plant, paper's MPC)", open_loop, closed_loop)
     assert _score(closed_loop) < 0.2 * _score(open_loop)
+
+
+def test_the_solve_time_counts_the_srb_state(model, settings, reference, table, monkeypatch):
+    """``solve_time_s`` starts at ``solve``'s entry: the planar-to-SRB conversion is inside."""
+    conversion_s = 0.02
+    convert = jumping_mpc.srb_state
+
+    def slow_srb_state(*args, **kwargs):
+        time.sleep(conversion_s)
+        return convert(*args, **kwargs)
+
+    monkeypatch.setattr(jumping_mpc, "srb_state", slow_srb_state)
+    mpc = JumpingMpc(model, settings, RATE_HZ, N)
+    result = mpc.solve(table, reference.t[100], reference.q[100], reference.dq[100])
+    assert result.ok and result.solve_time_s >= conversion_s
 
 
 def test_bad_measured_state_raises_typed_errors(model, settings, reference, table):

@@ -8,7 +8,7 @@ import pytest
 import scipy.linalg
 from scipy.integrate import solve_ivp
 
-from a1_robot.planar_model import PlanarModel, pinocchio_state
+from a1_robot.planar_model import PlanarModel, PlanarModelError, pinocchio_state
 from a1_robot.robot_description import pinocchio_model
 from jump_mpc.horizon_reference import HorizonTable
 from jump_mpc.srb_model import (
@@ -155,6 +155,8 @@ def test_srb_state_of_a_planar_state(model):
     assert (x[2], x[5], x[6]) == (q[2], v[2], 9.81)
     # the MPC's own evaluation buffers give the very same numbers (its solves use them)
     np.testing.assert_array_equal(srb_state(model, q, v, model.create_data()), x)
+    with pytest.raises(PlanarModelError, match="shape"):  # its buffers would take any 14 values
+        srb_state(model, np.zeros(8), np.zeros(6), model.create_data())
 
 
 @pytest.mark.parametrize("distance", ["0.60", "0.70", "0.90"])
