@@ -10,11 +10,11 @@
   run's summary has the contract's keys and pd_node's timing figures. The graph is not the
   harness tick for tick: the MPC's correction reaches pd_node 0-3 simulated ms after its tracker
   state on an idle machine (the harness: 1 ms), more on a loaded one, and the loop amplifies
-  that. Measured: the first landing 0.1-0.7 mm from the harness's idle, 6.1 mm in the fresh-clone
-  CI run of 1f9e492; the third 0.1-0.8 cm idle, 4.8 cm on one foot in the CI run of cf56eda. The full Case I
-  comparison is ``benchmarks/bench_graph.py``'s: over ten jumps the two compositions, one in
-  lockstep over DDS, the other in one process, part where the loop is marginal (lateral drift,
-  the robust-loop issue), which a test must not depend on.
+  that. Measured: the first landing 0.1-0.7 mm from the harness's idle, 6.1 mm in the
+  fresh-clone CI run of 1f9e492; the third 0.1-0.8 cm idle, 4.8 cm on one foot in the CI run of
+  cf56eda. The full Case I comparison is ``benchmarks/bench_graph.py``'s: over ten jumps the two
+  compositions, one in lockstep over DDS, the other in one process, part where the loop is
+  marginal (lateral drift, the robust-loop issue), which a test must not depend on.
 - Killing mpc_node in the middle of a run leaves pd_node on PD + feed-forward alone: it logs the
   dropped (stale) correction once and goes on commanding, untripped.
 """
