@@ -3,9 +3,10 @@
 - pd_node against the fake robot of ``test_pd_node`` (which decodes every LowCmd on the wire),
   stopped by SIGINT or SIGTERM mid-run: the bag is complete (``metadata.yaml`` written, its
   counts those of the ``.mcap``), one LowCmd per loop tick, each equal to the command the robot
-  received (the controller's output as sent), one LowState per answer with no tick missing.
+  received (the controller's output as sent), one LowState per state the loop read.
 - pd_node killed (SIGKILL) mid-run: its bag's writer process still closes the bag, with every
-  tick up to the last few milliseconds, in order and without a gap.
+  tick up to the last few milliseconds, in order; a gap in its LowStates only where the client
+  kept the newest of several answers that arrived within one tick (bounded).
 - A short graph run (``a1-jump run``, the four processes) records every graph topic and the loop.
 - ``a1-jump plot BAG --video`` renders an MP4 of a fresh headless bag (one frame per 1/30 s of
   robot time) where an offscreen GL exists, and says so (exit 3) where none does.
@@ -128,20 +129,36 @@ def test_pd_node_records_every_tick_and_a_signal_leaves_a_complete_bag(
             np.testing.assert_array_equal(getattr(cmd, name)[:12], getattr(sent, name)[:12],
                                           err_msg=name)
     assert not np.array_equal(cmds[0], cmds[-1])  # damping first, then the stance PD
-    # one LowState per answer, none lost: the fake robot's ticks advance 1000 us each. A tick
-    # whose answer came late has none (new_state 0; the next tick reads it): that is the fake
-    # robot's thread starved on a loaded machine, 6-11 of ~3000 ticks seen, not a loss
+    # one LowState per state the loop read, none lost: the fake robot's ticks advance 1000 us
+    # each. A tick whose answer came late has none (new_state 0; the next tick reads it): that
+    # is the fake robot's thread starved on a loaded machine, 6-11 of ~3000 ticks seen, not a loss
     tick_us = data.column(interfaces.LOOP_LOW_STATE, "tick_us")
     new_state = data.column(interfaces.LOOP_TIMING, "new_state")
     assert len(tick_us) == int(new_state.sum()), (len(tick_us), int(new_state.sum()))
     assert len(tick_us) >= 0.99 * ticks, (len(tick_us), ticks)
-    steps = np.diff(tick_us)
-    assert np.all(steps == 1000.0), (np.unique(steps), np.flatnonzero(steps != 1000.0))
+    assert_low_states_in_order(tick_us, ticks)
 
 
 CRASH_LOSS_TICKS = 50
 """Ticks a killed pd_node may not have handed to its bag's writer process: its sender hands
 the queue over every 5 ms (5 ticks); the rest is margin for a loaded machine."""
+SUPERSEDED_FRACTION = 0.01
+"""Answers the loop may never read, as a fraction of its ticks: when the fake robot's thread is
+starved, several answers arrive within one tick and the client keeps the newest (the others
+counted as ``superseded``, never handed to the loop, so never recorded). Seen once: a gap of 6
+in ~1500 ticks, pd_node's ``udp_superseded`` 6, in the fresh-clone CI run at 1643108."""
+
+
+def assert_low_states_in_order(tick_us: np.ndarray, ticks: int) -> None:
+    """Each recorded LowState once, in order, and the answers the loop never read within bound.
+
+    The fake robot's tick counts its answers (1000 us each): a step of 1000 is the next answer,
+    a larger one answers the client superseded.
+    """
+    steps = np.diff(tick_us)
+    assert np.all(steps >= 1000.0) and np.all(steps % 1000.0 == 0.0), np.unique(steps)
+    never_read = int((steps / 1000.0 - 1.0).sum())
+    assert never_read <= SUPERSEDED_FRACTION * ticks, (never_read, ticks, np.unique(steps))
 
 
 def test_a_killed_pd_node_leaves_a_complete_bag_of_every_tick_it_handed_over(
@@ -164,8 +181,7 @@ def test_a_killed_pd_node_leaves_a_complete_bag_of_every_tick_it_handed_over(
         cmd = decode_lowcmd(encode_lowcmd(low_cmd_from_values(recorded)))
         np.testing.assert_array_equal(cmd.tau[:12], received.tau[:12])
         np.testing.assert_array_equal(cmd.kp[:12], received.kp[:12])
-    tick_us = data.column(interfaces.LOOP_LOW_STATE, "tick_us")
-    assert np.all(np.diff(tick_us) == 1000.0), np.unique(np.diff(tick_us))
+    assert_low_states_in_order(data.column(interfaces.LOOP_LOW_STATE, "tick_us"), len(cmds))
 
 
 def test_a_short_graph_run_records_every_topic_and_the_loop(tmp_path, ros_env):
