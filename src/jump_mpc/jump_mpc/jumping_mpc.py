@@ -256,18 +256,19 @@ class JumpingMpc:
                 finite or with a gravity entry other than the model's.
             HorizonError: a time outside the reference.
         """
-        return self._solve(table, time_in_reference_s, x_measured, q_for_torques,
-                           time.perf_counter())
+        started = time.perf_counter()
+        return self._solve(table, time_in_reference_s, x_measured,
+                           _measured("q", q_for_torques), started)
 
     def _solve(
         self,
         table: HorizonTable,
         time_in_reference_s: float,
         x_measured: np.ndarray,
-        q_for_torques: np.ndarray,
+        q: np.ndarray,
         started: float,
     ) -> MpcResult:
-        """:meth:`solve_srb_state`; ``started``: the clock of ``solve_time_s``."""
+        """:meth:`solve_srb_state`, ``q`` checked; ``started``: the clock of ``solve_time_s``."""
         if not isinstance(table, HorizonTable):
             raise MpcInputError(
                 f"table must be a HorizonTable (built once per jump reference), got "
@@ -281,7 +282,6 @@ class JumpingMpc:
                 f"measured SRB state's gravity entry must be {self.params.gravity_m_s2}, got "
                 f"{x0[GRAVITY_INDEX]}"
             )
-        q = _measured("q", q_for_torques)
         t0 = table.check_time(time_in_reference_s)
         horizon = table.horizon(t0, self.step_s, self.horizon_steps)
         estimator = self.disturbance
