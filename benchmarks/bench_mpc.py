@@ -62,7 +62,7 @@ def main() -> int:
         mpc.reset()
         for reference in references:
             started = time.perf_counter()
-            table = HorizonTable(model, reference)
+            table = HorizonTable(model, reference, mpc.step_s)
             prepare.append(time.perf_counter() - started)
             takeoff = reference.takeoff_time_s
             for t in np.arange(0.0, takeoff, 1.0 / args.rate_hz).tolist():

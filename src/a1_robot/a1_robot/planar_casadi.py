@@ -162,7 +162,9 @@ def composed_functions(functions: dict[str, ca.Function]) -> dict[str, ca.Functi
     - ``centroidal_sample(q, v, w)`` -> ``com_position`` (2, 1), ``com_velocity(q, v)`` (2, 1),
       ``foot_positions`` (4, 1), ``centroidal_angular_momentum(q, w)`` (1, 1): what the MPC's
       reference prepares per sample (``w`` the velocity whose angular momentum is the locked
-      robot's pitch inertia).
+      robot's pitch inertia);
+    - ``com_state(q, v)`` -> ``com_position`` (2, 1), ``com_velocity`` (2, 1): the SRB state's
+      CoM rows, which the MPC reads at each solve.
     """
     q = ca.SX.sym("q", 7)
     v = ca.SX.sym("v", 7)
@@ -175,4 +177,6 @@ def composed_functions(functions: dict[str, ca.Function]) -> dict[str, ca.Functi
         "centroidal_sample": ca.Function("centroidal_sample", [q, v, w], [
             functions["com_position"](q), functions["com_velocity"](q, v), positions,
             functions["centroidal_angular_momentum"](q, w)]),
+        "com_state": ca.Function("com_state", [q, v], [
+            functions["com_position"](q), functions["com_velocity"](q, v)]),
     }

@@ -212,7 +212,8 @@ class PlanarModel:
         """Return the names :meth:`function` and :meth:`PlanarData.bind` know.
 
         Those of :meth:`casadi_functions` and the compositions of
-        :func:`a1_robot.planar_casadi.composed_functions` (``feet_state``, ``foot_motion``).
+        :func:`a1_robot.planar_casadi.composed_functions` (``feet_state``, ``foot_motion``,
+        ``centroidal_sample``, ``com_state``).
         """
         return tuple(self._evaluable)
 

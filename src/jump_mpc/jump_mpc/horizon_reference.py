@@ -49,8 +49,9 @@ condensed QP needs only ``x_d,0``).
 from __future__ import annotations
 
 import functools
+import itertools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -88,13 +89,14 @@ class Horizon:
         x_start: (7,) SRB state reference at ``t0``, ``x_d[0]``.
         step_values: (N, 25) each step's values row (:data:`_STEP_VALUES`), which the arrays
             below are views of.
-        boundary_states: the table and the interpolation of ``x_d`` (computed on demand:
-            the QP needs only ``x_start``).
+        boundary_states: the table and the step boundaries' times, s (``x_d`` is
+            interpolated from them on demand: the QP needs only ``x_start``).
         clamped: per step, whether it is at or after the take-off clamp.
+        contact: (N, 2) bool, read-only, ``[front, rear]`` legs whose force may act in each
+            step (one array per contact schedule, shared by the horizons of that schedule).
 
     Per-step arrays (read-only views of ``step_values``):
         f_d: (N, 4) force reference of each step ``[front fx, fz, rear fx, fz]``.
-        contact: (N, 2) bool ``[front, rear]`` legs whose force may act in each step.
         acting: (N, 4) 1.0 for each force component ``[front fx, fz, rear fx, fz]`` of a leg
             in contact, else 0.0 (``contact`` per force).
         acting_and_pitch_gains: (N, 8) ``acting``, then ``pitch_gains`` where acting, else 0.
@@ -114,34 +116,26 @@ class Horizon:
     contact_code: int
     x_start: np.ndarray
     step_values: np.ndarray
-    boundary_states: tuple[HorizonTable, list[int], list[tuple[float, float]]]
+    boundary_states: tuple[HorizonTable, list[float]]
     clamped: list[bool]
+    contact: np.ndarray
+    f_d: np.ndarray = field(init=False)
+    acting: np.ndarray = field(init=False)
+    acting_and_pitch_gains: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        # the views every solve reads, set once: a cached_property's first access takes a
+        # lock on Python 3.11, several times the cost of the slice itself
+        values = self.step_values
+        self.f_d = values[:, _F_D]
+        self.acting = values[:, _ACTING]
+        self.acting_and_pitch_gains = values[:, _ACTING.start : _ACTING_PITCH_GAINS.stop]
 
     @functools.cached_property
     def x_d(self) -> np.ndarray:
         """(N + 1, 7) SRB state reference at the step boundaries; row 0 is at ``t0``."""
-        table, below, weights = self.boundary_states
-        return table._interpolated(below, weights)
-
-    @functools.cached_property
-    def f_d(self) -> np.ndarray:
-        """(N, 4) force reference of each step."""
-        return self.step_values[:, _F_D]
-
-    @functools.cached_property
-    def contact(self) -> np.ndarray:
-        """(N, 2) bool legs whose force may act in each step."""
-        return self.step_values[:, _CONTACT] != 0.0
-
-    @functools.cached_property
-    def acting(self) -> np.ndarray:
-        """(N, 4) 1.0 per force component of a leg in contact, else 0.0."""
-        return self.step_values[:, _ACTING]
-
-    @functools.cached_property
-    def acting_and_pitch_gains(self) -> np.ndarray:
-        """(N, 8) ``acting``, then ``pitch_gains`` where acting, else 0.0: ``B_c``'s factors."""
-        return self.step_values[:, _ACTING.start : _ACTING_PITCH_GAINS.stop]
+        table, boundaries_s = self.boundary_states
+        return table.states_at(boundaries_s)
 
     @functools.cached_property
     def r_world_m(self) -> np.ndarray:
@@ -195,6 +189,8 @@ class HorizonTable:
         model: the planar model (CoM, feet, pitch inertia).
         reference: the jump reference, checked at its construction (its ``t, q, dq, f,
             contact`` and per-motor ``tau``).
+        step_s: the MPC's step, if known: the sample ranges its solves cut are computed here
+            (:meth:`prepare_steps`), not in the solves.
 
     Attributes:
         reference: that reference.
@@ -207,7 +203,9 @@ class HorizonTable:
         HorizonError: ``q`` that gives non-finite lever arms or a non-positive pitch inertia.
     """
 
-    def __init__(self, model: PlanarModel, reference: JumpReference) -> None:
+    def __init__(
+        self, model: PlanarModel, reference: JumpReference, step_s: float | None = None
+    ) -> None:
         self.reference = reference
         q, dq = reference.q, reference.dq
         n = len(reference.t)
@@ -238,6 +236,8 @@ class HorizonTable:
                                "pitch inertia")
         self._neighbours = np.stack((self.x[:-1], self.x[1:]), axis=1)
         """``(x[i], x[i + 1])`` (N - 1, 2, 7): an interpolation gathers both in one look-up."""
+        self._state_values = self.x.reshape(-1).tolist()
+        """The SRB states as Python floats, sample after sample (a horizon's ``x_start``)."""
         self._force_torque = np.concatenate((reference.f, reference.tau), axis=1)
         """``[f | tau]`` (N, 8) per sample: a step's two means in one reduction."""
         self._lever_arms = self.r_world_m.reshape(n, -1).tolist()
@@ -255,6 +255,17 @@ class HorizonTable:
         """Each step's values row (:data:`_STEP_VALUES`) and contact code (front + 2 rear) by
         ``(first, stop, clamped)`` sample range (module doc); it holds only the ranges this
         jump's solves cut, a few per sample at one MPC rate."""
+        self._contacts: dict[tuple[int, int], np.ndarray] = {}
+        """A horizon's ``contact`` (N, 2) by ``(N, contact_code)``: a jump's horizons share a
+        few dozen schedules."""
+        self._range_base = n + 1
+        """``first * base + stop``: a sample range as one int (keys the GC does not track)."""
+        self._prepared_rows: dict[int, int] = {}
+        """:meth:`prepare_steps`' rows of ``_prepared_values`` and ``_prepared_codes`` by range."""
+        self._prepared_values = np.empty((0, _STEP_VALUES))
+        self._prepared_codes: list[int] = []
+        if step_s is not None:
+            self.prepare_steps(step_s)
 
     def state_at(self, time_s: float) -> np.ndarray:
         """Return the SRB state reference (7,) at ``time_s``, linear between samples."""
@@ -331,39 +342,57 @@ class HorizonTable:
         if clamp:
             full_steps = sum(b <= takeoff for b in boundaries[1:])
             boundaries = [takeoff if b > takeoff else b for b in boundaries]
-        sample, below, weights = self._sample_positions(boundaries)
-        cached, end = self._steps, self._last + 1
-        durations, clamped, rows = [], [], []
+        t_first, sample_step, last = self._t_first, self.sample_step_s, self._last
+        # each boundary's nearest sample (as _sample_positions', for all of them); the loops
+        # below are comprehensions: a solve's Python bookkeeping, without per-item calls
+        sample = [0 if nearest < 0 else last if nearest > last else nearest
+                  for nearest in [round((b - t_first) / sample_step) for b in boundaries]]
+        durations = [after - before for before, after in itertools.pairwise(boundaries)]
+        clamped = [clamp and duration <= TIME_TOLERANCE_S for duration in durations]
+        if clamp:
+            durations = [0.0 if c else d for d, c in zip(durations, clamped, strict=True)]
+        end = last + 1
+        stops = [first + 1 if c else after if after > first else first + 1
+                 for first, after, c in zip(sample[:-1], sample[1:], clamped, strict=True)]
+        cached = self._steps
+        steps = [cached.get(key) or self._step(*key) for key in zip(
+            sample[:-1], [stop if stop < end else end for stop in stops], clamped, strict=True)]
+        rows = [row for row, _ in steps]
         contact_code = 0
-        for k in range(num_steps):
-            duration = boundaries[k + 1] - boundaries[k]
-            step_clamped = clamp and duration <= TIME_TOLERANCE_S
-            if step_clamped:
-                duration = 0.0
-            first = sample[k]
-            stop = first + 1 if step_clamped else max(sample[k + 1], first + 1)
-            key = (first, stop if stop < end else end, step_clamped)
-            row, code = cached.get(key) or self._step(*key)
-            rows.append(row)
+        for _, code in steps:
             contact_code = 4 * contact_code + code
-            durations.append(duration)
-            clamped.append(step_clamped)
-        start, (w_below, w_above) = self._neighbours[below[0]], weights[0]
+        _, (below,), ((w_below, w_above),) = self._sample_positions(boundaries[:1])
+        states = self._state_values
         values = np.array(rows)
         values.flags.writeable = False
+        contact = self._contacts.get((num_steps, contact_code))
+        if contact is None:
+            contact = values[:, _CONTACT] != 0.0
+            contact.flags.writeable = False
+            self._contacts[num_steps, contact_code] = contact
         return Horizon(
             step_durations_s=np.array(durations),
             step_s=dt,
             full_steps=full_steps,
             contact_code=contact_code,
-            x_start=start[0] * w_below + start[1] * w_above,  # _interpolated's first row
+            x_start=np.array([  # _interpolated's first row, its operations in plain floats
+                low * w_below + high * w_above
+                for low, high in zip(states[below * STATE_SIZE : (below + 1) * STATE_SIZE],
+                                     states[(below + 1) * STATE_SIZE : (below + 2) * STATE_SIZE],
+                                     strict=True)]),
             step_values=values,
-            boundary_states=(self, below, weights),
+            boundary_states=(self, boundaries),
             clamped=clamped,
+            contact=contact,
         )
 
     def _step(self, first: int, stop: int, clamped: bool) -> tuple[np.ndarray, int]:
         """Return (and keep) the values row and contact code of samples ``[first, stop)``."""
+        prepared = None if clamped else self._prepared_rows.get(first * self._range_base + stop)
+        if prepared is not None:
+            step = self._steps[first, stop, clamped] = (
+                self._prepared_values[prepared], self._prepared_codes[prepared])
+            return step
         middle = (first + stop - 1) // 2
         lever_arms = self._lever_arms[middle][:]
         contact = [0.0, 0.0]
@@ -393,3 +422,74 @@ class HorizonTable:
         values.flags.writeable = False
         step = self._steps[first, stop, clamped] = (values, int(front) + 2 * int(rear))
         return step
+
+    def prepare_steps(self, step_s: float) -> None:
+        """Compute at once the values rows of the sample ranges solves at ``step_s`` cut.
+
+        Before the take-off, a full step covers ``floor(step_s / h)`` or ``ceil(step_s / h)``
+        samples (``h`` the sample step) from any sample, and the step reaching the take-off
+        any range that ends at its sample: the rows a solve would otherwise compute one by one
+        (about one new range a solve, ~10 us each; ten at a jump's first solve). Computed here
+        in one vectorized pass with :meth:`_step`'s operations in its order (bit-identical
+        rows: the means' sums row by row, as numpy's reduction over the rows does), they leave
+        a solve a look-up. They are kept as one array with int keys, not an object per range:
+        a thousand long-lived tuples a table make the garbage collector's full passes (~15 ms)
+        come more often. Other ranges (after the take-off, a clamped step) stay on demand.
+
+        Raises:
+            HorizonError: ``step_s`` not finite and > 0.
+        """
+        step = float(step_s)
+        if not (math.isfinite(step) and step > 0.0):
+            raise HorizonError(f"step_s must be finite and > 0, got {step_s}")
+        end = self._last + 1
+        takeoff_s = self._takeoff_s
+        before_takeoff = end if takeoff_s is None else min(max(
+            round((takeoff_s - self._t_first) / self.sample_step_s), 0), self._last)
+        samples_per_step = step / self.sample_step_s
+        lengths = sorted({max(math.floor(samples_per_step), 1), math.ceil(samples_per_step)})
+        first, stop = [], []
+        for length in lengths:  # full steps from every sample before the take-off
+            starts = range(0, max(before_takeoff, 0))
+            first += starts
+            stop += (min(start + length, end) for start in starts)
+        reaching = range(max(before_takeoff - lengths[-1], 0), before_takeoff)
+        first += reaching  # the steps that end at the take-off's sample
+        stop += [before_takeoff] * len(reaching)
+        ranges = dict.fromkeys(zip(first, stop, strict=True))  # unique, in order
+        first_a = np.array([f for f, _ in ranges], dtype=np.intp)
+        stop_a = np.array([e for _, e in ranges], dtype=np.intp)
+        count = stop_a - first_a
+        keep = count > 0
+        first_a, stop_a, count = first_a[keep], stop_a[keep], count[keep]
+        sums = self._force_torque[first_a].copy()
+        for offset in range(1, int(count.max(initial=1))):
+            inside = (offset < count)[:, np.newaxis]
+            np.add(sums, self._force_torque[np.minimum(first_a + offset, self._last)],
+                   out=sums, where=inside)
+        means = sums / count[:, np.newaxis]
+        middle = (first_a + stop_a - 1) // 2
+        all_lever_arms = self.r_world_m.reshape(len(self.r_world_m), -1)  # _lever_arms'
+        lever_arms = all_lever_arms[middle]
+        contact = np.zeros((len(first_a), 2))
+        for leg in range(2):
+            contacts_before = np.array(self._contacts_before[leg])
+            before = contacts_before[first_a]
+            inside = contacts_before[stop_a] - before
+            touching = inside > 0
+            contact[touching, leg] = 1.0
+            samples = np.array(self._contact_samples[leg], dtype=np.intp)
+            at = samples[(before + inside // 2)[touching]]
+            own = slice(2 * leg, 2 * leg + 2)
+            lever_arms[touching, own] = all_lever_arms[at, own]
+        inertia = self.inertia_kg_m2[middle]
+        gains = np.stack((lever_arms[:, 1] / inertia, -lever_arms[:, 0] / inertia,
+                          lever_arms[:, 3] / inertia, -lever_arms[:, 2] / inertia), axis=1)
+        acting = contact[:, [0, 0, 1, 1]]
+        values = np.concatenate((means, lever_arms, inertia[:, np.newaxis], gains, acting,
+                                 np.where(acting != 0.0, gains, 0.0)), axis=1)
+        values.flags.writeable = False
+        self._prepared_values = values
+        self._prepared_codes = (contact[:, 0] + 2.0 * contact[:, 1]).astype(int).tolist()
+        self._prepared_rows = dict(zip((first_a * self._range_base + stop_a).tolist(),
+                                       range(len(first_a)), strict=True))

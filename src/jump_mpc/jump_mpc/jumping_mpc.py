@@ -319,11 +319,14 @@ class JumpingMpc:
         reference_first = horizon.f_d[0].copy()
         contact = horizon.contact[0].copy()
         if solution.ok:
-            correction = (first - reference_first) * horizon.acting[0]
+            # (f - f_d) of the forces that act, in plain floats: numpy's operations on them,
+            # without its per-call cost
+            correction = [(f - f_d) * acting for f, f_d, acting in zip(
+                first.tolist(), reference_first.tolist(), horizon.acting[0].tolist(),
+                strict=True)]
             delta_tau = (  # the rows' map when there is one, else the model's (one call each)
-                torque_map @ correction if torque_map is not None
-                else np.array(self._torques_of_forces.values([*q.tolist(),
-                                                              *correction.tolist()]))
+                torque_map @ np.array(correction) if torque_map is not None
+                else np.array(self._torques_of_forces.values([*q.tolist(), *correction]))
             )
         else:
             delta_tau = np.zeros(4)

@@ -100,7 +100,7 @@ class MpcRunner:
                 nothing kept.
         """
         try:
-            table = HorizonTable(self.model, reference)
+            table = HorizonTable(self.model, reference, self.mpc.step_s)
         except HorizonError:
             self.counters.rejected_references += 1
             raise

@@ -319,8 +319,9 @@ def srb_state(
 
     CoM position and velocity through the planar model, pitch and pitch rate of the trunk.
     ``data``: the caller's own evaluation buffers (:meth:`PlanarModel.create_data`), for a
-    caller on a rate (the MPC): the same functions without the model's shared-buffer lock and
-    copies, only the shapes checked (the caller checks finiteness).
+    caller on a rate (the MPC): the same expressions in one evaluation (the composed
+    ``com_state``), without the model's shared-buffer lock and copies, only the shapes checked
+    (the caller checks finiteness).
 
     Raises:
         PlanarModelError: ``q`` or ``v`` not of shape (7,).
@@ -330,12 +331,13 @@ def srb_state(
         x[0:2] = model.com_position(q)
         x[3:5] = model.com_velocity(q, v)
     else:
-        if np.shape(q) != (PlanarModel.NQ,) or np.shape(v) != (PlanarModel.NQ,):
+        q, v = np.asarray(q), np.asarray(v)  # (np.shape dispatches: several times the cost)
+        if q.shape != (PlanarModel.NQ,) or v.shape != (PlanarModel.NQ,):
             raise PlanarModelError(f"q and v must have shape ({PlanarModel.NQ},), got "
-                                   f"{np.shape(q)} and {np.shape(v)}")
-        q_values = q.tolist()
-        x[0:2] = data.bind("com_position").values(q_values)
-        x[3:5] = data.bind("com_velocity").values([*q_values, *v.tolist()])
+                                   f"{q.shape} and {v.shape}")
+        com = data.bind("com_state").values([*q.tolist(), *v.tolist()])
+        x[0:2] = com[0:2]
+        x[3:5] = com[2:4]
     x[2] = q[2]
     x[5] = v[2]
     x[GRAVITY_INDEX] = model.params.gravity_m_s2

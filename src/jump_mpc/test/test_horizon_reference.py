@@ -90,3 +90,39 @@ def test_times_outside_the_reference_raise_typed_errors(table):
             table.horizon(bad, DT, 10)
     with pytest.raises(HorizonError, match="dt_s > 0"):
         table.horizon(0.0, 0.0, 10)
+
+
+@pytest.mark.parametrize("step_s", [DT, 0.025, 0.0012])
+def test_prepared_ranges_are_the_lazy_ones_bit_for_bit(model, reference, step_s):
+    """prepare_steps' vectorized rows equal _step's one by one (values, signs of zero, codes)."""
+    prepared = HorizonTable(model, reference, step_s)
+    lazy = HorizonTable(model, reference)
+    assert len(prepared._prepared_rows) > 280  # every sample before the take-off, and more
+    for key in prepared._prepared_rows:
+        first, stop = divmod(key, prepared._range_base)
+        row, code = prepared._step(first, stop, False)
+        lazy_row, lazy_code = lazy._step(first, stop, False)
+        assert code == lazy_code
+        np.testing.assert_array_equal(row, lazy_row)
+        np.testing.assert_array_equal(np.signbit(row), np.signbit(lazy_row))
+        assert not row.flags.writeable
+
+
+def test_a_prepared_table_cuts_the_horizons_of_an_unprepared_one(model, reference):
+    prepared = HorizonTable(model, reference, DT)
+    lazy = HorizonTable(model, reference)
+    for t0 in np.arange(0.0, 0.3, 0.0071).tolist():  # before, across and after the take-off
+        a, b = prepared.horizon(t0, DT, 10), lazy.horizon(t0, DT, 10)
+        np.testing.assert_array_equal(a.step_values, b.step_values)
+        np.testing.assert_array_equal(a.x_start, b.x_start)
+        np.testing.assert_array_equal(a.x_d, b.x_d)
+        np.testing.assert_array_equal(a.contact, b.contact)
+        assert (a.contact_code, a.full_steps, a.clamped) == (b.contact_code, b.full_steps,
+                                                             b.clamped)
+        np.testing.assert_array_equal(a.x_start, a.x_d[0])
+
+
+@pytest.mark.parametrize("step_s", [0.0, -DT, float("nan"), float("inf")])
+def test_preparing_a_bad_step_raises(model, reference, step_s):
+    with pytest.raises(HorizonError, match="step_s"):
+        HorizonTable(model, reference, step_s)
