@@ -447,6 +447,8 @@ class HorizonTable:
         before_takeoff = end if takeoff_s is None else min(max(
             round((takeoff_s - self._t_first) / self.sample_step_s), 0), self._last)
         samples_per_step = step / self.sample_step_s
+        if not math.isfinite(samples_per_step):
+            raise HorizonError(f"step_s {step_s} is too long for the sample step")
         lengths = sorted({max(math.floor(samples_per_step), 1), math.ceil(samples_per_step)})
         first, stop = [], []
         for length in lengths:  # full steps from every sample before the take-off
@@ -462,8 +464,8 @@ class HorizonTable:
         count = stop_a - first_a
         keep = count > 0
         first_a, stop_a, count = first_a[keep], stop_a[keep], count[keep]
-        sums = self._force_torque[first_a].copy()
-        for offset in range(1, int(count.max(initial=1))):
+        sums = np.zeros((len(first_a), self._force_torque.shape[1]))  # +0.0, as a reduction
+        for offset in range(int(count.max(initial=1))):
             inside = (offset < count)[:, np.newaxis]
             np.add(sums, self._force_torque[np.minimum(first_a + offset, self._last)],
                    out=sums, where=inside)

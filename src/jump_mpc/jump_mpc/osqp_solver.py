@@ -29,8 +29,6 @@ from a1_robot.finite import all_finite
 from jump_mpc.mpc_settings import OsqpSettings
 
 OSQP_INFINITY = osqp.constant("OSQP_INFTY")
-CLIPPED_BOUNDS_KEPT = 256
-"""Read-only bound pairs whose clipped copies a solver keeps (a run's MPC sees a few dozen)."""
 """OSQP's infinity: bounds are clipped to it, as the interface's ``update`` does."""
 
 
@@ -76,15 +74,6 @@ class QpSolution:
     def ok(self) -> bool:
         """Whether ``x`` is a usable solution."""
         return self.status is not QpStatus.FAILED
-
-
-def _read_only(array: np.ndarray) -> bool:
-    """Whether nothing can write ``array``: neither it nor any array it is a view of."""
-    while isinstance(array, np.ndarray):
-        if array.flags.writeable:
-            return False
-        array = array.base
-    return True
 
 
 def _upper_triangle_pattern(size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -156,28 +145,6 @@ class DenseQpSolver:
             time_limit=settings.time_limit_s,
         )
         self._native = self._solver._solver  # the compiled solver (module doc)
-        self._clipped_bounds: dict[tuple[int, int], tuple[np.ndarray, ...]] = {}
-        """Read-only bounds and their clipped copies by ``id`` (:meth:`_bounds_within_infinity`)."""
-
-    def _bounds_within_infinity(
-        self, lower: np.ndarray, upper: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Return the bounds clipped to OSQP's infinity, kept for read-only arrays.
-
-        A caller with a few schedules of bounds (the MPC's builder keeps them, read-only)
-        passes the same arrays again and again: those are clipped once. The kept entries hold
-        their arrays, so an ``id`` is never reused while it is a key.
-        """
-        key = (id(lower), id(upper))
-        kept = self._clipped_bounds.get(key)
-        if kept is not None:
-            return kept[2], kept[3]
-        clipped = np.maximum(lower, -OSQP_INFINITY), np.minimum(upper, OSQP_INFINITY)
-        if _read_only(lower) and _read_only(upper):
-            if len(self._clipped_bounds) >= CLIPPED_BOUNDS_KEPT:
-                self._clipped_bounds.clear()
-            self._clipped_bounds[key] = (lower, upper, *clipped)
-        return clipped
 
     def _vector(self, name: str, value: np.ndarray, size: int) -> np.ndarray:
         array = np.asarray(value, dtype=np.float64)
@@ -210,8 +177,8 @@ class DenseQpSolver:
         native = self._native  # positional arguments: the bindings' own order
         native.update_data_vec(
             self._vector("gradient", gradient, n),
-            *self._bounds_within_infinity(self._vector("lower", lower, m),
-                                          self._vector("upper", upper, m)),
+            np.maximum(self._vector("lower", lower, m), -OSQP_INFINITY),
+            np.minimum(self._vector("upper", upper, m), OSQP_INFINITY),
         )
         constraint_values = None
         if variable_values is not None:

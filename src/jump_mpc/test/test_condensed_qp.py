@@ -197,29 +197,3 @@ def test_the_closed_form_qp_is_the_recursions(table, settings, params, t0):
         rtol=1e-10, atol=1e-9 * np.abs(qp.gradient).max())
     assert horizon.takeoff_clamped.any() == (t0 < table.reference.takeoff_time_s)
 
-
-def test_solver_keeps_clipped_bounds_only_of_arrays_nothing_can_write(table, settings, params):
-    """Read-only bounds are clipped once and reused; writeable ones are read at every solve."""
-    horizon = table.horizon(0.05, DT, N)
-    qp = build_qp(horizon, table.state_at(0.05) + PERTURBATION, params, settings)
-    solver = DenseQpSolver(qp.constraint_matrix, settings.osqp)
-    assert not qp.lower.flags.writeable  # the builder's bounds, kept per contact schedule
-    first = solver.solve(qp.hessian, qp.gradient, qp.lower, qp.upper)
-    assert len(solver._clipped_bounds) == 1
-    again = solver.solve(qp.hessian, qp.gradient, qp.lower, qp.upper)
-    assert len(solver._clipped_bounds) == 1
-    np.testing.assert_allclose(again.x, first.x, atol=0.05)  # OSQP warm-starts itself: tolerance
-    # a writeable copy, tightened after a solve: the next solve must see the new bound
-    lower, upper = qp.lower.copy(), qp.upper.copy()
-    solver.solve(qp.hessian, qp.gradient, lower, upper)
-    normal_rows = np.flatnonzero(np.isfinite(upper) & (upper > 0.0))
-    upper[normal_rows] = 1.0  # every normal force of a leg in contact at most 1 N
-    tightened = solver.solve(qp.hessian, qp.gradient, lower, upper)
-    assert len(solver._clipped_bounds) == 1
-    assert tightened.ok
-    assert (qp.constraint_matrix @ tightened.x)[normal_rows].max() <= 1.0 + 1e-2
-    # a read-only view of a writeable array is not kept either
-    view = lower[:]
-    view.flags.writeable = False
-    solver.solve(qp.hessian, qp.gradient, view, upper)
-    assert len(solver._clipped_bounds) == 1

@@ -1,6 +1,7 @@
 """The MPC's table of a jump reference and the horizon cut from it: times, take-off clamp,
 contacts, force means."""
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -92,9 +93,16 @@ def test_times_outside_the_reference_raise_typed_errors(table):
         table.horizon(0.0, 0.0, 10)
 
 
+@pytest.mark.parametrize("negative_zeros", [False, True])
 @pytest.mark.parametrize("step_s", [DT, 0.025, 0.0012])
-def test_prepared_ranges_are_the_lazy_ones_bit_for_bit(model, reference, step_s):
-    """prepare_steps' vectorized rows equal _step's one by one (values, signs of zero, codes)."""
+def test_prepared_ranges_are_the_lazy_ones_bit_for_bit(model, reference, step_s, negative_zeros):
+    """prepare_steps' vectorized rows equal _step's one by one (values, signs of zero, codes),
+    also where a reference's forces and torques are -0.0 (a reduction's sum starts at +0.0)."""
+    if negative_zeros:
+        reference = dataclasses.replace(
+            reference, f=np.where(reference.f == 0.0, -0.0, reference.f),
+            tau=np.where(reference.tau == 0.0, -0.0, reference.tau))
+        assert np.signbit(reference.f[reference.f == 0.0]).all()
     prepared = HorizonTable(model, reference, step_s)
     lazy = HorizonTable(model, reference)
     assert len(prepared._prepared_rows) > 280  # every sample before the take-off, and more
@@ -122,7 +130,7 @@ def test_a_prepared_table_cuts_the_horizons_of_an_unprepared_one(model, referenc
         np.testing.assert_array_equal(a.x_start, a.x_d[0])
 
 
-@pytest.mark.parametrize("step_s", [0.0, -DT, float("nan"), float("inf")])
+@pytest.mark.parametrize("step_s", [0.0, -DT, float("nan"), float("inf"), 1e308])
 def test_preparing_a_bad_step_raises(model, reference, step_s):
     with pytest.raises(HorizonError, match="step_s"):
         HorizonTable(model, reference, step_s)
