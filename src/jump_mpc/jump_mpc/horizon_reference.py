@@ -40,7 +40,10 @@ torque means, lever arms, inertia, SRB pitch gains, contacts) once computed, and
 them up and stacks them in one array, which the :class:`Horizon`'s per-step arrays are views
 of. A new range costs one reduction (both means at once, the one ``mean`` does) and a few
 Python floats read off per-sample lists made at preparation (each leg's contact samples and
-their running count, the lever arms and inertias). The boundaries' times and sample indices
+their running count, the lever arms and inertias); with the MPC's step known when the
+reference arrives (``HorizonTable(..., step_s)``), the ranges before the take-off are all
+computed then, in one vectorized pass (:meth:`HorizonTable.prepare_steps`), and a solve only
+looks them up. The boundaries' times and sample indices
 are a dozen scalars, computed on Python floats (the same IEEE operations numpy would do,
 without its per-call cost); the boundary states are interpolated when first asked for (the
 condensed QP needs only ``x_d,0``).
@@ -76,7 +79,9 @@ class HorizonError(ValueError):
 
 @dataclass(eq=False)
 class Horizon:
-    """The MPC's horizon of ``N`` steps (SI units); its per-step arrays are views, on demand.
+    """The MPC's horizon of ``N`` steps (SI units); its per-step arrays are views of one array.
+
+    The views every solve reads are set at construction, the others made when first read.
 
     Attributes:
         step_durations_s: (N,) duration of each step (0 after the take-off clamp).
@@ -431,7 +436,7 @@ class HorizonTable:
         any range that ends at its sample: the rows a solve would otherwise compute one by one
         (about one new range a solve, ~10 us each; ten at a jump's first solve). Computed here
         in one vectorized pass with :meth:`_step`'s operations in its order (bit-identical
-        rows: the means' sums row by row, as numpy's reduction over the rows does), they leave
+        rows: the means' sums from +0.0, row by row, as numpy's reduction does), they leave
         a solve a look-up. They are kept as one array with int keys, not an object per range:
         a thousand long-lived tuples a table make the garbage collector's full passes (~15 ms)
         come more often. Other ranges (after the take-off, a clamped step) stay on demand.
