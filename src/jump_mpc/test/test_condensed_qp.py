@@ -196,4 +196,3 @@ def test_the_closed_form_qp_is_the_recursions(table, settings, params, t0):
         qp.gradient, 2 * b_qp.T @ (s * error) - 2 * settings.force_weight * qp.f_d,
         rtol=1e-10, atol=1e-9 * np.abs(qp.gradient).max())
     assert horizon.takeoff_clamped.any() == (t0 < table.reference.takeoff_time_s)
-
