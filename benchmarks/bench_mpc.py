@@ -2,7 +2,8 @@
 
 Each repeat is a run as the MPC runner sees one: one MPC, reset at the run's start, then the
 four periodic gaits' jumps in turn, each from its own freshly prepared reference (as a jump's
-reference arrives from the planner: its per-step cache starts empty), solved at every 1/30 s of
+reference arrives from the planner and the runner prepares it for the MPC's step, its time
+counted apart), solved at every 1/30 s of
 its stance (touchdown to take-off) through ``JumpingMpc.solve`` as the MPC runner calls it (the
 planar state in, the SRB state computed inside the timed solve), from the reference's planar
 state plus a perturbation (trunk +2 cm z, pitch +0.05 rad, vx -0.1 m/s, decaying linearly to 0

@@ -449,8 +449,8 @@ class HorizonTable:
             raise HorizonError(f"step_s must be finite and > 0, got {step_s}")
         end = self._last + 1
         takeoff_s = self._takeoff_s
-        before_takeoff = end if takeoff_s is None else min(max(
-            round((takeoff_s - self._t_first) / self.sample_step_s), 0), self._last)
+        before_takeoff = (end if takeoff_s is None  # the take-off's nearest sample
+                          else self._sample_positions([takeoff_s])[0][0])
         samples_per_step = step / self.sample_step_s
         if not math.isfinite(samples_per_step):
             raise HorizonError(f"step_s {step_s} is too long for the sample step")
