@@ -101,3 +101,13 @@ touchdown:
 # do). The whole feed-forward is then clipped to the URDF's 33.5 N m per motor: neither the A1's
 # motors nor the SDK limit tau (A1_LOWLEVEL.md), the simulator's motors clamp their output.
 max_delta_tau_nm: 15.0
+
+# The standing robot weighed from its motors' torques (joint_pd_bridge/payload_estimate.py): the
+# mean over the last window_s in which it stood still on every foot (every planar rate within
+# max_rate, m/s and rad/s), given every publish_period_s on /jump/payload_estimate once the
+# window is full. The start reference begins 1 s after the stand (gait_library_node.yaml
+# start_delay_s): the first estimate comes well before it.
+payload_weighing:
+  window_s: 0.3
+  max_rate: 0.05
+  publish_period_s: 0.1

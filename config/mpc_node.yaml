@@ -78,6 +78,18 @@ mpc_node:
       margin_nm: 5.0
       steps: 0
 
+    # A run that carries a payload (pd_node's weighing of the standing robot on
+    # /jump/payload_estimate, at or above threshold_kg when the run starts, and at most max_age_s
+    # old) is solved with the CoM velocity weights com_vx, com_vz times com_velocity_multiplier:
+    # the MPC then holds the take-off velocity that a loaded push falls short of. Measured
+    # (README, *The robust loop*): x10 on every run lands 81 of the 89 courses with 1-2 kg (63
+    # without) but 83 of the 111 below 1 kg (101 without), and the box's rear pair lands 5.3 cm
+    # short; chosen by the weighing, each run gets the better of the two. multiplier 1: off.
+    payload_weights:
+      threshold_kg: 1.0
+      com_velocity_multiplier: 10.0
+      max_age_s: 2.0
+
     # OSQP: a solve must finish well within the 33 ms period of the 30 Hz loop (benchmark:
     # benchmarks/bench_mpc.py). A solve that hits a cap is reported as failed (the caller falls back
     # to the reference forces).

@@ -96,6 +96,11 @@ def compare_graph_with_harness(tmp_path: Path, course_path: Path, ros_env) -> No
         used, harness.corrections_used)
     assert graph["real_time_factor"] > 0.0
     assert graph["jumps_completed"] >= headless["jumps_completed"]
+    # pd_node's weighing of the standing robot reached mpc_node over DDS before the run's start
+    mpc = run.diagnostics["mpc_node"]
+    assert (int(mpc["runs"]), int(mpc["unweighed_runs"])) == (1, 0), mpc
+    assert float(mpc["run_payload_kg"]) == pytest.approx(harness.mpc_run_payload_kg, abs=0.01)
+    assert int(mpc["payload_weight_runs"]) == int(harness.mpc_payload_weights)
 
 
 def test_three_case1_jumps_in_the_graph_land_as_in_the_harness(tmp_path, ros_env):

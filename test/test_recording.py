@@ -461,3 +461,36 @@ def test_replay_republishes_a_bag_over_dds_with_its_timing_and_clock(
 
 if __name__ == "__main__":
     sys.exit(pytest.main([__file__, "-q"]))
+
+
+def test_replay_mpc_repeats_a_loaded_runs_payload_weights_from_its_recorded_weighing(tmp_path):
+    """A run with a payload: the bag holds pd_node's weighings of the standing robot, and the
+    replay gives them to the MPC as the run did, so its payload weights are repeated bit for
+    bit; with the payload weights switched off the same bag does not replay."""
+    from a1_jump_bringup.harness import HarnessSettings, LockstepHarness, summary_of
+    from a1_jump_bringup.headless_recorder import HeadlessRecorder
+    from a1_jump_bringup.replay_cli import replay_mpc
+    from a1_robot.config_paths import data_dir
+    from a1_robot.course import course_from_mapping
+    from a1_robot.recording import BagWriter
+    from jump_planner.gait_library import GaitLibrary
+
+    case1 = yaml.safe_load((REPO / "config" / "courses" / "case1.yaml").read_text())
+    course = course_from_mapping({"distances_m": case1["distances_m"][:1], "payload_kg": 1.5},
+                                 "test", "loaded_one_jump")
+    harness = LockstepHarness(course, HarnessSettings.from_config(use_mpc=True),
+                              GaitLibrary.load(data_dir("gaits", "jump_planner", "*.npz")))
+    bag = tmp_path / "bag"
+    recorder = HeadlessRecorder(BagWriter(bag))
+    result = harness.run(recorder=recorder)
+    recorder.finish(summary_of(result))
+    assert result.mpc_payload_weights
+    assert read_bag(bag).array(interfaces.JUMP_PAYLOAD_ESTIMATE)[1][:, 1] == pytest.approx(
+        1.5, abs=0.05)
+
+    report = replay_mpc(bag)
+    assert report.recorded > 0 and report.matched == report.recorded, report.format()
+    assert np.all(report.max_abs_nm == 0.0) and report.unrecorded == 0, report.format()
+    nominal = changed_mpc_config(
+        tmp_path, lambda params: params["payload_weights"].update(com_velocity_multiplier=1.0))
+    assert not replay_mpc(bag, nominal).within(1e-6)

@@ -38,6 +38,7 @@ ARRAY_LAYOUTS: dict[str, ArrayLayout] = {
     interfaces.LOOP_TIMING.name: interfaces.LOOP_TIMING_LAYOUT,
     interfaces.JUMP_TRACKER_STATE.name: interfaces.TRACKER_STATE_LAYOUT,
     interfaces.JUMP_MPC_TORQUE.name: interfaces.MPC_TORQUE_LAYOUT,
+    interfaces.JUMP_PAYLOAD_ESTIMATE.name: interfaces.PAYLOAD_ESTIMATE_LAYOUT,
     interfaces.A1_CONTACTS.name: interfaces.A1_CONTACTS_LAYOUT,
 }
 """The labelled one-sample array topics and their layouts."""

@@ -208,6 +208,10 @@ class HarnessResult:
     mpc_failures: int = 0
     mpc_solve_times_s: tuple[float, ...] = ()
     mpc_max_friction_ratio: float = 0.0
+    mpc_run_payload_kg: float | None = None
+    """The standing robot's weighing the MPC started the run with (``None``: none)."""
+    mpc_payload_weights: bool = False
+    """Whether the MPC solved the run with the payload weights."""
     corrections_dropped: int = 0
     corrections_used: int = 0
     max_abs_law_nm: float = 0.0
@@ -338,6 +342,12 @@ class LockstepHarness:
                 correction = self._solve(tracker, correction)
                 judge.observe(tracker)
                 self._record_state(now, output, tracker)
+            if output.payload is not None and self.runner is not None:
+                self.runner.add_payload_estimate(interfaces.PayloadEstimate.from_array(
+                    interfaces.decode_channels(
+                        interfaces.PAYLOAD_ESTIMATE_LAYOUT,
+                        *interfaces.encode_channels(interfaces.PAYLOAD_ESTIMATE_LAYOUT,
+                                                    output.payload.to_array()))))
             if recorder is not None:
                 recorder(self, now, low_state, output, reference, correction)
             try:
@@ -371,6 +381,8 @@ class LockstepHarness:
             mpc_failures=counters.failures if counters else 0,
             mpc_solve_times_s=tuple(counters.solve_times_s) if counters else (),
             mpc_max_friction_ratio=counters.max_friction_ratio if counters else 0.0,
+            mpc_run_payload_kg=counters.run_payload_kg if counters else None,
+            mpc_payload_weights=bool(counters and counters.payload_weight_runs),
             corrections_dropped=loop.events.ticks.get("correction_dropped", 0),
             corrections_used=loop.events.ticks.get("correction_used", 0),
             max_abs_law_nm=judge.max_abs_law_nm, saturated_fraction=judge.saturated_fraction,
@@ -475,6 +487,11 @@ def format_result(result: HarnessResult) -> str:
         lines.append(f"MPC: {result.mpc_solves} solves, {result.mpc_failures} failed, max solve "
                      f"{1e3 * result.mpc_max_solve_s:.1f} ms; corrections used on "
                      f"{result.corrections_used} ticks, dropped on {result.corrections_dropped}")
+        weighed = ("no weighing of the standing robot" if result.mpc_run_payload_kg is None
+                   else f"the standing robot weighed {result.mpc_run_payload_kg:+.3f} kg of "
+                        "payload")
+        lines.append(f"MPC weights: {'payload' if result.mpc_payload_weights else 'nominal'} "
+                     f"({weighed})")
     lines.append(f"stance-PD fallback for want of a trusted state on "
                  f"{result.state_fallback_ticks} ticks")
     stats = result.state_error

@@ -146,6 +146,7 @@ class HeadlessRecorder:
         self._tracker = ChannelSerializer(interfaces.TRACKER_STATE_LAYOUT)
         self._contacts = ChannelSerializer(interfaces.A1_CONTACTS_LAYOUT)
         self._mpc = ChannelSerializer(interfaces.MPC_TORQUE_LAYOUT)
+        self._payload = ChannelSerializer(interfaces.PAYLOAD_ESTIMATE_LAYOUT)
         self._tick = 0
         self._last_serial = -1
         self._reference: JumpReference | None = None
@@ -177,6 +178,9 @@ class HeadlessRecorder:
             self._last_serial = tracker.serial
             bag.put_call(interfaces.JUMP_TRACKER_STATE.name, ns, self._tracker,
                          tracker.to_array())
+        if output.payload is not None:
+            bag.put_call(interfaces.JUMP_PAYLOAD_ESTIMATE.name, ns, self._payload,
+                         output.payload.to_array())
         if output.new_state and state is not None and low_state is not None:
             self._state_topics(harness, now_s, output, low_state, tick % self.publish_decimation)
         if reference is not None and reference is not self._reference:

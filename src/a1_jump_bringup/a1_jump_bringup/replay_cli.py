@@ -13,7 +13,8 @@
   current ``config/mpc_node.yaml`` or ``--mpc-config``, OSQP's wall-time cap lifted as in the
   harness) on the recorded inputs as the run's MPC got them: every tracker state it was stepped
   on (the topic the bag's ``custom_data`` names, else mpc_node's ``/jump/tracker_state``) with
-  each reference added before the first tracker state logged at or after it. Stepping on every
+  each reference and each weighing of the standing robot (``/jump/payload_estimate``: the runs'
+  weights) added before the first tracker state logged at or after it. Stepping on every
   one, not only on those of the recorded corrections, repeats the solves that published nothing
   (a failed solve forgets its warm start); adding the references in order keeps the one in use
   among the few the runner keeps. It pairs its corrections with the recorded ones by stamp and
@@ -154,7 +155,7 @@ def replay_mpc(bag: Path, mpc_config: Path | None = None) -> MpcReplayReport:
 
     tracker_topic = _mpc_tracker_topic(bag, MPC_TRACKER_TOPIC_KEY)
     data = read_bag(bag, {tracker_topic.name, interfaces.JUMP_REFERENCE.name,
-                          interfaces.JUMP_MPC_TORQUE.name})
+                          interfaces.JUMP_MPC_TORQUE.name, interfaces.JUMP_PAYLOAD_ESTIMATE.name})
     _, recorded = data.array(interfaces.JUMP_MPC_TORQUE)
     times, trackers = data.array(tracker_topic)
     if len(recorded) == 0 or len(times) == 0:
@@ -166,8 +167,11 @@ def replay_mpc(bag: Path, mpc_config: Path | None = None) -> MpcReplayReport:
                                   rate_hz=settings.rate_hz,
                                   horizon_steps=settings.horizon_steps), model)
     references = data.references
+    # each weighing of the standing robot, (log time s, values); a bag recorded before the
+    # weighing existed has none, and its runs replay on the nominal weights, as they ran
+    weighings = list(zip(*data.array(interfaces.JUMP_PAYLOAD_ESTIMATE), strict=True))
     replayed: dict[tuple[int, int], interfaces.MpcTorque] = {}
-    next_reference = 0
+    next_reference = next_weighing = 0
     for time_s, row in zip(times, trackers, strict=True):
         while next_reference < len(references) and references[next_reference][0] <= time_s:
             try:  # as mpc_node: a reference it cannot use is counted (reported) and skipped
@@ -175,6 +179,13 @@ def replay_mpc(bag: Path, mpc_config: Path | None = None) -> MpcReplayReport:
             except HorizonError:
                 pass
             next_reference += 1
+        while next_weighing < len(weighings) and weighings[next_weighing][0] <= time_s:
+            try:  # as mpc_node: a malformed weighing is refused
+                runner.add_payload_estimate(
+                    interfaces.PayloadEstimate.from_array(weighings[next_weighing][1]))
+            except interfaces.ArrayLayoutError:
+                pass
+            next_weighing += 1
         torque = runner.step(interfaces.TrackerState.from_array(row))
         if torque is not None:
             replayed[_correction_key(torque)] = torque

@@ -11,7 +11,8 @@ wall-time cap: a loaded machine does not change a run).
 - Case II (unknown heights) lands all ten jumps on their stones and ends standing.
 - Case III (an unknown 2 kg payload) lands all ten jumps; the stop after the last one is not
   asserted (see the README's robust-loop figures: the robot lands but does not always end
-  standing).
+  standing). pd_node's weighing of the standing robot finds the 2 kg within WEIGHING_BOUND_KG
+  and the MPC runs it on the payload weights; Case I weighs 0 kg and keeps the nominal ones.
 - On Case I, an estimator on proprioception alone beside the loop drifts in height by less than
   PROPRIO_Z_DRIFT_BOUND_M per jump on average over the ten jumps (the worst jump 9.3 mm; it lost
   16-23 mm a jump on MuJoCo's softer default contact, whose sunk feet rose under load).
@@ -34,6 +35,8 @@ LANDING_BOUND_M = 0.06
 """A foot this far from its foothold still has 1 cm of stone (5 cm margin + 2 cm radius)."""
 PROPRIO_Z_DRIFT_BOUND_M = 0.005
 """The robust-loop issue's bound on proprioception's drift per jump (z: 3.8 mm on Case I)."""
+WEIGHING_BOUND_KG = 0.05
+"""The standing weighing's error in the simulator (measured 1-6 g: its model is MuJoCo's)."""
 
 
 @pytest.fixture(scope="module")
@@ -65,6 +68,9 @@ def test_case1_on_the_estimator_lands_every_jump_near_the_centre_line(library):
     assert_every_jump_landed(result, 10)
     assert result.lateral_drift_m < LATERAL_BOUND_M
     assert result.state_fallback_ticks == 0
+    # standing before the start, the robot weighs as the model: the MPC keeps its weights
+    assert result.mpc_run_payload_kg == pytest.approx(0.0, abs=WEIGHING_BOUND_KG)
+    assert not result.mpc_payload_weights
 
 
 def test_on_case1_proprioception_alone_loses_under_5_mm_of_height_a_jump_on_average(library):
@@ -101,3 +107,6 @@ def test_case3_with_an_unknown_payload_lands_every_jump(library):
     assert result.fault is None
     assert_every_jump_landed(result, 10)
     assert result.lateral_drift_m < LATERAL_BOUND_M
+    # pd_node's weighing of the standing robot finds the load: the run gets the payload weights
+    assert result.mpc_run_payload_kg == pytest.approx(2.0, abs=WEIGHING_BOUND_KG)
+    assert result.mpc_payload_weights

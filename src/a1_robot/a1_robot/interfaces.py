@@ -239,6 +239,12 @@ JUMP_MPC_TORQUE = Topic(
     "The MPC's torque correction (eq. 7), stamped on the robot clock with the reference serial "
     "it was solved for; layout MPC_TORQUE_LAYOUT.",
 )
+JUMP_PAYLOAD_ESTIMATE = Topic(
+    "/jump/payload_estimate", "std_msgs/msg/Float64MultiArray", QosKind.LATCHED,
+    "pd_node's weighing of the standing robot (the mass its feet carry from the motors' "
+    "torques, minus the model's), every 0.1 s while it stands still; the MPC's weights at each "
+    "run's start; layout PAYLOAD_ESTIMATE_LAYOUT.",
+)
 MOCAP_POSE = Topic(
     "/mocap/pose", "geometry_msgs/msg/PoseStamped", QosKind.SENSOR,
     "Motion capture: the trunk's pose in the world, stamped with its capture time (the "
@@ -253,7 +259,7 @@ EVALUATION_SUMMARY = Topic(
 ALL_TOPICS: tuple[Topic, ...] = (
     GROUND_TRUTH_ODOM, TERRAIN_STONES, TERRAIN_TRUE_COURSE, DIAGNOSTICS, CLOCK,
     A1_ODOM, A1_CONTACTS, JOINT_STATES, A1_ESTOP, JUMP_TRACKER_STATE, JUMP_MPC_TORQUE,
-    JUMP_REFERENCE, JUMP_PLANNER_EVENTS, EVALUATION_SUMMARY, MOCAP_POSE,
+    JUMP_REFERENCE, JUMP_PLANNER_EVENTS, EVALUATION_SUMMARY, MOCAP_POSE, JUMP_PAYLOAD_ESTIMATE,
 )
 """Every topic of the graph; modules that add topics append them here (keep it the only list)."""
 
@@ -384,6 +390,10 @@ MPC_TORQUE_LAYOUT = ArrayLayout(
 """``/jump/mpc_torque``: the robot time of the tracker state it was solved from, the serial of
 that jump reference, and ``delta_tau`` per motor of each pair (eq. 7; both motors of a pair
 get it)."""
+
+PAYLOAD_ESTIMATE_LAYOUT = ArrayLayout(("stamp_s", "payload_kg", "window_s"))
+"""``/jump/payload_estimate``: the robot time of the weighing's newest sample, the payload (kg:
+the mass the feet carry minus the model's) and the time its samples span (s)."""
 
 
 def encode_channels(layout: ArrayLayout, values: np.ndarray) -> tuple[list[MultiArrayDim], int,
@@ -517,6 +527,32 @@ class MpcTorque:
                 f"mpc torque must be {MPC_TORQUE_LAYOUT.size} values, got {v.shape}")
         serial = int(v[1]) if np.isfinite(v[1]) else -1
         return cls(stamp_s=float(v[0]), serial=serial, delta_tau_nm=v[2:6].copy())
+
+
+@dataclass(frozen=True)
+class PayloadEstimate:
+    """One ``/jump/payload_estimate`` sample (:data:`PAYLOAD_ESTIMATE_LAYOUT`), SI units."""
+
+    stamp_s: float
+    payload_kg: float
+    window_s: float
+
+    def to_array(self) -> np.ndarray:
+        """Return the values in :data:`PAYLOAD_ESTIMATE_LAYOUT` order."""
+        return np.array([self.stamp_s, self.payload_kg, self.window_s])
+
+    @classmethod
+    def from_array(cls, values: np.ndarray) -> PayloadEstimate:
+        """Inverse of :meth:`to_array`.
+
+        Raises:
+            ArrayLayoutError: wrong length or a non-finite value (no weight is chosen on it).
+        """
+        v = np.asarray(values, dtype=np.float64)
+        if v.shape != (PAYLOAD_ESTIMATE_LAYOUT.size,) or not all_finite(v):
+            raise ArrayLayoutError(f"payload estimate must be {PAYLOAD_ESTIMATE_LAYOUT.size} "
+                                   f"finite values, got {v.tolist()}")
+        return cls(stamp_s=float(v[0]), payload_kg=float(v[1]), window_s=float(v[2]))
 
 
 def _named(names: tuple[str, ...], value: float, what: str) -> str:

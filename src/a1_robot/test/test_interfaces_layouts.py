@@ -1,7 +1,7 @@
-"""The flat labelled arrays of ``/a1/contacts``, ``/jump/tracker_state`` and ``/jump/mpc_torque``:
-channel counts, the encode/decode round trip and its refusals, TrackerState and MpcTorque
-to_array/from_array round trips and refusals, and the mode and phase lists shared with the PD
-side's loop and reference tracker."""
+"""The flat labelled arrays of ``/a1/contacts``, ``/jump/tracker_state``, ``/jump/mpc_torque`` and
+``/jump/payload_estimate``: channel counts, the encode/decode round trip and its refusals,
+TrackerState, MpcTorque and PayloadEstimate to_array/from_array round trips and refusals, and
+the mode and phase lists shared with the PD side's loop and reference tracker."""
 
 import dataclasses
 
@@ -14,11 +14,13 @@ from a1_robot.interfaces import (
     JUMP_REFERENCE_KINDS,
     LOOP_MODES,
     MPC_TORQUE_LAYOUT,
+    PAYLOAD_ESTIMATE_LAYOUT,
     TRACKER_PHASES,
     TRACKER_STATE_LAYOUT,
     ArrayLayoutError,
     MpcTorque,
     MultiArrayDim,
+    PayloadEstimate,
     TrackerState,
     decode_channels,
     encode_channels,
@@ -233,3 +235,21 @@ def test_mpc_torque_keeps_non_finite_values_for_the_consumer_and_a_nan_serial_is
 def test_mpc_torque_refuses_the_wrong_length():
     with pytest.raises(ArrayLayoutError):
         MpcTorque.from_array(np.zeros(5))
+
+
+# ---- PayloadEstimate
+
+def test_payload_estimate_round_trips():
+    estimate = PayloadEstimate(stamp_s=0.95, payload_kg=1.25, window_s=0.3)
+    values = estimate.to_array()
+    np.testing.assert_array_equal(values, [0.95, 1.25, 0.3])
+    wire = decode_channels(PAYLOAD_ESTIMATE_LAYOUT,
+                           *encode_channels(PAYLOAD_ESTIMATE_LAYOUT, values))
+    assert PayloadEstimate.from_array(wire) == estimate
+
+
+@pytest.mark.parametrize("values", [np.array([1.0, np.nan, 0.3]), np.array([np.inf, 1.0, 0.3]),
+                                    np.zeros(2), np.zeros(4)])
+def test_payload_estimate_refuses_a_non_finite_value_or_the_wrong_length(values):
+    with pytest.raises(ArrayLayoutError):
+        PayloadEstimate.from_array(values)

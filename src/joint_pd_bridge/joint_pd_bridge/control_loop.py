@@ -44,7 +44,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from a1_robot.interfaces import LOOP_MODES, TrackerState
+from a1_robot.interfaces import LOOP_MODES, PayloadEstimate, TrackerState
 from a1_robot.joint_order import LEGS_SDK, NUM_MOTORS
 from a1_robot.jump_reference import JumpReference
 from a1_robot.lowlevel import LowCmd, LowState
@@ -52,6 +52,7 @@ from a1_robot.robot_config import RobotConfig
 from a1_robot.static_stance import static_stance
 from joint_pd_bridge.estimated_state import expected_pair_contact
 from joint_pd_bridge.jump_controller import ControlOutput, JumpController, TorqueCorrection
+from joint_pd_bridge.payload_estimate import PayloadWeigher
 from joint_pd_bridge.planar_state import (
     FRONT_LEGS_SDK,
     REAR_LEGS_SDK,
@@ -220,6 +221,8 @@ class LoopOutput:
         tracker: the tick's tracker state (``None`` without a new LowState).
         control: the jump controller's output (``None`` outside ``active``).
         messages: events to log (each condition once per streak).
+        payload: the standing robot's weighing when one is due this tick
+            (:mod:`joint_pd_bridge.payload_estimate`), else ``None``.
     """
 
     cmd: LowCmd
@@ -230,6 +233,7 @@ class LoopOutput:
     tracker: TrackerState | None
     control: ControlOutput | None
     messages: list[str]
+    payload: PayloadEstimate | None = None
 
 
 class ControlLoop:
@@ -278,6 +282,7 @@ class ControlLoop:
         self._last_reference: JumpReference | None = None
         self.references_received = 0
         """References queued on the controller's tracker since the activation (this run)."""
+        self.weigher = PayloadWeigher(controller.model, controller.config.payload_weighing)
 
     # ---- transitions (the lifecycle's, and the estop)
     def activate(self) -> None:
@@ -386,7 +391,17 @@ class ControlLoop:
             self.events.clear("non_finite_cmd", None, messages)
         self._last_cmd = cmd
         tracker = self._tracker_state(now_s, state, control)
-        return LoopOutput(cmd, self.mode, now_s, True, state, tracker, control, messages)
+        return LoopOutput(cmd, self.mode, now_s, True, state, tracker, control, messages,
+                          self._weigh(now_s, state, low_state, tracker))
+
+    def _weigh(self, now_s: float, state: PlanarState | None, low_state: LowState,
+               tracker: TrackerState) -> PayloadEstimate | None:
+        """The weigher's sample: while following no jump, standing on every foot."""
+        if self.mode != ACTIVE or state is None or tracker.serial >= 0:
+            self.weigher.reset()
+            return None
+        return self.weigher.add(now_s, state.q, state.v, low_state.tau_est,
+                                all(state.foot_contact.tolist()))
 
     def _apply_pending(self, messages: list[str]) -> None:
         """Act on the estop and the latest lifecycle request (see :meth:`activate`)."""

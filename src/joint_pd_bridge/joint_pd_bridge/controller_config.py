@@ -17,6 +17,7 @@ from a1_robot.config_paths import config_dir
 from a1_robot.lowlevel.layout import KD_MAX, KP_MAX
 from a1_robot.settings import load_settings, setting
 from joint_pd_bridge.lateral_control import LateralGains
+from joint_pd_bridge.payload_estimate import PayloadWeighingSettings
 
 CONTROLLER_CONFIG_FILE = "jump_controller.yaml"
 LOWCMD_FIELD = "what the LowCmd field holds"
@@ -57,6 +58,7 @@ class ControllerConfig:
         reanchor_window_s: the followed reference's re-anchored copy replaces it only this long
             after its measured start (:mod:`joint_pd_bridge.reference_tracker`).
         max_delta_tau_nm: per-motor bound on the MPC correction.
+        payload_weighing: the standing robot's weighing (:mod:`joint_pd_bridge.payload_estimate`).
         path: the file it came from (``None`` if built in code).
     """
 
@@ -95,6 +97,7 @@ class ControllerConfig:
     touchdown_min_airborne_s: float = setting("touchdown.min_airborne_s", ge=0.0)
     reanchor_window_s: float = setting("touchdown.reanchor_window_s", ge=0.0)
     max_delta_tau_nm: float = setting(ge=0.0)
+    payload_weighing: PayloadWeighingSettings = setting()
     path: Path | None = field(default=None, compare=False)
 
 

@@ -25,7 +25,9 @@ tick takes whatever arrived, and a tick without a new LowState holds the previou
 Subscription callbacks (the executor thread) only decode and hand over the newest reference and
 correction (one reference each: an attribute swap under the GIL) and queue transitions. The
 loop thread publishes the tracker state (every ``tracker_state_decimation`` ticks and at each
-jump reference's start) and the state topics (every ``publish_decimation`` ticks, one topic per
+jump reference's start), the weighing of the standing robot (``/jump/payload_estimate``, every
+``payload_weighing.publish_period_s`` while it stands still: :mod:`joint_pd_bridge.
+payload_estimate`) and the state topics (every ``publish_decimation`` ticks, one topic per
 tick in turn), after the command is sent, so publishing never delays a command. Timing (period;
 compute: LowState received to command sent) goes to ``/diagnostics`` once a second, with every
 safety event's count.
@@ -294,6 +296,7 @@ class PdNode(LifecycleNode):
         self._contacts_pub = create_publisher(self, interfaces.A1_CONTACTS)
         self._joints_pub = create_publisher(self, interfaces.JOINT_STATES)
         self._tracker_pub = create_publisher(self, interfaces.JUMP_TRACKER_STATE)
+        self._payload_pub = create_publisher(self, interfaces.JUMP_PAYLOAD_ESTIMATE)
         self._diagnostics_pub = create_publisher(self, interfaces.DIAGNOSTICS)
         create_subscription(self, interfaces.JUMP_REFERENCE, self._on_reference)
         create_subscription(self, interfaces.JUMP_MPC_TORQUE, self._on_correction)
@@ -549,6 +552,10 @@ class PdNode(LifecycleNode):
                 last_serial = tracker.serial
                 self._publish(self._tracker_pub, interfaces.JUMP_TRACKER_STATE, channels_message(
                     interfaces.TRACKER_STATE_LAYOUT, tracker.to_array()))
+            if output.payload is not None:
+                self._publish(self._payload_pub, interfaces.JUMP_PAYLOAD_ESTIMATE,
+                              channels_message(interfaces.PAYLOAD_ESTIMATE_LAYOUT,
+                                               output.payload.to_array()))
             if output.new_state and output.state is not None:
                 self._publish_state(output, tick % decimation)
             tick += 1

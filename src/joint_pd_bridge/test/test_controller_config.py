@@ -54,6 +54,10 @@ def write(tmp_path, raw) -> str:
         (lambda raw: raw["hip_lateral"].update(max_hip_angle_rad=0.5),
          "hip_lateral.max_hip_angle_rad"),
         (lambda raw: raw["hip_lateral"].update(extra=1.0), "hip_lateral.extra"),
+        (lambda raw: raw["payload_weighing"].update(window_s=0.0), "payload_weighing.window_s"),
+        (lambda raw: raw["payload_weighing"].update(max_rate=float("nan")),
+         "payload_weighing.max_rate"),
+        (lambda raw: raw.pop("payload_weighing"), "payload_weighing"),
         # Beyond what the LowCmd's i16 fields hold (the codec would clamp them silently).
         (lambda raw: raw["contact_joint_pd"].update(kp_nm_per_rad=[100.0, 1500.0]),
          "contact_joint_pd.kp_nm_per_rad[1]"),

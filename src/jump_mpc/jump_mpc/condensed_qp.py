@@ -705,13 +705,18 @@ def project_to_bounds(
     """
     values = np.asarray(forces, dtype=np.float64).tolist()
     low, high, mu = normal_force_min_n, normal_force_max_n, friction_coefficient
-    projected: list[float] = []
-    for in_contact, fx, fz in zip(np.asarray(contact, dtype=bool).reshape(-1).tolist(),
-                                  values[0::2], values[1::2], strict=True):
-        if not in_contact:
-            projected += (0.0, 0.0)
-            continue
-        fz = low if fz < low else high if fz > high else fz
-        limit = mu * fz
-        projected += (-limit if fx < -limit else limit if fx > limit else fx, fz)
+    legs = np.asarray(contact, dtype=bool).reshape(-1).tolist()
+    if 2 * len(legs) != len(values):
+        raise ValueError(f"{len(values)} forces for {len(legs)} legs' contacts")
+    projected = [0.0] * len(values)  # a leg not in contact keeps its zeros
+    fx_index = 0
+    for in_contact in legs:
+        if in_contact:
+            fz = values[fx_index + 1]
+            fz = low if fz < low else high if fz > high else fz
+            limit = mu * fz
+            fx = values[fx_index]
+            projected[fx_index] = -limit if fx < -limit else limit if fx > limit else fx
+            projected[fx_index + 1] = fz
+        fx_index += 2
     return np.array(projected)

@@ -369,7 +369,7 @@ class HorizonTable:
         _, (below,), ((w_below, w_above),) = self._sample_positions(boundaries[:1])
         states = self._state_values
         values = np.array(rows)
-        values.flags.writeable = False
+        values.setflags(write=False)  # (the flags attribute: twice the cost)
         contact = self._contacts.get((num_steps, contact_code))
         if contact is None:
             contact = values[:, _CONTACT] != 0.0

@@ -19,6 +19,10 @@ warm-starts from the reference forces instead of the shifted previous solution.
 Warm start: each solve starts OSQP from the previous solution shifted by one horizon step (its
 last step repeated), primal and dual, since solves come one step (``1 / rate_hz``) apart.
 
+Payload weights: :meth:`JumpingMpc.reset` (a new run) takes the standing robot's weighing; at or
+above ``settings.payload_weights.threshold_kg`` the run is solved with the CoM velocity weights
+multiplied (``config/mpc_node.yaml``).
+
 Integral action: each solve measures the previous solve's prediction of now and updates the
 disturbance estimate (:mod:`jump_mpc.disturbance`) before it predicts; :meth:`JumpingMpc.reset`
 forgets it (a new run), a failed solve only the warm start and the prediction.
@@ -68,9 +72,12 @@ class MpcStatus(enum.Enum):
     FAILED = "failed"
 
 
-@dataclass(frozen=True)
+@dataclass(eq=False)
 class MpcResult:
     """One MPC solve (SI units).
+
+    Not frozen, as :class:`~jump_mpc.osqp_solver.QpSolution`: its ``__init__`` runs on every
+    solve; nothing writes to it.
 
     Attributes:
         status: :class:`MpcStatus`; FAILED means the fields below hold the reference fallback.
@@ -170,10 +177,21 @@ class JumpingMpc:
                 f"torque_limit.margin_nm {settings.torque_limit.margin_nm} leaves no torque "
                 f"under the motors' limits {model.params.joint_torque_limit_nm}"
             )
-        self._builder = CondensedQpBuilder(
-            self.horizon_steps, self.params, settings, torque_limit_nm=self.torque_limit_nm,
-            step_s=self.step_s,
-        )
+        weight_sets = {False: settings}
+        if settings.payload_weights.com_velocity_multiplier != 1.0:
+            weight_sets[True] = settings.with_payload_weights()
+        self._builders = {
+            loaded: CondensedQpBuilder(
+                self.horizon_steps, self.params, weights, torque_limit_nm=self.torque_limit_nm,
+                step_s=self.step_s,
+            )
+            for loaded, weights in weight_sets.items()
+        }
+        """The QP builders of the nominal weights (False) and a payload's (True, if they
+        differ): the weights are in each one's precomputed products."""
+        self._builder = self._builders[False]
+        self.payload_weights = False
+        """Whether this run is solved with the payload weights (:meth:`reset`)."""
         self._constraints = self._builder.constraint_matrix
         self._torque_rows = self._builder.torque_steps > 0
         self._solver = DenseQpSolver(
@@ -192,10 +210,19 @@ class JumpingMpc:
         self._warm_x: np.ndarray | None = None
         self._warm_y: np.ndarray | None = None
 
-    def reset(self) -> None:
-        """Forget the previous solution and the disturbance estimate (a new run)."""
+    def reset(self, payload_kg: float | None = None) -> None:
+        """Forget the previous solution and the disturbance estimate (a new run).
+
+        The run is solved with the payload weights if ``payload_kg`` (the standing robot's
+        weighing; ``None``: none) reaches ``settings.payload_weights.threshold_kg``.
+        """
         self._forget_previous_solve()
         self.disturbance.reset()
+        self.payload_weights = (
+            payload_kg is not None and True in self._builders
+            and payload_kg >= self.settings.payload_weights.threshold_kg
+        )
+        self._builder = self._builders[self.payload_weights]
 
     def _forget_previous_solve(self) -> None:
         """The next solve warm-starts from the reference and measures no prediction."""

@@ -2,7 +2,8 @@
 
 Thin adapter around :class:`jump_mpc.mpc_runner.MpcRunner` (schedule, reference cache and
 failure policy are documented there). Inputs: ``/jump/reference`` (each reference is prepared
-when it arrives, before its touchdown) and pd_node's ``/jump/tracker_state`` (the reference
+when it arrives, before its touchdown), pd_node's ``/jump/payload_estimate`` (the weighing of the
+standing robot: each run's weights) and its ``/jump/tracker_state`` (the reference
 followed, its phase clock, the support height, the state estimate). The schedule runs on the
 tracker states' robot-time stamps, not on a timer: when the loop runs slow, the MPC slows with
 it. Output:
@@ -76,6 +77,7 @@ class MpcNode(Node):
         self._diagnostics_pub = create_publisher(self, interfaces.DIAGNOSTICS)
         create_subscription(self, interfaces.JUMP_REFERENCE, self._on_reference)
         create_subscription(self, interfaces.JUMP_TRACKER_STATE, self._on_tracker_state)
+        create_subscription(self, interfaces.JUMP_PAYLOAD_ESTIMATE, self._on_payload_estimate)
         self.create_timer(1.0, self._publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._waiting = WaitingLog(self, self._waiting_for)
@@ -116,6 +118,16 @@ class MpcNode(Node):
             self.get_logger().warning(f"no correction: {self.runner.counters.last_problem}",
                                       throttle_duration_sec=1.0)
 
+    def _on_payload_estimate(self, msg: Float64MultiArray) -> None:
+        try:
+            estimate = interfaces.PayloadEstimate.from_array(
+                channels_of(interfaces.PAYLOAD_ESTIMATE_LAYOUT, msg))
+        except interfaces.ArrayLayoutError as error:
+            self.get_logger().error(f"payload estimate refused: {error}",
+                                    throttle_duration_sec=5.0)
+            return
+        self.runner.add_payload_estimate(estimate)
+
     def _waiting_for(self) -> str | None:
         if self._tracker is None:
             return f"waiting for pd_node's {interfaces.JUMP_TRACKER_STATE.name}"
@@ -132,6 +144,10 @@ class MpcNode(Node):
             "rejected_references": counters.rejected_references,
             "last_problem": counters.last_problem or "none",
             "max_friction_ratio": f"{counters.max_friction_ratio:.3f}",
+            "runs": counters.runs, "payload_weight_runs": counters.payload_weight_runs,
+            "unweighed_runs": counters.unweighed_runs,
+            "run_payload_kg": ("none" if counters.run_payload_kg is None
+                               else f"{counters.run_payload_kg:.3f}"),
         }
         values.update({f"solve_{k}": v
                        for k, v in solve_stats_ms(counters.solve_times_s[-RECENT_SOLVES:]).items()})

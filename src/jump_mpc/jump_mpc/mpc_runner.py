@@ -20,7 +20,10 @@ lockstep harness composes the same object with the same messages.
   correction solved on the first one is not left to act against the copy for a whole period.
 - **Runs**: a new serial on a ``start`` reference begins a run (every run starts from standing):
   the MPC forgets the last run (:meth:`~jump_mpc.jumping_mpc.JumpingMpc.reset`: its warm
-  start and its disturbance estimate, which knows the last run's payload, not this one's).
+  start and its disturbance estimate, which knows the last run's payload, not this one's) and
+  takes the newest weighing of the standing robot (``/jump/payload_estimate``,
+  :meth:`MpcRunner.add_payload_estimate`) if it is at most ``payload_weights.max_age_s`` old:
+  the run's weights (none: the nominal ones, counted).
 - **Result**: a solve that succeeds gives ``delta_tau`` tagged with the tracker state's stamp and
   serial; a failed solve, a missing reference or a time outside it gives nothing (the PD side
   then runs PD + feed-forward alone) and is counted in :class:`MpcCounters`.
@@ -33,7 +36,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from a1_robot.interfaces import JUMP_REFERENCE_KINDS, MpcTorque, TrackerState
+from a1_robot.interfaces import JUMP_REFERENCE_KINDS, MpcTorque, PayloadEstimate, TrackerState
 from a1_robot.jump_reference import JumpReference, in_reference_frame
 from a1_robot.planar_model import PlanarModel
 from jump_mpc.horizon_reference import HorizonError, HorizonTable
@@ -64,6 +67,13 @@ class MpcCounters:
     iterations: list[int] = field(default_factory=list)
     max_friction_ratio: float = 0.0
     """The largest ``|f_x| / f_z`` the MPC commanded to a pair in contact."""
+    runs: int = 0
+    payload_weight_runs: int = 0
+    """Runs solved with the payload weights."""
+    unweighed_runs: int = 0
+    """Runs started with no weighing of at most ``max_age_s`` (nominal weights)."""
+    run_payload_kg: float | None = None
+    """The weighing the last run started with (``None``: none)."""
     last_problem: str | None = None
 
 
@@ -88,6 +98,12 @@ class MpcRunner:
         self._replanned = False
         """That reference was replaced since: a solve is due off the grid."""
         self._next_due_s = np.inf
+        self._payload: PayloadEstimate | None = None
+
+    def add_payload_estimate(self, estimate: PayloadEstimate) -> None:
+        """Keep a weighing of the standing robot for the next run's start (the newest wins)."""
+        if self._payload is None or estimate.stamp_s >= self._payload.stamp_s:
+            self._payload = estimate
 
     def add_reference(self, reference: JumpReference) -> tuple[int, str]:
         """Prepare a jump reference (its :class:`HorizonTable`), kept by its key.
@@ -130,7 +146,7 @@ class MpcRunner:
             self._serial = tracker.serial
             self._next_due_s = tracker.stamp_s
             if tracker.kind == RUN_START_KIND:
-                self.mpc.reset()
+                self._start_run(tracker.stamp_s)
         self._followed = ((tracker.jump_index, tracker.kind), tracker.nominal_start_s)
         self._replanned = False
         while self._next_due_s <= tracker.stamp_s + DUE_TOLERANCE_S:
@@ -159,6 +175,22 @@ class MpcRunner:
             ratio = float(np.max(np.abs(forces[loaded, 0]) / forces[loaded, 1]))
             counters.max_friction_ratio = max(counters.max_friction_ratio, ratio)
         return MpcTorque(tracker.stamp_s, tracker.serial, result.delta_tau_nm.copy())
+
+    def _start_run(self, now_s: float) -> None:
+        """Reset the MPC for a run from standing, with the weights of its weighing."""
+        estimate = self._payload
+        max_age_s = self.mpc.settings.payload_weights.max_age_s
+        payload_kg = (estimate.payload_kg if estimate is not None
+                      and 0.0 <= now_s - estimate.stamp_s <= max_age_s else None)
+        self.mpc.reset(payload_kg)
+        counters = self.counters
+        counters.runs += 1
+        counters.run_payload_kg = payload_kg
+        counters.payload_weight_runs += self.mpc.payload_weights
+        if payload_kg is None:
+            counters.unweighed_runs += 1
+            counters.last_problem = (f"no weighing of the standing robot within {max_age_s} s of "
+                                     "the run's start: nominal weights")
 
     def _skip(self, why: str) -> None:
         self.counters.skipped += 1

@@ -9,6 +9,7 @@ read the same file here. Robot facts (mass, inertia, geometry) come from the pla
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -82,6 +83,23 @@ class TorqueLimitSettings:
 
 
 @dataclass(frozen=True)
+class PayloadWeightSettings:
+    """The weights of a run that carries a payload (``payload_weights``).
+
+    Attributes:
+        threshold_kg: a run whose start finds pd_node's standing weighing at or above this
+            payload (kg) is solved with the velocity weights multiplied.
+        com_velocity_multiplier: the factor on ``state_weights.com_vx`` and ``com_vz`` (1: no
+            change).
+        max_age_s: a weighing older than this at the run's start is not used (nominal weights).
+    """
+
+    threshold_kg: float = setting(ge=0.0)
+    com_velocity_multiplier: float = setting(gt=0.0)
+    max_age_s: float = setting(gt=0.0)
+
+
+@dataclass(frozen=True)
 class MpcSettings:
     """The MPC's choices (SI units); see ``config/mpc_node.yaml`` for each one's meaning.
 
@@ -99,6 +117,7 @@ class MpcSettings:
         disturbance: the estimate of an unknown constant acceleration in stance
             (:mod:`jump_mpc.disturbance`).
         torque_limit: motor torque rows of the QP (:mod:`jump_mpc.condensed_qp`).
+        payload_weights: the weights of a run with a payload (:mod:`jump_mpc.mpc_runner`).
         osqp: solver options.
     """
 
@@ -112,7 +131,15 @@ class MpcSettings:
     reference_residual_correction: bool = setting()
     disturbance: DisturbanceSettings = setting()
     torque_limit: TorqueLimitSettings = setting()
+    payload_weights: PayloadWeightSettings = setting()
     osqp: OsqpSettings = setting()
+
+    def with_payload_weights(self) -> MpcSettings:
+        """These settings with the velocity weights of a run that carries a payload."""
+        factor = self.payload_weights.com_velocity_multiplier
+        weights = tuple(weight * factor if name in ("com_vx", "com_vz") else weight
+                        for name, weight in zip(WEIGHTED_STATES, self.state_weights, strict=True))
+        return dataclasses.replace(self, state_weights=weights)
 
     def setting_problems(self) -> Iterator[tuple[str, str]]:
         """The force bounds' order (:mod:`a1_robot.settings`)."""

@@ -50,9 +50,12 @@ class QpSolverError(ValueError):
     """Matrices or vectors of the wrong shape for the solver that was set up."""
 
 
-@dataclass(frozen=True)
+@dataclass(eq=False)
 class QpSolution:
     """One solve.
+
+    Not frozen: a frozen dataclass's ``__init__`` costs several times a plain one's, on every
+    solve; nothing writes to it.
 
     Attributes:
         status: :class:`QpStatus`.

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from a1_robot.interfaces import TrackerState
+from a1_robot.interfaces import PayloadEstimate, TrackerState
 from a1_robot.jump_reference import JumpReference
 from a1_robot.planar_model import PlanarModel
 from jump_mpc.horizon_reference import HorizonError
@@ -277,3 +277,86 @@ def test_a_new_run_forgets_the_last_runs_disturbance_estimate(model, settings, r
     assert estimator.updates == 3
     runner.step(tracker_on(start, 0.0, serial=2, stamp_s=START_S + 5.0))  # the next run
     assert estimator.updates == 0 and not estimator.acceleration.any()
+
+
+# ---- the weights of a run with a payload
+
+def weighing(payload_kg: float, stamp_s: float = START_S - 0.2) -> PayloadEstimate:
+    return PayloadEstimate(stamp_s=stamp_s, payload_kg=payload_kg, window_s=0.3)
+
+
+def first_correction(runner: MpcRunner, start: JumpReference) -> np.ndarray:
+    torque = runner.step(tracker_on(start, 0.0, v=start.dq[0] + 0.1))  # off the reference
+    assert torque is not None
+    return torque.delta_tau_nm
+
+
+@pytest.mark.parametrize(("payload_kg", "weights"), [(1.5, "payload"), (0.99, "nominal"),
+                                                     (None, "nominal")])
+def test_a_run_starts_on_the_weights_of_its_weighing(model, settings, references, payload_kg,
+                                                     weights):
+    """At or above the threshold the run's solves are those of an MPC built with the payload
+    weights, bit for bit; below it (or with no weighing) those of the nominal MPC."""
+    threshold = settings.payload_weights.threshold_kg
+    assert threshold == 1.0 and settings.payload_weights.com_velocity_multiplier != 1.0
+    start, _ = references
+    runner = MpcRunner(JumpingMpc(model, settings, rate_hz=RATE_HZ, horizon_steps=10), model)
+    runner.add_reference(start)
+    if payload_kg is not None:
+        runner.add_payload_estimate(weighing(payload_kg))
+    chosen = settings.with_payload_weights() if weights == "payload" else settings
+    only = dataclasses.replace(chosen, payload_weights=dataclasses.replace(
+        chosen.payload_weights, com_velocity_multiplier=1.0))  # those weights, whatever comes
+    alone = MpcRunner(JumpingMpc(model, only, rate_hz=RATE_HZ, horizon_steps=10), model)
+    alone.add_reference(start)
+    correction = first_correction(runner, start)
+    assert np.array_equal(correction, first_correction(alone, start))
+    unweighed = MpcRunner(JumpingMpc(model, settings, rate_hz=RATE_HZ, horizon_steps=10), model)
+    unweighed.add_reference(start)
+    assert np.array_equal(correction, first_correction(unweighed, start)) is (weights == "nominal")
+    assert runner.mpc.payload_weights is (weights == "payload")
+    counters = runner.counters
+    assert (counters.runs, counters.payload_weight_runs) == (1, int(weights == "payload"))
+    assert counters.run_payload_kg == payload_kg
+    assert counters.unweighed_runs == int(payload_kg is None)
+
+
+def test_the_payload_weights_multiply_only_the_com_velocity_weights(settings):
+    heavy = settings.with_payload_weights()
+    factor = settings.payload_weights.com_velocity_multiplier
+    names = ("com_x", "com_z", "pitch", "com_vx", "com_vz", "pitch_rate")
+    for name, nominal, loaded in zip(names, settings.state_weights, heavy.state_weights,
+                                     strict=True):
+        assert loaded == (nominal * factor if name in ("com_vx", "com_vz") else nominal)
+
+
+def test_a_stale_weighing_is_not_used_and_the_newest_one_wins(model, settings, references):
+    start, _ = references
+    runner = MpcRunner(JumpingMpc(model, settings, rate_hz=RATE_HZ, horizon_steps=10), model)
+    runner.add_reference(start)
+    max_age = settings.payload_weights.max_age_s
+    runner.add_payload_estimate(weighing(1.8, stamp_s=START_S - max_age - 0.01))
+    first_correction(runner, start)
+    assert not runner.mpc.payload_weights and runner.counters.unweighed_runs == 1
+    assert "no weighing" in runner.counters.last_problem
+    # the next run's start: a fresh weighing, then an older one arriving late
+    runner.add_payload_estimate(weighing(1.8, stamp_s=START_S + 4.9))
+    runner.add_payload_estimate(weighing(0.1, stamp_s=START_S + 4.8))
+    runner.step(tracker_on(start, 0.0, serial=1, stamp_s=START_S + 5.0))
+    assert runner.mpc.payload_weights and runner.counters.run_payload_kg == 1.8
+    # a weighing stamped after the run's start is not this run's
+    runner.add_payload_estimate(weighing(0.0, stamp_s=START_S + 10.5))
+    runner.step(tracker_on(start, 0.0, serial=2, stamp_s=START_S + 10.0))
+    assert not runner.mpc.payload_weights and runner.counters.run_payload_kg is None
+
+
+def test_a_multiplier_of_one_keeps_every_run_on_the_nominal_weights(model, settings, references):
+    off = dataclasses.replace(settings, payload_weights=dataclasses.replace(
+        settings.payload_weights, com_velocity_multiplier=1.0))
+    start, _ = references
+    runner = MpcRunner(JumpingMpc(model, off, rate_hz=RATE_HZ, horizon_steps=10), model)
+    runner.add_reference(start)
+    runner.add_payload_estimate(weighing(2.0))
+    first_correction(runner, start)
+    assert not runner.mpc.payload_weights and runner.counters.payload_weight_runs == 0
+    assert runner.counters.run_payload_kg == 2.0

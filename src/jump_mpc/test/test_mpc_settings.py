@@ -85,6 +85,10 @@ def _write(tmp_path, mutate):
          "key 'torque_limit.steps': must be an integer, got 1.5"),
         (lambda r: r["torque_limit"].update(steps=-1),
          "key 'torque_limit.steps': must be >= 0, got -1"),
+        (lambda r: r["payload_weights"].update(com_velocity_multiplier=0.0),
+         "key 'payload_weights.com_velocity_multiplier': must be > 0.0"),
+        (lambda r: r["payload_weights"].update(threshold_kg=-1.0),
+         "key 'payload_weights.threshold_kg': must be >= 0.0"),
     ],
 )
 def test_malformed_settings_name_file_key_and_problem(tmp_path, mutate, message):

@@ -1,0 +1,150 @@
+"""The payload the robot carries, weighed from its motors' torques while it stands still.
+
+Standing still on both pairs (``v`` = 0, no acceleration), the planar equations of motion reduce
+to ``g(q) = S^T tau + sum_pairs J_pair(q)^T f_pair``: each pair's two joint rows give its foot
+force from its measured pair torques (the thigh and calf torques summed over the pair's two
+motors, the A1's ``tauEst``),
+
+    f_pair = J_pair,joints(q)^-T (g_joints(q) - tau_pair),
+
+and the feet carry the whole robot: ``m = (f_front,z + f_rear,z) / g``. The joint rows of ``g``
+hold only the legs' own weight, so a load on the trunk is in ``m`` and nowhere else:
+``payload = m - the model's mass``. A controller knows nothing else of it (Case III's load is
+unknown): the MPC chooses its weights by this estimate (``jump_mpc.mpc_runner``).
+
+:class:`PayloadWeigher` averages the samples of the last ``window_s`` in which the robot stood
+still (every foot down, every planar rate within ``max_rate``) and gives the estimate every
+``publish_period_s`` once the window is full (one weighing of the window's mean pose and
+torques); a sample that moves empties the window (a push or a step is no weighing). In the
+simulator the weighing is exact to a few grams (its model is the simulator's: README, *The robust
+loop*); on the robot the motors' torque estimate is not, and a bias would show as a payload on
+the unloaded robot: calibrate it there.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from a1_robot.finite import all_finite
+from a1_robot.interfaces import PayloadEstimate
+from a1_robot.joint_order import LEG_PAIR
+from a1_robot.planar_model import PlanarModel
+from a1_robot.settings import setting
+
+THIGH, CALF = 1, 2
+"""Joint indices within an SDK leg's (hip, thigh, calf)."""
+PAIRS = 2
+WINDOW_TOLERANCE_S = 1e-9
+"""Robot times this close count as equal (ticks of 1 ms summed in floating point)."""
+
+
+@dataclass(frozen=True)
+class PayloadWeighingSettings:
+    """The weighing (``config/jump_controller.yaml``, ``payload_weighing``; SI units).
+
+    Attributes:
+        window_s: the samples averaged (standing still throughout).
+        max_rate: the largest ``|v|`` of any planar coordinate (m/s, rad/s) that counts as still.
+        publish_period_s: how often an estimate is given once the window is full.
+    """
+
+    window_s: float = setting(gt=0.0)
+    max_rate: float = setting(gt=0.0)
+    publish_period_s: float = setting(gt=0.0)
+
+
+def pair_torques_nm(tau_sdk_nm: np.ndarray) -> np.ndarray:
+    """Return ``[front thigh, front calf, rear thigh, rear calf]`` (4,): each summed over its pair.
+
+    ``tau_sdk_nm``: at least the 12 motors' torques in SDK order (the LowState's ``tau_est``).
+    """
+    tau = np.asarray(tau_sdk_nm, dtype=np.float64)
+    pairs = np.zeros(2 * PAIRS)
+    for leg, pair in enumerate(LEG_PAIR):
+        pairs[2 * pair] += tau[3 * leg + THIGH]
+        pairs[2 * pair + 1] += tau[3 * leg + CALF]
+    return pairs
+
+
+def standing_mass_kg(model: PlanarModel, q: np.ndarray, pair_torques: np.ndarray) -> float:
+    """Return the mass the feet carry (kg) in a static stance at ``q`` (7,) (module doc).
+
+    ``pair_torques``: (4,) as :func:`pair_torques_nm`.
+    """
+    gravity = model.gravity(q)
+    jacobians = model.foot_jacobians(q)
+    normal_force_n = 0.0
+    for pair in range(PAIRS):
+        joints = slice(3 + 2 * pair, 5 + 2 * pair)
+        own = slice(2 * pair, 2 * pair + 2)
+        force = np.linalg.solve(jacobians[pair][:, joints].T,
+                                gravity[joints] - pair_torques[own])
+        normal_force_n += float(force[1])
+    return normal_force_n / model.params.gravity_m_s2
+
+
+class PayloadWeigher:
+    """Weighs the standing robot (module docstring). Not thread-safe.
+
+    Args:
+        model: the planar model (the nominal robot's mass and legs).
+        settings: window, stillness and period.
+    """
+
+    def __init__(self, model: PlanarModel, settings: PayloadWeighingSettings) -> None:
+        self.model = model
+        self.settings = settings
+        self._samples: deque[tuple[float, list[float]]] = deque()
+        """(robot time s, ``q`` (7) and pair torques (4)) of the window's samples, oldest
+        first."""
+        self._next_due_s = -math.inf
+        self.latest: PayloadEstimate | None = None
+        """The last estimate given (kept across runs: the robot's load does not change)."""
+
+    def reset(self) -> None:
+        """Empty the window (the robot moved, or stopped standing)."""
+        self._samples.clear()
+        self._next_due_s = -math.inf
+
+    def add(
+        self,
+        now_s: float,
+        q: np.ndarray,
+        v: np.ndarray,
+        tau_sdk_nm: np.ndarray,
+        feet_down: bool,
+    ) -> PayloadEstimate | None:
+        """Take one tick's sample; return an estimate when one is due, else ``None``.
+
+        ``feet_down``: every foot on the ground. A sample that is not, that moves faster than
+        ``max_rate`` or that is not finite empties the window.
+        """
+        torques = pair_torques_nm(tau_sdk_nm)
+        still = feet_down and max(abs(rate) for rate in np.asarray(v).tolist()) <= (
+            self.settings.max_rate)
+        if not (still and all_finite(q) and all_finite(torques)):
+            self.reset()
+            return None
+        samples = self._samples
+        samples.append((now_s, [*np.asarray(q).tolist(), *torques.tolist()]))
+        if now_s - samples[0][0] < self.settings.window_s - WINDOW_TOLERANCE_S:
+            return None
+        while len(samples) > 1 and now_s - samples[1][0] >= (
+                self.settings.window_s - WINDOW_TOLERANCE_S):
+            samples.popleft()  # the oldest is not needed to span the window
+        if now_s < self._next_due_s:
+            return None
+        self._next_due_s = now_s + self.settings.publish_period_s - WINDOW_TOLERANCE_S
+        # one weighing of the window's mean pose and torques: standing still, the mass is
+        # linear in their sub-millimetre, sub-N-m wobble, and a tick only appends
+        mean = np.mean([values for _, values in samples], axis=0)
+        mass_kg = standing_mass_kg(self.model, mean[:PlanarModel.NQ], mean[PlanarModel.NQ:])
+        self.latest = PayloadEstimate(
+            stamp_s=now_s, payload_kg=mass_kg - self.model.total_mass_kg,
+            window_s=now_s - samples[0][0],
+        )
+        return self.latest
