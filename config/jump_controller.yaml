@@ -106,8 +106,12 @@ max_delta_tau_nm: 15.0
 # mean over the last window_s in which it stood still on every foot (every planar rate within
 # max_rate, m/s and rad/s), given every publish_period_s on /jump/payload_estimate once the
 # window is full. The start reference begins 1 s after the stand (gait_library_node.yaml
-# start_delay_s): the first estimate comes well before it.
+# start_delay_s): the first estimate comes well before it. bare_offset_kg is subtracted from
+# every weighing: what the bare robot reads beyond the model, 0 in the simulator (its motors
+# report the torque they apply); on the A1, whose tauEst comes from the motor currents, weigh the
+# robot once without a load and set it to that reading.
 payload_weighing:
   window_s: 0.3
   max_rate: 0.05
   publish_period_s: 0.1
+  bare_offset_kg: 0.0

@@ -17,8 +17,8 @@ still (every foot down, every planar rate within ``max_rate``) and gives the est
 ``publish_period_s`` once the window is full (one weighing of the window's mean pose and
 torques); a sample that moves empties the window (a push or a step is no weighing). In the
 simulator the weighing is exact to a few grams (its model is the simulator's: README, *The robust
-loop*); on the robot the motors' torque estimate is not, and a bias would show as a payload on
-the unloaded robot: calibrate it there.
+loop*); on the robot the motors' torque estimate is not, and its bias shows as a payload on
+the unloaded robot: weigh the robot bare once and set ``bare_offset_kg`` to what it reads.
 """
 
 from __future__ import annotations
@@ -50,11 +50,15 @@ class PayloadWeighingSettings:
         window_s: the samples averaged (standing still throughout).
         max_rate: the largest ``|v|`` of any planar coordinate (m/s, rad/s) that counts as still.
         publish_period_s: how often an estimate is given once the window is full.
+        bare_offset_kg: what the bare robot weighs beyond the model (kg; the motors' torque
+            estimate's bias, measured once on the unloaded robot), subtracted from every
+            weighing: 0 in the simulator, whose motors report the torque they apply.
     """
 
     window_s: float = setting(gt=0.0)
     max_rate: float = setting(gt=0.0)
     publish_period_s: float = setting(gt=0.0)
+    bare_offset_kg: float = setting()
 
 
 def pair_torques_nm(tau_sdk_nm: np.ndarray) -> np.ndarray:
@@ -144,7 +148,8 @@ class PayloadWeigher:
         mean = np.mean([values for _, values in samples], axis=0)
         mass_kg = standing_mass_kg(self.model, mean[:PlanarModel.NQ], mean[PlanarModel.NQ:])
         self.latest = PayloadEstimate(
-            stamp_s=now_s, payload_kg=mass_kg - self.model.total_mass_kg,
+            stamp_s=now_s,
+            payload_kg=mass_kg - self.model.total_mass_kg - self.settings.bare_offset_kg,
             window_s=now_s - samples[0][0],
         )
         return self.latest

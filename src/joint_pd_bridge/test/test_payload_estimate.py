@@ -6,6 +6,8 @@ asserted by the harness's outcome tests (``a1_jump_bringup/test/test_robust_loop
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -19,7 +21,8 @@ from joint_pd_bridge.payload_estimate import (
     standing_mass_kg,
 )
 
-SETTINGS = PayloadWeighingSettings(window_s=0.3, max_rate=0.05, publish_period_s=0.1)
+SETTINGS = PayloadWeighingSettings(window_s=0.3, max_rate=0.05, publish_period_s=0.1,
+                                   bare_offset_kg=0.0)
 TICK_S = 0.001
 
 
@@ -135,3 +138,11 @@ def test_a_non_finite_torque_empties_the_window_and_is_never_weighed(model, stan
     given = feed(weigher, q, tau, 0.251, 0.35)
     assert all(np.isfinite(estimate.payload_kg) for _, estimate in given)
     assert given[0][0] == pytest.approx(0.551)
+
+
+def test_the_bare_robots_offset_is_subtracted_from_every_weighing(model, stance):
+    q, _ = stance
+    offset = dataclasses.replace(SETTINGS, bare_offset_kg=0.4)
+    tau = sdk_torques(torques_carrying(model, q, model.total_mass_kg + 1.7))
+    given = feed(PayloadWeigher(model, offset), q, tau, 0.0, 0.35)
+    assert [estimate.payload_kg for _, estimate in given] == pytest.approx([1.3])
