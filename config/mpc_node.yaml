@@ -84,11 +84,13 @@ mpc_node:
     # the MPC then holds the take-off velocity that a loaded push falls short of. Measured
     # (README, *The robust loop*): x10 on every run lands 81 of the 89 courses with 1-2 kg (63
     # without) but 83 of the 111 below 1 kg (101 without), and the box's rear pair lands 5.3 cm
-    # short; chosen by the weighing, each run gets the better of the two. multiplier 1: off.
+    # short; chosen by the weighing, each run gets the better of the two. multiplier 1: off. A
+    # weighing beyond +-max_abs_kg is a broken one (the A1 carries a few kg at most): nominal.
     payload_weights:
       threshold_kg: 1.0
       com_velocity_multiplier: 10.0
       max_age_s: 2.0
+      max_abs_kg: 5.0
 
     # OSQP: a solve must finish well within the 33 ms period of the 30 Hz loop (benchmark:
     # benchmarks/bench_mpc.py). A solve that hits a cap is reported as failed (the caller falls back

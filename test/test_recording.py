@@ -459,9 +459,6 @@ def test_replay_republishes_a_bag_over_dds_with_its_timing_and_clock(
     assert np.ptp(list(first.values())) < 0.2, first
 
 
-if __name__ == "__main__":
-    sys.exit(pytest.main([__file__, "-q"]))
-
 
 def test_replay_mpc_repeats_a_loaded_runs_payload_weights_from_its_recorded_weighing(tmp_path):
     """A run with a payload: the bag holds pd_node's weighings of the standing robot, and the
@@ -494,3 +491,7 @@ def test_replay_mpc_repeats_a_loaded_runs_payload_weights_from_its_recorded_weig
     nominal = changed_mpc_config(
         tmp_path, lambda params: params["payload_weights"].update(com_velocity_multiplier=1.0))
     assert not replay_mpc(bag, nominal).within(1e-6)
+
+
+if __name__ == "__main__":
+    sys.exit(pytest.main([__file__, "-q"]))

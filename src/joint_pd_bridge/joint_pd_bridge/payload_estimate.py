@@ -38,6 +38,8 @@ from a1_robot.settings import setting
 THIGH, CALF = 1, 2
 """Joint indices within an SDK leg's (hip, thigh, calf)."""
 PAIRS = 2
+SAMPLE_SIZE = PlanarModel.NQ + 2 * PAIRS
+"""A sample: ``q`` (7) and the pair torques (4)."""
 WINDOW_TOLERANCE_S = 1e-9
 """Robot times this close count as equal (ticks of 1 ms summed in floating point)."""
 
@@ -105,13 +107,15 @@ class PayloadWeigher:
         self._samples: deque[tuple[float, list[float]]] = deque()
         """(robot time s, ``q`` (7) and pair torques (4)) of the window's samples, oldest
         first."""
+        self._sums = [0.0] * SAMPLE_SIZE
+        """The window's samples summed (a tick adds one and drops the oldest: no pass over
+        the window in the 1 kHz tick)."""
         self._next_due_s = -math.inf
-        self.latest: PayloadEstimate | None = None
-        """The last estimate given (kept across runs: the robot's load does not change)."""
 
     def reset(self) -> None:
         """Empty the window (the robot moved, or stopped standing)."""
         self._samples.clear()
+        self._sums = [0.0] * SAMPLE_SIZE
         self._next_due_s = -math.inf
 
     def add(
@@ -125,31 +129,39 @@ class PayloadWeigher:
         """Take one tick's sample; return an estimate when one is due, else ``None``.
 
         ``feet_down``: every foot on the ground. A sample that is not, that moves faster than
-        ``max_rate`` or that is not finite empties the window.
+        ``max_rate`` or that is not finite empties the window; so does a weighing that cannot
+        be solved (a singular leg) or is not finite. Never raises for such input.
         """
-        torques = pair_torques_nm(tau_sdk_nm)
-        still = feet_down and max(abs(rate) for rate in np.asarray(v).tolist()) <= (
-            self.settings.max_rate)
-        if not (still and all_finite(q) and all_finite(torques)):
+        max_rate = self.settings.max_rate
+        values = [*np.asarray(q, dtype=np.float64).tolist(), *pair_torques_nm(tau_sdk_nm).tolist()]
+        still = feet_down and all(abs(rate) <= max_rate for rate in np.asarray(v).tolist())
+        if not (still and all_finite(values)):  # a NaN rate is not <= max_rate: not still
             self.reset()
             return None
-        samples = self._samples
-        samples.append((now_s, [*np.asarray(q).tolist(), *torques.tolist()]))
-        if now_s - samples[0][0] < self.settings.window_s - WINDOW_TOLERANCE_S:
+        samples, sums = self._samples, self._sums
+        samples.append((now_s, values))
+        self._sums = sums = [total + value for total, value in zip(sums, values, strict=True)]
+        window_s = self.settings.window_s - WINDOW_TOLERANCE_S
+        if now_s - samples[0][0] < window_s:
             return None
-        while len(samples) > 1 and now_s - samples[1][0] >= (
-                self.settings.window_s - WINDOW_TOLERANCE_S):
-            samples.popleft()  # the oldest is not needed to span the window
+        while len(samples) > 1 and now_s - samples[1][0] >= window_s:
+            _, oldest = samples.popleft()  # not needed to span the window
+            self._sums = sums = [total - value for total, value in zip(sums, oldest, strict=True)]
         if now_s < self._next_due_s:
             return None
         self._next_due_s = now_s + self.settings.publish_period_s - WINDOW_TOLERANCE_S
         # one weighing of the window's mean pose and torques: standing still, the mass is
-        # linear in their sub-millimetre, sub-N-m wobble, and a tick only appends
-        mean = np.mean([values for _, values in samples], axis=0)
-        mass_kg = standing_mass_kg(self.model, mean[:PlanarModel.NQ], mean[PlanarModel.NQ:])
-        self.latest = PayloadEstimate(
+        # linear in their sub-millimetre, sub-N-m wobble
+        mean = np.array(sums) / len(samples)
+        try:
+            mass_kg = standing_mass_kg(self.model, mean[:PlanarModel.NQ], mean[PlanarModel.NQ:])
+        except np.linalg.LinAlgError:
+            mass_kg = math.nan
+        if not math.isfinite(mass_kg):
+            self.reset()
+            return None
+        return PayloadEstimate(
             stamp_s=now_s,
             payload_kg=mass_kg - self.model.total_mass_kg - self.settings.bare_offset_kg,
             window_s=now_s - samples[0][0],
         )
-        return self.latest

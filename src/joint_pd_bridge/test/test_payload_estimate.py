@@ -108,12 +108,12 @@ def test_the_first_estimate_comes_once_the_window_is_full_then_every_period(mode
         assert estimate.stamp_s == now
         assert estimate.payload_kg == pytest.approx(1.7, abs=1e-9)
         assert estimate.window_s == pytest.approx(SETTINGS.window_s)
-    assert weigher.latest is given[-1][1]
 
 
 @pytest.mark.parametrize("change", [
     {"v": np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.06, 0.0])},
     {"v": np.full(PlanarModel.NQ, np.nan)},
+    {"v": np.array([0.0, 0.0, 0.0, np.nan, 0.0, 0.0, 0.0])},
     {"feet_down": False},
 ])
 def test_a_sample_that_moves_or_is_not_on_its_feet_empties_the_window(model, stance, change):
@@ -146,3 +146,20 @@ def test_the_bare_robots_offset_is_subtracted_from_every_weighing(model, stance)
     tau = sdk_torques(torques_carrying(model, q, model.total_mass_kg + 1.7))
     given = feed(PayloadWeigher(model, offset), q, tau, 0.0, 0.35)
     assert [estimate.payload_kg for _, estimate in given] == pytest.approx([1.3])
+
+
+def test_a_weighing_that_cannot_be_solved_empties_the_window_and_does_not_raise(
+        model, stance, monkeypatch):
+    import joint_pd_bridge.payload_estimate as payload_estimate
+
+    def singular(*args):
+        raise np.linalg.LinAlgError("Singular matrix")
+
+    q, _ = stance
+    weigher = PayloadWeigher(model, SETTINGS)
+    tau = sdk_torques(torques_carrying(model, q, model.total_mass_kg))
+    monkeypatch.setattr(payload_estimate, "standing_mass_kg", singular)
+    assert not feed(weigher, q, tau, 0.0, 0.301)  # the weighing due at 0.3 fails
+    monkeypatch.undo()
+    assert not feed(weigher, q, tau, 0.301, 0.299)  # emptied at 0.3: full again 0.3 s later
+    assert feed(weigher, q, tau, 0.6, 0.01)[0][0] == pytest.approx(0.601)

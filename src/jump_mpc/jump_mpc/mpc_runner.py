@@ -21,9 +21,9 @@ lockstep harness composes the same object with the same messages.
 - **Runs**: a new serial on a ``start`` reference begins a run (every run starts from standing):
   the MPC forgets the last run (:meth:`~jump_mpc.jumping_mpc.JumpingMpc.reset`: its warm
   start and its disturbance estimate, which knows the last run's payload, not this one's) and
-  takes the newest weighing of the standing robot (``/jump/payload_estimate``,
-  :meth:`MpcRunner.add_payload_estimate`) if it is at most ``payload_weights.max_age_s`` old:
-  the run's weights (none: the nominal ones, counted).
+  takes the last weighing of the standing robot (``/jump/payload_estimate``,
+  :meth:`MpcRunner.add_payload_estimate`) if it is at most ``payload_weights.max_age_s`` old
+  and within ``max_abs_kg``: the run's weights (none: the nominal ones, counted).
 - **Result**: a solve that succeeds gives ``delta_tau`` tagged with the tracker state's stamp and
   serial; a failed solve, a missing reference or a time outside it gives nothing (the PD side
   then runs PD + feed-forward alone) and is counted in :class:`MpcCounters`.
@@ -71,7 +71,8 @@ class MpcCounters:
     payload_weight_runs: int = 0
     """Runs solved with the payload weights."""
     unweighed_runs: int = 0
-    """Runs started with no weighing of at most ``max_age_s`` (nominal weights)."""
+    """Runs started with no weighing of at most ``max_age_s``, or one beyond ``max_abs_kg``
+    (nominal weights)."""
     run_payload_kg: float | None = None
     """The weighing the last run started with (``None``: none)."""
     last_problem: str | None = None
@@ -101,9 +102,12 @@ class MpcRunner:
         self._payload: PayloadEstimate | None = None
 
     def add_payload_estimate(self, estimate: PayloadEstimate) -> None:
-        """Keep a weighing of the standing robot for the next run's start (the newest wins)."""
-        if self._payload is None or estimate.stamp_s >= self._payload.stamp_s:
-            self._payload = estimate
+        """Keep a weighing of the standing robot for the next run's start: the last received.
+
+        One publisher sends them in order; one stamped ahead of the robot clock (a restarted
+        simulator) then blocks no later one, and fails the start's age check itself.
+        """
+        self._payload = estimate
 
     def add_reference(self, reference: JumpReference) -> tuple[int, str]:
         """Prepare a jump reference (its :class:`HorizonTable`), kept by its key.
@@ -179,18 +183,22 @@ class MpcRunner:
     def _start_run(self, now_s: float) -> None:
         """Reset the MPC for a run from standing, with the weights of its weighing."""
         estimate = self._payload
-        max_age_s = self.mpc.settings.payload_weights.max_age_s
-        payload_kg = (estimate.payload_kg if estimate is not None
-                      and 0.0 <= now_s - estimate.stamp_s <= max_age_s else None)
+        limits = self.mpc.settings.payload_weights
+        problem = None
+        if estimate is None or not 0.0 <= now_s - estimate.stamp_s <= limits.max_age_s:
+            problem = f"no weighing of the standing robot within {limits.max_age_s} s of its start"
+        elif abs(estimate.payload_kg) > limits.max_abs_kg:
+            problem = (f"the standing robot's weighing {estimate.payload_kg:+.2f} kg is beyond "
+                       f"+-{limits.max_abs_kg} kg")
+        payload_kg = None if problem else estimate.payload_kg
         self.mpc.reset(payload_kg)
         counters = self.counters
         counters.runs += 1
         counters.run_payload_kg = payload_kg
         counters.payload_weight_runs += self.mpc.payload_weights
-        if payload_kg is None:
+        if problem:
             counters.unweighed_runs += 1
-            counters.last_problem = (f"no weighing of the standing robot within {max_age_s} s of "
-                                     "the run's start: nominal weights")
+            counters.last_problem = f"{problem}: nominal weights"
 
     def _skip(self, why: str) -> None:
         self.counters.skipped += 1

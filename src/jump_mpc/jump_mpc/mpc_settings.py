@@ -92,11 +92,13 @@ class PayloadWeightSettings:
         com_velocity_multiplier: the factor on ``state_weights.com_vx`` and ``com_vz`` (1: no
             change).
         max_age_s: a weighing older than this at the run's start is not used (nominal weights).
+        max_abs_kg: a weighing beyond +-this is not used either: a broken weighing, not a load.
     """
 
     threshold_kg: float = setting(ge=0.0)
     com_velocity_multiplier: float = setting(gt=0.0)
     max_age_s: float = setting(gt=0.0)
+    max_abs_kg: float = setting(gt=0.0)
 
 
 @dataclass(frozen=True)

@@ -330,24 +330,37 @@ def test_the_payload_weights_multiply_only_the_com_velocity_weights(settings):
         assert loaded == (nominal * factor if name in ("com_vx", "com_vz") else nominal)
 
 
-def test_a_stale_weighing_is_not_used_and_the_newest_one_wins(model, settings, references):
+def test_a_stale_implausible_or_later_weighing_is_not_used_and_the_last_received_is(
+        model, settings, references):
     start, _ = references
     runner = MpcRunner(JumpingMpc(model, settings, rate_hz=RATE_HZ, horizon_steps=10), model)
     runner.add_reference(start)
-    max_age = settings.payload_weights.max_age_s
-    runner.add_payload_estimate(weighing(1.8, stamp_s=START_S - max_age - 0.01))
+    limits = settings.payload_weights
+    runner.add_payload_estimate(weighing(1.8, stamp_s=START_S - limits.max_age_s - 0.01))
     first_correction(runner, start)
     assert not runner.mpc.payload_weights and runner.counters.unweighed_runs == 1
     assert "no weighing" in runner.counters.last_problem
-    # the next run's start: a fresh weighing, then an older one arriving late
-    runner.add_payload_estimate(weighing(1.8, stamp_s=START_S + 4.9))
-    runner.add_payload_estimate(weighing(0.1, stamp_s=START_S + 4.8))
-    runner.step(tracker_on(start, 0.0, serial=1, stamp_s=START_S + 5.0))
-    assert runner.mpc.payload_weights and runner.counters.run_payload_kg == 1.8
-    # a weighing stamped after the run's start is not this run's
-    runner.add_payload_estimate(weighing(0.0, stamp_s=START_S + 10.5))
-    runner.step(tracker_on(start, 0.0, serial=2, stamp_s=START_S + 10.0))
+
+    def run_start(serial: int, stamp_s: float) -> None:
+        runner.step(tracker_on(start, 0.0, serial=serial, stamp_s=stamp_s))
+
+    # exactly max_age_s old, at exactly the threshold: used
+    runner.add_payload_estimate(weighing(limits.threshold_kg, stamp_s=START_S))
+    run_start(1, START_S + limits.max_age_s)
+    assert runner.mpc.payload_weights and runner.counters.run_payload_kg == limits.threshold_kg
+    # one stamped ahead of the clock (a restarted simulator) is not used, nor does it block the
+    # next one received
+    runner.add_payload_estimate(weighing(1.8, stamp_s=START_S + 100.0))
+    run_start(2, START_S + 10.0)
     assert not runner.mpc.payload_weights and runner.counters.run_payload_kg is None
+    runner.add_payload_estimate(weighing(1.8, stamp_s=START_S + 14.9))
+    run_start(3, START_S + 15.0)
+    assert runner.mpc.payload_weights and runner.counters.run_payload_kg == 1.8
+    # beyond +-max_abs_kg: a broken weighing, not a load
+    runner.add_payload_estimate(weighing(limits.max_abs_kg + 0.5, stamp_s=START_S + 19.9))
+    run_start(4, START_S + 20.0)
+    assert not runner.mpc.payload_weights and "beyond" in runner.counters.last_problem
+    assert runner.counters.unweighed_runs == 3
 
 
 def test_a_multiplier_of_one_keeps_every_run_on_the_nominal_weights(model, settings, references):
