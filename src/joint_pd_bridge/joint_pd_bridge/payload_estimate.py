@@ -108,8 +108,9 @@ class PayloadWeigher:
         """(robot time s, ``q`` (7) and pair torques (4)) of the window's samples, oldest
         first."""
         self._sums = [0.0] * SAMPLE_SIZE
-        """The window's samples summed (a tick adds one and drops the oldest: no pass over
-        the window in the 1 kHz tick)."""
+        """The window's samples summed: a tick adds its sample and subtracts those it drops,
+        so the tick that weighs does not pass over the window's ~300 samples (a constant cost
+        per tick instead of one spike per period)."""
         self._next_due_s = -math.inf
 
     def reset(self) -> None:
@@ -129,16 +130,20 @@ class PayloadWeigher:
         """Take one tick's sample; return an estimate when one is due, else ``None``.
 
         ``feet_down``: every foot on the ground. A sample that is not, that moves faster than
-        ``max_rate`` or that is not finite empties the window; so does a weighing that cannot
-        be solved (a singular leg) or is not finite. Never raises for such input.
+        ``max_rate``, that is not finite or that is stamped before the last one empties the
+        window; so does a weighing that cannot be solved (a singular leg) or is not finite.
+        Never raises for such input.
         """
         max_rate = self.settings.max_rate
         values = [*np.asarray(q, dtype=np.float64).tolist(), *pair_torques_nm(tau_sdk_nm).tolist()]
+        # a NaN rate is not <= max_rate: not still
         still = feet_down and all(abs(rate) <= max_rate for rate in np.asarray(v).tolist())
-        if not (still and all_finite(values)):  # a NaN rate is not <= max_rate: not still
+        samples = self._samples
+        if not (still and all_finite(values) and math.isfinite(now_s)) or (
+                samples and now_s < samples[-1][0]):
             self.reset()
             return None
-        samples, sums = self._samples, self._sums
+        sums = self._sums
         samples.append((now_s, values))
         self._sums = sums = [total + value for total, value in zip(sums, values, strict=True)]
         window_s = self.settings.window_s - WINDOW_TOLERANCE_S

@@ -148,17 +148,56 @@ def test_the_bare_robots_offset_is_subtracted_from_every_weighing(model, stance)
     assert [estimate.payload_kg for _, estimate in given] == pytest.approx([1.3])
 
 
-def test_a_weighing_that_cannot_be_solved_empties_the_window_and_does_not_raise(
-        model, stance, monkeypatch):
-    import joint_pd_bridge.payload_estimate as payload_estimate
+def test_each_weighing_is_that_of_its_windows_mean_also_after_the_window_emptied(
+        model, stance):
+    """Samples that differ at every tick: the running sums must hold exactly the window's."""
+    q_stance, _ = stance
+    rng = np.random.default_rng(3)
+    weigher = PayloadWeigher(model, SETTINGS)
+    fed, given = [], []
+    for k in range(1000):
+        now = k * TICK_S
+        q = q_stance + np.concatenate((np.zeros(3), rng.uniform(-1e-3, 1e-3, 4)))
+        pairs = torques_carrying(model, q, model.total_mass_kg + rng.uniform(0.0, 3.0))
+        feet_down = k != 450  # a foot up at 0.45 s empties the window
+        estimate = weigher.add(now, q, np.zeros(PlanarModel.NQ), sdk_torques(pairs), feet_down)
+        if feet_down:
+            fed.append((now, q, pairs))
+        if estimate is not None:
+            given.append(estimate)
+    assert [e.stamp_s for e in given] == pytest.approx([0.3, 0.4, 0.751, 0.851, 0.951])
+    for estimate in given:
+        window = [(q, pairs) for now, q, pairs in fed
+                  if estimate.stamp_s - estimate.window_s - 1e-9 <= now <= estimate.stamp_s
+                  and not (now < 0.45 < estimate.stamp_s)]
+        expected = standing_mass_kg(model, np.mean([q for q, _ in window], axis=0),
+                                    np.mean([pairs for _, pairs in window], axis=0))
+        assert estimate.payload_kg == pytest.approx(expected - model.total_mass_kg, abs=1e-9)
 
-    def singular(*args):
-        raise np.linalg.LinAlgError("Singular matrix")
+
+def test_a_sample_stamped_before_the_last_one_empties_the_window(model, stance):
+    q, _ = stance
+    weigher = PayloadWeigher(model, SETTINGS)
+    tau = sdk_torques(torques_carrying(model, q, model.total_mass_kg))
+    assert not feed(weigher, q, tau, 0.0, 0.25)
+    assert weigher.add(0.2, q, np.zeros(PlanarModel.NQ), tau, True) is None
+    given = feed(weigher, q, tau, 0.201, 0.35)  # full again 0.3 s after the refused sample
+    assert given[0][0] == pytest.approx(0.501)
+
+
+def singular(*args):
+    raise np.linalg.LinAlgError("Singular matrix")
+
+
+@pytest.mark.parametrize("weighing", [singular, lambda *args: float("nan")])
+def test_a_weighing_that_cannot_be_solved_empties_the_window_and_does_not_raise(
+        model, stance, monkeypatch, weighing):
+    import joint_pd_bridge.payload_estimate as payload_estimate
 
     q, _ = stance
     weigher = PayloadWeigher(model, SETTINGS)
     tau = sdk_torques(torques_carrying(model, q, model.total_mass_kg))
-    monkeypatch.setattr(payload_estimate, "standing_mass_kg", singular)
+    monkeypatch.setattr(payload_estimate, "standing_mass_kg", weighing)
     assert not feed(weigher, q, tau, 0.0, 0.301)  # the weighing due at 0.3 fails
     monkeypatch.undo()
     assert not feed(weigher, q, tau, 0.301, 0.299)  # emptied at 0.3: full again 0.3 s later

@@ -187,7 +187,7 @@ class MpcRunner:
         problem = None
         if estimate is None or not 0.0 <= now_s - estimate.stamp_s <= limits.max_age_s:
             problem = f"no weighing of the standing robot within {limits.max_age_s} s of its start"
-        elif abs(estimate.payload_kg) > limits.max_abs_kg:
+        elif not abs(estimate.payload_kg) <= limits.max_abs_kg:  # also NaN
             problem = (f"the standing robot's weighing {estimate.payload_kg:+.2f} kg is beyond "
                        f"+-{limits.max_abs_kg} kg")
         payload_kg = None if problem else estimate.payload_kg

@@ -361,6 +361,9 @@ def test_a_stale_implausible_or_later_weighing_is_not_used_and_the_last_received
     run_start(4, START_S + 20.0)
     assert not runner.mpc.payload_weights and "beyond" in runner.counters.last_problem
     assert runner.counters.unweighed_runs == 3
+    runner.add_payload_estimate(weighing(-(limits.max_abs_kg + 0.5), stamp_s=START_S + 24.9))
+    run_start(5, START_S + 25.0)
+    assert runner.counters.run_payload_kg is None and runner.counters.unweighed_runs == 4
 
 
 def test_a_multiplier_of_one_keeps_every_run_on_the_nominal_weights(model, settings, references):
