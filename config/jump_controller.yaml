@@ -45,6 +45,15 @@ swing_cartesian_pd:
   # III's early landings (the payload shortens the flight) come before the blend and the front
   # feet land 4-9 cm short.
   world_frame_s: 0.0
+  # Not in eq. (10): a landing later than its reference's end (the swing targets held at its
+  # last sample) meets a stone lower than the one planned for; the feet's world-frame targets
+  # can then move down at late_reach_m_s, at most late_reach_max_m, from late_reach_after_s past
+  # the end on (0: held, as the paper). Off: measured (README, *The robust loop*) at 0.5 m/s,
+  # 5 cm: heights + payload 181 -> 191 of 200 (seed 1) but 179 -> 180 (seed 2), flat 99 -> 98
+  # and 100 -> 93 of 100 (after 20 ms); from the end itself 186, 185 and flat 96 (seed 1).
+  late_reach_m_s: 0.0
+  late_reach_max_m: 0.05
+  late_reach_after_s: 0.02
 
 # Hips (not in the planar model): the motor PD toward 0, or toward hip_lateral's targets (below).
 hip_pd:

@@ -48,6 +48,12 @@ class ControllerConfig:
         swing_world_frame_s: swing feet follow the reference in the trunk's frame until this
             long before their touchdown, then blend into the world-frame foothold targets
             (0: world frame throughout, eq. (10) as written).
+        swing_late_reach_m_s: a landing later than its reference's end meets a lower stone:
+            the swing feet's world-frame targets then move down at this speed (0: held at the
+            reference's last sample).
+        swing_late_reach_max_m: how far down at most.
+        swing_late_reach_after_s: the reach starts this long after the reference's end (a few
+            ms late is a landing's timing, not a lower stone).
         hip_kp_nm_per_rad: motor Kp holding each hip at 0.
         hip_kd_nm_s_per_rad: motor Kd of the hips.
         yaw_kp_nm_per_rad, yaw_kd_nm_s_per_rad, lateral_to_yaw_rad_per_m, max_yaw_target_rad,
@@ -82,6 +88,11 @@ class ControllerConfig:
         note=LOWCMD_FIELD)
     swing_reference_feedforward: bool = setting("swing_cartesian_pd.reference_feedforward")
     swing_world_frame_s: float = setting("swing_cartesian_pd.world_frame_s", ge=0.0)
+    swing_late_reach_m_s: float = setting("swing_cartesian_pd.late_reach_m_s", ge=0.0, le=5.0)
+    swing_late_reach_max_m: float = setting("swing_cartesian_pd.late_reach_max_m", ge=0.0,
+                                            le=0.15)
+    swing_late_reach_after_s: float = setting("swing_cartesian_pd.late_reach_after_s", ge=0.0,
+                                              le=0.2)
     # The hips are held by this PD alone: a zero stiffness would leave them free.
     hip_kp_nm_per_rad: float = setting("hip_pd.kp_nm_per_rad", gt=0.0, le=KP_MAX,
                                        note=LOWCMD_FIELD)

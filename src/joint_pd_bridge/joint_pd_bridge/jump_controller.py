@@ -73,6 +73,8 @@ from joint_pd_bridge.reference_tracker import (
 
 _POSITIONS = slice(0, 4)
 """The feet's positions ``[front x, front z, rear x, rear z]`` in ``feet_state``'s outputs."""
+_FOOT_Z = (1, 3)
+"""The feet's z within those positions (and their velocities)."""
 _VELOCITIES = slice(4, 8)
 """Their velocities, the same order."""
 _FEET_STATE_JACOBIAN = pair_jacobian_index(_VELOCITIES.stop)
@@ -323,6 +325,25 @@ class JumpController:
              for w, world, on_trunk in zip(blend, worlds, trunk[part], strict=True)]
             for worlds, part in ((world_target, _POSITIONS), (world_velocity, _VELOCITIES)))
 
+    def _late_reach(
+        self, late_s: float, target: list[float], velocity: list[float]
+    ) -> tuple[list[float], list[float]]:
+        """Return the swing targets (4,) and velocities ``late_s`` into the late reach.
+
+        The stone is lower than planned for: both feet's targets go down at
+        ``swing_late_reach_m_s``, at most ``swing_late_reach_max_m``.
+        """
+        config = self.config
+        speed, most = config.swing_late_reach_m_s, config.swing_late_reach_max_m
+        reach, descending = speed * late_s, speed
+        if reach >= most:
+            reach, descending = most, 0.0
+        target, velocity = list(target), list(velocity)
+        for z in _FOOT_Z:
+            target[z] -= reach
+            velocity[z] -= descending
+        return target, velocity
+
     def _foot_depths_m(self, q: list[float]) -> tuple[float, float]:
         """Return the (front, rear) feet's ground contact depth below their hip axes [m]."""
         radius = self._foot_radius_m
@@ -409,6 +430,10 @@ class JumpController:
                 target, target_velocity = self._swing_targets(
                     q, v, q_d, dq_d, target, target_velocity,
                     reference.time_to_touchdown_s[i].tolist(), config.swing_world_frame_s)
+            late_s = (now_s - active.start_s - reference.duration_s
+                      - config.swing_late_reach_after_s)
+            if late_s > 0.0 and config.swing_late_reach_m_s > 0.0:
+                target, target_velocity = self._late_reach(late_s, target, target_velocity)
             feet = self._feet_state.values(q + v)
             pair_jacobians = [feet[k] for k in _FEET_STATE_JACOBIAN]
             swing_kp, swing_kd = self._swing_gains()

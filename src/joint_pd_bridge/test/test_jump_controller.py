@@ -305,3 +305,32 @@ def test_near_touchdown_the_swing_target_is_the_world_foothold(model, start_refe
         controller.observe(0.0, state_on_reference(start_reference, 0))
         outs.append(controller.command(i * 0.001, state).cmd.tau)
     np.testing.assert_allclose(outs[0], outs[1])
+
+
+def test_a_landing_later_than_its_reference_lowers_the_swing_targets_up_to_the_cap(
+        model, start_reference):
+    # Past the reference's end (the front pair planned down, not yet measured down) and
+    # late_reach_after_s more, the feet's world targets go down at late_reach_m_s up to
+    # late_reach_max_m; before that nothing changes.
+    held = dataclasses.replace(load_controller_config(), swing_late_reach_m_s=0.0)
+    reach = dataclasses.replace(held, swing_late_reach_m_s=0.5, swing_late_reach_max_m=0.05,
+                                swing_late_reach_after_s=0.02)
+    end = len(start_reference.t) - 1
+    airborne = np.zeros(4, dtype=bool)
+    taus = {}
+    for name, config in (("held", held), ("reach", reach)):
+        controller = controller_at(model, start_reference, config)
+        controller.observe(0.0, state_on_reference(start_reference, 0))
+        taus[name] = [controller.command(end * 0.001 + late_s, state_on_reference(
+            start_reference, end, airborne)).cmd.tau.copy() for late_s in (-0.01, 0.015, 0.04)]
+    np.testing.assert_array_equal(taus["held"][0], taus["reach"][0])  # before the end
+    np.testing.assert_array_equal(taus["held"][1], taus["reach"][1])  # within after_s of it
+    assert np.max(np.abs(taus["reach"][2] - taus["held"][2])) > 0.1
+    controller = controller_at(model, start_reference, reach)
+    target = [0.3, -0.1, -0.1, -0.1]
+    velocity = [1.0, -1.0, 1.0, -1.0]
+    assert controller._late_reach(0.04, target, velocity) == (
+        pytest.approx([0.3, -0.12, -0.1, -0.12]), pytest.approx([1.0, -1.5, 1.0, -1.5]))
+    assert controller._late_reach(0.2, target, velocity) == (
+        pytest.approx([0.3, -0.15, -0.1, -0.15]), pytest.approx(velocity))  # capped: held there
+    assert target == [0.3, -0.1, -0.1, -0.1]  # the caller's lists stay as they were
