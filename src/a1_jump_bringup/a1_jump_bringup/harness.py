@@ -334,20 +334,16 @@ class LockstepHarness:
             for message in output.messages:
                 log(message)
             if output.tracker is not None:
-                tracker = interfaces.TrackerState.from_array(interfaces.decode_channels(
-                    interfaces.TRACKER_STATE_LAYOUT,
-                    *interfaces.encode_channels(interfaces.TRACKER_STATE_LAYOUT,
-                                                output.tracker.to_array())))
+                tracker = interfaces.TrackerState.from_array(
+                    _through_the_wire(interfaces.TRACKER_STATE_LAYOUT, output.tracker.to_array()))
                 reference = self._release(tracker, reference, log)
                 correction = self._solve(tracker, correction)
                 judge.observe(tracker)
                 self._record_state(now, output, tracker)
             if output.payload is not None and self.runner is not None:
                 self.runner.add_payload_estimate(interfaces.PayloadEstimate.from_array(
-                    interfaces.decode_channels(
-                        interfaces.PAYLOAD_ESTIMATE_LAYOUT,
-                        *interfaces.encode_channels(interfaces.PAYLOAD_ESTIMATE_LAYOUT,
-                                                    output.payload.to_array()))))
+                    _through_the_wire(interfaces.PAYLOAD_ESTIMATE_LAYOUT,
+                                      output.payload.to_array())))
             if recorder is not None:
                 recorder(self, now, low_state, output, reference, correction)
             try:
@@ -416,9 +412,8 @@ class LockstepHarness:
         torque = self.runner.step(tracker)
         if torque is None:
             return correction
-        wire = interfaces.MpcTorque.from_array(interfaces.decode_channels(
-            interfaces.MPC_TORQUE_LAYOUT,
-            *interfaces.encode_channels(interfaces.MPC_TORQUE_LAYOUT, torque.to_array())))
+        wire = interfaces.MpcTorque.from_array(
+            _through_the_wire(interfaces.MPC_TORQUE_LAYOUT, torque.to_array()))
         return TorqueCorrection(wire.delta_tau_nm, wire.stamp_s, wire.serial)
 
     def _record_state(self, now: float, output: LoopOutput,
@@ -460,6 +455,11 @@ class LockstepHarness:
             max_abs=np.abs(errors).max(axis=0),
             touchdown_z=np.array(self._touchdown_z_errors),
         )
+
+
+def _through_the_wire(layout: interfaces.ArrayLayout, values: np.ndarray) -> np.ndarray:
+    """``values`` encoded as their Float64MultiArray and decoded again, as a node receives them."""
+    return interfaces.decode_channels(layout, *interfaces.encode_channels(layout, values))
 
 
 def summary_of(result: HarnessResult, mode: str = "headless") -> dict:

@@ -54,6 +54,17 @@ _SDK_FROM_PAIRS = np.array(
 )
 """(12,) for each SDK motor, its column in ``[front thigh, front calf, rear thigh, rear calf,
 hip]``: one fancy index maps per-pair values to the motors (both legs of a pair alike)."""
+
+
+def pair_sums_sdk(values_sdk: np.ndarray) -> np.ndarray:
+    """Return ``[front thigh, front calf, rear thigh, rear calf]`` (4,), each summed over its pair.
+
+    The adjoint of the per-pair-to-motor map (:data:`_SDK_FROM_PAIRS`): ``values_sdk`` holds at
+    least the 12 motors' values in SDK order (e.g. the LowState's ``tau_est``); hips are left out.
+    """
+    sums = np.bincount(_SDK_FROM_PAIRS, weights=np.asarray(values_sdk, dtype=np.float64)[
+        :NUM_MOTORS], minlength=_HIP_COLUMN + 1)
+    return sums[:_HIP_COLUMN]
 _LOWCMD_ROWS = ("q", "dq", "kp", "kd", "tau")
 """The LowCmd fields :func:`pair_lowcmd` fills, in the row order of its table."""
 _PAIR_LOWCMD_ARGUMENTS = ("q_des", "dq_des", "kp", "kd", "tau_nm", "hip gains", "torque_limit_nm",

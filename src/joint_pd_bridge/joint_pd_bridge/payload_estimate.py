@@ -31,14 +31,11 @@ import numpy as np
 
 from a1_robot.finite import all_finite
 from a1_robot.interfaces import PayloadEstimate
-from a1_robot.joint_order import LEG_PAIR
 from a1_robot.planar_model import PlanarModel
 from a1_robot.settings import setting
+from joint_pd_bridge.control_laws import JOINT_COLUMNS, PAIR_JOINTS, pair_sums_sdk
 
-THIGH, CALF = 1, 2
-"""Joint indices within an SDK leg's (hip, thigh, calf)."""
-PAIRS = 2
-SAMPLE_SIZE = PlanarModel.NQ + 2 * PAIRS
+SAMPLE_SIZE = PlanarModel.NQ + PAIR_JOINTS * len(JOINT_COLUMNS)
 """A sample: ``q`` (7) and the pair torques (4)."""
 WINDOW_TOLERANCE_S = 1e-9
 """Robot times this close count as equal (ticks of 1 ms summed in floating point)."""
@@ -68,12 +65,7 @@ def pair_torques_nm(tau_sdk_nm: np.ndarray) -> np.ndarray:
 
     ``tau_sdk_nm``: at least the 12 motors' torques in SDK order (the LowState's ``tau_est``).
     """
-    tau = np.asarray(tau_sdk_nm, dtype=np.float64)
-    pairs = np.zeros(2 * PAIRS)
-    for leg, pair in enumerate(LEG_PAIR):
-        pairs[2 * pair] += tau[3 * leg + THIGH]
-        pairs[2 * pair + 1] += tau[3 * leg + CALF]
-    return pairs
+    return pair_sums_sdk(tau_sdk_nm)
 
 
 def standing_mass_kg(model: PlanarModel, q: np.ndarray, pair_torques: np.ndarray) -> float:
@@ -84,9 +76,8 @@ def standing_mass_kg(model: PlanarModel, q: np.ndarray, pair_torques: np.ndarray
     gravity = model.gravity(q)
     jacobians = model.foot_jacobians(q)
     normal_force_n = 0.0
-    for pair in range(PAIRS):
-        joints = slice(3 + 2 * pair, 5 + 2 * pair)
-        own = slice(2 * pair, 2 * pair + 2)
+    for pair, joints in enumerate(JOINT_COLUMNS):
+        own = slice(PAIR_JOINTS * pair, PAIR_JOINTS * (pair + 1))
         force = np.linalg.solve(jacobians[pair][:, joints].T,
                                 gravity[joints] - pair_torques[own])
         normal_force_n += float(force[1])
